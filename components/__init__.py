@@ -1,0 +1,1 @@
+"""Data: one concept per file. Components are slotted dataclasses of numpy arrays."""

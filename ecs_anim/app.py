@@ -1,0 +1,355 @@
+"""The App: one isolated esper world, its plugins, systems, registries and clock."""
+
+from __future__ import annotations
+
+import importlib as _importlib
+import importlib.metadata as _metadata
+import itertools as _itertools
+import time as _time
+import zlib as _zlib
+from dataclasses import dataclass as _dataclass, field as _field
+from pathlib import Path as _Path
+from typing import Any as _Any, Callable as _Callable, ClassVar as _ClassVar
+
+import esper as _esper
+import numpy as _np
+
+from .schedule import Stage as _Stage, System as _System, sort_systems as _sort_systems, _as_types
+from .schema import AnyValue as _AnyValue, Schema as _Schema
+
+TIMESTEPS_MS = (1, 5, 10, 50, 100, 500, 1000)
+"""The timesteps that + and - cycle through, in milliseconds (DESIGN §7)."""
+
+_world_ids = _itertools.count()
+
+
+class Plugin:
+    """A named unit that registers components (with YAML key and schema) and systems.
+
+    Subclass, set ``name`` and implement ``build(app)``; built-ins are written the same way.
+    """
+
+    name: _ClassVar[str] = ""
+
+    def build(self, app: "App") -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class PluginError(Exception):
+    """A plugin could not be imported or built; the message names it."""
+
+
+@_dataclass(slots=True)
+class ComponentKind:
+    """How one YAML entity key becomes a component: its schema and its builder.
+
+    ``build(value, ctx)`` returns a component instance (or a tuple of them, or None).
+    ``always`` builds it from the schema defaults on entities that omit the key.
+    """
+
+    key: str
+    schema: _Schema
+    build: _Callable[[_Any, "BuildContext"], _Any]
+    always: bool = False
+    doc: str = ""
+
+
+@_dataclass(slots=True)
+class BuildContext:
+    """What a component builder may use while a scene is built."""
+
+    app: "App"
+    entity: int
+    name: str
+    parent: int | None
+    scene_dir: _Path
+    key: str  # the YAML key being built
+    node: _Any  # its YAML node (for located errors)
+    problems: _Any
+    defer: _Callable[[_Callable[[], None]], None]
+
+    def error(self, message: str, node=None, key: str | None = None) -> None:
+        """Report a problem located at ``node`` (default: this key's node) and keep going."""
+        self.problems.add(node if node is not None else self.node, message, entity=self.name, key=key or self.key)
+
+    def lookup(self, name: str) -> int | None:
+        """Entity id of the entity called ``name`` (call from a deferred function)."""
+        return self.app.names.get(name)
+
+
+@_dataclass(slots=True)
+class Clock:
+    """Simulation time state. ``time`` advances by ``timestep`` seconds per fixed step."""
+
+    timestep: float = 0.01  #: seconds per fixed step
+    time: float = 0.0  #: seconds of simulated time
+    steps: int = 0  #: fixed steps taken since time 0
+    playing: bool = False  #: whether update() advances time
+    accumulator: float = 0.0  #: real seconds not yet simulated (play mode)
+    origin_time: float = 0.0  #: time when the timestep last changed
+    origin_steps: int = 0  #: steps taken when the timestep last changed
+    duration: float | None = None  #: seconds; play loops here when set
+
+
+@_dataclass(slots=True)
+class Inspector:
+    """How a component shows up in ``inspect``: JSON fields and a one-line summary."""
+
+    component: type
+    key: str
+    to_json: _Callable[[_Any], _Any]
+    summary: _Callable[[_Any], str] | None = None
+
+
+class App:
+    """Owns one esper world, the registered plugins and the simulation clock.
+
+    ``App()`` loads the built-in plugins and those found through the ``ecs_anim.plugins``
+    entry-point group; ``App(plugins=[...])`` loads only the ones given (tests).
+    """
+
+    def __init__(self, plugins: list | None = None, *, entry_points: bool | None = None):
+        self.world = f"ecs_anim_{next(_world_ids)}"
+        self.components: dict[str, ComponentKind] = {}
+        self.settings_schema: dict[str, _Schema] = {}
+        self.registries: dict[str, dict[str, _Any]] = {}
+        self.inspectors: list[Inspector] = []
+        self.resources: dict[str, _Any] = {}
+        self.plugins: dict[str, Plugin] = {}
+        self._entries: list[tuple[_System, tuple, tuple]] = []
+        self._systems: list[_System] | None = None
+        self.names: dict[str, int] = {}
+        self.name_of: dict[int, str] = {}
+        self.settings: dict[str, _Any] = {}
+        self.seed = 0
+        self.scene = None
+        self.clock = Clock()
+        self.profile: dict[str, list[float]] | None = None
+        _esper.switch_world(self.world)
+        if plugins is None:
+            from .builtins import BUILTIN_PLUGINS
+
+            plugins = list(BUILTIN_PLUGINS)
+            entry_points = True if entry_points is None else entry_points
+        for plugin in plugins:
+            self.add_plugin(plugin)
+        if entry_points:
+            for ep in _metadata.entry_points(group="ecs_anim.plugins"):
+                self.add_plugin(f"{ep.value}", label=f"entry point {ep.name!r}")
+
+    # ---- registration -------------------------------------------------------------------
+    def add_plugin(self, plugin, *, label: str | None = None) -> Plugin:
+        """Add a Plugin instance, class, or ``"module:Name"`` path; each name only once."""
+        label = label or (plugin if isinstance(plugin, str) else getattr(plugin, "name", repr(plugin)))
+        if isinstance(plugin, str):
+            plugin = load_plugin_class(plugin)
+        if isinstance(plugin, type):
+            try:
+                plugin = plugin()
+            except Exception as exc:  # noqa: BLE001 - user code: say which plugin failed
+                raise PluginError(f"plugin {label}: could not be created: {type(exc).__name__}: {exc}") from exc
+        name = plugin.name or type(plugin).__name__
+        if name in self.plugins:
+            return self.plugins[name]
+        self.plugins[name] = plugin
+        self._activate()
+        try:
+            plugin.build(self)
+        except PluginError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - user code: say which plugin failed
+            raise PluginError(f"plugin {name!r} failed to build: {type(exc).__name__}: {exc}") from exc
+        return plugin
+
+    def add_component(self, key: str, component: type | None = None, schema: _Schema | None = None, *,
+                      build: _Callable | None = None, always: bool = False, doc: str = "") -> None:
+        """Register the YAML entity key ``key``.
+
+        The value is checked against ``schema`` (default: ``component.schema``) and turned
+        into a component by ``build(value, ctx)`` (default: ``component.from_yaml(value, ctx)``
+        if the class has it, else ``component(**value)``).
+        """
+        if key in self.components or key in ("name", "children"):
+            raise PluginError(f"YAML key {key!r} is registered twice")
+        if schema is None:
+            schema = getattr(component, "schema", None) or _AnyValue()
+        if build is None:
+            if component is None:
+                raise PluginError(f"component key {key!r} needs a component class or a build function")
+            from_yaml = getattr(component, "from_yaml", None)
+            build = from_yaml if from_yaml is not None else (lambda value, ctx, _c=component: _c(**value))
+        self.components[key] = ComponentKind(key, schema, build, always, doc or (component.__doc__ or "").strip().split("\n")[0] if component else doc)
+
+    def add_setting(self, key: str, schema: _Schema) -> None:
+        """Register a top-level scene key (e.g. ``lights``); its value lands in ``app.settings``."""
+        self.settings_schema[key] = schema
+
+    def add_system(self, system: _System, *, before=None, after=None) -> None:
+        """Add a system; ``before``/``after`` name system classes in the same stage."""
+        if any(type(s) is type(system) for s, _, _ in self._entries):
+            raise PluginError(f"{type(system).__name__} is added twice: one instance per system class")
+        system.app = self
+        self._entries.append((system, _as_types(before), _as_types(after)))
+        self._systems = None
+
+    def registry(self, name: str) -> dict[str, _Any]:
+        """A named registry that plugins extend (e.g. ``"forces"``: kind -> ForceKind)."""
+        return self.registries.setdefault(name, {})
+
+    def add_inspector(self, component: type, key: str, to_json: _Callable, summary: _Callable | None = None) -> None:
+        """Show ``component`` in ``inspect`` under ``key``."""
+        self.inspectors.append(Inspector(component, key, to_json, summary))
+
+    @property
+    def systems(self) -> list[_System]:
+        """All systems in run order (sorted once; cycles raise ScheduleError)."""
+        if self._systems is None:
+            self._systems = _sort_systems(self._entries)
+        return self._systems
+
+    def get_system(self, system_type: type) -> _System | None:
+        return next((s for s, _, _ in self._entries if type(s) is system_type), None)
+
+    # ---- world --------------------------------------------------------------------------
+    def _activate(self) -> None:
+        _esper.switch_world(self.world)
+
+    def load(self, path) -> "App":
+        """Load a scene file (raises SceneError listing every problem)."""
+        from .scene import parse_scene
+
+        self.scene = parse_scene(self, _Path(path))
+        self.clock.timestep = self.scene.timestep_ms / 1000.0
+        self.clock.duration = self.scene.duration
+        self.restart()
+        return self
+
+    def restart(self) -> None:
+        """Back to time 0: the world rebuilt from the scene, generators re-seeded, systems reset,
+        then the first evaluation at t = 0 (no dynamics: dt = 0)."""
+        from .scene import build_world
+
+        self._activate()
+        _esper.clear_database()
+        self.names.clear()
+        self.name_of.clear()
+        c = self.clock
+        c.time, c.steps, c.accumulator, c.origin_time, c.origin_steps = 0.0, 0, 0.0, 0.0, 0
+        if self.scene is not None:
+            build_world(self, self.scene)
+        for system in self.systems:
+            system.reset()
+        self._run_stages(0.0)
+
+    def rng(self, name: str) -> _np.random.Generator:
+        """A generator derived from the scene seed and ``name`` (stable across runs and restarts)."""
+        return _np.random.default_rng(_np.random.SeedSequence([self.seed, _zlib.crc32(name.encode())]))
+
+    def entity(self, name: str) -> int:
+        return self.names[name]
+
+    def component(self, name: str, component_type: type):
+        self._activate()
+        return _esper.component_for_entity(self.names[name], component_type)
+
+    def try_component(self, entity: int, component_type: type):
+        self._activate()
+        return _esper.try_component(entity, component_type)
+
+    # ---- time ---------------------------------------------------------------------------
+    def _run_stages(self, dt: float) -> None:
+        self._activate()
+        for system in self.systems:
+            if system.stage == _Stage.RENDER:
+                continue
+            if self.profile is None:
+                system.process(dt)
+            else:
+                start = _time.perf_counter()
+                system.process(dt)
+                self.profile.setdefault(type(system).__name__, []).append(_time.perf_counter() - start)
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` fixed steps of ``clock.timestep``."""
+        for _ in range(n):
+            self.clock.steps += 1
+            # time from a count, not a running sum, so 100 steps of 10 ms are exactly 1 s
+            c = self.clock
+            c.time = c.origin_time + (c.steps - c.origin_steps) * c.timestep
+            self._run_stages(self.clock.timestep)
+
+    def advance_to(self, t: float) -> None:
+        """From time 0, take round(t / timestep) fixed steps (DESIGN §6)."""
+        target = int(round(t / self.clock.timestep))
+        if target < self.clock.steps:
+            self.restart()
+        self.step(target - self.clock.steps)
+
+    def render(self) -> None:
+        """Run the RENDER stage once (a drawn frame)."""
+        self._activate()
+        for system in self.systems:
+            if system.stage == _Stage.RENDER:
+                system.process(0.0)
+
+    def play(self) -> None:
+        self.clock.playing = True
+
+    def pause(self) -> None:
+        self.clock.playing = False
+
+    def toggle_play(self) -> None:
+        self.clock.playing = not self.clock.playing
+
+    def set_timestep(self, ms: float) -> None:
+        """Change the fixed step; time already simulated stays."""
+        if not ms > 0:
+            raise ValueError(f"timestep must be positive, got {ms} ms")
+        self.clock.origin_time, self.clock.origin_steps = self.clock.time, self.clock.steps
+        self.clock.timestep = ms / 1000.0
+
+    def cycle_timestep(self, direction: int) -> float:
+        """Move to the next (+1) or previous (-1) timestep of TIMESTEPS_MS; returns ms."""
+        current = self.clock.timestep * 1000.0
+        if direction > 0:
+            bigger = [t for t in TIMESTEPS_MS if t > current + 1e-9]
+            ms = bigger[0] if bigger else TIMESTEPS_MS[0]
+        else:
+            smaller = [t for t in TIMESTEPS_MS if t < current - 1e-9]
+            ms = smaller[-1] if smaller else TIMESTEPS_MS[-1]
+        self.set_timestep(ms)
+        return ms
+
+    def update(self, real_seconds: float, max_steps: int = 1000) -> int:
+        """Play mode: turn elapsed real time into whole fixed steps; returns steps taken.
+        At ``duration`` playback loops back to time 0."""
+        if not self.clock.playing:
+            return 0
+        self.clock.accumulator += real_seconds
+        taken = 0
+        while self.clock.accumulator >= self.clock.timestep and taken < max_steps:
+            self.clock.accumulator -= self.clock.timestep
+            if self.clock.duration is not None and self.clock.time + self.clock.timestep > self.clock.duration + 1e-9:
+                self.restart()
+                self.clock.playing = True
+            else:
+                self.step()
+            taken += 1
+        if taken == max_steps:
+            self.clock.accumulator = 0.0  # too slow to keep up: drop time rather than spiral
+        return taken
+
+
+def load_plugin_class(path: str):
+    """Import ``"package.module:ClassName"``; errors name the plugin and what went wrong."""
+    module_name, sep, attr = path.partition(":")
+    if not sep or not module_name or not attr:
+        raise PluginError(f"plugin {path!r}: expected 'module:ClassName'")
+    try:
+        module = _importlib.import_module(module_name)
+    except Exception as exc:  # noqa: BLE001 - any import failure is the plugin's
+        raise PluginError(f"plugin {path!r}: cannot import module {module_name!r}: {type(exc).__name__}: {exc}") from exc
+    try:
+        return getattr(module, attr)
+    except AttributeError:
+        raise PluginError(f"plugin {path!r}: module {module_name!r} has no {attr!r}") from None

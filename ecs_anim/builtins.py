@@ -1,0 +1,5 @@
+"""The built-in plugins, in load order. Each is an ordinary Plugin written on the public API."""
+
+BUILTIN_PLUGINS = [
+    "ecs_anim.systems.core:CorePlugin",
+]

@@ -1,0 +1,126 @@
+"""4x4 matrix helpers: the one place for transform math.
+
+Conventions (DESIGN §4): matrices act on column vectors (p' = M p); angles are in degrees;
+a local matrix is ``T(translation) @ Rx(rx) @ Ry(ry) @ Rz(rz) @ S(scale)``. Every function
+accepts a single vector (3,) or a batch (..., 3) and returns (4, 4) or (..., 4, 4) float64.
+"""
+
+from __future__ import annotations
+
+import numpy as _np
+
+
+def _batch(v) -> _np.ndarray:
+    return _np.asarray(v, dtype=_np.float64)
+
+
+def identity(batch: tuple[int, ...] = ()) -> _np.ndarray:
+    """Identity matrices of shape (*batch, 4, 4)."""
+    return _np.broadcast_to(_np.eye(4), (*batch, 4, 4)).copy()
+
+
+def translation(t) -> _np.ndarray:
+    """T(t): translation by t (..., 3) metres."""
+    t = _batch(t)
+    m = identity(t.shape[:-1])
+    m[..., :3, 3] = t
+    return m
+
+
+def scaling(s) -> _np.ndarray:
+    """S(s): axis-aligned scale by s (..., 3)."""
+    s = _batch(s)
+    m = identity(s.shape[:-1])
+    m[..., 0, 0], m[..., 1, 1], m[..., 2, 2] = s[..., 0], s[..., 1], s[..., 2]
+    return m
+
+
+def _axis_rotation(degrees, i: int, j: int) -> _np.ndarray:
+    a = _np.radians(_batch(degrees))
+    c, s = _np.cos(a), _np.sin(a)
+    m = identity(a.shape)
+    m[..., i, i], m[..., i, j] = c, -s
+    m[..., j, i], m[..., j, j] = s, c
+    return m
+
+
+def rotation_x(degrees) -> _np.ndarray:
+    """Rx: rotation about x by ``degrees`` (right-handed: y turns towards z)."""
+    return _axis_rotation(degrees, 1, 2)
+
+
+def rotation_y(degrees) -> _np.ndarray:
+    """Ry: rotation about y by ``degrees`` (z turns towards x)."""
+    return _axis_rotation(degrees, 2, 0)
+
+
+def rotation_z(degrees) -> _np.ndarray:
+    """Rz: rotation about z by ``degrees`` (x turns towards y)."""
+    return _axis_rotation(degrees, 0, 1)
+
+
+def rotation_xyz(degrees) -> _np.ndarray:
+    """Rx(rx) @ Ry(ry) @ Rz(rz) for Euler angles (..., 3) in degrees."""
+    r = _batch(degrees)
+    return rotation_x(r[..., 0]) @ rotation_y(r[..., 1]) @ rotation_z(r[..., 2])
+
+
+def compose(translation_=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1)) -> _np.ndarray:
+    """The local matrix T @ Rx @ Ry @ Rz @ S, for one transform or a batch."""
+    return translation(translation_) @ rotation_xyz(rotation) @ scaling(scale)
+
+
+def compose_inverse(translation_=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1)) -> _np.ndarray:
+    """Inverse of :func:`compose` from the inverse factors, never a general inverse:
+    S(1/s) @ Rz(-rz) @ Ry(-ry) @ Rx(-rx) @ T(-t)."""
+    r = _batch(rotation)
+    inverse_rotation = rotation_z(-r[..., 2]) @ rotation_y(-r[..., 1]) @ rotation_x(-r[..., 0])
+    return scaling(1.0 / _batch(scale)) @ inverse_rotation @ translation(-_batch(translation_))
+
+
+def rigid_inverse(m: _np.ndarray) -> _np.ndarray:
+    """Inverse of a rotation+translation matrix (..., 4, 4): R^T and -R^T t."""
+    out = identity(m.shape[:-2])
+    rt = _np.swapaxes(m[..., :3, :3], -1, -2)
+    out[..., :3, :3] = rt
+    out[..., :3, 3] = -(rt @ m[..., :3, 3, None])[..., 0]
+    return out
+
+
+def normal_matrix(m: _np.ndarray) -> _np.ndarray:
+    """Inverse transpose of the upper 3x3 of m (..., 4, 4), for transforming normals."""
+    return _np.swapaxes(_np.linalg.inv(m[..., :3, :3]), -1, -2)
+
+
+def transform_points(m: _np.ndarray, points) -> _np.ndarray:
+    """Apply a 4x4 matrix to points (N, 3)."""
+    p = _batch(points)
+    return p @ m[:3, :3].T + m[:3, 3]
+
+
+def look_at(eye, target, up=(0, 1, 0)) -> _np.ndarray:
+    """View matrix of a camera at ``eye`` looking at ``target`` (OpenGL convention, -z forward)."""
+    eye, target, up = _batch(eye), _batch(target), _batch(up)
+    f = target - eye
+    f = f / _np.linalg.norm(f)
+    s = _np.cross(f, up)
+    if _np.linalg.norm(s) < 1e-9:  # looking straight along up: pick another up
+        s = _np.cross(f, (0.0, 0.0, 1.0))
+    s = s / _np.linalg.norm(s)
+    u = _np.cross(s, f)
+    m = _np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def perspective(fov_y_degrees: float, aspect: float, near: float, far: float) -> _np.ndarray:
+    """OpenGL perspective projection with a vertical field of view in degrees."""
+    f = 1.0 / _np.tan(_np.radians(fov_y_degrees) / 2.0)
+    m = _np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m

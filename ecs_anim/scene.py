@@ -1,0 +1,250 @@
+"""Scene YAML: parse with positions, validate against the registered schemas, build the world.
+
+Parsing never changes the file. Every problem found is collected and raised together as a
+SceneError, each located at file:line:column with the entity and key (DESIGN §5, §6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass as _dataclass, field as _field
+from pathlib import Path as _Path
+from typing import Any as _Any
+
+import esper as _esper
+import yaml as _yaml
+
+from .errors import Problems as _Problems, SceneError as _SceneError
+from .schema import (
+    INVALID as _INVALID,
+    Float as _Float,
+    Int as _Int,
+    List as _List,
+    Record as _Record,
+    Str as _Str,
+    Vec as _Vec,
+    Where as _Where,
+    did_you_mean as _did_you_mean,
+)
+
+MAX_ENTITIES = 100_000
+
+CAMERA = _Record(
+    {
+        "eye": _Vec(3, default=(0, 2, 8)),
+        "target": _Vec(3, default=(0, 0, 0)),
+        "fov": _Float(default=45.0, min=1.0, max=179.0),
+    },
+    default=None,
+)
+
+SETTINGS = {
+    "seed": _Int(default=0, min=0, max=2**63 - 1),
+    "timestep_ms": _Float(default=10.0, positive=True, max=60_000),
+    "duration": _Float(default=None, positive=True),
+    "camera": CAMERA,
+}
+
+
+@_dataclass(slots=True)
+class EntitySpec:
+    """One validated entity: its name, parent name and the validated value of each key."""
+
+    name: str
+    parent: str | None
+    node: _Any
+    values: dict[str, _Any] = _field(default_factory=dict)
+    nodes: dict[str, _Any] = _field(default_factory=dict)
+
+
+@_dataclass(slots=True)
+class Scene:
+    """A validated scene, ready to build (and rebuild on restart)."""
+
+    path: _Path
+    seed: int
+    timestep_ms: float
+    duration: float | None
+    camera: dict | None
+    settings: dict[str, _Any]
+    entities: list[EntitySpec]
+    plugins: list[str]
+
+
+def compose(path: _Path, problems: _Problems):
+    """The YAML node tree of ``path``, or None with the problem recorded."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        problems.add(None, f"scene file not found: {path}")
+        return None
+    except (OSError, UnicodeDecodeError) as exc:
+        problems.add(None, f"cannot read scene file: {exc}")
+        return None
+    try:
+        node = _yaml.compose(text, Loader=_yaml.SafeLoader)
+    except _yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}")
+        return None
+    except _yaml.YAMLError as exc:
+        problems.add(None, f"YAML error: {exc}")
+        return None
+    if node is None:
+        problems.add(None, "the scene file is empty; expected a mapping with 'entities'")
+        return None
+    if not isinstance(node, _yaml.MappingNode):
+        problems.add(node, "the top level of a scene must be a mapping (seed, timestep_ms, entities, ...)")
+        return None
+    return node
+
+
+def parse_scene(app, path: _Path) -> Scene:
+    """Read, validate and return the scene at ``path``; plugins it names are added to ``app``."""
+    from .app import PluginError
+
+    problems = _Problems(str(path))
+    root = compose(path, problems)
+    problems.raise_if_any()
+    top = {k.value: (k, v) for k, v in root.value}
+
+    plugin_paths: list[str] = []
+    if "plugins" in top:
+        where = _Where(problems, key="plugins")
+        value = _List(_Str()).check(top["plugins"][1], where)
+        if value is not _INVALID:
+            for item_node, plugin_path in zip(top["plugins"][1].value, value):
+                try:
+                    app.add_plugin(plugin_path)
+                    plugin_paths.append(plugin_path)
+                except PluginError as exc:
+                    problems.add(item_node, str(exc), key="plugins")
+
+    settings_schema = {**SETTINGS, **app.settings_schema}
+    known = set(settings_schema) | {"entities", "plugins"}
+    settings: dict[str, _Any] = {}
+    seen: set[str] = set()
+    for key_node, value_node in root.value:
+        key = key_node.value
+        if key in seen:
+            problems.add(key_node, "key given twice", key=key)
+            continue
+        seen.add(key)
+        if key not in known:
+            problems.add(key_node, f"unknown top-level key{_did_you_mean(key, known)}; expected one of {', '.join(sorted(known))}", key=key)
+        elif key in settings_schema:
+            settings[key] = settings_schema[key].check(value_node, _Where(problems, key=key))
+    for key, schema in settings_schema.items():
+        if key not in settings:
+            settings[key] = schema.default
+
+    entities: list[EntitySpec] = []
+    if "entities" not in top:
+        problems.add(root, "missing required key 'entities' (a list of entities)")
+    else:
+        node = top["entities"][1]
+        if not isinstance(node, _yaml.SequenceNode):
+            problems.add(node, "expected a list of entities", key="entities")
+        else:
+            names: dict[str, _Any] = {}
+            for item in node.value:
+                _parse_entity(app, item, None, entities, names, problems)
+    if len(entities) > MAX_ENTITIES:
+        problems.add(root, f"too many entities: {len(entities)} (at most {MAX_ENTITIES})")
+    problems.raise_if_any()
+    return Scene(
+        path=path,
+        seed=settings.pop("seed"),
+        timestep_ms=settings.pop("timestep_ms"),
+        duration=settings.pop("duration"),
+        camera=settings.pop("camera"),
+        settings=settings,
+        entities=entities,
+        plugins=plugin_paths,
+    )
+
+
+def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: dict, problems: _Problems) -> None:
+    if not isinstance(node, _yaml.MappingNode):
+        problems.add(node, "expected an entity: a mapping with at least 'name'", key="entities")
+        return
+    keys = {k.value: (k, v) for k, v in node.value}
+    name = None
+    if "name" not in keys:
+        problems.add(node, "entity without 'name' (every entity needs a unique name)")
+    else:
+        name_node = keys["name"][1]
+        name = _Str().check(name_node, _Where(problems, key="name"))
+        if name is _INVALID:
+            name = None
+        elif name in names:
+            first = names[name].start_mark.line + 1
+            problems.add(name_node, f"duplicate entity name {name!r} (first used on line {first})", entity=name, key="name")
+            name = None
+        else:
+            names[name] = name_node
+    label = name if name is not None else f"<unnamed at line {node.start_mark.line + 1}>"
+    spec = EntitySpec(label, parent, node)
+    allowed = set(app.components) | {"name", "children"}
+    seen: set[str] = set()
+    for key_node, value_node in node.value:
+        key = key_node.value
+        if key in seen:
+            problems.add(key_node, "key given twice", entity=label, key=key)
+            continue
+        seen.add(key)
+        if key in ("name", "children"):
+            continue
+        if key not in app.components:
+            problems.add(key_node, f"unknown key{_did_you_mean(key, allowed)}; known keys: {', '.join(sorted(allowed))}", entity=label, key=key)
+            continue
+        value = app.components[key].schema.check(value_node, _Where(problems, entity=label, key=key))
+        if value is not _INVALID:
+            spec.values[key] = value
+            spec.nodes[key] = value_node
+    out.append(spec)
+    if "children" in keys:
+        children = keys["children"][1]
+        if not isinstance(children, _yaml.SequenceNode):
+            problems.add(children, "expected a list of child entities", entity=label, key="children")
+            return
+        for child in children.value:
+            _parse_entity(app, child, label, out, names, problems)
+
+
+def build_world(app, scene: Scene) -> None:
+    """Create the entities of ``scene`` in ``app``'s (cleared) world, parents first."""
+    from .app import BuildContext
+
+    app.seed = scene.seed
+    app.settings = dict(scene.settings)
+    app.settings["camera"] = scene.camera
+    problems = _Problems(str(scene.path))
+    deferred: list = []
+    for spec in scene.entities:
+        entity = _esper.create_entity()
+        app.names[spec.name] = entity
+        app.name_of[entity] = spec.name
+    for spec in scene.entities:
+        entity = app.names[spec.name]
+        parent = app.names.get(spec.parent) if spec.parent else None
+        for key, kind in app.components.items():
+            if key in spec.values:
+                value, node = spec.values[key], spec.nodes[key]
+            elif kind.always:
+                value, node = kind.schema.default, spec.node
+            else:
+                continue
+            ctx = BuildContext(app, entity, spec.name, parent, scene.path.parent, key, node, problems, deferred.append)
+            try:
+                built = kind.build(value, ctx)
+            except _SceneError:
+                raise
+            except (ValueError, OSError) as exc:
+                ctx.error(str(exc))
+                continue
+            for component in built if isinstance(built, tuple) else (built,):
+                if component is not None:
+                    _esper.add_component(entity, component)
+    for fn in deferred:
+        fn()
+    problems.raise_if_any()

@@ -1,0 +1,105 @@
+"""Stages, the System base class and the once-per-load sort of systems inside a stage."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import TYPE_CHECKING, ClassVar, Iterable
+
+import esper as _esper
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .app import App
+
+
+class Stage(IntEnum):
+    """Where a system runs in a tick. Simulation stages run every fixed step in this order;
+    RENDER runs once per drawn frame."""
+
+    KEYFRAMING = 0  #: splines to transform values, then world matrices
+    EMISSION = 1  #: particles born (all at time 0, replacements after)
+    DYNAMICS = 2  #: forces summed, particles integrated, collisions resolved
+    AGING = 3  #: ages advanced and the death rule drawn
+    SKINNING = 4  #: bone matrices, then skinned vertices
+    RENDER = 5  #: drawing; not part of a simulation step
+
+
+class System(_esper.Processor):
+    """Behaviour that runs over components once per step of its stage.
+
+    Subclasses set ``stage`` and implement ``process(dt)``; ``dt`` is the step in seconds
+    just taken (0 on the first evaluation at time 0). ``reset()`` runs after the world is
+    built or rebuilt (load and restart), before the first evaluation. ``self.app`` is the
+    owning App; ``self.query(A, B)`` yields ``(entity, (a, b))`` in this app's world.
+    """
+
+    stage: ClassVar[Stage]
+    app: "App"
+
+    def reset(self) -> None:
+        """Called after every (re)build of the world; re-create derived state here."""
+
+    def process(self, dt: float) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def query(self, *component_types):
+        if len(component_types) == 1:
+            return _esper.get_component(component_types[0])
+        return _esper.get_components(*component_types)
+
+
+def _as_types(x) -> tuple[type, ...]:
+    if x is None:
+        return ()
+    if isinstance(x, (list, tuple, set)):
+        return tuple(x)
+    return (x,)
+
+
+class ScheduleError(Exception):
+    """Systems that cannot be ordered (a cycle, or before/after across stages)."""
+
+
+def sort_systems(entries: Iterable[tuple[System, tuple[type, ...], tuple[type, ...]]]) -> list[System]:
+    """Order systems by stage, then by before/after constraints inside the stage; ties keep
+    registration order. Constraints naming systems that are not registered are ignored
+    (so a plugin may order against an optional one)."""
+    entries = list(entries)
+    by_type = {type(s): s for s, _, _ in entries}
+    edges: dict[type, set[type]] = {type(s): set() for s, _, _ in entries}  # a -> b: a runs first
+    for system, before, after in entries:
+        me = type(system)
+        for other in before:
+            if other in by_type:
+                _check_same_stage(system, by_type[other], "before")
+                edges[me].add(other)
+        for other in after:
+            if other in by_type:
+                _check_same_stage(system, by_type[other], "after")
+                edges[other].add(me)
+    order = {type(s): i for i, (s, _, _) in enumerate(entries)}
+    indegree = {t: 0 for t in edges}
+    for targets in edges.values():
+        for t in targets:
+            indegree[t] += 1
+    ready = sorted((t for t, d in indegree.items() if d == 0), key=lambda t: (by_type[t].stage, order[t]))
+    result: list[System] = []
+    while ready:
+        t = ready.pop(0)
+        result.append(by_type[t])
+        for nxt in edges[t]:
+            indegree[nxt] -= 1
+            if indegree[nxt] == 0:
+                ready.append(nxt)
+        ready.sort(key=lambda t: (by_type[t].stage, order[t]))
+    if len(result) != len(entries):
+        stuck = sorted(t.__name__ for t, d in indegree.items() if d > 0)
+        raise ScheduleError("systems cannot be ordered, their before/after form a cycle: " + " -> ".join(stuck))
+    return sorted(result, key=lambda s: s.stage)  # stable: keeps the constraint order in a stage
+
+
+def _check_same_stage(a: System, b: System, relation: str) -> None:
+    if a.stage != b.stage:
+        raise ScheduleError(
+            f"{type(a).__name__} (stage {a.stage.name}) cannot run {relation} {type(b).__name__} "
+            f"(stage {b.stage.name}): before/after only order systems inside one stage"
+        )

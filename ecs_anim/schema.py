@@ -1,0 +1,374 @@
+"""A small schema language that validates YAML nodes and keeps their file positions.
+
+A plugin describes each component's YAML with these types; the scene loader checks the node
+tree against them, so every problem is reported at its own line and column, all at once::
+
+    EMITTER = Record({
+        "count": Int(default=100, min=1, max=50_000_000),
+        "speed": Range(default=(0.0, 1.0), min=0.0),
+        "color": Vec(3, default=(1, 1, 1)),
+    })
+
+``Schema.check(node, where)`` returns the Python value (defaults filled in, numbers as
+floats, arrays as numpy) or ``INVALID`` after recording a problem.
+"""
+
+from __future__ import annotations
+
+import difflib as _difflib
+import math as _math
+from dataclasses import dataclass as _dataclass
+from typing import Any as _Any, Callable as _Callable
+
+import numpy as _np
+import yaml as _yaml
+
+from .errors import Problems as _Problems
+
+INVALID = object()
+"""Returned by a check that failed; the problem is already recorded."""
+
+_REQUIRED = object()
+_constructor = _yaml.constructor.SafeConstructor()
+
+
+def python_value(node: _yaml.Node) -> _Any:
+    """Plain Python value of a YAML node (safe tags only)."""
+    return _constructor.construct_object(node, deep=True)
+
+
+def describe(node: _yaml.Node) -> str:
+    """Short text of what the user wrote, for 'got ...' in messages."""
+    try:
+        text = repr(python_value(node))
+    except Exception:  # noqa: BLE001 - an odd node still gets a message
+        text = "?"
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+@_dataclass(slots=True)
+class Where:
+    """Where a check happens: problem sink, entity name and dotted key path."""
+
+    problems: _Problems
+    entity: str | None = None
+    key: str | None = None
+
+    def child(self, key: str | int) -> "Where":
+        if isinstance(key, int):
+            path = f"{self.key}[{key}]" if self.key else f"[{key}]"
+        else:
+            path = f"{self.key}.{key}" if self.key else key
+        return Where(self.problems, self.entity, path)
+
+    def fail(self, node, message: str):
+        self.problems.add(node, message, entity=self.entity, key=self.key)
+        return INVALID
+
+
+class Schema:
+    """Base of all schema types; ``default`` is used when a record key is absent."""
+
+    default: _Any = _REQUIRED
+    expected: str = "a value"
+
+    def check(self, node: _yaml.Node, where: Where) -> _Any:
+        raise NotImplementedError
+
+    @property
+    def required(self) -> bool:
+        return self.default is _REQUIRED
+
+
+def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False):
+    if not isinstance(node, _yaml.ScalarNode) or node.tag not in (
+        "tag:yaml.org,2002:int",
+        "tag:yaml.org,2002:float",
+    ):
+        return where.fail(node, f"expected {expected}, got {describe(node)}")
+    value = python_value(node)
+    if integer:
+        if node.tag != "tag:yaml.org,2002:int":
+            return where.fail(node, f"expected {expected}, got {describe(node)}")
+        return int(value)
+    value = float(value)
+    if not _math.isfinite(value):
+        return where.fail(node, f"expected a finite number, got {node.value}")
+    return value
+
+
+class Float(Schema):
+    """A finite number, optionally bounded; ``positive`` excludes zero."""
+
+    def __init__(self, default=_REQUIRED, *, min=None, max=None, positive=False, doc=""):
+        self.default, self.min, self.max, self.positive, self.doc = default, min, max, positive, doc
+        self.expected = "a positive number" if positive else "a number"
+
+    def check(self, node, where):
+        value = _number(node, where, self.expected)
+        if value is INVALID:
+            return value
+        return _bounded(node, where, value, self)
+
+
+class Int(Schema):
+    """A whole number, optionally bounded."""
+
+    def __init__(self, default=_REQUIRED, *, min=None, max=None, doc=""):
+        self.default, self.min, self.max, self.positive, self.doc = default, min, max, False, doc
+        self.expected = "a whole number"
+
+    def check(self, node, where):
+        value = _number(node, where, self.expected, integer=True)
+        if value is INVALID:
+            return value
+        return _bounded(node, where, value, self)
+
+
+def _bounded(node, where, value, schema):
+    if schema.positive and value <= 0:
+        return where.fail(node, f"must be positive, got {value:g}")
+    if schema.min is not None and value < schema.min:
+        return where.fail(node, f"must be at least {schema.min:g}, got {value:g}")
+    if schema.max is not None and value > schema.max:
+        return where.fail(node, f"must be at most {schema.max:g}, got {value:g}")
+    return value
+
+
+class Str(Schema):
+    """A string."""
+
+    expected = "a string"
+
+    def __init__(self, default=_REQUIRED, *, doc=""):
+        self.default, self.doc = default, doc
+
+    def check(self, node, where):
+        if not isinstance(node, _yaml.ScalarNode) or node.tag != "tag:yaml.org,2002:str":
+            return where.fail(node, f"expected a string, got {describe(node)}")
+        return node.value
+
+
+class Bool(Schema):
+    """true or false."""
+
+    expected = "true or false"
+
+    def __init__(self, default=_REQUIRED, *, doc=""):
+        self.default, self.doc = default, doc
+
+    def check(self, node, where):
+        if not isinstance(node, _yaml.ScalarNode) or node.tag != "tag:yaml.org,2002:bool":
+            return where.fail(node, f"expected true or false, got {describe(node)}")
+        return bool(python_value(node))
+
+
+class Enum(Schema):
+    """One string out of a fixed set."""
+
+    def __init__(self, options, default=_REQUIRED, *, doc=""):
+        self.options, self.default, self.doc = tuple(options), default, doc
+        self.expected = "one of " + ", ".join(self.options)
+
+    def check(self, node, where):
+        value = Str().check(node, where)
+        if value is INVALID:
+            return value
+        if value not in self.options:
+            return where.fail(node, f"expected {self.expected}, got {value!r}{_did_you_mean(value, self.options)}")
+        return value
+
+
+class Vec(Schema):
+    """A list of ``n`` finite numbers, returned as a float64 array (n,)."""
+
+    def __init__(self, n: int, default=_REQUIRED, *, min=None, positive=False, doc=""):
+        self.n, self.min, self.positive, self.doc = n, min, positive, doc
+        self.default = default if default is _REQUIRED else tuple(float(x) for x in default)
+        self.expected = f"a list of {n} numbers"
+
+    def check(self, node, where):
+        if not isinstance(node, _yaml.SequenceNode) or len(node.value) != self.n:
+            length = f" of length {len(node.value)}" if isinstance(node, _yaml.SequenceNode) else ""
+            return where.fail(node, f"expected {self.expected}, got {describe(node)}{length}")
+        item = Float(min=self.min, positive=self.positive)
+        values = [item.check(v, where) for v in node.value]
+        if any(v is INVALID for v in values):
+            return INVALID
+        return _np.array(values, dtype=_np.float64)
+
+
+class Range(Schema):
+    """``[min, max]`` with min <= max, returned as a tuple of floats."""
+
+    def __init__(self, default=_REQUIRED, *, min=None, doc=""):
+        self.min, self.doc = min, doc
+        self.default = default if default is _REQUIRED else (float(default[0]), float(default[1]))
+        self.expected = "[min, max] with min <= max"
+
+    def check(self, node, where):
+        value = Vec(2, min=self.min).check(node, where)
+        if value is INVALID:
+            return value
+        if value[0] > value[1]:
+            return where.fail(node, f"must be {self.expected}, got [{value[0]:g}, {value[1]:g}]")
+        return float(value[0]), float(value[1])
+
+
+class Array(Schema):
+    """A list of rows of ``columns`` numbers, returned as an (N, columns) array.
+
+    ``integer`` asks for whole numbers (faces, indices); ``ragged`` allows rows whose length
+    is in ``columns`` (a tuple), returned as a list of tuples.
+    """
+
+    def __init__(self, columns, default=_REQUIRED, *, integer=False, min_rows=0, max_rows=50_000_000, doc=""):
+        self.columns = columns if isinstance(columns, tuple) else (columns,)
+        self.default, self.integer, self.min_rows, self.max_rows, self.doc = default, integer, min_rows, max_rows, doc
+        width = " or ".join(str(c) for c in self.columns)
+        self.expected = f"a list of rows of {width} {'whole numbers' if integer else 'numbers'}"
+
+    def check(self, node, where):
+        if not isinstance(node, _yaml.SequenceNode):
+            return where.fail(node, f"expected {self.expected}, got {describe(node)}")
+        if not self.min_rows <= len(node.value) <= self.max_rows:
+            return where.fail(node, f"expected between {self.min_rows} and {self.max_rows} rows, got {len(node.value)}")
+        rows = []
+        for i, row in enumerate(node.value):
+            if not isinstance(row, _yaml.SequenceNode) or len(row.value) not in self.columns:
+                width = " or ".join(str(c) for c in self.columns)
+                return where.child(i).fail(row, f"expected a row of {width} numbers, got {describe(row)}")
+            values = [_number(v, where.child(i), "a whole number" if self.integer else "a number", self.integer) for v in row.value]
+            if any(v is INVALID for v in values):
+                return INVALID
+            rows.append(values)
+        if len(self.columns) > 1:
+            return [tuple(r) for r in rows]
+        dtype = _np.int64 if self.integer else _np.float64
+        return _np.array(rows, dtype=dtype).reshape(len(rows), self.columns[0])
+
+
+class List(Schema):
+    """A list whose every item matches ``item``."""
+
+    def __init__(self, item: Schema, default=_REQUIRED, *, min_items=0, doc=""):
+        self.item, self.default, self.min_items, self.doc = item, default, min_items, doc
+        self.expected = f"a list of {item.expected}"
+
+    def check(self, node, where):
+        if not isinstance(node, _yaml.SequenceNode):
+            return where.fail(node, f"expected {self.expected}, got {describe(node)}")
+        if len(node.value) < self.min_items:
+            return where.fail(node, f"expected at least {self.min_items} items, got {len(node.value)}")
+        values = [self.item.check(v, where.child(i)) for i, v in enumerate(node.value)]
+        return INVALID if any(v is INVALID for v in values) else values
+
+
+class Record(Schema):
+    """A mapping with known keys; unknown keys get a 'did you mean'.
+
+    ``validate(value, node, where)`` may add cross-field checks and return INVALID.
+    Returns a dict with every field present (defaults filled in) and ``"__node__"`` absent.
+    """
+
+    def __init__(self, fields: dict[str, Schema], default=_REQUIRED, *, validate: _Callable | None = None, doc=""):
+        self.fields, self.default, self.validate, self.doc = fields, default, validate, doc
+        self.expected = "a mapping"
+
+    def check(self, node, where):
+        if not isinstance(node, _yaml.MappingNode):
+            return where.fail(node, f"expected a mapping with keys {', '.join(self.fields)}, got {describe(node)}")
+        out: dict[str, _Any] = {}
+        nodes: dict[str, _yaml.Node] = {}
+        ok = True
+        for key_node, value_node in node.value:
+            key = key_node.value
+            if key not in self.fields:
+                where.child(key).fail(key_node, f"unknown key{_did_you_mean(key, self.fields)}; expected one of {', '.join(self.fields)}")
+                ok = False
+                continue
+            if key in nodes:
+                where.child(key).fail(key_node, "key given twice")
+                ok = False
+                continue
+            nodes[key] = value_node
+            value = self.fields[key].check(value_node, where.child(key))
+            ok &= value is not INVALID
+            out[key] = value
+        for key, schema in self.fields.items():
+            if key not in nodes:
+                if schema.required:
+                    where.child(key).fail(node, f"missing required key (expected {schema.expected})")
+                    ok = False
+                else:
+                    out[key] = schema.default
+        if not ok:
+            return INVALID
+        if self.validate is not None:
+            return self.validate(out, nodes, node, where)
+        return out
+
+
+class OneKey(Schema):
+    """A mapping with exactly one key chosen from ``options`` (e.g. ``{constant: [0, -10, 0]}``).
+
+    Returns ``(key, value)``. ``options`` may be a dict or a callable returning one, so a
+    registry that plugins extend later is read at check time.
+    """
+
+    def __init__(self, options, default=_REQUIRED, *, what="kind", doc=""):
+        self._options, self.default, self.what, self.doc = options, default, what, doc
+        self.expected = f"a mapping with one {what}"
+
+    @property
+    def options(self) -> dict[str, Schema]:
+        return self._options() if callable(self._options) else self._options
+
+    def check(self, node, where):
+        options = self.options
+        if not isinstance(node, _yaml.MappingNode) or len(node.value) != 1:
+            return where.fail(node, f"expected a mapping with exactly one {self.what} ({', '.join(options)}), got {describe(node)}")
+        key_node, value_node = node.value[0]
+        key = key_node.value
+        if key not in options:
+            return where.fail(key_node, f"unknown {self.what} {key!r}{_did_you_mean(key, options)}; expected one of {', '.join(options)}")
+        value = options[key].check(value_node, where.child(key))
+        return INVALID if value is INVALID else (key, value)
+
+
+class Either(Schema):
+    """The first of several schemas that the node's YAML kind fits (scalar, list or mapping)."""
+
+    def __init__(self, *choices: Schema, default=_REQUIRED, doc=""):
+        self.choices, self.default, self.doc = choices, default, doc
+        self.expected = " or ".join(c.expected for c in choices)
+
+    def check(self, node, where):
+        kinds = {Record: _yaml.MappingNode, OneKey: _yaml.MappingNode, List: _yaml.SequenceNode,
+                 Vec: _yaml.SequenceNode, Array: _yaml.SequenceNode, Range: _yaml.SequenceNode}
+        for choice in self.choices:
+            if isinstance(node, kinds.get(type(choice), _yaml.ScalarNode)):
+                return choice.check(node, where)
+        return where.fail(node, f"expected {self.expected}, got {describe(node)}")
+
+
+class AnyValue(Schema):
+    """Anything; the builder checks it."""
+
+    expected = "a value"
+
+    def __init__(self, default=_REQUIRED, *, doc=""):
+        self.default, self.doc = default, doc
+
+    def check(self, node, where):
+        return node
+
+
+def _did_you_mean(word: str, options) -> str:
+    close = _difflib.get_close_matches(str(word), list(options), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def did_you_mean(word: str, options) -> str:
+    """' (did you mean 'x'?)' when a close option exists, else ''."""
+    return _did_you_mean(word, options)

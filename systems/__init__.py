@@ -1,0 +1,1 @@
+"""Behaviour: one stage (or one feature's plugin) per file, written on the public API."""

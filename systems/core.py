@@ -1,0 +1,44 @@
+"""The core plugin: transforms, variations, meshes, materials, keyframing and propagation."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs_anim import App, Plugin
+from ecs_anim.components.material import Material
+from ecs_anim.components.transform import Transform
+from ecs_anim.components.variation import Variation
+from ecs_anim.systems.keyframing import KeyframingSystem
+from ecs_anim.systems.transform_propagation import TransformPropagationSystem
+
+
+def _transform_json(t: Transform) -> dict:
+    return {
+        "translation": t.translation.tolist(),
+        "rotation": t.rotation.tolist(),
+        "scale": t.scale.tolist(),
+        "world": t.world.tolist(),
+    }
+
+
+def _transform_summary(t: Transform) -> str:
+    x, y, z = t.world[:3, 3]
+    return f"at ({x:.3f}, {y:.3f}, {z:.3f}), rotation {np.round(t.rotation, 3).tolist()} deg"
+
+
+class CorePlugin(Plugin):
+    name = "core"
+
+    def build(self, app: App) -> None:
+        app.add_component("transform", Transform, always=True)
+        app.add_component("variation", Variation)
+        app.add_component("material", Material)
+        try:
+            from ecs_anim.components.mesh import Mesh
+        except ImportError:  # mesh component not built yet
+            Mesh = None
+        if Mesh is not None:
+            app.add_component("mesh", Mesh)
+        app.add_system(KeyframingSystem(), before=TransformPropagationSystem)
+        app.add_system(TransformPropagationSystem())
+        app.add_inspector(Transform, "transform", _transform_json, _transform_summary)
