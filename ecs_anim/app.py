@@ -96,7 +96,7 @@ class Inspector:
     """How a component shows up in ``inspect``: JSON fields and a one-line summary."""
 
     component: type
-    key: str
+    key: str | None
     to_json: _Callable[[_Any], _Any]
     summary: _Callable[[_Any], str] | None = None
 
@@ -196,8 +196,9 @@ class App:
         """A named registry that plugins extend (e.g. ``"forces"``: kind -> ForceKind)."""
         return self.registries.setdefault(name, {})
 
-    def add_inspector(self, component: type, key: str, to_json: _Callable, summary: _Callable | None = None) -> None:
-        """Show ``component`` in ``inspect`` under ``key``."""
+    def add_inspector(self, component: type, key: str | None, to_json: _Callable, summary: _Callable | None = None) -> None:
+        """Show ``component`` in ``inspect``: ``to_json(c)`` goes under ``key`` of the entity's
+        object (merged into it when key is None); ``summary(c)`` is one line for people."""
         self.inspectors.append(Inspector(component, key, to_json, summary))
 
     @property

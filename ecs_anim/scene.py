@@ -178,8 +178,7 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
             name = None
         elif name in names:
             first = names[name].start_mark.line + 1
-            problems.add(name_node, f"duplicate entity name {name!r} (first used on line {first})", entity=name, key="name")
-            name = None
+            problems.add(name_node, f"duplicate entity name {name!r} (first used on line {first}); names must be unique", entity=name, key="name")
         else:
             names[name] = name_node
     label = name if name is not None else f"<unnamed at line {node.start_mark.line + 1}>"

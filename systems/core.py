@@ -41,4 +41,4 @@ class CorePlugin(Plugin):
             app.add_component("mesh", Mesh)
         app.add_system(KeyframingSystem(), before=TransformPropagationSystem)
         app.add_system(TransformPropagationSystem())
-        app.add_inspector(Transform, "transform", _transform_json, _transform_summary)
+        app.add_inspector(Transform, None, _transform_json, _transform_summary)

@@ -1,0 +1,82 @@
+"""Bad input through the CLI: exit status 2, the line and column named, no traceback, file untouched."""
+
+import pytest
+
+CASES = {
+    "yaml_syntax": ("entities:\n  - name: a\n    transform: {translation: [1, 2, 3}\n", 3, "YAML syntax error"),
+    "wrong_type": ("entities:\n  - name: a\n    transform: {translation: hello}\n", 3, "expected a list of 3 numbers"),
+    "vector_length": ("entities:\n  - name: a\n    transform:\n      scale: [1, 2]\n", 4, "got [1, 2] of length 2"),
+    "nan": ("entities:\n  - name: a\n    transform: {rotation: [0, .nan, 0]}\n", 3, "finite number"),
+    "infinite": ("entities:\n  - name: a\n    transform: {translation: [0, 0, .inf]}\n", 3, "finite number"),
+    "times_not_increasing": (
+        "entities:\n  - name: a\n    variation:\n      translation:\n        times: [0, 2, 1]\n"
+        "        points: [[0,0,0],[0,0,0],[0,0,0],[0,0,0],[0,0,0],[0,0,0],[0,0,0],[0,0,0]]\n",
+        5, "must increase strictly"),
+    "points_per_segment": (
+        "entities:\n  - name: a\n    variation:\n      rotation:\n        times: [0, 1]\n        points: [[0,0,0],[1,1,1]]\n",
+        6, "need 4 control points (4 per segment), got 2"),
+    "unknown_entity_key": ("entities:\n  - name: a\n    transfrom: {}\n", 3, "did you mean 'transform'"),
+    "unknown_nested_key": ("entities:\n  - name: a\n    transform: {rotaton: [0, 0, 0]}\n", 3, "did you mean 'rotation'"),
+    "unknown_top_key": ("entites: []\n", 1, "did you mean 'entities'"),
+    "duplicate_names": ("entities:\n  - name: a\n  - name: b\n    children:\n      - name: a\n", 5, "duplicate entity name 'a'"),
+    "missing_name": ("entities:\n  - transform: {}\n", 2, "needs a unique name"),
+    "timestep_zero": ("timestep_ms: 0\nentities: []\n", 1, "timestep_ms: must be positive"),
+    "timestep_negative": ("timestep_ms: -5\nentities: []\n", 1, "must be positive"),
+    "top_level_list": ("- name: a\n", 1, "top level of a scene must be a mapping"),
+    "empty_file": ("", 1, "empty"),
+    "plugin_import": ("plugins: [no_such_package.weather:Wind]\nentities: []\n", 1, "cannot import module 'no_such_package.weather'"),
+    "plugin_missing_class": ("plugins: ['ecs_anim.app:NoSuchPlugin']\nentities: []\n", 1, "has no 'NoSuchPlugin'"),
+    "entities_not_list": ("entities: {a: 1}\n", 1, "expected a list of entities"),
+    "seed_float": ("seed: 1.5\nentities: []\n", 1, "seed: expected a whole number"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_input_gives_located_message_and_exit_2(case, write_scene, cli):
+    text, line, phrase = CASES[case]
+    path = write_scene(text, f"{case}.yaml")
+    before = path.read_bytes()
+    for command in (["validate", path], ["inspect", path, "--json"]):
+        result = cli(*command)
+        assert result.returncode == 2, f"{case}: exit {result.returncode}\n{result.stderr}"
+        assert "Traceback" not in result.stderr, result.stderr
+        assert f"{path.name}:{line}:" in result.stderr, f"{case}: line {line} not named in:\n{result.stderr}"
+        assert phrase in result.stderr, f"{case}: {phrase!r} not in:\n{result.stderr}"
+        assert result.stdout == "", "nothing half-done is printed on stdout"
+    assert path.read_bytes() == before, "the user's file must not be modified"
+
+
+def test_missing_scene_file(cli, tmp_path):
+    result = cli("validate", tmp_path / "nope.yaml")
+    assert result.returncode == 2 and "scene file not found" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_validate_reports_every_problem_at_once(write_scene, cli):
+    path = write_scene(
+        "seed: x\n"
+        "entities:\n"
+        "  - name: a\n"
+        "    transform: {translation: [1, 2]}\n"
+        "  - name: b\n"
+        "    transform: {scale: [1, 1, .nan]}\n"
+        "    colour: [1, 0, 0]\n"
+    )
+    result = cli("validate", path)
+    assert result.returncode == 2
+    for where in (":1:7:", ":4:30:", ":6:31:", ":7:5:"):
+        assert where in result.stderr, f"{where} missing from\n{result.stderr}"
+    assert "4 problems found" in result.stderr
+    assert "entity 'b'" in result.stderr, "the entity is named"
+
+
+def test_bad_command_line_time(write_scene, cli):
+    path = write_scene("entities: []\n")
+    result = cli("inspect", path, "--time", "-1")
+    assert result.returncode == 2 and "time >= 0" in result.stderr
+
+
+def test_valid_scene_validates(write_scene, cli):
+    path = write_scene("entities:\n  - name: a\n")
+    result = cli("validate", path)
+    assert result.returncode == 0, result.stderr
+    assert "ok" in result.stdout

@@ -1,0 +1,92 @@
+"""The schedule: stage order, before/after inside a stage, cycles rejected, plugins registered."""
+
+import pytest
+
+from ecs_anim import App, Plugin, ScheduleError, Stage, System
+
+
+def make(name, stage):
+    return type(name, (System,), {"stage": stage, "process": lambda self, dt: self.app.resources["log"].append(name)})
+
+
+def test_stages_run_in_order_whatever_the_registration_order():
+    app = App(plugins=[])
+    app.resources["log"] = []
+    for name, stage in [("Skin", Stage.SKINNING), ("Age", Stage.AGING), ("Key", Stage.KEYFRAMING),
+                        ("Dyn", Stage.DYNAMICS), ("Emit", Stage.EMISSION), ("Draw", Stage.RENDER)]:
+        app.add_system(make(name, stage)())
+    app.step()
+    assert app.resources["log"] == ["Key", "Emit", "Dyn", "Age", "Skin"], "RENDER is not part of a step"
+    app.resources["log"].clear()
+    app.render()
+    assert app.resources["log"] == ["Draw"]
+
+
+def test_before_and_after_inside_a_stage():
+    A, B, C = (make(n, Stage.DYNAMICS) for n in "ABC")
+    app = App(plugins=[])
+    app.resources["log"] = []
+    app.add_system(A(), after=C)
+    app.add_system(B(), before=C)
+    app.add_system(C())
+    app.step()
+    assert app.resources["log"] == ["B", "C", "A"]
+
+
+def test_cycle_is_rejected_with_the_names():
+    A, B = make("Alpha", Stage.DYNAMICS), make("Beta", Stage.DYNAMICS)
+    app = App(plugins=[])
+    app.add_system(A(), before=B)
+    app.add_system(B(), before=A)
+    with pytest.raises(ScheduleError, match="cycle.*Alpha.*Beta"):
+        app.step()
+
+
+def test_ordering_across_stages_is_an_error():
+    A, B = make("Early", Stage.KEYFRAMING), make("Late", Stage.SKINNING)
+    app = App(plugins=[])
+    app.add_system(A(), after=B)
+    app.add_system(B())
+    with pytest.raises(ScheduleError, match="only order systems inside one stage"):
+        app.step()
+
+
+def test_one_instance_per_system_class():
+    A = make("Once", Stage.DYNAMICS)
+    app = App(plugins=[])
+    app.add_system(A())
+    with pytest.raises(Exception, match="added twice"):
+        app.add_system(A())
+
+
+def test_first_evaluation_has_dt_zero_and_steps_have_the_timestep():
+    seen = []
+
+    class Probe(System):
+        stage = Stage.DYNAMICS
+
+        def process(self, dt):
+            seen.append((self.app.clock.time, dt))
+
+    class ProbePlugin(Plugin):
+        name = "probe"
+
+        def build(self, app):
+            app.add_system(Probe())
+
+    app = App(plugins=[ProbePlugin])
+    app.restart()
+    app.step(2)
+    assert seen == [(0.0, 0.0), (0.01, 0.01), (0.02, 0.01)]
+
+
+def test_timestep_cycle_and_exact_time():
+    app = App(plugins=[])
+    assert app.cycle_timestep(+1) == 50
+    assert app.cycle_timestep(-1) == 10
+    assert app.cycle_timestep(-1) == 5
+    assert app.cycle_timestep(-1) == 1
+    assert app.cycle_timestep(-1) == 1000, "cycles around"
+    app.set_timestep(10)
+    app.step(100)
+    assert app.clock.time == 1.0, "time is counted, not summed, so it is exact"

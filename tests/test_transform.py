@@ -1,0 +1,122 @@
+"""Transforms: rotation order T Rx Ry Rz S, hierarchy world matrices, keyframing, restart."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from ecs_anim import App, math3d
+from ecs_anim.components.transform import Transform
+
+
+def test_rotation_about_each_axis_by_hand():
+    # 90 degrees: x -> y about z, y -> z about x, z -> x about y (right-handed)
+    assert np.allclose(math3d.rotation_z(90)[:3, :3] @ [1, 0, 0], [0, 1, 0])
+    assert np.allclose(math3d.rotation_x(90)[:3, :3] @ [0, 1, 0], [0, 0, 1])
+    assert np.allclose(math3d.rotation_y(90)[:3, :3] @ [0, 0, 1], [1, 0, 0])
+
+
+def test_euler_order_is_rx_ry_rz_against_scipy():
+    rng = np.random.default_rng(3)
+    for angles in rng.uniform(-180, 180, size=(20, 3)):
+        # intrinsic X then Y then Z == matrix Rx @ Ry @ Rz acting on column vectors
+        expected = Rotation.from_euler("XYZ", angles, degrees=True).as_matrix()
+        assert np.allclose(math3d.rotation_xyz(angles)[:3, :3], expected, atol=1e-12)
+
+
+def test_compose_hand_worked_90_degree_case():
+    # T(1,2,3) Rx(90) S(2,1,1) applied to (1,1,0): S -> (2,1,0); Rx(90) -> (2,0,1); T -> (3,2,4)
+    m = math3d.compose([1, 2, 3], [90, 0, 0], [2, 1, 1])
+    assert np.allclose(m @ [1, 1, 0, 1], [3, 2, 4, 1])
+    # order matters: Ry(90) then Rz(90) on x: Rz x = y, Ry y = y
+    assert np.allclose(math3d.compose(rotation=[0, 90, 90])[:3, :3] @ [1, 0, 0], [0, 1, 0])
+
+
+def test_compose_inverse_is_inverse():
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        t, r, s = rng.normal(size=3), rng.uniform(-180, 180, 3), rng.uniform(0.2, 3, 3)
+        assert np.allclose(math3d.compose_inverse(t, r, s) @ math3d.compose(t, r, s), np.eye(4), atol=1e-12)
+    batch = math3d.compose(rng.normal(size=(5, 3)), rng.uniform(-90, 90, (5, 3)), np.ones((5, 3)))
+    assert batch.shape == (5, 4, 4)
+
+
+HIERARCHY = """
+entities:
+  - name: root
+    transform: {translation: [1, 0, 0], rotation: [0, 0, 90]}
+    children:
+      - name: arm
+        transform: {translation: [2, 0, 0], scale: [2, 2, 2]}
+        children:
+          - name: hand
+            transform: {translation: [0, 1, 0], rotation: [90, 0, 0]}
+"""
+
+
+def test_hierarchy_world_matrices_by_hand(write_scene):
+    app = App().load(write_scene(HIERARCHY))
+    world = {n: app.component(n, Transform).world for n in ("root", "arm", "hand")}
+    # root: Rz(90) then move by (1,0,0): origin -> (1,0,0), x axis -> y
+    assert np.allclose(world["root"] @ [0, 0, 0, 1], [1, 0, 0, 1])
+    # arm origin: root maps local (2,0,0) to (1,0,0) + Rz90 (2,0,0) = (1,2,0)
+    assert np.allclose(world["arm"] @ [0, 0, 0, 1], [1, 2, 0, 1])
+    # hand origin: arm scales (0,1,0) by 2 -> (0,2,0), rotates to (-2,0,0), adds (1,2,0) -> (-1,2,0)
+    assert np.allclose(world["hand"] @ [0, 0, 0, 1], [-1, 2, 0, 1])
+    # hand's local y: Rx(90) y = z, arm scale 2 -> 2z, root Rz keeps z -> (0,0,2)
+    assert np.allclose(world["hand"][:3, :3] @ [0, 1, 0], [0, 0, 2])
+
+
+ANIMATED = """
+timestep_ms: 10
+entities:
+  - name: mover
+    transform: {translation: [5, 5, 5], rotation: [0, 0, 10], scale: [1, 2, 1]}
+    variation:
+      translation: {times: [0, 1], points: [[0, 0, 0], [0, 0, 0], [3, 0, 0], [3, 0, 0]]}
+    children:
+      - name: child
+        transform: {translation: [1, 0, 0]}
+"""
+
+
+def test_keyframed_property_follows_spline_others_stay_authored(write_scene):
+    app = App().load(write_scene(ANIMATED))
+    app.advance_to(0.5)
+    t = app.component("mover", Transform)
+    # s = 0.5 with control x = 0, 0, 3, 3: (0 + 0 + 3*3/8 + 3/8) = 1.5
+    assert np.allclose(t.translation, [1.5, 0, 0])
+    assert np.allclose(t.rotation, [0, 0, 10]), "rotation has no spline: the authored value stands"
+    assert np.allclose(t.scale, [1, 2, 1])
+    child = app.component("child", Transform)
+    expected = math3d.compose([1.5, 0, 0], [0, 0, 10], [1, 2, 1]) @ math3d.compose([1, 0, 0])
+    assert np.allclose(child.world, expected), "the child's world follows the animated parent in the same step"
+
+
+def test_restart_restores_time_zero_and_authored_values(write_scene):
+    app = App().load(write_scene(ANIMATED))
+    start = {n: app.component(n, Transform).world.copy() for n in ("mover", "child")}
+    app.advance_to(0.73)
+    assert app.clock.steps == 73
+    app.component("child", Transform).translation[:] = 99  # something a system or user poked
+    app.restart()
+    assert app.clock.time == 0 and app.clock.steps == 0
+    assert np.allclose(app.component("child", Transform).translation, [1, 0, 0])
+    for name, world in start.items():
+        assert np.array_equal(app.component(name, Transform).world, world)
+
+
+def test_two_runs_are_identical(write_scene):
+    path = write_scene(ANIMATED)
+    a, b = App().load(path), App().load(path)
+    a.advance_to(0.9)
+    b.step(90)
+    assert np.array_equal(a.component("child", Transform).world, b.component("child", Transform).world)
+
+
+def test_apps_do_not_share_worlds(write_scene):
+    a = App().load(write_scene(ANIMATED, "a.yaml"))
+    b = App().load(write_scene(HIERARCHY, "b.yaml"))
+    a.step(10)
+    assert set(a.names) == {"mover", "child"} and set(b.names) == {"root", "arm", "hand"}
+    assert np.allclose(b.component("arm", Transform).world @ [0, 0, 0, 1], [1, 2, 0, 1])
+    assert a.clock.steps == 10 and b.clock.steps == 0
