@@ -6,6 +6,7 @@ import numpy as np
 
 from ecs_anim import App, Plugin
 from ecs_anim.components.material import Material
+from ecs_anim.components.mesh import Mesh
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import Variation
 from ecs_anim.systems.keyframing import KeyframingSystem
@@ -33,12 +34,7 @@ class CorePlugin(Plugin):
         app.add_component("transform", Transform, always=True)
         app.add_component("variation", Variation)
         app.add_component("material", Material)
-        try:
-            from ecs_anim.components.mesh import Mesh
-        except ImportError:  # mesh component not built yet
-            Mesh = None
-        if Mesh is not None:
-            app.add_component("mesh", Mesh)
+        app.add_component("mesh", Mesh)
         app.add_system(KeyframingSystem(), before=TransformPropagationSystem)
         app.add_system(TransformPropagationSystem())
         app.add_inspector(Transform, None, _transform_json, _transform_summary)

@@ -1,0 +1,419 @@
+"""Mesh: triangle geometry of an entity, from a primitive, inline polygons or a file.
+
+YAML forms (all take ``subdivide: n``, 0..6 levels of midpoint subdivision)::
+
+    mesh: {primitive: box, size: [1, 4, 1], subdivide: 3}
+    mesh: {primitive: sphere, radius: 0.5, segments: 32, rings: 16}
+    mesh: {primitive: cylinder, radius: 0.5, height: 1, segments: 32}
+    mesh: {primitive: plane, size: [2, 2]}
+    mesh: {vertices: [[0,0,0], [1,0,0], [1,1,0], [0,1,0]], faces: [[0, 1, 2, 3]]}
+    mesh: {file: models/teapot.obj}           # relative to the scene file's folder
+
+The plain functions ``box``, ``sphere``, ``cylinder``, ``plane``, ``polygons``,
+``subdivide`` and ``vertex_normals`` build the same meshes from Python.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path as _Path
+
+import numpy as _np
+import yaml as _yaml
+
+from ecs_anim.schema import INVALID as _INVALID
+from ecs_anim.schema import AnyValue as _AnyValue
+from ecs_anim.schema import Array as _Array
+from ecs_anim.schema import Enum as _Enum
+from ecs_anim.schema import Float as _Float
+from ecs_anim.schema import Int as _Int
+from ecs_anim.schema import Record as _Record
+from ecs_anim.schema import Str as _Str
+from ecs_anim.schema import Vec as _Vec
+
+MAX_VERTICES = 20_000_000
+"""Most vertices a mesh may have after subdivision (about 0.5 GB of positions and normals)."""
+
+MAX_SUBDIVIDE = 6
+
+PRIMITIVE_KEYS = {
+    "box": ("size",),
+    "sphere": ("radius", "segments", "rings"),
+    "cylinder": ("radius", "height", "segments"),
+    "plane": ("size",),
+}
+"""The keys each primitive takes besides ``primitive`` and ``subdivide``."""
+
+
+@dataclass(slots=True)
+class Mesh:
+    """Triangle mesh in the entity's local space, ready to upload.
+
+    vertices  : (V, 3) float32, metres, entity local space
+    normals   : (V, 3) float32, unit length
+    triangles : (F, 3) uint32, vertex indices, counter-clockwise seen from the front
+    edges     : (E, 2) uint32, unique edges of the polygons (quad diagonals excluded), lo < hi
+    """
+
+    vertices: _np.ndarray
+    normals: _np.ndarray
+    triangles: _np.ndarray
+    edges: _np.ndarray
+
+    @classmethod
+    def from_yaml(cls, value: dict, ctx) -> "Mesh | None":
+        levels = value["subdivide"]
+        if value["primitive"] is not None:
+            kind = value["primitive"]
+            if kind == "box":
+                vertices, normals, faces = _box_polygons(value["size"] if value["size"] is not None else (1.0, 1.0, 1.0))
+            elif kind == "plane":
+                vertices, normals, faces = _plane_polygons(value["size"] if value["size"] is not None else (1.0, 1.0))
+            elif kind == "sphere":
+                vertices, normals, faces = _sphere_polygons(_or(value["radius"], 0.5), _or(value["segments"], 32), _or(value["rings"], 16))
+            else:
+                vertices, normals, faces = _cylinder_polygons(_or(value["radius"], 0.5), _or(value["height"], 1.0), _or(value["segments"], 32))
+        elif value["file"] is not None:
+            loaded = _load_file(ctx.scene_dir / value["file"])
+            if isinstance(loaded, str):
+                ctx.error(loaded, _child(ctx.node, "file"))
+                return None
+            vertices, faces = loaded
+            normals = None
+        else:
+            vertices, normals, faces = value["vertices"], value["normals"], value["faces"]
+        tris, quads = _split_faces(faces)
+        count = subdivided_vertex_count(len(vertices), tris, quads, levels)
+        if count > MAX_VERTICES:
+            ctx.error(f"subdivide: {levels} would make {count:,} vertices; at most {MAX_VERTICES:,} are allowed "
+                      f"(use fewer levels or a coarser mesh)", _child(ctx.node, "subdivide"))
+            return None
+        return _subdivide(_np.asarray(vertices, dtype=_np.float64), tris, quads, levels, normals)
+
+
+def box(size=(1.0, 1.0, 1.0)) -> Mesh:
+    """Box centred at the origin: 6 quads, 24 vertices, flat outward normals."""
+    vertices, normals, faces = _box_polygons(size)
+    return polygons(vertices, faces, normals)
+
+
+def plane(size=(1.0, 1.0)) -> Mesh:
+    """Rectangle ``size = [x, z]`` in the xz plane, centred, facing +y."""
+    vertices, normals, faces = _plane_polygons(size)
+    return polygons(vertices, faces, normals)
+
+
+def sphere(radius: float = 0.5, segments: int = 32, rings: int = 16) -> Mesh:
+    """UV sphere centred at the origin with smooth (radial) normals.
+
+    ``segments`` around y, ``rings`` from pole to pole; one vertex per pole, no seam, so
+    the mesh is closed by index: 2 + (rings - 1) * segments vertices.
+    """
+    vertices, normals, faces = _sphere_polygons(radius, segments, rings)
+    return polygons(vertices, faces, normals)
+
+
+def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 32) -> Mesh:
+    """Capped cylinder along y, centred; smooth side normals, flat caps (triangle fans)."""
+    vertices, normals, faces = _cylinder_polygons(radius, height, segments)
+    return polygons(vertices, faces, normals)
+
+
+def polygons(vertices, faces, normals=None) -> Mesh:
+    """Mesh of triangles and quads (quads split in two); normals computed when not given."""
+    return subdivide(vertices, faces, 0, normals)
+
+
+def subdivide(vertices, faces, levels: int, normals=None) -> Mesh:
+    """``levels`` of midpoint subdivision of triangles and quads (a list of 3- or 4-index faces).
+
+    A triangle becomes 4 triangles (edge midpoints); a quad becomes 4 quads (edge midpoints
+    and the face centre). A midpoint is shared by the faces on its edge, so no cracks.
+    Given ``normals`` are interpolated and renormalised; otherwise area-weighted vertex
+    normals are computed from the result.
+    """
+    tris, quads = _split_faces(faces)
+    vertices = _np.asarray(vertices, dtype=_np.float64).reshape(-1, 3)
+    _check_indices(len(vertices), tris, quads)
+    if normals is not None:
+        normals = _np.asarray(normals, dtype=_np.float64).reshape(-1, 3)
+        if len(normals) != len(vertices):
+            raise ValueError(f"got {len(normals)} normals for {len(vertices)} vertices")
+    return _subdivide(vertices, tris, quads, levels, normals)
+
+
+def vertex_normals(vertices, triangles) -> _np.ndarray:
+    """Area-weighted unit vertex normals (V, 3) float32; +y for a vertex on no non-degenerate triangle."""
+    v = _np.asarray(vertices, dtype=_np.float64)
+    t = _np.asarray(triangles, dtype=_np.int64).reshape(-1, 3)
+    face = _np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])  # length = twice the area
+    out = _np.zeros_like(v)
+    for corner in range(3):
+        for axis in range(3):
+            out[:, axis] += _np.bincount(t[:, corner], weights=face[:, axis], minlength=len(v))
+    return _unit(out).astype(_np.float32)
+
+
+def subdivided_vertex_count(vertices: int, tris, quads, levels: int) -> int:
+    """How many vertices ``levels`` of subdivision would make (without doing it)."""
+    t, q = len(tris), len(quads)
+    e = len(_unique_edges(tris, quads)[0]) if levels else 0
+    v = vertices
+    for _ in range(levels):
+        v, e, t, q = v + e + q, 2 * e + 3 * t + 4 * q, 4 * t, 4 * q
+    return v
+
+
+# --- building blocks ------------------------------------------------------------------
+
+
+def _or(value, default):
+    return default if value is None else value
+
+
+def _split_faces(faces):
+    """(T, 3) and (Q, 4) int64 arrays from a list of 3/4-index faces or a 2-D array."""
+    if isinstance(faces, _np.ndarray) and faces.ndim == 2:
+        width = faces.shape[1]
+        if width not in (3, 4):
+            raise ValueError(f"faces must have 3 or 4 indices, got {width}")
+        empty = _np.zeros((0, 7 - width), dtype=_np.int64)
+        pair = (faces.astype(_np.int64), empty) if width == 3 else (empty, faces.astype(_np.int64))
+        return pair
+    tris = [f for f in faces if len(f) == 3]
+    quads = [f for f in faces if len(f) == 4]
+    for i, f in enumerate(faces):
+        if len(f) not in (3, 4):
+            raise ValueError(f"face {i} has {len(f)} indices; a face has 3 (triangle) or 4 (quad)")
+    return (_np.array(tris, dtype=_np.int64).reshape(-1, 3), _np.array(quads, dtype=_np.int64).reshape(-1, 4))
+
+
+def _check_indices(count: int, tris, quads) -> None:
+    for name, f in (("triangle", tris), ("quad", quads)):
+        bad = _np.flatnonzero(((f < 0) | (f >= count)).any(axis=1))
+        if len(bad):
+            raise ValueError(f"{name} {bad[0]} uses vertex index {f[bad[0]][(f[bad[0]] < 0) | (f[bad[0]] >= count)][0]}, "
+                             f"but there are {count} vertices (valid: 0..{count - 1})")
+
+
+def _unit(n: _np.ndarray) -> _np.ndarray:
+    length = _np.linalg.norm(n, axis=1, keepdims=True)
+    out = n / _np.where(length > 1e-20, length, 1.0)
+    out[length[:, 0] <= 1e-20] = (0.0, 1.0, 0.0)
+    return out
+
+
+def _unique_edges(tris, quads):
+    """Unique undirected edges (E, 2) (lo < hi) and, per directed polygon edge, its index."""
+    directed = _np.concatenate([
+        _np.stack([tris, _np.roll(tris, -1, axis=1)], axis=2).reshape(-1, 2),
+        _np.stack([quads, _np.roll(quads, -1, axis=1)], axis=2).reshape(-1, 2),
+    ])
+    ordered = _np.sort(directed, axis=1)
+    stride = int(ordered.max()) + 1 if len(ordered) else 1
+    keys, inverse = _np.unique(ordered[:, 0] * stride + ordered[:, 1], return_inverse=True)
+    return _np.stack([keys // stride, keys % stride], axis=1), inverse.reshape(-1)
+
+
+def _subdivide(vertices, tris, quads, levels: int, normals) -> Mesh:
+    v = vertices
+    n = None if normals is None else _np.asarray(normals, dtype=_np.float64)
+    for _ in range(levels):
+        edges, inverse = _unique_edges(tris, quads)
+        base, e_count = len(v), len(edges)
+        mid = base + inverse  # vertex id of each directed edge's midpoint, polygon order
+        tm = mid[: 3 * len(tris)].reshape(-1, 3)      # midpoints of (a,b), (b,c), (c,a)
+        qm = mid[3 * len(tris):].reshape(-1, 4)       # midpoints of (a,b), (b,c), (c,d), (d,a)
+        centre = (base + e_count + _np.arange(len(quads)))
+        v = _np.concatenate([v, (v[edges[:, 0]] + v[edges[:, 1]]) * 0.5, v[quads].mean(axis=1)])
+        if n is not None:
+            n = _np.concatenate([n, (n[edges[:, 0]] + n[edges[:, 1]]) * 0.5, n[quads].mean(axis=1)])
+        a, b, c = tris.T
+        ab, bc, ca = tm.T
+        tris = _np.stack([
+            _np.stack([a, ab, ca], 1), _np.stack([ab, b, bc], 1),
+            _np.stack([ca, bc, c], 1), _np.stack([ab, bc, ca], 1),
+        ], axis=1).reshape(-1, 3)
+        a, b, c, d = quads.T
+        ab, bc, cd, da = qm.T
+        quads = _np.stack([
+            _np.stack([a, ab, centre, da], 1), _np.stack([ab, b, bc, centre], 1),
+            _np.stack([centre, bc, c, cd], 1), _np.stack([da, centre, cd, d], 1),
+        ], axis=1).reshape(-1, 4)
+    triangles = _np.concatenate([tris, quads[:, [0, 1, 2, 0, 2, 3]].reshape(-1, 3)])
+    if n is None:
+        normals32 = vertex_normals(v, triangles)
+    else:
+        length = _np.linalg.norm(n, axis=1)
+        normals32 = _unit(n).astype(_np.float32)
+        degenerate = length < 1e-12  # opposite normals averaged away: use the surface's
+        if degenerate.any():
+            normals32[degenerate] = vertex_normals(v, triangles)[degenerate]
+    edges = _unique_edges(tris, quads)[0]
+    return Mesh(
+        vertices=_np.ascontiguousarray(v, dtype=_np.float32),
+        normals=_np.ascontiguousarray(normals32, dtype=_np.float32),
+        triangles=_np.ascontiguousarray(triangles, dtype=_np.uint32),
+        edges=_np.ascontiguousarray(edges, dtype=_np.uint32),
+    )
+
+
+def _box_polygons(size):
+    half = _np.asarray(size, dtype=_np.float64) * 0.5
+    vertices, normals = [], []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            normal = _np.zeros(3)
+            normal[axis] = sign
+            u = _np.zeros(3)
+            u[(axis + 1) % 3] = 1.0
+            w = _np.cross(normal, u)  # u x w = normal, so a -> a+u -> a+u+w is counter-clockwise
+            for du, dw in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                vertices.append((normal + du * u + dw * w) * half)
+                normals.append(normal)
+    faces = _np.arange(24, dtype=_np.int64).reshape(6, 4)
+    return _np.array(vertices), _np.array(normals), faces
+
+
+def _plane_polygons(size):
+    x, z = _np.asarray(size, dtype=_np.float64) * 0.5
+    vertices = _np.array([[-x, 0, z], [x, 0, z], [x, 0, -z], [-x, 0, -z]])
+    normals = _np.tile([0.0, 1.0, 0.0], (4, 1))
+    return vertices, normals, _np.array([[0, 1, 2, 3]], dtype=_np.int64)
+
+
+def _sphere_polygons(radius, segments, rings):
+    theta = _np.linspace(0.0, _np.pi, rings + 1)[1:-1]                    # polar angle from +y
+    phi = _np.arange(segments) * (2.0 * _np.pi / segments)               # azimuth about y
+    st, ct = _np.sin(theta)[:, None], _np.cos(theta)[:, None]
+    ring = _np.stack([st * _np.sin(phi), _np.broadcast_to(ct, (len(theta), segments)), st * _np.cos(phi)], axis=2)
+    normals = _np.concatenate([[[0.0, 1.0, 0.0]], ring.reshape(-1, 3), [[0.0, -1.0, 0.0]]])
+    top, bottom = 0, len(normals) - 1
+    j = _np.arange(segments)
+    jn = (j + 1) % segments
+    row = lambda r, col: 1 + r * segments + col  # noqa: E731 - index of ring r, column col
+    faces: list = [(top, row(0, a), row(0, b)) for a, b in zip(j, jn)]
+    r = _np.arange(rings - 2)[:, None]
+    quads = _np.stack([row(r, j), row(r + 1, j), row(r + 1, jn), row(r, jn)], axis=2).reshape(-1, 4)
+    faces += [tuple(q) for q in quads]
+    faces += [(bottom, row(rings - 2, b), row(rings - 2, a)) for a, b in zip(j, jn)]
+    return normals * radius, normals, faces
+
+
+def _cylinder_polygons(radius, height, segments):
+    phi = _np.arange(segments) * (2.0 * _np.pi / segments)
+    around = _np.stack([_np.sin(phi), _np.zeros(segments), _np.cos(phi)], axis=1)
+    h = height * 0.5
+    up = _np.array([0.0, 1.0, 0.0])
+    side_top, side_bottom = around * radius + up * h, around * radius - up * h
+    vertices = [side_top, side_bottom, [up * h], side_top, [-up * h], side_bottom]
+    normals = [around, around, [up], _np.tile(up, (segments, 1)), [-up], _np.tile(-up, (segments, 1))]
+    j = _np.arange(segments)
+    jn = (j + 1) % segments
+    s = segments
+    faces: list = [tuple(q) for q in _np.stack([j, s + j, s + jn, jn], axis=1)]     # side quads, outward
+    top_centre, bottom_centre = 2 * s, 3 * s + 1
+    faces += [(top_centre, top_centre + 1 + a, top_centre + 1 + b) for a, b in zip(j, jn)]
+    faces += [(bottom_centre, bottom_centre + 1 + b, bottom_centre + 1 + a) for a, b in zip(j, jn)]
+    return _np.concatenate(vertices), _np.concatenate(normals), faces
+
+
+def _load_file(path: _Path):
+    """(vertices, triangles) of a mesh file, or a message saying why it can't be read."""
+    if not path.is_file():
+        return f"mesh file not found: {path}"
+    try:
+        import trimesh as _trimesh
+
+        loaded = _trimesh.load(str(path), force="mesh", process=False)
+    except Exception as exc:  # noqa: BLE001 - any reader failure is the user's file
+        return f"cannot read mesh file {path}: {type(exc).__name__}: {exc}"
+    faces = getattr(loaded, "faces", None)
+    if faces is None or len(faces) == 0:
+        return f"mesh file {path} has no triangles (expected an OBJ, PLY, glTF or GLB mesh)"
+    return _np.asarray(loaded.vertices, dtype=_np.float64), _np.asarray(faces, dtype=_np.int64)
+
+
+# --- YAML -----------------------------------------------------------------------------
+
+
+def _child(node, key: str):
+    """The value node of ``key`` in a mapping node (the node itself when absent)."""
+    if isinstance(node, _yaml.MappingNode):
+        for k, v in node.value:
+            if k.value == key:
+                return v
+    return node
+
+
+def _validate(value: dict, nodes: dict, node, where):
+    forms = [k for k in ("primitive", "vertices", "file") if k in nodes]
+    if "faces" in nodes and "vertices" not in forms:
+        forms.append("vertices")
+    if len(forms) != 1:
+        got = " and ".join(forms) if forms else "none of them"
+        return where.fail(node, f"a mesh needs exactly one of primitive, vertices + faces or file; got {got}")
+    form = forms[0]
+    allowed = {"primitive": ("primitive",) + PRIMITIVE_KEYS.get(value["primitive"], ()),
+               "vertices": ("vertices", "normals", "faces"), "file": ("file",)}[form] + ("subdivide",)
+    ok = True
+    for key in nodes:
+        if key not in allowed:
+            what = f"primitive {value['primitive']}" if form == "primitive" else f"a {form} mesh"
+            takes = ", ".join(k for k in allowed if k not in ("primitive",))
+            where.child(key).fail(nodes[key], f"does not apply to {what}; it takes {takes}")
+            ok = False
+    if not ok:
+        return _INVALID
+    if form == "primitive":
+        if "size" in nodes:
+            n = 3 if value["primitive"] == "box" else 2
+            size = _Vec(n, positive=True).check(nodes["size"], where.child("size"))
+            if size is _INVALID:
+                return _INVALID
+            value["size"] = size
+        return value
+    if form == "file":
+        return value
+    return _validate_inline(value, nodes, node, where)
+
+
+def _validate_inline(value, nodes, node, where):
+    if "faces" not in nodes or "vertices" not in nodes:
+        missing = "faces" if "faces" not in nodes else "vertices"
+        return where.child(missing).fail(node, f"an inline mesh needs both vertices and faces; {missing} is missing")
+    vertices, faces, normals = value["vertices"], value["faces"], value["normals"]
+    count = len(vertices)
+    for i, face in enumerate(faces):
+        bad = [k for k in face if not 0 <= k < count]
+        if bad:
+            return where.child("faces").child(i).fail(
+                nodes["faces"].value[i],
+                f"face {i} uses vertex index {bad[0]}, but there are {count} vertices (valid: 0..{count - 1})")
+    if normals is not None:
+        if len(normals) != count:
+            return where.child("normals").fail(nodes["normals"], f"got {len(normals)} normals for {count} vertices; give one normal per vertex")
+        length = _np.linalg.norm(normals, axis=1)
+        zero = _np.flatnonzero(length < 1e-12)
+        if len(zero):
+            i = int(zero[0])
+            return where.child("normals").child(i).fail(nodes["normals"].value[i], f"normal {i} has zero length; normals must point somewhere")
+    return value
+
+
+Mesh.schema = _Record(
+    {
+        "primitive": _Enum(PRIMITIVE_KEYS, default=None, doc="box, sphere, cylinder or plane"),
+        "size": _AnyValue(default=None, doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
+        "radius": _Float(default=None, positive=True, doc="sphere, cylinder: metres (default 0.5)"),
+        "height": _Float(default=None, positive=True, doc="cylinder: metres along y (default 1)"),
+        "segments": _Int(default=None, min=3, max=4096, doc="sphere, cylinder: divisions around y (default 32)"),
+        "rings": _Int(default=None, min=2, max=4096, doc="sphere: divisions pole to pole (default 16)"),
+        "vertices": _Array(3, default=None, min_rows=1, doc="inline: (V, 3) positions, metres"),
+        "normals": _Array(3, default=None, doc="inline: (V, 3) normals (default: computed)"),
+        "faces": _Array((3, 4), default=None, integer=True, min_rows=1, doc="inline: rows of 3 or 4 vertex indices, counter-clockwise = front"),
+        "file": _Str(default=None, doc="OBJ, PLY, glTF or GLB, relative to the scene file's folder"),
+        "subdivide": _Int(default=0, min=0, max=MAX_SUBDIVIDE, doc="levels of midpoint subdivision"),
+    },
+    validate=_validate,
+)
