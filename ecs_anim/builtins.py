@@ -2,4 +2,5 @@
 
 BUILTIN_PLUGINS = [
     "ecs_anim.systems.core:CorePlugin",
+    "ecs_anim.systems.particles:ParticlesPlugin",
 ]

@@ -1,0 +1,86 @@
+"""Emitter: where and how an entity's particles are born, how long they live, how they move."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ecs_anim.schema import Enum, Float, Int, Range, Record, Vec
+
+from .particles import Particles
+
+MAX_COUNT = 50_000_000
+"""Largest pool one emitter may ask for (about 3 GB of particle state)."""
+
+SHAPES = ("point",)
+"""Source shapes; systems/emission.py has one source function per shape (SOURCES)."""
+
+INTEGRATORS = ("explicit_euler", "semi_implicit")
+
+SCHEMA = Record(
+    {
+        "count": Int(default=100, min=1, max=MAX_COUNT, doc="particles in the pool, all alive from time 0"),
+        "shape": Enum(SHAPES, default="point", doc="source shape"),
+        "position": Vec(3, default=(0, 0, 0), doc="metres, source point in the entity's space"),
+        "speed": Range(default=(0.0, 1.0), min=0.0, doc="m/s, [min, max] uniform at birth"),
+        "color": Vec(3, default=(1, 1, 1), doc="linear RGB at birth, plus u * color_variation"),
+        "color_variation": Vec(3, default=(0, 0, 0), doc="per channel, u uniform in [0, 1)"),
+        "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule"),
+        "mass": Float(default=1.0, positive=True, doc="kilograms per particle"),
+        "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler or semi_implicit"),
+    }
+)
+
+
+@dataclass(slots=True)
+class Emitter:
+    """An entity's particle source and the rules its particles follow (YAML ``emitter:``).
+
+    count           : particles in the pool
+    shape           : "point" (see SHAPES)
+    position        : (3,) float64, metres, source point in the entity's local space
+    speed_min/max   : m/s, speed at birth uniform in [speed_min, speed_max]
+    color           : (3,) float64, linear RGB; color_variation (3,) float64 added times u in [0, 1)
+    age_min/max     : seconds; age < age_min never dies, age >= age_max always dies, between
+                      dead when (age - age_min) / (age_max - age_min) > u (DESIGN §4)
+    mass            : kilograms per particle
+    integrator      : "explicit_euler" (x += v dt, then v += F/m dt) or "semi_implicit" (v first)
+    """
+
+    count: int
+    shape: str
+    position: np.ndarray
+    speed_min: float
+    speed_max: float
+    color: np.ndarray
+    color_variation: np.ndarray
+    age_min: float
+    age_max: float
+    mass: float
+    integrator: str
+
+    schema = SCHEMA
+
+    @classmethod
+    def from_yaml(cls, value: dict, ctx) -> tuple["Emitter", Particles]:
+        emitter = cls(
+            count=value["count"],
+            shape=value["shape"],
+            position=np.array(value["position"], dtype=np.float64),
+            speed_min=value["speed"][0],
+            speed_max=value["speed"][1],
+            color=np.array(value["color"], dtype=np.float64),
+            color_variation=np.array(value["color_variation"], dtype=np.float64),
+            age_min=value["age"][0],
+            age_max=value["age"][1],
+            mass=value["mass"],
+            integrator=value["integrator"],
+        )
+        try:
+            pool = Particles(emitter.count)
+        except MemoryError:
+            raise ValueError(f"emitter.count: not enough memory for {emitter.count} particles") from None
+        pool.mass.fill(emitter.mass)
+        pool.uniform_mass = float(np.float32(emitter.mass))
+        return emitter, pool

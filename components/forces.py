@@ -1,0 +1,130 @@
+"""Forces: the YAML ``forces:`` list of an emitter entity, built through a registry plugins extend.
+
+Writing a force kind (what a wind, drag or vortex plugin does)::
+
+    from ecs_anim.components.forces import Force, register_force
+    from ecs_anim.schema import Float, Record
+
+    class Drag(Force):
+        '''Linear drag F = -k v (newtons), k in kg/s.'''
+        def __init__(self, k):
+            self.k = float(k)
+        def accumulate(self, pool, t, out):
+            out -= self.k * pool.velocity          # out: (N, 3) float32 newtons, add into it
+
+    class DragPlugin(Plugin):
+        name = "drag"
+        def build(self, app):
+            register_force(app, "drag", Record({"k": Float(positive=True)}),
+                           lambda value, ctx: Drag(value["k"]))
+
+and in a scene: ``forces: [{constant: [0, -10, 0]}, {drag: {k: 0.5}}]``.
+
+The force API (all a kind must provide):
+
+- ``accumulate(pool, t, out)``: add the force on every particle of ``pool`` (a
+  ``Particles``) at time ``t`` (seconds, the START of the step being integrated: explicit Euler
+  evaluates forces at the old state) into ``out``, an (N, 3) float32 array in newtons.
+  Vectorised over the whole pool; use ``out=`` ufunc arguments or ``pool.scratch`` ((N, 3)
+  float32, free to overwrite) to avoid big temporaries. Read ``pool.position``/``velocity``/
+  ``mass``/``age``; never write the pool.
+- ``uniform``: class attribute, True when the force is the same vector on every particle (it
+  may still vary with time, like a gusting wind without spatial variation). Such a force also
+  implements ``total(t) -> (3,)`` newtons; DynamicsSystem then adds it once as a vector
+  instead of calling ``accumulate``, so a pool under only uniform forces is integrated in two
+  memory passes. ``accumulate`` must still be correct for uniform forces.
+
+Forces are summed inside ``DynamicsSystem`` (stage DYNAMICS) at the start of each step; there
+is no separate accumulation system. Systems that change velocities (collisions) run
+``after=DynamicsSystem``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from ecs_anim.schema import List, OneKey, Schema, Vec
+
+REGISTRY = "forces"
+"""Name of the app registry of force kinds: ``app.registry(REGISTRY)[kind] = ForceKind(...)``."""
+
+
+class Force:
+    """Base of force objects: the force on every particle of a pool (see the module docstring)."""
+
+    uniform: bool = False  #: True when the same (3,) vector acts on every particle; see total()
+
+    def accumulate(self, pool, t: float, out: np.ndarray) -> None:
+        """Add this force at time ``t`` on each particle of ``pool`` into ``out`` (N, 3) newtons."""
+        out += self.total(t)
+
+    def total(self, t: float) -> np.ndarray:
+        """The (3,) newtons on every particle at time ``t`` (uniform forces only)."""
+        raise NotImplementedError(f"{type(self).__name__} is not uniform; use accumulate()")
+
+
+class ConstantForce(Force):
+    """The same force, in newtons, on every particle at every time (e.g. gravity m g)."""
+
+    uniform = True
+
+    def __init__(self, vector):
+        self.vector = np.asarray(vector, dtype=np.float32).reshape(3)
+
+    def accumulate(self, pool, t: float, out: np.ndarray) -> None:
+        out += self.vector
+
+    def total(self, t: float) -> np.ndarray:
+        return self.vector
+
+    def __repr__(self) -> str:
+        return f"ConstantForce({self.vector.tolist()} N)"
+
+
+@dataclass(slots=True)
+class ForceKind:
+    """One YAML force kind: the schema of its value and ``build(value, ctx) -> Force``."""
+
+    schema: Schema
+    build: Callable[[Any, Any], Force]
+    doc: str = ""
+
+
+def register_force(app, kind: str, schema: Schema, build: Callable[[Any, Any], Force], doc: str = "") -> None:
+    """Make ``{kind: value}`` a valid item of ``forces:``; ``build(value, ctx)`` returns a Force."""
+    registry = app.registry(REGISTRY)
+    if kind in registry:
+        raise ValueError(f"force kind {kind!r} is registered twice")
+    registry[kind] = ForceKind(schema, build, doc)
+
+
+def forces_schema(app) -> List:
+    """Schema of ``forces:`` for ``app``: kinds are read from its registry at check time, so kinds
+    that plugins register after this call are accepted."""
+    options = lambda: {kind: fk.schema for kind, fk in app.registry(REGISTRY).items()}  # noqa: E731
+    return List(OneKey(options, what="force kind"), default=[])
+
+
+CONSTANT_SCHEMA = Vec(3, doc="newtons, world space, e.g. [0, -10, 0] for gravity on 1 kg")
+
+
+@dataclass(slots=True)
+class Forces:
+    """The forces acting on an emitter entity's particles, summed by DynamicsSystem.
+
+    forces : list of Force objects, in YAML order; each adds (N, 3) newtons for the pool.
+    """
+
+    forces: list[Force] = field(default_factory=list)
+
+    @staticmethod
+    def schema_for(app) -> List:
+        return forces_schema(app)
+
+    @classmethod
+    def from_yaml(cls, value: list, ctx) -> "Forces":
+        registry = ctx.app.registry(REGISTRY)
+        return cls([registry[kind].build(item, ctx) for kind, item in value])

@@ -1,0 +1,93 @@
+"""Particles: one emitter's fixed pool of particles as struct-of-arrays float32 numpy."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def _f32(*shape) -> np.ndarray:
+    return np.zeros(shape, dtype=np.float32)
+
+
+@dataclass(slots=True)
+class Particles:
+    """Fixed pool of one emitter's particles; index i is one particle for its whole life.
+
+    The pool is full from time 0 on: a dead particle is replaced in place by a newborn, so a
+    renderer draws all ``count`` particles every frame.
+
+    position : (N, 3) float32, metres, world space
+    velocity : (N, 3) float32, metres per second, world space
+    color    : (N, 3) float32, linear RGB (color + u * color_variation, may exceed 1)
+    age      : (N,)   float32, seconds since birth
+    mass     : (N,)   float32, kilograms
+    dying    : (N,)   bool, marked by AgingSystem at the end of a step: the particle is dead at
+               the next step's time and EmissionSystem replaces it at the start of that step
+    born     : (k,)   int64, indices of the particles born in the current step (all N at time 0)
+    emitted  : whether the initial ``count`` particles exist (False until the time-0 evaluation)
+    uniform_mass : the one mass of every particle (kg), or None if masses differ; DynamicsSystem
+               uses the scalar path when set, so a plugin writing ``mass`` per particle sets None
+    rng      : the emitter's generator ``app.rng("emitter:" + name)``, set by EmissionSystem.reset
+    """
+
+    count: int
+    position: np.ndarray = None
+    velocity: np.ndarray = None
+    color: np.ndarray = None
+    age: np.ndarray = None
+    mass: np.ndarray = None
+    dying: np.ndarray = None
+    born: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    emitted: bool = False
+    uniform_mass: float | None = None
+    rng: np.random.Generator | None = None
+    _scratch: np.ndarray | None = None
+    _force: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = self.count
+        for name, shape in (("position", (n, 3)), ("velocity", (n, 3)), ("color", (n, 3)), ("age", (n,)), ("mass", (n,))):
+            if getattr(self, name) is None:
+                setattr(self, name, _f32(*shape))
+        if self.dying is None:
+            self.dying = np.zeros(n, dtype=bool)
+
+    def __len__(self) -> int:
+        return self.count
+
+    @property
+    def scratch(self) -> np.ndarray:
+        """(N, 3) float32 work array that force kinds may overwrite freely (allocated on first use)."""
+        if self._scratch is None:
+            self._scratch = _f32(self.count, 3)
+        return self._scratch
+
+    @property
+    def force(self) -> np.ndarray:
+        """(N, 3) float32 newtons: where DynamicsSystem sums non-uniform forces (first use allocates)."""
+        if self._force is None:
+            self._force = _f32(self.count, 3)
+        return self._force
+
+
+def to_json(pool: Particles) -> dict:
+    """The pool for ``inspect --json`` (DESIGN §6), in pool order, as plain Python floats."""
+    return {
+        "position": pool.position.tolist(),
+        "velocity": pool.velocity.tolist(),
+        "color": pool.color.tolist(),
+        "age": pool.age.tolist(),
+    }
+
+
+def summary(pool: Particles) -> str:
+    """One line for people: count, position bounds, speed and age ranges (never whole arrays)."""
+    if not pool.emitted or pool.count == 0:
+        return f"{pool.count} particles, not emitted yet"
+    lo, hi = pool.position.min(axis=0), pool.position.max(axis=0)
+    speed = np.sqrt(np.einsum("ij,ij->i", pool.velocity, pool.velocity))
+    fmt = lambda v: "(" + ", ".join(f"{x:.3g}" for x in v) + ")"  # noqa: E731
+    return (f"{pool.count} particles in {fmt(lo)}..{fmt(hi)}, speed {speed.min():.3g}..{speed.max():.3g} m/s, "
+            f"age {pool.age.min():.3g}..{pool.age.max():.3g} s")

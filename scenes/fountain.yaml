@@ -1,0 +1,19 @@
+# The course's particle test: 100 particles from a point, ages 0.1 to 10 s, speeds 0 to 3 m/s,
+# colour 0.5 plus up to 1 per channel, gravity 10 m/s^2 down (1 kg particles, 10 N).
+seed: 1
+timestep_ms: 10
+duration: 10
+camera: {eye: [0, 2, 12], target: [0, 0, 0], fov: 45}
+entities:
+  - name: fountain
+    transform: {translation: [0, 0, 0]}
+    emitter:
+      count: 100
+      position: [0, 0, 0]
+      speed: [0, 3]
+      color: [0.5, 0.5, 0.5]
+      color_variation: [1, 1, 1]
+      age: [0.1, 10]
+      mass: 1
+    forces:
+      - constant: [0, -10, 0]

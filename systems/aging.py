@@ -1,0 +1,62 @@
+"""Aging: ages advanced by the step, then the death rule drawn for each particle's next age."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs_anim import Stage, System
+from ecs_anim.components.emitter import Emitter
+from ecs_anim.components.particles import Particles
+
+CHUNK = 1 << 14
+"""Particles per block, so the rule's temporaries stay in cache."""
+
+
+class AgingSystem(System):
+    """Advances ages and marks the particles the death rule kills at the NEXT step's time.
+
+    Stage AGING (end of a step). age += dt (this step's newborns stay at 0); then with
+    a = age + clock.timestep (the age at the next step) and u uniform in [0, 1) per particle,
+    dying = a >= age_max, or (a - age_min) > u (age_max - age_min), so a < age_min never dies
+    (DESIGN §4). EmissionSystem replaces the dying at the start of the next step, so the state
+    at time t holds no particle the rule killed at t. Reads Emitter; writes Particles.age/dying.
+    If the timestep changes between two steps, the draw was made for the old step's age.
+    """
+
+    stage = Stage.AGING
+
+    def __init__(self) -> None:
+        self._block = np.zeros(CHUNK, dtype=np.float32)
+        self._draws = np.zeros(CHUNK, dtype=np.float32)
+
+    def process(self, dt: float) -> None:
+        next_dt = self.app.clock.timestep
+        for _, (emitter, pool) in self.query(Emitter, Particles):
+            age_and_mark(pool, emitter.age_min, emitter.age_max, dt, next_dt, self._block, self._draws)
+
+
+def age_and_mark(pool: Particles, age_min: float, age_max: float, dt: float, next_dt: float,
+                 block: np.ndarray, draws: np.ndarray) -> None:
+    """age += dt except for this step's newborns, then draw ``pool.dying`` for age + next_dt."""
+    dt32, next32 = np.float32(dt), np.float32(next_dt)
+    amin, amax = np.float32(age_min), np.float32(age_max)
+    width = amax - amin
+    # u < 1 times the float below width is < width <= fl(a - amin) whenever a >= age_max, so
+    # one comparison does all three cases of the rule exactly in float32
+    scale = np.nextafter(width, np.float32(0)) if width > 0 else np.float32(0)
+    if dt32 != 0 and len(pool.born):
+        pool.age[pool.born] = -dt32  # -dt + dt is exactly 0: newborns end the step at age 0
+    age, dying, rng, n = pool.age, pool.dying, pool.rng, pool.count
+    for s in range(0, n, CHUNK):
+        e = min(s + CHUNK, n)
+        a, tmp = age[s:e], block[: e - s]
+        if dt32 != 0:
+            a += dt32
+        np.add(a, next32, out=tmp)
+        tmp -= amin
+        if width > 0:
+            u = rng.random(dtype=np.float32, out=draws[: e - s])
+            u *= scale
+            np.greater(tmp, u, out=dying[s:e])
+        else:
+            np.greater_equal(tmp, 0, out=dying[s:e])
