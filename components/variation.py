@@ -23,7 +23,7 @@ class KeyframeBezierSpline:
     Segment k covers [t_k, t_{k+1}); before t_0 the value is p_0, from t_K on p_{4K-1}.
     """
 
-    __slots__ = ("times", "points", "_coeffs", "_times_list")
+    __slots__ = ("times", "points", "_coeffs", "_times_list", "_coeffs_list")
 
     def __init__(self, times, points):
         self.times = np.asarray(times, dtype=np.float64)
@@ -36,6 +36,7 @@ class KeyframeBezierSpline:
         # power-basis coefficients per segment: value = c0 + s c1 + s^2 c2 + s^3 c3
         self._coeffs = np.einsum("ij,kjd->kid", _POWER_TO_BERNSTEIN, self.points.reshape(k, 4, -1))
         self._times_list = self.times.tolist()
+        self._coeffs_list = self._coeffs.tolist()  # plain floats: one evaluation avoids numpy call overhead
 
     @property
     def segments(self) -> int:
@@ -55,8 +56,8 @@ class KeyframeBezierSpline:
             return self.points[-1].copy()
         k = bisect.bisect_right(times, t) - 1
         s = (t - times[k]) / (times[k + 1] - times[k])
-        c = self._coeffs[k]
-        return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+        c0, c1, c2, c3 = self._coeffs_list[k]
+        return np.array([a + s * (b + s * (c + s * d)) for a, b, c, d in zip(c0, c1, c2, c3)])
 
     def _evaluate_many(self, t: np.ndarray) -> np.ndarray:
         flat = t.reshape(-1)

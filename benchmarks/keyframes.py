@@ -1,0 +1,99 @@
+"""Keyframe evaluation cost: a 64-bone pose per step, and vectorised spline evaluation.
+
+Run: python benchmarks/keyframes.py
+Prints microseconds per pose step (keyframing + world propagation of a 64-joint chain with
+translation, rotation and scale splines) and nanoseconds per evaluation over 1M times,
+against a naive Python Bernstein loop measured in the same run.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ecs_anim import App
+from ecs_anim.components.variation import KeyframeBezierSpline
+
+BONES = 64
+SEGMENTS = 8
+
+
+def _spline_yaml(rng, scale=1.0, offset=0.0) -> str:
+    times = list(range(SEGMENTS + 1))
+    points = (offset + scale * rng.normal(size=(4 * SEGMENTS, 3))).round(3).tolist()
+    return f"{{times: {times}, points: {points}}}"
+
+
+def pose_scene(path: Path) -> Path:
+    rng = np.random.default_rng(0)
+    lines = ["timestep_ms: 10", "entities:"]
+    indent = "  "
+    for i in range(BONES):
+        lines.append(f"{indent}- name: bone{i}")
+        lines.append(f"{indent}  transform: {{translation: [0, 1, 0]}}")
+        lines.append(f"{indent}  variation:")
+        lines.append(f"{indent}    translation: {_spline_yaml(rng, 0.1)}")
+        lines.append(f"{indent}    rotation: {_spline_yaml(rng, 30.0)}")
+        lines.append(f"{indent}    scale: {_spline_yaml(rng, 0.05, 1.0)}")
+        if i < BONES - 1:
+            lines.append(f"{indent}  children:")
+            indent += "    "
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def best_of(fn, repeats=5) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def naive_evaluate(times, points, t):
+    """One evaluation in plain Python: find the segment, weight four control points."""
+    if t < times[0]:
+        return points[0]
+    if t >= times[-1]:
+        return points[-1]
+    k = 0
+    while times[k + 1] <= t:
+        k += 1
+    s = (t - times[k]) / (times[k + 1] - times[k])
+    b = ((1 - s) ** 3, 3 * s * (1 - s) ** 2, 3 * s * s * (1 - s), s**3)
+    p = points[4 * k: 4 * k + 4]
+    return [sum(b[j] * p[j][d] for j in range(4)) for d in range(3)]
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        app = App().load(pose_scene(Path(tmp) / "pose.yaml"))
+        steps = 200
+        pose = best_of(lambda: app.step(steps)) / steps
+        app.profile = {}
+        app.step(steps)
+        per_system = {k: 1e6 * np.mean(v) for k, v in app.profile.items()}
+
+    rng = np.random.default_rng(1)
+    spline = KeyframeBezierSpline(np.arange(SEGMENTS + 1.0), rng.normal(size=(4 * SEGMENTS, 3)))
+    t = rng.uniform(-0.5, SEGMENTS + 0.5, size=1_000_000)
+    vectorised = best_of(lambda: spline.evaluate(t)) / t.size
+    scalar = best_of(lambda: [spline.evaluate(x) for x in t[:20_000]], 3) / 20_000
+    times_list, points_list = spline.times.tolist(), spline.points.tolist()
+    naive = best_of(lambda: [naive_evaluate(times_list, points_list, x) for x in t[:20_000]], 3) / 20_000
+
+    print(f"64-bone pose (3 splines per bone, {SEGMENTS} segments), per step: {pose * 1e6:8.1f} us")
+    for name, us in per_system.items():
+        print(f"    {name:30s} {us:8.1f} us")
+    print(f"vectorised evaluate over 1M times:      {vectorised * 1e9:8.1f} ns per evaluation")
+    print(f"scalar evaluate (one call per time):    {scalar * 1e9:8.1f} ns per evaluation")
+    print(f"naive Python Bernstein loop:            {naive * 1e9:8.1f} ns per evaluation")
+    print(f"vectorised speed-up over naive:         {naive / vectorised:8.1f} x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""Every shipped scene loads, steps, restarts to the same state and inspects as DESIGN §6 JSON."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ecs_anim import App, inspect
+from conftest import SCENES
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_scene_loads_steps_and_restarts(path):
+    app = App().load(path)
+    first = json.dumps(inspect.state(app))
+    app.advance_to(0.5)
+    after = inspect.state(app)
+    assert after["time"] == pytest.approx(0.5)
+    for name, entity in after["entities"].items():
+        world = np.array(entity["world"])
+        assert world.shape == (4, 4) and np.all(np.isfinite(world)), f"{path.name}: {name} world is not finite"
+    app.restart()
+    assert json.dumps(inspect.state(app)) == first, f"{path.name}: restart must return exactly to time 0"
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_scene_validates_through_cli(path, cli):
+    result = cli("validate", path)
+    assert result.returncode == 0, result.stderr
+
+
+def test_inspect_json_contract(cli, tmp_path):
+    scene = tmp_path / "s.yaml"
+    scene.write_text(
+        "timestep_ms: 30\n"
+        "entities:\n"
+        "  - name: a\n"
+        "    transform: {translation: [1, 0, 0]}\n"
+        "    variation: {rotation: {times: [0, 1], points: [[0,0,0],[0,0,30],[0,0,60],[0,0,90]]}}\n"
+    )
+    result = cli("inspect", scene, "--time", "0.5", "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    # 0.5 / 0.03 = 16.67 -> 17 steps -> t = 0.51
+    assert data["time"] == pytest.approx(0.51)
+    a = data["entities"]["a"]
+    assert set(a) >= {"translation", "rotation", "scale", "world"}
+    s = 0.51
+    rz = 90 * (3 * s * (1 - s) ** 2 / 3 + 3 * s**2 * (1 - s) * 2 / 3 + s**3)  # Bernstein with 0, 30, 60, 90
+    assert a["rotation"][2] == pytest.approx(rz)
+    world = np.array(a["world"])  # row-major, column-vector convention: translation in the last column
+    assert world[:3, 3] == pytest.approx([1, 0, 0])
+    assert world[0, 1] == pytest.approx(-math.sin(math.radians(rz)))
+
+
+def test_inspect_human_form_is_short(cli, tmp_path):
+    scene = tmp_path / "s.yaml"
+    scene.write_text("entities:\n  - name: a\n")
+    result = cli("inspect", scene, "--time", "1", "--profile")
+    assert result.returncode == 0, result.stderr
+    assert "time 1 s after 100 steps" in result.stdout
+    assert "KeyframingSystem" in result.stdout and "mean ms" in result.stdout
