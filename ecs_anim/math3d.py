@@ -143,3 +143,17 @@ def perspective(fov_y_degrees: float, aspect: float, near: float, far: float) ->
     m[2, 3] = 2.0 * far * near / (near - far)
     m[3, 2] = -1.0
     return m
+
+
+def euler_xyz(m: _np.ndarray) -> _np.ndarray:
+    """Euler angles (..., 3) in degrees with Rx(a) @ Ry(b) @ Rz(c) equal to the rotation in
+    m (..., 3+, 3+); b in [-90, 90]. At b = +-90 (gimbal lock) c is 0 and a carries the turn."""
+    r = _np.asarray(m, dtype=_np.float64)[..., :3, :3]
+    sb = _np.clip(r[..., 0, 2], -1.0, 1.0)
+    b = _np.arcsin(sb)
+    a = _np.arctan2(-r[..., 1, 2], r[..., 2, 2])
+    c = _np.arctan2(-r[..., 0, 1], r[..., 0, 0])
+    locked = _np.abs(sb) > 1.0 - 1e-12
+    a = _np.where(locked, _np.arctan2(r[..., 2, 1], r[..., 1, 1]), a)
+    c = _np.where(locked, 0.0, c)
+    return _np.degrees(_np.stack([a, b, c], axis=-1))
