@@ -1,0 +1,156 @@
+"""Bone: a box in its entity's joint frame that drives a skin; Skeleton: bones read from a BVH file."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import esper as _esper
+import numpy as np
+
+from ecs_anim.components.transform import Transform
+from ecs_anim.components.variation import KeyframeBezierSpline, Variation
+from ecs_anim.schema import Float, Record, Str, Vec
+
+BONE_SCHEMA = Record(
+    {
+        "size": Vec(3, default=(0.1, 1.0, 0.1), positive=True,
+                    doc="metres; the box (-1,0,-1)x(1,1,1) scaled by size: half-widths in x and z, length in y"),
+        "color": Vec(3, default=(0.9, 0.75, 0.2), min=0.0, doc="linear RGB, how the viewer draws the bone"),
+    }
+)
+
+
+@dataclass(slots=True)
+class Bone:
+    """A bone of a skeleton: its box in the entity's joint frame and the matrices skinning needs.
+
+    The entity's Transform (and Variation) give the joint frame T Rx Ry Rz; a child bone
+    inherits that frame but not its parent's size, because ``size`` is not in the Transform.
+
+    size    : (3,) float64, metres; the bone box is (-1,0,-1)x(1,1,1) scaled by size
+    color   : (3,) float64, linear RGB
+    m       : (4, 4) float64, world matrix of the box: Transform.world @ S(size); BoneSystem
+    m_inv   : (4, 4) float64, inverse of m, built from the inverse factors of the hierarchy
+    nm      : (3, 3) float64, normal matrix of m (inverse transpose of its upper 3x3)
+    m0      : (4, 4) float64, m at time 0 (the pose)
+    m0_inv  : (4, 4) float64, inverse of the pose, from the inverse factors, never a general inverse
+    nm0_inv : (3, 3) float64, inverse of the pose's normal matrix (= upper 3x3 of m0, transposed)
+    """
+
+    size: np.ndarray = field(default_factory=lambda: np.array([0.1, 1.0, 0.1]))
+    color: np.ndarray = field(default_factory=lambda: np.array([0.9, 0.75, 0.2]))
+    m: np.ndarray = field(default_factory=lambda: np.eye(4))
+    m_inv: np.ndarray = field(default_factory=lambda: np.eye(4))
+    nm: np.ndarray = field(default_factory=lambda: np.eye(3))
+    m0: np.ndarray = field(default_factory=lambda: np.eye(4))
+    m0_inv: np.ndarray = field(default_factory=lambda: np.eye(4))
+    nm0_inv: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    schema = BONE_SCHEMA
+
+    @classmethod
+    def from_yaml(cls, value: dict, ctx) -> "Bone":
+        return cls(size=np.array(value["size"], dtype=np.float64), color=np.array(value["color"], dtype=np.float64))
+
+
+SKELETON_SCHEMA = Record(
+    {
+        "bvh": Str(doc="path of a BVH file, relative to the scene file"),
+        "scale": Float(default=1.0, positive=True, doc="factor from BVH units to metres (0.01 for centimetres)"),
+        "bone_size": Float(default=0.03, positive=True, doc="metres: half-width (x and z size) of each bone box"),
+        "color": Vec(3, default=(0.9, 0.75, 0.2), min=0.0, doc="colour of the bones"),
+    }
+)
+
+
+@dataclass(slots=True)
+class Skeleton:
+    """A bone hierarchy built from a BVH file: one bone entity per joint, keyframed from its frames.
+
+    joints      : list[int], entity ids of the joints in file order (parents before children)
+    joint_names : list[str], their entity names, "<entity>/<joint>"
+    frame_time  : seconds between BVH frames
+    frames      : number of BVH frames; the motion covers [0, (frames - 1) * frame_time]
+    """
+
+    joints: list[int] = field(default_factory=list)
+    joint_names: list[str] = field(default_factory=list)
+    frame_time: float = 0.0
+    frames: int = 0
+    path: str = ""
+
+    schema = SKELETON_SCHEMA
+
+    @property
+    def duration(self) -> float:
+        return max(self.frames - 1, 0) * self.frame_time
+
+    @classmethod
+    def from_yaml(cls, value: dict, ctx) -> "Skeleton":
+        # The joints become entities now, while the world is built (never per tick), so
+        # that skins (deferred) can look them up by name and the propagation sorts them.
+        from ecs_anim import bvh as bvh_module
+
+        path = (Path(ctx.scene_dir) / value["bvh"]).resolve()
+        tracks, motion = _cached_tracks(ctx.app, path, value["scale"], bvh_module)
+        skeleton = cls(frame_time=motion.frame_time, frames=motion.frames, path=str(path))
+        parent_transform = ctx.app.try_component(ctx.entity, Transform)
+        entities: list[int] = []
+        for track in tracks:
+            name = f"{ctx.name}/{track.name}"
+            if name in ctx.app.names:
+                ctx.error(f"joint {track.name!r} of {value['bvh']} would be named {name!r}, which another entity already has")
+                return skeleton
+            parent_entity = ctx.entity if track.parent < 0 else entities[track.parent]
+            parent_t = parent_transform if track.parent < 0 else _esper.component_for_entity(parent_entity, Transform)
+            transform = Transform(
+                translation=track.translation[0].copy(),
+                rotation=track.rotation[0].copy(),
+                parent=parent_entity,
+                depth=(parent_t.depth + 1) if parent_t is not None else 1,
+            )
+            if parent_t is not None:
+                parent_t.children.append(0)  # placeholder, replaced below once the id exists
+            splines = {}
+            times = np.arange(motion.frames, dtype=np.float64) * motion.frame_time
+            if motion.frames >= 2:
+                if track.animated_translation:
+                    splines["translation"] = _linear_spline(times, track.translation)
+                if track.animated_rotation:
+                    splines["rotation"] = _linear_spline(times, track.rotation)
+            size = np.array([value["bone_size"], track.length, value["bone_size"]])
+            bone = Bone(size=size, color=np.array(value["color"], dtype=np.float64))
+            components = [transform, bone] + ([Variation(splines)] if splines else [])
+            entity = _esper.create_entity(*components)
+            if parent_t is not None:
+                parent_t.children[-1] = entity
+            ctx.app.names[name] = entity
+            ctx.app.name_of[entity] = name
+            entities.append(entity)
+            skeleton.joint_names.append(name)
+        skeleton.joints = entities
+        return skeleton
+
+
+def _linear_spline(times: np.ndarray, values: np.ndarray) -> KeyframeBezierSpline:
+    """Piecewise linear Bezier spline through ``values`` (F, D) at ``times`` (F,): control
+    points p, p + (q-p)/3, p + 2(q-p)/3, q per segment, so it is exact at every frame."""
+    p, q = values[:-1], values[1:]
+    d = q - p
+    points = np.stack([p, p + d / 3.0, p + 2.0 * d / 3.0, q], axis=1).reshape(-1, values.shape[1])
+    return KeyframeBezierSpline(times, points)
+
+
+def _cached_tracks(app, path: Path, scale: float, bvh_module):
+    # restart rebuilds the world from the scene; parse and convert each file only once
+    cache = app.resources.setdefault("skeleton.bvh_tracks", {})
+    try:
+        stamp = path.stat().st_mtime_ns
+    except FileNotFoundError:
+        raise ValueError(f"BVH file not found: {path}") from None
+    key = (str(path), stamp, scale)
+    if key not in cache:
+        motion = bvh_module.read_bvh(path)
+        cache[key] = (bvh_module.joint_tracks(motion, scale), motion)
+    return cache[key]

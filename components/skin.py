@@ -1,0 +1,149 @@
+"""Skin: a mesh deformed by bones with linear blend skinning."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml as _yaml
+
+from ecs_anim.schema import INVALID, AnyValue, Array, Float, Int, List, Record, Str, did_you_mean
+
+
+def _check_skin(value, nodes, node, where):
+    names = value["bones"]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            return where.child("bones").child(i).fail(nodes["bones"].value[i], f"bone {name!r} is listed twice")
+    if value["weights"] is not None:
+        weights = Array(len(names)).check(value["weights"], where.child("weights"))
+        if weights is INVALID:
+            return INVALID
+        if np.any(weights < 0):
+            row = int(np.argwhere(weights < 0)[0, 0])
+            return where.child("weights").child(row).fail(
+                nodes["weights"].value[row], f"weights must not be negative, got {weights[row].tolist()}")
+        sums = weights.sum(axis=1)
+        if np.any(sums <= 0):
+            row = int(np.argmax(sums <= 0))
+            return where.child("weights").child(row).fail(
+                nodes["weights"].value[row], f"a vertex needs a positive weight on some bone, got {weights[row].tolist()}")
+        value["weights"] = weights
+    if value["max_influences"] is not None and value["max_influences"] > len(names):
+        value["max_influences"] = len(names)
+    return value
+
+
+SKIN_SCHEMA = Record(
+    {
+        "bones": List(Str(), min_items=1, doc="names of bone entities, in weight-column order"),
+        "max_distance": Float(default=1.0, positive=True, doc="metres; a bone farther than this gets weight 0"),
+        "weights": AnyValue(default=None, doc="explicit (V, B) weights, one row per vertex; rows are normalised"),
+        "max_influences": Int(default=None, min=1, doc="keep the k largest weights per vertex, renormalised"),
+    },
+    validate=_check_skin,
+)
+
+
+@dataclass(slots=True)
+class Skin:
+    """The skin of the entity's Mesh: which bones move it, with what weights, and where it is now.
+
+    All positions and normals are in the skin entity's space (draw them with its
+    Transform.world and the Mesh's triangles).
+
+    bones          : list[int], bone entity ids in YAML order (the weight columns)
+    bone_names     : list[str], their names
+    max_distance   : metres, reach of a bone for automatic weights
+    max_influences : int or None; at most this many non-zero weights per vertex
+    weights        : (V, B) float32, rows sum to 1; automatic unless given in YAML
+    rest_positions : (V, 3) float32, metres, the mesh at time 0
+    rest_normals   : (V, 3) float32, unit
+    positions      : (V, 3) float32, metres, deformed; SkinningSystem
+    normals        : (V, 3) float32, unit, deformed
+    """
+
+    bones: list[int] = field(default_factory=list)
+    bone_names: list[str] = field(default_factory=list)
+    max_distance: float = 1.0
+    max_influences: int | None = None
+    weights: np.ndarray | None = None
+    rest_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    rest_normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    explicit_weights: bool = False  #: True when weights came from the YAML
+    # derived state of SkinningSystem (re-made on every rebuild of the world)
+    posed: bool = False  #: pose captured and weights ready
+    rest_xyz: np.ndarray | None = None  #: (3, V) float32, rest positions by coordinate
+    rest_nxyz: np.ndarray | None = None  #: (3, V) float32, rest normals by coordinate
+    weights_t: np.ndarray | None = None  #: (B, V) float32, C-contiguous transpose of weights
+    skin_pose: np.ndarray | None = None  #: (4, 4) skin entity world at time 0
+    skin_pose_inv: np.ndarray | None = None  #: (4, 4) its inverse from the inverse factors
+
+    schema = SKIN_SCHEMA
+
+    @classmethod
+    def from_yaml(cls, value: dict, ctx) -> "Skin":
+        skin = cls(bone_names=list(value["bones"]), max_distance=value["max_distance"],
+                   max_influences=value["max_influences"])
+        if value["weights"] is not None:
+            skin.weights = np.asarray(value["weights"], dtype=np.float32)
+            skin.explicit_weights = True
+        bones_node = _find_key(ctx.node, "bones")
+        weights_node = _find_key(ctx.node, "weights")
+        ctx.defer(lambda: _resolve(skin, ctx, bones_node, weights_node))
+        return skin
+
+
+def _find_key(node, key):
+    if isinstance(node, _yaml.MappingNode):
+        for k, v in node.value:
+            if k.value == key:
+                return v
+    return None
+
+
+def _resolve(skin: Skin, ctx, bones_node, weights_node) -> None:
+    """Once every entity exists: bone names to ids, and the mesh's rest geometry."""
+    from ecs_anim.components.bone import Bone
+
+    app = ctx.app
+    ok = True
+    for i, name in enumerate(skin.bone_names):
+        item = bones_node.value[i] if bones_node is not None else None
+        entity = ctx.lookup(name)
+        if entity is None:
+            ctx.error(f"no entity named {name!r}{did_you_mean(name, app.names)}", item, key=f"skin.bones[{i}]")
+            ok = False
+        elif app.try_component(entity, Bone) is None:
+            ctx.error(f"entity {name!r} has no bone (give it a 'bone:' key)", item, key=f"skin.bones[{i}]")
+            ok = False
+        else:
+            skin.bones.append(entity)
+    try:
+        from ecs_anim.components.mesh import Mesh
+    except ImportError:  # pragma: no cover - the mesh component ships with the core
+        Mesh = None
+    mesh = app.try_component(ctx.entity, Mesh) if Mesh is not None else None
+    if mesh is None:
+        ctx.error("a skin needs a mesh on the same entity (add a 'mesh:' key)")
+        ok = False
+    if not ok:
+        skin.bones.clear()
+        return
+    positions = np.ascontiguousarray(mesh.vertices, dtype=np.float32).reshape(-1, 3)
+    normals = getattr(mesh, "normals", None)
+    if normals is None or len(normals) != len(positions):
+        normals = np.zeros_like(positions)
+        normals[:, 1] = 1.0
+    normals = np.ascontiguousarray(normals, dtype=np.float32).reshape(-1, 3)
+    if skin.explicit_weights and len(skin.weights) != len(positions):
+        ctx.error(f"weights has {len(skin.weights)} rows but the mesh has {len(positions)} vertices "
+                  "(one row per vertex)", weights_node, key="skin.weights")
+        skin.bones.clear()
+        return
+    skin.rest_positions = positions
+    skin.rest_normals = normals
+    skin.positions = positions.copy()
+    skin.normals = normals.copy()

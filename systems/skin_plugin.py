@@ -1,0 +1,42 @@
+"""The skinning plugin: bones, skins, BVH skeletons, their systems and the ``skin`` inspector."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs_anim import App, Plugin
+from ecs_anim.components.bone import Bone, Skeleton
+from ecs_anim.components.skin import Skin
+from ecs_anim.systems.bones import BoneSystem
+from ecs_anim.systems.skinning import SkinningSystem
+
+
+def skin_json(skin: Skin) -> dict:
+    """DESIGN §6: deformed positions and normals (skin space) and weights V x B in bone order."""
+    weights = skin.weights if skin.weights is not None else np.zeros((len(skin.positions), len(skin.bones)))
+    return {"positions": skin.positions.tolist(), "normals": skin.normals.tolist(), "weights": weights.tolist()}
+
+
+def skin_summary(skin: Skin) -> str:
+    if len(skin.positions) == 0:
+        return f"{len(skin.bone_names)} bones, no vertices"
+    lo, hi = skin.positions.min(axis=0), skin.positions.max(axis=0)
+    fmt = lambda v: "(" + ", ".join(f"{x:.3f}" for x in v) + ")"  # noqa: E731
+    return f"{len(skin.positions)} vertices, {len(skin.bones)} bones, bounds {fmt(lo)}-{fmt(hi)}"
+
+
+def skeleton_summary(skeleton: Skeleton) -> str:
+    return f"{len(skeleton.joints)} joints, {skeleton.frames} frames of {skeleton.frame_time * 1000:g} ms"
+
+
+class SkinPlugin(Plugin):
+    name = "skin"
+
+    def build(self, app: App) -> None:
+        app.add_component("bone", Bone)
+        app.add_component("skin", Skin)
+        app.add_component("skeleton", Skeleton)
+        app.add_system(BoneSystem(), before=SkinningSystem)
+        app.add_system(SkinningSystem(), after=BoneSystem)
+        app.add_inspector(Skin, "skin", skin_json, skin_summary)
+        app.add_inspector(Skeleton, None, lambda s: {}, skeleton_summary)
