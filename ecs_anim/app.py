@@ -32,7 +32,7 @@ class Plugin:
     name: _ClassVar[str] = ""
 
     def build(self, app: "App") -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
+        raise TypeError(f"{type(self).__name__} must implement build(app)")
 
 
 class PluginError(Exception):

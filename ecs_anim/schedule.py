@@ -39,7 +39,7 @@ class System(_esper.Processor):
         """Called after every (re)build of the world; re-create derived state here."""
 
     def process(self, dt: float) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
+        raise TypeError(f"{type(self).__name__} must implement process(dt)")
 
     def query(self, *component_types):
         if len(component_types) == 1:

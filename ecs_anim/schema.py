@@ -73,7 +73,7 @@ class Schema:
     expected: str = "a value"
 
     def check(self, node: _yaml.Node, where: Where) -> _Any:
-        raise NotImplementedError
+        raise TypeError(f"{type(self).__name__} must implement check(node, where)")
 
     @property
     def required(self) -> bool:

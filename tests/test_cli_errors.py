@@ -27,6 +27,7 @@ CASES = {
     "plugin_import": ("plugins: [no_such_package.weather:Wind]\nentities: []\n", 1, "cannot import module 'no_such_package.weather'"),
     "plugin_missing_class": ("plugins: ['ecs_anim.app:NoSuchPlugin']\nentities: []\n", 1, "has no 'NoSuchPlugin'"),
     "entities_not_list": ("entities: {a: 1}\n", 1, "expected a list of entities"),
+    "missing_mesh_file": ("entities:\n  - name: m\n    mesh: {file: no_such_mesh.obj}\n", 3, "no_such_mesh.obj"),
     "seed_float": ("seed: 1.5\nentities: []\n", 1, "seed: expected a whole number"),
 }
 
