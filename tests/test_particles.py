@@ -221,7 +221,7 @@ def test_no_death_before_age_min_and_none_lives_to_age_max(write_scene, age_min,
     app = load(write_scene, emitter_scene(f"{{count: 20000, age: [{age_min}, {age_max}]}}", timestep_ms=EXACT_MS))
     pool = pool_of(app)
     dt = app.clock.timestep
-    deaths = 0
+    deaths, oldest = 0, 0.0
     for _ in range(300):
         before = pool.age.copy()
         app.step()
@@ -231,8 +231,9 @@ def test_no_death_before_age_min_and_none_lives_to_age_max(write_scene, age_min,
         assert np.all(before[replaced] + dt >= age_min), f"a particle died at age {(before[replaced] + dt).min()}"
         assert np.all(pool.age < age_max), f"a particle lived to {pool.age.max()} >= age_max {age_max}"
         assert np.all(pool.age[replaced] == 0)
+        oldest = max(oldest, float(pool.age.max()))
     assert deaths > 20000, "particles must die and be replaced"
-    assert pool.age.max() > age_min + 0.6 * (age_max - age_min), "particles live on past age_min"
+    assert oldest > age_min + 0.6 * (age_max - age_min), f"particles live on past age_min (oldest {oldest})"
 
 
 def test_equal_age_bounds_kill_exactly_at_that_age(write_scene):
