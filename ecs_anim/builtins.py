@@ -4,4 +4,5 @@ BUILTIN_PLUGINS = [
     "ecs_anim.systems.core:CorePlugin",
     "ecs_anim.systems.particles:ParticlesPlugin",
     "ecs_anim.systems.skin_plugin:SkinPlugin",
+    "ecs_anim.systems.render:RenderPlugin",
 ]

@@ -1,0 +1,539 @@
+"""GL side of rendering: shaders, GPU buffers, the camera and a headless framebuffer.
+
+Nothing here knows about components: :class:`Renderer` draws arrays it is given (meshes,
+points, lines, instanced spheres) into any moderngl framebuffer, so the same code draws into
+a moderngl-window window and into an EGL :class:`Offscreen` target. The render system
+(``ecs_anim.systems.render``) walks the world and feeds it.
+
+Colours in are linear RGB; the fragment shaders write sRGB, like a PNG or a screen expects.
+"""
+
+from __future__ import annotations
+
+import math as _math
+from dataclasses import dataclass as _dataclass, field as _field
+from importlib import resources as _resources
+from typing import Any as _Any, Hashable as _Hashable
+
+import numpy as _np
+
+from . import math3d as _m
+
+MAX_LIGHTS = 8
+"""Lights the lit shader takes, the headlight included."""
+
+CLEAR_COLOR = (0.11, 0.12, 0.14)
+"""Background, linear RGB."""
+
+AMBIENT = 0.18
+"""Ambient fraction of a surface's colour, lit or not."""
+
+DEFAULT_POINT_SIZE = 0.04
+"""Particle diameter in metres when a pool does not say."""
+
+VIEW_MODES = ("solid", "wireframe", "points")
+"""What V cycles through."""
+
+
+def shader_source(name: str) -> str:
+    """Text of ``ecs_anim/shaders/<name>`` with ``#include "file"`` lines expanded."""
+    text = _resources.files("ecs_anim").joinpath("shaders", name).read_text(encoding="utf-8")
+    out = []
+    for line in text.splitlines():
+        if line.startswith("#include"):
+            out.append(shader_source(line.split('"')[1]))
+        else:
+            out.append(line)
+    return "\n".join(out) + "\n"
+
+
+class HeadlessError(RuntimeError):
+    """No headless OpenGL context could be created (EGL missing or broken)."""
+
+
+def create_headless_context():
+    """A standalone OpenGL 3.3 context through EGL: no display needed."""
+    import moderngl
+
+    try:
+        return moderngl.create_standalone_context(backend="egl", require=330)
+    except Exception as exc:  # noqa: BLE001 - any driver failure gets one clear message
+        raise HeadlessError(
+            f"cannot create a headless OpenGL context through EGL ({type(exc).__name__}: {exc}); "
+            "install Mesa's EGL (e.g. apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri)"
+        ) from exc
+
+
+# ---- camera -------------------------------------------------------------------------------
+@_dataclass(slots=True)
+class Camera:
+    """A perspective camera looking from ``eye`` at ``target``; the viewer orbits and zooms it.
+
+    eye, target : (3,) float64, metres, world space
+    fov         : vertical field of view, degrees
+    """
+
+    eye: _np.ndarray = _field(default_factory=lambda: _np.array([0.0, 2.0, 8.0]))
+    target: _np.ndarray = _field(default_factory=lambda: _np.zeros(3))
+    fov: float = 45.0
+
+    @classmethod
+    def from_setting(cls, value: dict | None) -> "Camera":
+        if not value:
+            return cls()
+        return cls(_np.array(value["eye"], dtype=float), _np.array(value["target"], dtype=float), float(value["fov"]))
+
+    @classmethod
+    def framing(cls, low, high, fov: float = 45.0) -> "Camera":
+        """A camera slightly above and in front (+z) of a box, seeing all of it."""
+        low, high = _np.asarray(low, float), _np.asarray(high, float)
+        center = (low + high) / 2
+        radius = max(float(_np.linalg.norm(high - low)) / 2, 0.5)
+        distance = radius / _math.sin(_math.radians(fov) / 2) * 1.1
+        direction = _np.array([0.0, 0.35, 1.0]) / _np.linalg.norm([0.0, 0.35, 1.0])
+        return cls(center + distance * direction, center, fov)
+
+    @property
+    def distance(self) -> float:
+        return float(_np.linalg.norm(self.eye - self.target))
+
+    def view(self) -> _np.ndarray:
+        return _m.look_at(self.eye, self.target)
+
+    def projection(self, aspect: float) -> _np.ndarray:
+        d = max(self.distance, 1e-3)
+        return _m.perspective(self.fov, aspect, max(d * 0.01, 0.01), d * 50 + 100)
+
+    def orbit(self, yaw_degrees: float, pitch_degrees: float) -> None:
+        """Turn the eye around the target: yaw about world up, pitch kept inside +-89 deg."""
+        offset = self.eye - self.target
+        r = _np.linalg.norm(offset)
+        yaw = _math.atan2(offset[0], offset[2]) + _math.radians(yaw_degrees)
+        pitch = _math.asin(_np.clip(offset[1] / r, -1, 1)) + _math.radians(pitch_degrees)
+        pitch = max(min(pitch, _math.radians(89)), _math.radians(-89))
+        self.eye = self.target + r * _np.array(
+            [_math.cos(pitch) * _math.sin(yaw), _math.sin(pitch), _math.cos(pitch) * _math.cos(yaw)]
+        )
+
+    def zoom(self, factor: float) -> None:
+        """Move the eye towards (factor < 1) or away from (> 1) the target."""
+        self.eye = self.target + (self.eye - self.target) * max(factor, 1e-3)
+
+
+def pack_lights(camera: Camera, lights: list[dict]) -> tuple[_np.ndarray, _np.ndarray]:
+    """(MAX_LIGHTS, 4) positions and (MAX_LIGHTS, 3) colours for the lit shader.
+
+    Light 0 is a headlight shining along the view direction, tilted down from above; it dims to half when the scene
+    brings its own lights so they stay visible.
+    """
+    positions = _np.zeros((MAX_LIGHTS, 4), dtype="f4")
+    colors = _np.zeros((MAX_LIGHTS, 3), dtype="f4")
+    head = camera.eye - camera.target
+    head = head / max(_np.linalg.norm(head), 1e-9) + _np.array([0.0, 0.6, 0.0])  # a bit above the eye, so floors catch light
+    positions[0, :3] = head / max(_np.linalg.norm(head), 1e-9)
+    colors[0] = 0.85 if not lights else 0.45
+    for i, light in enumerate(lights[: MAX_LIGHTS - 1], start=1):
+        if light.get("position") is not None:
+            positions[i] = (*light["position"], 1.0)
+        else:
+            d = _np.asarray(light["direction"], float)
+            positions[i, :3] = -d / max(_np.linalg.norm(d), 1e-9)  # shader wants "towards the light"
+        colors[i] = _np.asarray(light["color"], float) * light["intensity"]
+    return positions, colors
+
+
+# ---- geometry helpers -----------------------------------------------------------------------
+def sphere_geometry(rings: int = 6, segments: int = 10) -> tuple[_np.ndarray, _np.ndarray]:
+    """A unit UV sphere for instanced particles: vertices (V,3) float32 (also its normals),
+    triangles (F,3) uint32."""
+    theta = _np.linspace(0, _np.pi, rings + 1)
+    phi = _np.linspace(0, 2 * _np.pi, segments + 1)
+    t, p = _np.meshgrid(theta, phi, indexing="ij")
+    v = _np.stack([_np.sin(t) * _np.cos(p), _np.cos(t), _np.sin(t) * _np.sin(p)], -1).reshape(-1, 3)
+    i, j = _np.meshgrid(_np.arange(rings), _np.arange(segments), indexing="ij")
+    a = (i * (segments + 1) + j).ravel()
+    b, c, d = a + segments + 1, a + 1, a + segments + 2
+    tris = _np.concatenate([_np.stack([a, b, c], 1), _np.stack([c, b, d], 1)])
+    return v.astype("f4"), tris.astype("u4")
+
+
+BOX_VERTICES = _np.array(
+    [[x, y, z] for x in (-1, 1) for y in (0, 1) for z in (-1, 1)], dtype="f4"
+)
+"""Corners of the bone box (-1,0,-1) x (1,1,1); index = 4*(x>0) + 2*(y>0) + (z>0)."""
+
+BOX_EDGES = _np.array(
+    [[a, b] for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1], dtype="u4"
+)
+
+
+def box_geometry() -> tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
+    """The bone box as 24 vertices with flat normals: vertices, normals, triangles."""
+    verts, normals, tris = [], [], []
+    for axis in range(3):
+        for sign in (-1, 1):
+            middle = 0.5 if axis == 1 else 0.0
+            face = [i for i in range(8) if (BOX_VERTICES[i, axis] > middle) == (sign > 0)]
+            quad = BOX_VERTICES[face]
+            # order the 4 corners around the face
+            u, w = [k for k in range(3) if k != axis]
+            center = quad.mean(0)
+            order = _np.argsort(_np.arctan2(quad[:, w] - center[w], quad[:, u] - center[u]))
+            base = len(verts)
+            verts.extend(quad[order])
+            n = _np.zeros(3)
+            n[axis] = sign
+            normals.extend([n] * 4)
+            tris.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]])
+    return _np.array(verts, "f4"), _np.array(normals, "f4"), _np.array(tris, "u4")
+
+
+def grid_lines(half_size: int = 10, spacing: float = 1.0) -> tuple[_np.ndarray, _np.ndarray]:
+    """Ground grid on y = 0: positions (L*2, 3) and colours; the x axis red, z axis blue."""
+    ticks = _np.arange(-half_size, half_size + 1) * spacing
+    extent = half_size * spacing
+    n = len(ticks)
+    along_x = _np.stack([_np.full(n, -extent), _np.zeros(n), ticks, _np.full(n, extent), _np.zeros(n), ticks], 1)
+    along_z = _np.stack([ticks, _np.zeros(n), _np.full(n, -extent), ticks, _np.zeros(n), _np.full(n, extent)], 1)
+    lines = _np.concatenate([along_x, along_z]).reshape(-1, 3)
+    colors = _np.full((len(lines), 3), 0.22)
+    mid = n // 2
+    colors[2 * mid: 2 * mid + 2] = (0.55, 0.18, 0.18)  # z = 0 line: the x axis
+    colors[2 * (n + mid): 2 * (n + mid) + 2] = (0.18, 0.25, 0.6)  # x = 0 line: the z axis
+    return lines.astype("f4"), colors.astype("f4")
+
+
+# ---- GPU buffers ---------------------------------------------------------------------------
+class _Stream:
+    """A vertex buffer rewritten every frame: orphaned and written, never recreated unless
+    the data grows."""
+
+    def __init__(self, ctx, data: _np.ndarray):
+        self.ctx = ctx
+        self.buffer = ctx.buffer(reserve=max(data.nbytes, 16), dynamic=True)
+        self.write(data)
+
+    def write(self, data: _np.ndarray) -> bool:
+        """Upload ``data``; returns True when the buffer had to be recreated (bigger data)."""
+        data = _np.ascontiguousarray(data, dtype="f4")
+        if data.nbytes > self.buffer.size:
+            self.buffer.release()
+            self.buffer = self.ctx.buffer(reserve=data.nbytes, dynamic=True)
+            self.buffer.write(data)
+            return True
+        self.buffer.orphan(self.buffer.size)
+        self.buffer.write(data)
+        return False
+
+    def release(self) -> None:
+        self.buffer.release()
+
+
+class _GpuMesh:
+    """One mesh on the GPU: positions, normals, optional vertex colours, triangle and edge
+    indices, and the vertex arrays that draw it lit, as lines or as points."""
+
+    def __init__(self, renderer: "Renderer", source, vertices, normals, triangles, edges, colors=None):
+        ctx = renderer.ctx
+        self.source = source  # the object these buffers were made from (cache identity)
+        self.count = len(vertices)
+        self.positions = _Stream(ctx, vertices)
+        self.normals = _Stream(ctx, normals if normals is not None else _np.zeros_like(vertices))
+        self.colors = _Stream(ctx, colors if colors is not None else _np.zeros_like(vertices))
+        self.tri = ctx.buffer(_np.ascontiguousarray(triangles, dtype="u4").tobytes() or b"\0" * 12)
+        self.tri_count = int(_np.size(triangles))
+        self.edge = ctx.buffer(_np.ascontiguousarray(edges, dtype="u4").tobytes() or b"\0" * 8)
+        self.edge_count = int(_np.size(edges))
+        self.renderer = renderer
+        self._build_vaos()
+
+    def _build_vaos(self) -> None:
+        ctx, r = self.renderer.ctx, self.renderer
+        attrs = [(self.positions.buffer, "3f", "in_position"), (self.normals.buffer, "3f", "in_normal"),
+                 (self.colors.buffer, "3f", "in_color")]
+        flat = [(self.positions.buffer, "3f", "in_position"), (self.colors.buffer, "3f", "in_color")]
+        self.vao_lit = ctx.vertex_array(r.lit, attrs, index_buffer=self.tri, index_element_size=4, skip_errors=True)
+        self.vao_edges = ctx.vertex_array(r.flat, flat, index_buffer=self.edge, index_element_size=4, skip_errors=True)
+        self.vao_points = ctx.vertex_array(r.flat, flat, skip_errors=True)
+
+    def update(self, positions=None, normals=None, colors=None) -> None:
+        grown = False
+        for stream, data in ((self.positions, positions), (self.normals, normals), (self.colors, colors)):
+            if data is not None:
+                grown |= stream.write(data)
+        if grown:
+            self._release_vaos()
+            self._build_vaos()
+        if positions is not None:
+            self.count = len(positions)
+
+    def _release_vaos(self) -> None:
+        for vao in (self.vao_lit, self.vao_edges, self.vao_points):
+            vao.release()
+
+    def release(self) -> None:
+        self._release_vaos()
+        for b in (self.positions, self.normals, self.colors):
+            b.release()
+        self.tri.release()
+        self.edge.release()
+
+
+class _GpuPoints:
+    """A point cloud (or line list) rewritten every frame: positions and colours."""
+
+    def __init__(self, renderer: "Renderer", source, positions, colors):
+        ctx = renderer.ctx
+        self.source = source
+        self.renderer = renderer
+        self.positions = _Stream(ctx, positions)
+        self.colors = _Stream(ctx, colors)
+        self.count = len(positions)
+        self._build()
+
+    def _build(self) -> None:
+        r = self.renderer
+        self.vao = r.ctx.vertex_array(r.flat, [(self.positions.buffer, "3f", "in_position"),
+                                               (self.colors.buffer, "3f", "in_color")], skip_errors=True)
+        self.vao_spheres = r.ctx.vertex_array(
+            r.lit,
+            [(r.sphere_vbo, "3f", "in_position"), (r.sphere_vbo, "3f", "in_normal"),
+             (self.positions.buffer, "3f/i", "in_offset"), (self.colors.buffer, "3f/i", "in_icolor")],
+            index_buffer=r.sphere_ibo, index_element_size=4, skip_errors=True,
+        )
+
+    def update(self, positions, colors) -> None:
+        grown = self.positions.write(positions)
+        grown |= self.colors.write(colors)
+        self.count = len(positions)
+        if grown:
+            self.vao.release()
+            self.vao_spheres.release()
+            self._build()
+
+    def release(self) -> None:
+        self.vao.release()
+        self.vao_spheres.release()
+        self.positions.release()
+        self.colors.release()
+
+
+class Renderer:
+    """Draws arrays into a framebuffer with a moderngl context it is given.
+
+    Per frame: ``begin(target, camera, lights)``, then ``draw_*`` calls, then ``end()``.
+    Buffers are cached by a key the caller gives (e.g. an entity id) and rebuilt when the
+    ``source`` object behind the key changes; keys not drawn in a frame are released at end().
+    """
+
+    def __init__(self, ctx):
+        import moderngl
+
+        self.ctx = ctx
+        self._mgl = moderngl
+        self.lit = ctx.program(vertex_shader=shader_source("lit.vert"), fragment_shader=shader_source("lit.frag"))
+        self.flat = ctx.program(vertex_shader=shader_source("flat.vert"), fragment_shader=shader_source("flat.frag"))
+        sv, st = sphere_geometry()
+        self.sphere_vbo = ctx.buffer(sv.tobytes())
+        self.sphere_ibo = ctx.buffer(st.tobytes())
+        self.sphere_count = st.size
+        gv, gc = grid_lines()
+        self._grid = _GpuPoints(self, "grid", gv, gc)
+        bv, bn, bt = box_geometry()
+        self._box = _GpuMesh(self, "box", bv, bn, bt, _np.zeros((0, 2), "u4"))
+        self._box_lines = _GpuMesh(self, "box-lines", BOX_VERTICES, None, _np.zeros((0, 3), "u4"), BOX_EDGES)
+        self._cache: dict[_Hashable, _Any] = {}
+        self._seen: set = set()
+        self.view = self.proj = self.view_proj = _np.eye(4)
+        self.eye = _np.zeros(3)
+
+    # ---- frame ------------------------------------------------------------------------
+    def begin(self, target, camera: Camera, lights: list[dict] = (), clear=CLEAR_COLOR) -> None:
+        """Bind ``target``, clear it and set the camera and lights for this frame."""
+        ctx = self.ctx
+        target.use()
+        x, y, w, h = target.viewport
+        self.viewport_height = max(h, 1)
+        ctx.enable(self._mgl.DEPTH_TEST | self._mgl.PROGRAM_POINT_SIZE)
+        ctx.disable(self._mgl.CULL_FACE | self._mgl.BLEND)
+        target.clear(*clear, 1.0, depth=1.0)
+        self.view = camera.view()
+        self.proj = camera.projection(w / max(h, 1))
+        self.view_proj = self.proj @ self.view
+        self.eye = camera.eye
+        positions, colors = pack_lights(camera, list(lights))
+        lit = self.lit
+        lit["u_view_proj"].write(self.view_proj.T.astype("f4").tobytes())
+        lit["u_eye"].value = tuple(camera.eye)
+        lit["u_ambient"].value = AMBIENT
+        lit["u_light_count"].value = 1 + min(len(lights), MAX_LIGHTS - 1)
+        lit["u_light_position"].write(positions.tobytes())
+        lit["u_light_color"].write(colors.tobytes())
+        flat = self.flat
+        flat["u_view"].write(self.view.T.astype("f4").tobytes())
+        flat["u_proj"].write(self.proj.T.astype("f4").tobytes())
+        # pixels per metre at distance 1: the projection's y scale times half the height
+        flat["u_pixels_per_unit"].value = float(self.proj[1, 1] * self.viewport_height / 2)
+        self._seen = set()
+
+    def end(self) -> None:
+        """Release the buffers of keys not drawn this frame (entities gone after a reload)."""
+        for key in [k for k in self._cache if k not in self._seen]:
+            self._cache.pop(key).release()
+
+    def _cached(self, key, source, make):
+        self._seen.add(key)
+        entry = self._cache.get(key)
+        if entry is not None and entry.source is not source:
+            entry.release()
+            entry = None
+        if entry is None:
+            entry = self._cache[key] = make()
+            entry.fresh = True
+        else:
+            entry.fresh = False
+        return entry
+
+    # ---- uniforms -----------------------------------------------------------------------
+    def _set_model(self, model) -> None:
+        model = _np.asarray(model, dtype=float)
+        self.lit["u_model"].write(model.T.astype("f4").tobytes())
+        self.lit["u_normal_matrix"].write(_m.normal_matrix(model).T.astype("f4").tobytes())
+        self.flat["u_model"].write(model.T.astype("f4").tobytes())
+
+    def _flat(self, color=None, point_size: float = 0.0, round_points: bool = False) -> None:
+        f = self.flat
+        f["u_use_vertex_color"].value = 0.0 if color is not None else 1.0
+        f["u_color"].value = tuple(float(c) for c in (color if color is not None else (1, 1, 1)))
+        f["u_point_size"].value = float(point_size)
+        f["u_round_points"].value = int(round_points)
+
+    def _lit(self, color=None, shininess: float = 32.0, instanced: bool = False, radius: float = 1.0) -> None:
+        lit = self.lit
+        lit["u_use_vertex_color"].value = 0.0 if color is not None else 1.0
+        lit["u_color"].value = tuple(float(c) for c in (color if color is not None else (1, 1, 1)))
+        lit["u_shininess"].value = float(shininess)
+        lit["u_instanced"].value = int(instanced)
+        lit["u_radius"].value = float(radius)
+
+    # ---- draws --------------------------------------------------------------------------
+    def draw_grid(self) -> None:
+        self._set_model(_np.eye(4))
+        self._flat(None)
+        self._grid.vao.render(self._mgl.LINES)
+
+    def draw_mesh(self, key, source, vertices, normals, triangles, edges, model, *, color=None,
+                  colors=None, shininess: float = 32.0, mode: str = "solid", dynamic: bool = False) -> None:
+        """A mesh with a model matrix. ``color`` (3,) or per-vertex ``colors`` (V,3).
+        ``dynamic``: vertices/normals/colors change every frame (a skin): rewrite them."""
+        entry = self._cached(key, source, lambda: _GpuMesh(self, source, vertices, normals, triangles, edges, colors))
+        if dynamic and not entry.fresh:
+            entry.update(vertices, normals, colors)
+        self._set_model(model)
+        if mode == "solid":
+            self._lit(color if colors is None else None, shininess)
+            entry.vao_lit.render(self._mgl.TRIANGLES, vertices=entry.tri_count)
+        elif mode == "wireframe":
+            self._flat(color if colors is None else None)
+            if entry.edge_count:
+                entry.vao_edges.render(self._mgl.LINES, vertices=entry.edge_count)
+        else:
+            self._flat(color if colors is None else None, point_size=0.02, round_points=True)
+            entry.vao_points.render(self._mgl.POINTS, vertices=entry.count)
+
+    def draw_points(self, key, source, positions, colors, size: float = DEFAULT_POINT_SIZE,
+                    as_spheres: bool = False) -> None:
+        """World-space points, rewritten every frame: discs ``size`` metres across (distance-
+        attenuated GL points) or lit instanced spheres of that diameter."""
+        entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
+        if not entry.fresh:
+            entry.update(positions, colors)
+        self._set_model(_np.eye(4))
+        if as_spheres:
+            self._lit(None, 16.0, instanced=True, radius=size / 2)
+            entry.vao_spheres.render(self._mgl.TRIANGLES, vertices=self.sphere_count, instances=entry.count)
+        else:
+            self._flat(None, point_size=size, round_points=True)
+            entry.vao.render(self._mgl.POINTS, vertices=entry.count)
+
+    def draw_lines(self, key, source, positions, colors) -> None:
+        """World-space line segments (pairs of rows), rewritten every frame."""
+        entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
+        if not entry.fresh:
+            entry.update(positions, colors)
+        self._set_model(_np.eye(4))
+        self._flat(None)
+        entry.vao.render(self._mgl.LINES, vertices=entry.count)
+
+    def draw_box(self, model, color, *, outline: bool = False, on_top: bool = False) -> None:
+        """The bone box (-1,0,-1)x(1,1,1) under ``model``: solid and lit, or as 12 edges
+        (``on_top``: drawn over everything, so bones show through their skin)."""
+        self._set_model(model)
+        if outline:
+            if on_top:
+                self.ctx.disable(self._mgl.DEPTH_TEST)
+            self._flat(color)
+            self._box_lines.vao_edges.render(self._mgl.LINES, vertices=self._box_lines.edge_count)
+            if on_top:
+                self.ctx.enable(self._mgl.DEPTH_TEST)
+        else:
+            self._lit(color, 16.0)
+            self._box.vao_lit.render(self._mgl.TRIANGLES, vertices=self._box.tri_count)
+
+    def release(self) -> None:
+        for entry in self._cache.values():
+            entry.release()
+        self._cache.clear()
+        for thing in (self._grid, self._box, self._box_lines):
+            thing.release()
+        for thing in (self.sphere_vbo, self.sphere_ibo, self.lit, self.flat):
+            thing.release()
+
+
+# ---- headless target ------------------------------------------------------------------------
+class Offscreen:
+    """An offscreen framebuffer of ``size`` (w, h) pixels, optionally multisampled, whose
+    pixels read back as an (h, w, 3) uint8 array, top row first."""
+
+    def __init__(self, ctx, size: tuple[int, int], samples: int = 0):
+        self.ctx = ctx
+        self.size = (int(size[0]), int(size[1]))
+        max_samples = getattr(ctx, "max_samples", 0) or 0
+        self.samples = min(samples, max_samples) if samples > 1 else 0
+        self.fbo = ctx.framebuffer(
+            color_attachments=[ctx.renderbuffer(self.size, 4, samples=self.samples)],
+            depth_attachment=ctx.depth_renderbuffer(self.size, samples=self.samples),
+        )
+        self._resolve = ctx.framebuffer(color_attachments=[ctx.renderbuffer(self.size, 4)]) if self.samples else None
+
+    def read(self) -> _np.ndarray:
+        source = self.fbo
+        if self._resolve is not None:
+            self.ctx.copy_framebuffer(self._resolve, self.fbo)
+            source = self._resolve
+        data = source.read(components=3, alignment=1)
+        w, h = self.size
+        return _np.frombuffer(data, dtype=_np.uint8).reshape(h, w, 3)[::-1].copy()
+
+    def release(self) -> None:
+        for fb in (self.fbo, self._resolve):
+            if fb is not None:
+                for a in (*fb.color_attachments, fb.depth_attachment):
+                    if a is not None:
+                        a.release()
+                fb.release()
+
+
+def save_png(pixels: _np.ndarray, path) -> None:
+    """Write an (h, w, 3) uint8 image as PNG."""
+    from PIL import Image
+
+    Image.fromarray(pixels, "RGB").save(path)
+
+
+def project(view_proj: _np.ndarray, point, size: tuple[int, int]) -> tuple[float, float]:
+    """Pixel (column, row from the top) where a world point lands in a ``size`` (w, h) image."""
+    clip = view_proj @ _np.append(_np.asarray(point, float), 1.0)
+    ndc = clip[:3] / clip[3]
+    w, h = size
+    return (ndc[0] + 1) / 2 * w, (1 - ndc[1]) / 2 * h
