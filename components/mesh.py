@@ -36,13 +36,14 @@ MAX_VERTICES = 20_000_000
 
 MAX_SUBDIVIDE = 6
 
-PRIMITIVE_KEYS = {
-    "box": ("size",),
-    "sphere": ("radius", "segments", "rings"),
-    "cylinder": ("radius", "height", "segments"),
-    "plane": ("size",),
+PRIMITIVES = {
+    "box": {"size": (1.0, 1.0, 1.0)},
+    "sphere": {"radius": 0.5, "segments": 32, "rings": 16},
+    "cylinder": {"radius": 0.5, "height": 1.0, "segments": 32},
+    "plane": {"size": (1.0, 1.0)},
 }
-"""The keys each primitive takes besides ``primitive`` and ``subdivide``."""
+"""Each primitive's keys (besides ``primitive`` and ``subdivide``) with their defaults;
+every default primitive fits the unit cube."""
 
 
 @dataclass(slots=True)
@@ -62,45 +63,39 @@ class Mesh:
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Mesh | None":
-        levels = value["subdivide"]
-        if value["primitive"] is not None:
-            kind = value["primitive"]
-            if kind == "box":
-                vertices, normals, faces = _box_polygons(value["size"] if value["size"] is not None else (1.0, 1.0, 1.0))
-            elif kind == "plane":
-                vertices, normals, faces = _plane_polygons(value["size"] if value["size"] is not None else (1.0, 1.0))
-            elif kind == "sphere":
-                vertices, normals, faces = _sphere_polygons(_or(value["radius"], 0.5), _or(value["segments"], 32), _or(value["rings"], 16))
-            else:
-                vertices, normals, faces = _cylinder_polygons(_or(value["radius"], 0.5), _or(value["height"], 1.0), _or(value["segments"], 32))
+        levels, kind = value["subdivide"], value["primitive"]
+        if kind is not None:
+            args = [_or(value[k], default) for k, default in PRIMITIVES[kind].items()]
+            count = _predict_vertices(*_PRIMITIVE_COUNTS[kind](*args), levels)  # refuse before building
         elif value["file"] is not None:
             loaded = _load_file(ctx.scene_dir / value["file"])
             if isinstance(loaded, str):
-                ctx.error(loaded, _child(ctx.node, "file"))
+                ctx.error(loaded, _child(ctx.node, "file"), key=f"{ctx.key}.file")
                 return None
-            vertices, faces = loaded
-            normals = None
+            (vertices, tris), quads, normals = loaded, _NO_QUADS, None
+            count = subdivided_vertex_count(len(vertices), tris, quads, levels)
         else:
-            vertices, normals, faces = value["vertices"], value["normals"], value["faces"]
-        tris, quads = _split_faces(faces)
-        count = subdivided_vertex_count(len(vertices), tris, quads, levels)
+            vertices, normals = value["vertices"], value["normals"]
+            tris, quads = _split_faces(value["faces"])
+            count = subdivided_vertex_count(len(vertices), tris, quads, levels)
         if count > MAX_VERTICES:
-            ctx.error(f"subdivide: {levels} would make {count:,} vertices; at most {MAX_VERTICES:,} are allowed "
-                      f"(use fewer levels or a coarser mesh)", _child(ctx.node, "subdivide"))
+            ctx.error(f"the mesh would have {count:,} vertices after subdivide: {levels}; at most {MAX_VERTICES:,} "
+                      f"are allowed (use fewer levels or a coarser mesh)", _child(ctx.node, "subdivide"),
+                      key=f"{ctx.key}.subdivide")
             return None
-        return _subdivide(_np.asarray(vertices, dtype=_np.float64), tris, quads, levels, normals)
+        if kind is not None:
+            vertices, normals, tris, quads = _PRIMITIVES[kind](*args)
+        return _subdivide(_np.asarray(vertices, dtype=_np.float64), normals, tris, quads, levels)
 
 
 def box(size=(1.0, 1.0, 1.0)) -> Mesh:
     """Box centred at the origin: 6 quads, 24 vertices, flat outward normals."""
-    vertices, normals, faces = _box_polygons(size)
-    return polygons(vertices, faces, normals)
+    return _subdivide(*_box_polygons(size), 0)
 
 
 def plane(size=(1.0, 1.0)) -> Mesh:
     """Rectangle ``size = [x, z]`` in the xz plane, centred, facing +y."""
-    vertices, normals, faces = _plane_polygons(size)
-    return polygons(vertices, faces, normals)
+    return _subdivide(*_plane_polygons(size), 0)
 
 
 def sphere(radius: float = 0.5, segments: int = 32, rings: int = 16) -> Mesh:
@@ -109,14 +104,12 @@ def sphere(radius: float = 0.5, segments: int = 32, rings: int = 16) -> Mesh:
     ``segments`` around y, ``rings`` from pole to pole; one vertex per pole, no seam, so
     the mesh is closed by index: 2 + (rings - 1) * segments vertices.
     """
-    vertices, normals, faces = _sphere_polygons(radius, segments, rings)
-    return polygons(vertices, faces, normals)
+    return _subdivide(*_sphere_polygons(radius, segments, rings), 0)
 
 
 def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 32) -> Mesh:
     """Capped cylinder along y, centred; smooth side normals, flat caps (triangle fans)."""
-    vertices, normals, faces = _cylinder_polygons(radius, height, segments)
-    return polygons(vertices, faces, normals)
+    return _subdivide(*_cylinder_polygons(radius, height, segments), 0)
 
 
 def polygons(vertices, faces, normals=None) -> Mesh:
@@ -139,7 +132,7 @@ def subdivide(vertices, faces, levels: int, normals=None) -> Mesh:
         normals = _np.asarray(normals, dtype=_np.float64).reshape(-1, 3)
         if len(normals) != len(vertices):
             raise ValueError(f"got {len(normals)} normals for {len(vertices)} vertices")
-    return _subdivide(vertices, tris, quads, levels, normals)
+    return _subdivide(vertices, normals, tris, quads, levels)
 
 
 def vertex_normals(vertices, triangles) -> _np.ndarray:
@@ -158,7 +151,10 @@ def subdivided_vertex_count(vertices: int, tris, quads, levels: int) -> int:
     """How many vertices ``levels`` of subdivision would make (without doing it)."""
     t, q = len(tris), len(quads)
     e = len(_unique_edges(tris, quads)[0]) if levels else 0
-    v = vertices
+    return _predict_vertices(vertices, e, t, q, levels)
+
+
+def _predict_vertices(v: int, e: int, t: int, q: int, levels: int) -> int:
     for _ in range(levels):
         v, e, t, q = v + e + q, 2 * e + 3 * t + 4 * q, 4 * t, 4 * q
     return v
@@ -171,6 +167,10 @@ def _or(value, default):
     return default if value is None else value
 
 
+_NO_TRIS = _np.zeros((0, 3), dtype=_np.int64)
+_NO_QUADS = _np.zeros((0, 4), dtype=_np.int64)
+
+
 def _split_faces(faces):
     """(T, 3) and (Q, 4) int64 arrays from a list of 3/4-index faces or a 2-D array."""
     if isinstance(faces, _np.ndarray) and faces.ndim == 2:
@@ -180,11 +180,11 @@ def _split_faces(faces):
         empty = _np.zeros((0, 7 - width), dtype=_np.int64)
         pair = (faces.astype(_np.int64), empty) if width == 3 else (empty, faces.astype(_np.int64))
         return pair
-    tris = [f for f in faces if len(f) == 3]
-    quads = [f for f in faces if len(f) == 4]
     for i, f in enumerate(faces):
         if len(f) not in (3, 4):
             raise ValueError(f"face {i} has {len(f)} indices; a face has 3 (triangle) or 4 (quad)")
+    tris = [f for f in faces if len(f) == 3]
+    quads = [f for f in faces if len(f) == 4]
     return (_np.array(tris, dtype=_np.int64).reshape(-1, 3), _np.array(quads, dtype=_np.int64).reshape(-1, 4))
 
 
@@ -215,7 +215,7 @@ def _unique_edges(tris, quads):
     return _np.stack([keys // stride, keys % stride], axis=1), inverse.reshape(-1)
 
 
-def _subdivide(vertices, tris, quads, levels: int, normals) -> Mesh:
+def _subdivide(vertices, normals, tris, quads, levels: int) -> Mesh:
     v = vertices
     n = None if normals is None else _np.asarray(normals, dtype=_np.float64)
     for _ in range(levels):
@@ -271,15 +271,15 @@ def _box_polygons(size):
             for du, dw in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
                 vertices.append((normal + du * u + dw * w) * half)
                 normals.append(normal)
-    faces = _np.arange(24, dtype=_np.int64).reshape(6, 4)
-    return _np.array(vertices), _np.array(normals), faces
+    quads = _np.arange(24, dtype=_np.int64).reshape(6, 4)
+    return _np.array(vertices), _np.array(normals), _NO_TRIS, quads
 
 
 def _plane_polygons(size):
     x, z = _np.asarray(size, dtype=_np.float64) * 0.5
     vertices = _np.array([[-x, 0, z], [x, 0, z], [x, 0, -z], [-x, 0, -z]])
     normals = _np.tile([0.0, 1.0, 0.0], (4, 1))
-    return vertices, normals, _np.array([[0, 1, 2, 3]], dtype=_np.int64)
+    return vertices, normals, _NO_TRIS, _np.array([[0, 1, 2, 3]], dtype=_np.int64)
 
 
 def _sphere_polygons(radius, segments, rings):
@@ -292,12 +292,14 @@ def _sphere_polygons(radius, segments, rings):
     j = _np.arange(segments)
     jn = (j + 1) % segments
     row = lambda r, col: 1 + r * segments + col  # noqa: E731 - index of ring r, column col
-    faces: list = [(top, row(0, a), row(0, b)) for a, b in zip(j, jn)]
+    zeros = _np.zeros(segments, dtype=_np.int64)
+    tris = _np.concatenate([
+        _np.stack([zeros + top, row(0, j), row(0, jn)], axis=1),
+        _np.stack([zeros + bottom, row(rings - 2, jn), row(rings - 2, j)], axis=1),
+    ])
     r = _np.arange(rings - 2)[:, None]
     quads = _np.stack([row(r, j), row(r + 1, j), row(r + 1, jn), row(r, jn)], axis=2).reshape(-1, 4)
-    faces += [tuple(q) for q in quads]
-    faces += [(bottom, row(rings - 2, b), row(rings - 2, a)) for a, b in zip(j, jn)]
-    return normals * radius, normals, faces
+    return normals * radius, normals, tris, quads
 
 
 def _cylinder_polygons(radius, height, segments):
@@ -311,11 +313,25 @@ def _cylinder_polygons(radius, height, segments):
     j = _np.arange(segments)
     jn = (j + 1) % segments
     s = segments
-    faces: list = [tuple(q) for q in _np.stack([j, s + j, s + jn, jn], axis=1)]     # side quads, outward
+    quads = _np.stack([j, s + j, s + jn, jn], axis=1)  # side, outward
     top_centre, bottom_centre = 2 * s, 3 * s + 1
-    faces += [(top_centre, top_centre + 1 + a, top_centre + 1 + b) for a, b in zip(j, jn)]
-    faces += [(bottom_centre, bottom_centre + 1 + b, bottom_centre + 1 + a) for a, b in zip(j, jn)]
-    return _np.concatenate(vertices), _np.concatenate(normals), faces
+    zeros = _np.zeros(s, dtype=_np.int64)
+    tris = _np.concatenate([
+        _np.stack([zeros + top_centre, top_centre + 1 + j, top_centre + 1 + jn], axis=1),
+        _np.stack([zeros + bottom_centre, bottom_centre + 1 + jn, bottom_centre + 1 + j], axis=1),
+    ])
+    return _np.concatenate(vertices), _np.concatenate(normals), tris, quads
+
+
+_PRIMITIVES = {"box": _box_polygons, "plane": _plane_polygons, "sphere": _sphere_polygons, "cylinder": _cylinder_polygons}
+
+# (vertices, edges, triangles, quads) of each primitive, so a too-large one is refused unbuilt
+_PRIMITIVE_COUNTS = {
+    "box": lambda size: (24, 24, 0, 6),
+    "plane": lambda size: (4, 4, 0, 1),
+    "sphere": lambda radius, segments, rings: (2 + (rings - 1) * segments, segments * (2 * rings - 1), 2 * segments, (rings - 2) * segments),
+    "cylinder": lambda radius, height, segments: (4 * segments + 2, 7 * segments, 2 * segments, segments),
+}
 
 
 def _load_file(path: _Path):
@@ -354,7 +370,7 @@ def _validate(value: dict, nodes: dict, node, where):
         got = " and ".join(forms) if forms else "none of them"
         return where.fail(node, f"a mesh needs exactly one of primitive, vertices + faces or file; got {got}")
     form = forms[0]
-    allowed = {"primitive": ("primitive",) + PRIMITIVE_KEYS.get(value["primitive"], ()),
+    allowed = {"primitive": ("primitive",) + tuple(PRIMITIVES.get(value["primitive"], ())),
                "vertices": ("vertices", "normals", "faces"), "file": ("file",)}[form] + ("subdivide",)
     ok = True
     for key in nodes:
@@ -403,7 +419,7 @@ def _validate_inline(value, nodes, node, where):
 
 Mesh.schema = _Record(
     {
-        "primitive": _Enum(PRIMITIVE_KEYS, default=None, doc="box, sphere, cylinder or plane"),
+        "primitive": _Enum(PRIMITIVES, default=None, doc="box, sphere, cylinder or plane"),
         "size": _AnyValue(default=None, doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
         "radius": _Float(default=None, positive=True, doc="sphere, cylinder: metres (default 0.5)"),
         "height": _Float(default=None, positive=True, doc="cylinder: metres along y (default 1)"),
