@@ -209,15 +209,31 @@ def _unique_edges(tris, quads):
         _np.stack([tris, _np.roll(tris, -1, axis=1)], axis=2).reshape(-1, 2),
         _np.stack([quads, _np.roll(quads, -1, axis=1)], axis=2).reshape(-1, 2),
     ])
-    ordered = _np.sort(directed, axis=1)
-    stride = int(ordered.max()) + 1 if len(ordered) else 1
-    keys, inverse = _np.unique(ordered[:, 0] * stride + ordered[:, 1], return_inverse=True)
+    lo, hi = _np.minimum(directed[:, 0], directed[:, 1]), _np.maximum(directed[:, 0], directed[:, 1])
+    stride = int(hi.max()) + 1 if len(hi) else 1
+    keys, inverse = _np.unique(lo * stride + hi, return_inverse=True)
     return _np.stack([keys // stride, keys % stride], axis=1), inverse.reshape(-1)
+
+
+def _split_edges(edges, base, tm, qm, centre):
+    """Edges after one level, built directly (each a new pair, so no np.unique needed).
+
+    Every midpoint id is above every old id and every centre above every midpoint, which
+    keeps each built pair ordered lo < hi.
+    """
+    mid = base + _np.arange(len(edges))
+    inner = _np.concatenate([tm[:, [0, 1]], tm[:, [1, 2]], tm[:, [2, 0]]])
+    return _np.concatenate([
+        _np.stack([edges[:, 0], mid], 1), _np.stack([edges[:, 1], mid], 1),  # halves of old edges
+        _np.sort(inner, axis=1),                                               # inside triangles
+        _np.stack([qm.reshape(-1), _np.repeat(centre, 4)], 1),                # midpoints to centre
+    ])
 
 
 def _subdivide(vertices, normals, tris, quads, levels: int) -> Mesh:
     v = vertices
     n = None if normals is None else _np.asarray(normals, dtype=_np.float64)
+    edges = None
     for _ in range(levels):
         edges, inverse = _unique_edges(tris, quads)
         base, e_count = len(v), len(edges)
@@ -240,6 +256,7 @@ def _subdivide(vertices, normals, tris, quads, levels: int) -> Mesh:
             _np.stack([a, ab, centre, da], 1), _np.stack([ab, b, bc, centre], 1),
             _np.stack([centre, bc, c, cd], 1), _np.stack([da, centre, cd, d], 1),
         ], axis=1).reshape(-1, 4)
+        edges = _split_edges(edges, base, tm, qm, centre)
     triangles = _np.concatenate([tris, quads[:, [0, 1, 2, 0, 2, 3]].reshape(-1, 3)])
     if n is None:
         normals32 = vertex_normals(v, triangles)
@@ -249,7 +266,8 @@ def _subdivide(vertices, normals, tris, quads, levels: int) -> Mesh:
         degenerate = length < 1e-12  # opposite normals averaged away: use the surface's
         if degenerate.any():
             normals32[degenerate] = vertex_normals(v, triangles)[degenerate]
-    edges = _unique_edges(tris, quads)[0]
+    if edges is None:
+        edges = _unique_edges(tris, quads)[0]
     return Mesh(
         vertices=_np.ascontiguousarray(v, dtype=_np.float32),
         normals=_np.ascontiguousarray(normals32, dtype=_np.float32),

@@ -309,3 +309,35 @@ def test_vertex_cap_prediction_matches_real_subdivision(tmp_path, mesh_yaml):
     assert (v, e) == (len(coarse.vertices), len(coarse.edges))
     assert 2 * q + t == len(coarse.triangles)
     assert meshes._predict_vertices(v, e, t, q, 2) == len(m.vertices)
+
+
+def test_edges_after_subdivision_are_the_unique_polygon_edges():
+    # independent check: edges collected face by face in a Python loop, duplicates removed
+    verts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0.5, 0]], dtype=float)
+    for levels in (1, 2):
+        m = meshes.subdivide(verts, [[0, 1, 2, 3], [1, 4, 2]], levels)
+        seen = set()
+        for t in m.triangles.tolist():
+            for a, b in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0])):
+                seen.add((min(a, b), max(a, b)))
+        got = {tuple(e) for e in m.edges.tolist()}
+        assert len(got) == len(m.edges), "edges are unique"
+        assert all(a < b for a, b in got)
+        # polygon edges are triangle edges minus one diagonal per quad
+        quads = 4 ** levels
+        assert got <= seen and len(seen) - len(got) == quads
+
+
+@pytest.mark.parametrize("suffix", ["ply", "glb"])
+def test_ply_and_glb_files_load(tmp_path, suffix):
+    trimesh = pytest.importorskip("trimesh")
+    corners = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    tetra = trimesh.Trimesh(vertices=corners, faces=[[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], process=False)
+    tetra.export(tmp_path / f"tetra.{suffix}")
+    m = load_mesh(tmp_path, f"{{file: tetra.{suffix}, subdivide: 2}}")
+    check_layout(m)
+    assert len(m.triangles) == 4 * 16
+    assert positions(m) >= {tuple(map(float, c)) for c in corners}
+    centroid = np.full(3, 0.25)
+    fn = face_normals(m)
+    assert np.all(np.einsum("ij,ij->i", fn, m.vertices[m.triangles].mean(axis=1) - centroid) > 0), "winding kept"
