@@ -18,7 +18,8 @@ class AgingSystem(System):
     Stage AGING (end of a step). age += dt (this step's newborns stay at 0); then with
     a = age + clock.timestep (the age at the next step) and u uniform in [0, 1) per particle,
     dying = a >= age_max, or (a - age_min) > u (age_max - age_min), so a < age_min never dies
-    (DESIGN §4). EmissionSystem replaces the dying at the start of the next step, so the state
+    (DESIGN §4). u = k / 2^32 (rounded to float32) from the 32-bit halves of the emitter's
+    generator's raw output, blockwise: faster than Generator.random and as uniform. EmissionSystem replaces the dying at the start of the next step, so the state
     at time t holds no particle the rule killed at t. Reads Emitter; writes Particles.age/dying.
     If the timestep changes between two steps, the draw was made for the old step's age.
     """
@@ -43,7 +44,7 @@ def age_and_mark(pool: Particles, age_min: float, age_max: float, dt: float, nex
     width = amax - amin
     # u < 1 times the float below width is < width <= fl(a - amin) whenever a >= age_max, so
     # one comparison does all three cases of the rule exactly in float32
-    scale = np.nextafter(width, np.float32(0)) if width > 0 else np.float32(0)
+    scale = np.float32(np.nextafter(width, np.float32(0)) * np.float32(2.0**-32)) if width > 0 else np.float32(0)
     if dt32 != 0 and len(pool.born):
         pool.age[pool.born] = -dt32  # -dt + dt is exactly 0: newborns end the step at age 0
     age, dying, rng, n = pool.age, pool.dying, pool.rng, pool.count
@@ -51,12 +52,18 @@ def age_and_mark(pool: Particles, age_min: float, age_max: float, dt: float, nex
         e = min(s + CHUNK, n)
         a, tmp = age[s:e], block[: e - s]
         if dt32 != 0:
-            a += dt32
+            np.add(a, dt32, out=a)
         np.add(a, next32, out=tmp)
-        tmp -= amin
+        np.subtract(tmp, amin, out=tmp)
         if width > 0:
-            u = rng.random(dtype=np.float32, out=draws[: e - s])
-            u *= scale
+            u = draws[: e - s]
+            np.copyto(u, _raw_uint32(rng, e - s), casting="unsafe")
+            np.multiply(u, scale, out=u)
             np.greater(tmp, u, out=dying[s:e])
         else:
             np.greater_equal(tmp, 0, out=dying[s:e])
+
+
+def _raw_uint32(rng: np.random.Generator, k: int) -> np.ndarray:
+    """k uniform 32-bit integers from the generator's raw 64-bit stream (the first k halves)."""
+    return rng.bit_generator.random_raw((k + 1) // 2).view(np.uint32)[:k]

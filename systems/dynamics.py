@@ -29,7 +29,7 @@ class DynamicsSystem(System):
     stage = Stage.DYNAMICS
 
     def __init__(self) -> None:
-        self._block = np.zeros((CHUNK, 3), dtype=np.float32)
+        self._blocks = Blocks()
 
     def process(self, dt: float) -> None:
         if dt <= 0.0:
@@ -38,14 +38,22 @@ class DynamicsSystem(System):
         for entity, (emitter, pool) in self.query(Emitter, Particles):
             forces = self.app.try_component(entity, Forces)
             integrate(pool, forces.forces if forces is not None else (), t, dt,
-                      semi_implicit=emitter.integrator == "semi_implicit", block=self._block)
+                      semi_implicit=emitter.integrator == "semi_implicit", blocks=self._blocks)
+
+
+class Blocks:
+    """Cache-sized work arrays reused by every step (no per-step allocation of big temporaries)."""
+
+    def __init__(self) -> None:
+        self.work = np.zeros((CHUNK, 3), dtype=np.float32)
+        self.kick = np.zeros((CHUNK, 3), dtype=np.float32)  # a dt repeated: (n, 3) + (3,) broadcasts slowly
+        self.inverse_mass = np.zeros(CHUNK, dtype=np.float32)
 
 
 def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bool = False,
-              block: np.ndarray | None = None) -> None:
+              blocks: Blocks | None = None) -> None:
     """Advance ``pool`` by ``dt`` seconds under ``forces`` evaluated at time ``t``; newborns stay."""
-    if block is None:
-        block = np.zeros((CHUNK, 3), dtype=np.float32)
+    blocks = blocks or Blocks()
     n = pool.count
     born = pool.born
     keep = 0 < len(born) < n
@@ -59,36 +67,47 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
         else:
             field.append(force)
     dt32 = np.float32(dt)
-    accel_dt = None  # (3,) float32 when every particle gets the same a dt
-    if field:
-        pool.force[:] = total.astype(np.float32)
+    mass = pool.uniform_mass
+    scale = dt32 if mass is None else np.float32(dt / mass)
+    # the uniform part, repeated over a block: a dt with one mass, else newtons
+    kick = (total * dt / mass if mass is not None else total).astype(np.float32)
+    blocks.kick.reshape(-1)[:] = np.tile(kick, CHUNK)
+    if field or mass is None:
+        pool.force.fill(0.0)
         for force in field:
             force.accumulate(pool, t, pool.force)
-    elif pool.uniform_mass is not None:
-        accel_dt = (total / pool.uniform_mass * dt).astype(np.float32)
+        mode = "field" if mass is not None else "field_mass"
     else:
-        pool.force[:] = total.astype(np.float32)
+        mode = "uniform" if kick.any() else "none"
     x, v, m = pool.position, pool.velocity, pool.mass
+    force = pool.force if mode.startswith("field") else None
+    work = blocks.work
     for s in range(0, n, CHUNK):
         e = min(s + CHUNK, n)
-        xs, vs, tmp = x[s:e], v[s:e], block[: e - s]
+        xs, vs, tmp = x[s:e], v[s:e], work[: e - s]
         if semi_implicit:
-            _kick(vs, tmp, accel_dt, pool, m, s, e, dt32)
+            _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
         np.multiply(vs, dt32, out=tmp)
-        xs += tmp
+        np.add(xs, tmp, out=xs)
         if not semi_implicit:
-            _kick(vs, tmp, accel_dt, pool, m, s, e, dt32)
+            _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
     if keep:
         pool.position[born] = born_position
         pool.velocity[born] = born_velocity
 
 
-def _kick(vs, tmp, accel_dt, pool, m, s, e, dt32) -> None:
-    """v += F / m dt on one block."""
-    if accel_dt is not None:
-        if accel_dt.any():
-            vs += accel_dt
-        return
-    np.divide(pool.force[s:e], m[s:e, None], out=tmp)
-    tmp *= dt32
-    vs += tmp
+def _kick(mode, vs, tmp, blocks, force, m, s, e, scale) -> None:
+    """v += F / m dt on one block [s, e); ``scale`` is dt / m with one mass, else dt."""
+    kick = blocks.kick[: e - s]
+    if mode == "uniform":
+        np.add(vs, kick, out=vs)
+    elif mode == "field":
+        np.multiply(force[s:e], scale, out=tmp)
+        np.add(tmp, kick, out=tmp)
+        np.add(vs, tmp, out=vs)
+    elif mode == "field_mass":  # per-particle masses (slower: (n, 3) * (n, 1) broadcasts)
+        inverse = blocks.inverse_mass[: e - s]
+        np.divide(scale, m[s:e], out=inverse)
+        np.add(force[s:e], kick, out=tmp)
+        np.multiply(tmp, inverse[:, None], out=tmp)
+        np.add(vs, tmp, out=vs)

@@ -201,6 +201,24 @@ def test_a_plugin_force_kind_and_a_constant_add_per_particle(write_scene):
     np.testing.assert_allclose(pool.velocity, v_prev - 3 * x_prev * 0.01, atol=1e-6)
 
 
+def test_per_particle_masses_divide_their_own_force(write_scene):
+    # a plugin that gives particles different masses sets uniform_mass = None (the general path)
+    from ecs_anim.systems.core import CorePlugin
+    from ecs_anim.systems.particles import ParticlesPlugin
+
+    app = load(write_scene, emitter_scene(f"{{count: 40000, position: [1, 0, 0], speed: [0, 1], {LONG_LIFE}}}",
+                                          forces="[{constant: [0, -8, 4]}, {spring: 2}]"),
+               [CorePlugin, ParticlesPlugin, SpringPlugin])
+    pool = pool_of(app)
+    pool.mass[:] = np.linspace(0.5, 4.0, pool.count, dtype=np.float32)
+    pool.uniform_mass = None
+    x0, v0 = pool.position.astype(np.float64), pool.velocity.astype(np.float64)
+    app.step()
+    force = np.array([0, -8, 4]) - 2 * x0
+    np.testing.assert_allclose(pool.velocity, v0 + force / pool.mass[:, None].astype(np.float64) * 0.01, atol=1e-6)
+    np.testing.assert_allclose(pool.position, x0 + v0 * 0.01, atol=1e-6)
+
+
 def test_newborns_are_not_integrated_in_their_birth_step(write_scene):
     app = load(write_scene, emitter_scene("{count: 5000, position: [0, 1, 0], speed: [1, 1], age: [0.0, 0.05]}",
                                           forces="[{constant: [0, -10, 0]}]"))
