@@ -125,6 +125,8 @@ def subdivide(vertices, faces, levels: int, normals=None) -> Mesh:
     Given ``normals`` are interpolated and renormalised; otherwise area-weighted vertex
     normals are computed from the result.
     """
+    if not 0 <= levels <= MAX_SUBDIVIDE:
+        raise ValueError(f"subdivision levels must be 0..{MAX_SUBDIVIDE}, got {levels}")
     tris, quads = _split_faces(faces)
     vertices = _np.asarray(vertices, dtype=_np.float64).reshape(-1, 3)
     _check_indices(len(vertices), tris, quads)
@@ -177,9 +179,8 @@ def _split_faces(faces):
         width = faces.shape[1]
         if width not in (3, 4):
             raise ValueError(f"faces must have 3 or 4 indices, got {width}")
-        empty = _np.zeros((0, 7 - width), dtype=_np.int64)
-        pair = (faces.astype(_np.int64), empty) if width == 3 else (empty, faces.astype(_np.int64))
-        return pair
+        faces = faces.astype(_np.int64)
+        return (faces, _NO_QUADS) if width == 3 else (_NO_TRIS, faces)
     for i, f in enumerate(faces):
         if len(f) not in (3, 4):
             raise ValueError(f"face {i} has {len(f)} indices; a face has 3 (triangle) or 4 (quad)")
@@ -189,10 +190,11 @@ def _split_faces(faces):
 
 
 def _check_indices(count: int, tris, quads) -> None:
-    for name, f in (("triangle", tris), ("quad", quads)):
-        bad = _np.flatnonzero(((f < 0) | (f >= count)).any(axis=1))
-        if len(bad):
-            raise ValueError(f"{name} {bad[0]} uses vertex index {f[bad[0]][(f[bad[0]] < 0) | (f[bad[0]] >= count)][0]}, "
+    for name, faces in (("triangle", tris), ("quad", quads)):
+        out_of_range = (faces < 0) | (faces >= count)
+        if out_of_range.any():
+            i = int(_np.flatnonzero(out_of_range.any(axis=1))[0])
+            raise ValueError(f"{name} {i} uses vertex index {faces[i][out_of_range[i]][0]}, "
                              f"but there are {count} vertices (valid: 0..{count - 1})")
 
 
