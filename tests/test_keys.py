@@ -1,0 +1,169 @@
+"""The play key map (DESIGN §7), applied without a window, and live reload."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ecs_anim import TIMESTEPS_MS, App
+from ecs_anim.components.transform import Transform
+from ecs_anim.viewer import ACTION_HELP, KEYMAP, Controls, keymap_text, reload_scene
+
+SCENE = """
+timestep_ms: 10
+camera: {eye: [0, 1, 6], target: [0, 1, 0], fov: 45}
+entities:
+  - name: ball
+    transform: {translation: [0, 0, 0]}
+    variation:
+      translation: {times: [0, 1], points: [[0, 0, 0], [0, 0, 0], [1, 0, 0], [1, 0, 0]]}
+"""
+
+
+@pytest.fixture
+def controls(write_scene):
+    app = App().load(write_scene(SCENE))
+    return Controls(app, out=lambda text: None)
+
+
+def test_every_key_has_an_action_help_and_a_handler():
+    for key, action in KEYMAP.items():
+        assert action in ACTION_HELP, f"key {key!r}: action {action!r} has no help line"
+        assert callable(getattr(Controls, action, None)), f"key {key!r}: no Controls.{action}"
+    assert {"space", "right", "r", "plus", "minus", "v", "b", "p", "s", "h", "escape"} <= set(KEYMAP)
+
+
+def test_space_toggles_play_and_only_playing_advances(controls):
+    app = controls.app
+    assert app.update(0.05) == 0 and app.clock.time == 0.0, "paused: real time must not advance the simulation"
+    assert controls.press("space") == "toggle_play" and app.clock.playing
+    # 55 ms of real time at a 10 ms step: exactly 5 whole steps, 5 ms carried over
+    assert app.update(0.055) == 5
+    assert app.clock.time == pytest.approx(0.05)
+    controls.press("space")
+    assert not app.clock.playing
+    assert app.update(1.0) == 0
+
+
+def test_right_steps_exactly_one_timestep(controls):
+    app = controls.app
+    controls.press("right")
+    assert app.clock.steps == 1 and app.clock.time == pytest.approx(0.01)
+    x = app.component("ball", Transform).translation[0]
+    # the spline at t = 0.01 with s = 0.01: B2 + B3 weights on x = 1 -> 3 s^2 (1-s) + s^3
+    s = 0.01
+    assert x == pytest.approx(3 * s**2 * (1 - s) + s**3)
+    controls.press("space")
+    controls.press("right")
+    assert not app.clock.playing, "stepping pauses playback"
+    assert app.clock.steps == 2 and app.clock.time == pytest.approx(0.02)
+
+
+def test_r_restarts_to_time_zero(controls):
+    app = controls.app
+    app.step(30)
+    assert app.component("ball", Transform).translation[0] > 0
+    controls.press("r")
+    assert app.clock.time == 0.0 and app.clock.steps == 0
+    np.testing.assert_array_equal(app.component("ball", Transform).translation, [0, 0, 0])
+
+
+def test_plus_and_minus_cycle_the_timesteps(controls):
+    app = controls.app
+    seen = []
+    for _ in range(len(TIMESTEPS_MS)):
+        controls.press("plus")
+        seen.append(round(app.clock.timestep * 1000))
+    assert seen == [50, 100, 500, 1000, 1, 5, 10], "+ walks up the list and wraps to the smallest"
+    seen = []
+    for _ in range(3):
+        controls.press("minus")
+        seen.append(round(app.clock.timestep * 1000))
+    assert seen == [5, 1, 1000], "- walks down the list and wraps to the largest"
+
+
+def test_timestep_change_keeps_time_and_steps_at_the_new_size(controls):
+    app = controls.app
+    controls.press("right")
+    controls.press("plus")  # 10 -> 50 ms
+    controls.press("right")
+    assert app.clock.time == pytest.approx(0.06)
+
+
+def test_view_keys(controls):
+    view = controls.view
+    modes = [view.mode]
+    for _ in range(3):
+        controls.press("v")
+        modes.append(view.mode)
+    assert modes == ["solid", "wireframe", "points", "solid"]
+    controls.press("b")
+    assert view.bones
+    controls.press("b")
+    assert not view.bones
+    controls.press("p")
+    assert view.particle_geometry is True, "with only point-styled emitters, P switches to geometry"
+    controls.press("p")
+    assert view.particle_geometry is False
+
+
+def test_h_prints_every_key(write_scene):
+    printed = []
+    controls = Controls(App().load(write_scene(SCENE)), out=printed.append)
+    controls.press("h")
+    text = printed[0]
+    assert text == keymap_text()
+    for label in ("Space", "Right", "R ", "+", "-", "V ", "B ", "P ", "S ", "H ", "Esc"):
+        assert label in text
+
+
+def test_screenshot_and_quit_call_the_window(write_scene):
+    calls = []
+    controls = Controls(App().load(write_scene(SCENE)), screenshot=lambda: calls.append("shot"),
+                        quit=lambda: calls.append("quit"))
+    controls.press("s")
+    controls.press("escape")
+    assert calls == ["shot", "quit"]
+    assert controls.press("q") is None, "unmapped keys do nothing"
+
+
+def test_title_shows_time_timestep_and_state(controls):
+    controls.press("right")
+    controls.press("plus")
+    title = controls.title()
+    assert "t = 0.010 s" in title and "timestep 50 ms" in title and "paused" in title
+    controls.press("space")
+    assert "playing" in controls.title()
+
+
+def test_reload_keeps_camera_time_and_play_state(write_scene):
+    path = write_scene(SCENE)
+    app = App().load(path)
+    from ecs_anim.systems.render import ensure_camera
+
+    camera = ensure_camera(app)
+    camera.orbit(30, 10)
+    eye = camera.eye.copy()
+    app.step(25)
+    app.play()
+    messages = []
+    path.write_text(SCENE.replace("[1, 0, 0], [1, 0, 0]]", "[2, 0, 0], [2, 0, 0]]"), encoding="utf-8")
+    assert reload_scene(app, path, out=messages.append)
+    assert app.clock.time == pytest.approx(0.25) and app.clock.playing
+    assert app.resources["camera"] is camera and np.array_equal(camera.eye, eye)
+    s = 0.25
+    assert app.component("ball", Transform).translation[0] == pytest.approx(2 * (3 * s**2 * (1 - s) + s**3)), \
+        "the edited spline is in effect"
+
+
+def test_reload_of_a_broken_file_prints_and_keeps_the_scene(write_scene):
+    path = write_scene(SCENE)
+    app = App().load(path)
+    app.step(10)
+    before = app.component("ball", Transform).translation.copy()
+    path.write_text(SCENE.replace("timestep_ms: 10", "timestep_ms: [10"), encoding="utf-8")
+    messages = []
+    assert not reload_scene(app, path, out=messages.append)
+    assert "YAML syntax error" in messages[0] and "scene.yaml:" in messages[0]
+    assert app.clock.time == pytest.approx(0.1)
+    np.testing.assert_array_equal(app.component("ball", Transform).translation, before)
