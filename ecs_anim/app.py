@@ -52,6 +52,7 @@ class ComponentKind:
     build: _Callable[[_Any, "BuildContext"], _Any]
     always: bool = False
     doc: str = ""
+    cache: bool = False  #: the built component is immutable: reuse it on restart (e.g. a mesh)
 
 
 @_dataclass(slots=True)
@@ -71,6 +72,15 @@ class BuildContext:
     def error(self, message: str, node=None, key: str | None = None) -> None:
         """Report a problem located at ``node`` (default: this key's node) and keep going."""
         self.problems.add(node if node is not None else self.node, message, entity=self.name, key=key or self.key)
+
+    def cached(self, tag: str, compute: _Callable[[], _Any]) -> _Any:
+        """``compute()`` once per scene load; restarts reuse the value (for costly, immutable
+        derived data such as automatic skin weights)."""
+        key = (self.name, self.key, tag)
+        cache = self.app._build_cache
+        if key not in cache:
+            cache[key] = compute()
+        return cache[key]
 
     def lookup(self, name: str) -> int | None:
         """Entity id of the entity called ``name`` (call from a deferred function)."""
@@ -125,6 +135,7 @@ class App:
         self.scene = None
         self.clock = Clock()
         self.profile: dict[str, list[float]] | None = None
+        self._build_cache: dict = {}
         _esper.switch_world(self.world)
         if plugins is None:
             from .builtins import BUILTIN_PLUGINS
@@ -162,7 +173,8 @@ class App:
         return plugin
 
     def add_component(self, key: str, component: type | None = None, schema: _Schema | None = None, *,
-                      build: _Callable | None = None, always: bool = False, doc: str = "") -> None:
+                      build: _Callable | None = None, always: bool = False, cache: bool = False,
+                      doc: str = "") -> None:
         """Register the YAML entity key ``key``.
 
         The value is checked against ``schema`` (default: ``component.schema``) and turned
@@ -178,7 +190,9 @@ class App:
                 raise PluginError(f"component key {key!r} needs a component class or a build function")
             from_yaml = getattr(component, "from_yaml", None)
             build = from_yaml if from_yaml is not None else (lambda value, ctx, _c=component: _c(**value))
-        self.components[key] = ComponentKind(key, schema, build, always, doc or (component.__doc__ or "").strip().split("\n")[0] if component else doc)
+        if not doc and component is not None:
+            doc = (component.__doc__ or "").strip().split("\n")[0]
+        self.components[key] = ComponentKind(key, schema, build, always, doc, cache)
 
     def add_setting(self, key: str, schema: _Schema) -> None:
         """Register a top-level scene key (e.g. ``lights``); its value lands in ``app.settings``."""
@@ -220,6 +234,7 @@ class App:
         from .scene import parse_scene
 
         self.scene = parse_scene(self, _Path(path))
+        self._build_cache: dict = {}
         self.clock.timestep = self.scene.timestep_ms / 1000.0
         self.clock.duration = self.scene.duration
         self.restart()

@@ -235,7 +235,10 @@ def build_world(app, scene: Scene) -> None:
                 continue
             ctx = BuildContext(app, entity, spec.name, parent, scene.path.parent, key, node, problems, deferred.append)
             try:
-                built = kind.build(value, ctx)
+                if kind.cache:
+                    built = ctx.cached("component", lambda: kind.build(value, ctx))
+                else:
+                    built = kind.build(value, ctx)
             except _SceneError:
                 raise
             except (ValueError, OSError) as exc:

@@ -34,7 +34,7 @@ class CorePlugin(Plugin):
         app.add_component("transform", Transform, always=True)
         app.add_component("variation", Variation)
         app.add_component("material", Material)
-        app.add_component("mesh", Mesh)
+        app.add_component("mesh", Mesh, cache=True)  # immutable: built once per load
         app.add_system(KeyframingSystem(), before=TransformPropagationSystem)
         app.add_system(TransformPropagationSystem())
         app.add_inspector(Transform, None, _transform_json, _transform_summary)
