@@ -33,6 +33,18 @@ SCHEMA = Record(
 )
 
 
+def register_shape(name: str, fields: dict | None = None) -> None:
+    """Hook for source-shape plugins: accept ``shape: name`` in ``emitter:`` and the shape's own
+    keys ``fields`` (schemas with defaults); their values reach the source function (put it in
+    systems/emission.SOURCES) as ``emitter.params[key]``. Module-wide and idempotent, like SOURCES."""
+    global SHAPES
+    if name not in SHAPES:
+        SHAPES = SHAPES + (name,)
+        SCHEMA.fields["shape"] = Enum(SHAPES, default="point", doc="source shape")
+    for key, schema in (fields or {}).items():
+        SCHEMA.fields.setdefault(key, schema)
+
+
 @dataclass(slots=True)
 class Emitter:
     """An entity's particle source and the rules its particles follow (YAML ``emitter:``).
@@ -59,6 +71,7 @@ class Emitter:
     age_max: float
     mass: float
     integrator: str
+    params: dict = None  #: the whole checked ``emitter:`` value, incl. keys of register_shape
 
     schema = SCHEMA
 
@@ -76,6 +89,7 @@ class Emitter:
             age_max=value["age"][1],
             mass=value["mass"],
             integrator=value["integrator"],
+            params=value,
         )
         try:
             pool = Particles(emitter.count)
