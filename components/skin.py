@@ -75,8 +75,8 @@ class Skin:
     explicit_weights: bool = False  #: True when weights came from the YAML
     # derived state of SkinningSystem (re-made on every rebuild of the world)
     posed: bool = False  #: pose captured and weights ready
-    rest_xyz: np.ndarray | None = None  #: (3, V) float32, rest positions by coordinate
-    rest_nxyz: np.ndarray | None = None  #: (3, V) float32, rest normals by coordinate
+    rest_h: np.ndarray | None = None  #: (4, V) float32, rest positions by coordinate, then ones
+    rest_n: np.ndarray | None = None  #: (3, V) float32, rest normals by coordinate
     weights_t: np.ndarray | None = None  #: (B, V) float32, C-contiguous transpose of weights
     skin_pose: np.ndarray | None = None  #: (4, 4) skin entity world at time 0
     skin_pose_inv: np.ndarray | None = None  #: (4, 4) its inverse from the inverse factors

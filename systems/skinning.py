@@ -60,16 +60,18 @@ def keep_largest(weights: np.ndarray, k: int) -> np.ndarray:
     return kept / kept.sum(axis=1, keepdims=True)
 
 
-def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray) -> np.ndarray:
-    """Stack per-bone matrices into a (21, B) float32 table for :func:`blend`.
+def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None) -> np.ndarray:
+    """Stack per-bone matrices into a (12, B) or (21, B) float32 table for :func:`blend`.
 
-    skinning        : (B, 4, 4) M_b(t) M_b(0)^-1 in skin space
-    normal_skinning : (B, 3, 3) its inverse transpose
-    Rows 0-11 are the columns of the upper 3x4 of ``skinning`` (x, y, z, translation),
-    rows 12-20 the columns of ``normal_skinning``.
+    skinning        : (B, 4, 4) K_b = M_b(t) M_b(0)^-1 in skin space
+    normal_skinning : (B, 3, 3) its inverse transpose, or None when it equals K_b's upper 3x3
+    Row 3j + i is K_b[i, j]: the x, y, z and translation columns of the upper 3x4, then
+    (when given) the columns of ``normal_skinning`` in rows 12-20.
     """
     count = len(skinning)
     points = np.transpose(skinning[:, :3, :4], (2, 1, 0)).reshape(12, count)
+    if normal_skinning is None:
+        return np.ascontiguousarray(points, dtype=np.float32)
     normals = np.transpose(normal_skinning, (2, 1, 0)).reshape(9, count)
     return np.ascontiguousarray(np.concatenate([points, normals]), dtype=np.float32)
 
@@ -77,47 +79,42 @@ def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray) -> np.
 class BlendBuffers:
     """Scratch arrays for :func:`blend`, sized once per skin."""
 
-    __slots__ = ("blended", "points", "normals", "tmp", "length")
+    __slots__ = ("blended", "points", "normals", "length")
 
     def __init__(self, vertices: int):
         self.blended = np.empty((21, vertices), np.float32)
         self.points = np.empty((3, vertices), np.float32)
         self.normals = np.empty((3, vertices), np.float32)
-        self.tmp = np.empty((3, vertices), np.float32)
         self.length = np.empty(vertices, np.float32)
 
 
-def blend(coefficients: np.ndarray, weights_t: np.ndarray, rest_xyz: np.ndarray, rest_nxyz: np.ndarray,
-          buffers: BlendBuffers, positions_out: np.ndarray, normals_out: np.ndarray) -> None:
+def blend(skinning: np.ndarray, normal_skinning: np.ndarray, weights_t: np.ndarray, rest_h: np.ndarray,
+          rest_n: np.ndarray, buffers: BlendBuffers, positions_out: np.ndarray, normals_out: np.ndarray) -> None:
     """Linear blend skinning of every vertex at once, in a (3, V) layout.
 
-    P = sum_b w_b K_b P0 and N = normalise(sum_b w_b N_b N0): the per-vertex blended matrix
-    is one dense product (21, B) @ (B, V), then nine multiply-adds per coordinate row.
-    Writes positions_out and normals_out, both (V, 3) float32.
+    P = sum_b w_b K_b P0 and N = normalise(sum_b w_b N_b N0). The per-vertex blended matrices
+    are one dense product (rows, B) @ (B, V); each coordinate is then one einsum pass. When
+    every N_b equals K_b's rotation part (rigid bones, the usual case) the normals reuse the
+    blended 3x3 and the product has 12 rows instead of 21.
+
+    skinning, normal_skinning : (B, 4, 4) and (B, 3, 3) float64, skin space
+    weights_t : (B, V) float32; rest_h : (4, V) float32 rest positions with a row of ones;
+    rest_n : (3, V) float32 rest normals. Writes positions_out, normals_out (V, 3) float32.
     """
-    a, p, n, tmp = buffers.blended, buffers.points, buffers.normals, buffers.tmp
+    vertices = rest_h.shape[1]
+    rigid = np.allclose(normal_skinning, skinning[:, :3, :3], rtol=0.0, atol=1e-9)
+    coefficients = blend_coefficients(skinning, None if rigid else normal_skinning)
+    a = buffers.blended[: len(coefficients)]
     np.matmul(coefficients, weights_t, out=a)
-    x, y, z = rest_xyz
-    np.multiply(a[0:3], x, out=p)
-    np.multiply(a[3:6], y, out=tmp)
-    p += tmp
-    np.multiply(a[6:9], z, out=tmp)
-    p += tmp
-    p += a[9:12]
-    nx, ny, nz = rest_nxyz
-    np.multiply(a[12:15], nx, out=n)
-    np.multiply(a[15:18], ny, out=tmp)
-    n += tmp
-    np.multiply(a[18:21], nz, out=tmp)
-    n += tmp
-    length = buffers.length
-    np.multiply(n, n, out=tmp)
-    np.sum(tmp, axis=0, out=length)
+    p, n, length = buffers.points, buffers.normals, buffers.length
+    np.einsum("jiv,jv->iv", a[:12].reshape(4, 3, vertices), rest_h, out=p)
+    normal_rows = a[:9] if rigid else a[12:21]
+    np.einsum("jiv,jv->iv", normal_rows.reshape(3, 3, vertices), rest_n, out=n)
+    np.einsum("iv,iv->v", n, n, out=length)
     np.sqrt(length, out=length)
-    np.maximum(length, 1e-20, out=length)
-    n /= length
+    np.maximum(length, 1e-30, out=length)
     positions_out[...] = p.T
-    normals_out[...] = n.T
+    np.divide(n, length, out=normals_out.T)
 
 
 class SkinningSystem(System):
@@ -154,8 +151,7 @@ class SkinningSystem(System):
             buffers = self._buffers.get(entity)
             if buffers is None:
                 buffers = self._buffers[entity] = BlendBuffers(len(skin.rest_positions))
-            blend(blend_coefficients(k, nk), skin.weights_t, skin.rest_xyz, skin.rest_nxyz,
-                  buffers, skin.positions, skin.normals)
+            blend(k, nk, skin.weights_t, skin.rest_h, skin.rest_n, buffers, skin.positions, skin.normals)
 
     @staticmethod
     def _pose(skin: Skin, bones: list[Bone], skin_world: np.ndarray, skin_inverse: np.ndarray) -> None:
@@ -170,6 +166,7 @@ class SkinningSystem(System):
         if skin.max_influences is not None:
             skin.weights = keep_largest(skin.weights, skin.max_influences)
         skin.weights_t = np.ascontiguousarray(skin.weights.T)
-        skin.rest_xyz = np.ascontiguousarray(skin.rest_positions.T)
-        skin.rest_nxyz = np.ascontiguousarray(skin.rest_normals.T)
+        skin.rest_h = np.ones((4, len(skin.rest_positions)), np.float32)
+        skin.rest_h[:3] = skin.rest_positions.T
+        skin.rest_n = np.ascontiguousarray(skin.rest_normals.T)
         skin.posed = True
