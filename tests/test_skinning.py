@@ -1,0 +1,285 @@
+"""Skinning: capsule distance, automatic weights, pose inverses, rigid and bending motion, hierarchies."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ecs_anim import App, SceneError
+from ecs_anim.components.bone import Bone
+from ecs_anim.components.skin import Skin
+from ecs_anim.systems.skinning import capsule_distance, keep_largest
+
+SCENES = Path(__file__).resolve().parent.parent / "scenes"
+
+
+def load(tmp_path: Path, text: str) -> App:
+    path = tmp_path / "scene.yaml"
+    path.write_text(text)
+    return App().load(path)
+
+
+# Two bones of size 0.1 x 2 x 0.1: lower covers y in [-2, 0], upper covers [0, 2].
+TWO_BONES = """
+entities:
+  - name: body
+    mesh: {{vertices: {vertices}, faces: {faces}}}
+    skin: {{bones: [lower, upper], max_distance: 1 {extra}}}
+    children:
+      - {{name: lower, transform: {{translation: [0, -2, 0]}}, bone: {{size: [0.1, 2, 0.1]}}}}
+      - name: upper
+        bone: {{size: [0.1, 2, 0.1]}}
+        variation:
+          rotation: {{times: [0, 2, 4], points: [[0, 0, 0], [0, 0, 0], [0, 0, 57.29578], [0, 0, 57.29578],
+                                               [0, 0, 57.29578], [0, 0, 57.29578], [0, 0, 0], [0, 0, 0]]}}
+"""
+
+
+def two_bone_scene(tmp_path, vertices, extra=""):
+    faces = [[i, (i + 1) % len(vertices), (i + 2) % len(vertices)] for i in range(0, len(vertices) - 2, 3)]
+    return load(tmp_path, TWO_BONES.format(vertices=vertices, faces=faces, extra=extra))
+
+
+# ---- capsule distance and weights -----------------------------------------------------------
+def test_capsule_distance_in_the_three_y_regions():
+    size = (0.1, 2.0, 0.1)
+    # beside the segment (0 <= y <= 1): radial distance only, sx * x and sz * z
+    assert capsule_distance([[3.0, 0.5, 4.0]], size)[0] == pytest.approx(0.5)  # sqrt(0.3^2 + 0.4^2)
+    # below the base (y < 0): e = y, scaled by the length 2
+    assert capsule_distance([[0.0, -0.25, 0.0]], size)[0] == pytest.approx(0.5)
+    assert capsule_distance([[3.0, -0.2, 4.0]], size)[0] == pytest.approx(math.sqrt(0.25 + 0.16))
+    # above the tip (y > 1): e = y - 1
+    assert capsule_distance([[2.0, 1.5, 0.0]], size)[0] == pytest.approx(math.sqrt(0.04 + 1.0))
+    # on the axis between the ends: zero
+    assert capsule_distance([[0.0, 0.7, 0.0]], size)[0] == pytest.approx(0.0)
+
+
+def test_automatic_weights_match_hand_worked_cases(tmp_path):
+    near_lower = [0.5, -1.0, 0.0]  # 0.5 from lower; upper: e = -0.5 -> sqrt(0.25 + 1) > 1
+    between = [0.3, -0.2, 0.0]  # 0.3 from lower; upper: e = -0.1 -> sqrt(0.09 + 0.04)
+    beyond = [3.0, 1.0, 0.0]  # 3 from upper, sqrt(9 + 1) from lower: both out of reach
+    app = two_bone_scene(tmp_path, [near_lower, between, beyond])
+    w = app.component("body", Skin).weights
+    assert w.shape == (3, 2) and w.dtype == np.float32
+    np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=1e-6, err_msg="weights must sum to 1")
+    np.testing.assert_allclose(w[0], [1.0, 0.0], atol=1e-6, err_msg="a vertex near one bone belongs to it")
+    lower, upper = 1.0 - 0.3, 1.0 - math.sqrt(0.13)
+    np.testing.assert_allclose(w[1], [lower / (lower + upper), upper / (lower + upper)], atol=1e-6)
+    np.testing.assert_allclose(w[2], [0.0, 1.0], atol=1e-6, err_msg="beyond reach: the nearest bone gets 1")
+
+
+def test_skin_box_weights_sum_to_one_and_favour_the_nearer_bone():
+    app = App().load(SCENES / "skin_box.yaml")
+    skin = app.component("body", Skin)
+    assert skin.weights.shape == (len(skin.rest_positions), 2)
+    np.testing.assert_allclose(skin.weights.sum(axis=1), 1.0, atol=1e-6)
+    y = skin.rest_positions[:, 1]
+    assert np.all(skin.weights[y < -1.0, 0] == 1.0) and np.all(skin.weights[y > 1.0, 1] == 1.0)
+    middle = np.abs(y) < 1e-6
+    assert middle.any() and np.all(np.abs(skin.weights[middle, 0] - skin.weights[middle, 1]) < 0.2)
+
+
+def test_max_influences_keeps_the_largest_and_renormalises():
+    w = np.array([[0.5, 0.3, 0.2], [0.1, 0.1, 0.8]], np.float32)
+    # row 2 ties at 0.1: the lower bone index is kept
+    np.testing.assert_allclose(keep_largest(w, 2), [[0.625, 0.375, 0.0], [1 / 9, 0.0, 8 / 9]], atol=1e-6)
+
+
+def test_max_influences_in_yaml_gives_one_bone_per_vertex(tmp_path):
+    app = two_bone_scene(tmp_path, [[0.3, -0.2, 0.0], [0.3, 0.5, 0.0], [0.3, -0.6, 0.0]], extra=", max_influences: 1")
+    w = app.component("body", Skin).weights
+    np.testing.assert_allclose(w, [[1, 0], [0, 1], [1, 0]], atol=1e-6)
+
+
+def test_explicit_weights_are_used_and_normalised(tmp_path):
+    app = two_bone_scene(tmp_path, [[0.3, -0.2, 0.0], [0.3, 0.5, 0.0], [0.3, -0.6, 0.0]],
+                         extra=", weights: [[1, 1], [0, 2], [3, 1]]")
+    w = app.component("body", Skin).weights
+    np.testing.assert_allclose(w, [[0.5, 0.5], [0, 1], [0.75, 0.25]], atol=1e-6)
+
+
+# ---- pose and bone matrices -------------------------------------------------------------------
+@pytest.mark.parametrize("scene", ["skin_box.yaml", "skin_slide.yaml", "mocap.yaml"])
+def test_pose_inverse_times_pose_is_identity(scene):
+    app = App().load(SCENES / scene)
+    bones = [app.try_component(e, Bone) for e in app.names.values()]
+    bones = [b for b in bones if b is not None]
+    assert bones
+    for bone in bones:
+        np.testing.assert_allclose(bone.m0_inv @ bone.m0, np.eye(4), atol=1e-12)
+        np.testing.assert_allclose(bone.nm0_inv @ bone.nm, np.eye(3), atol=1e-12)  # at t = 0, nm is the pose's
+    app.advance_to(0.77)
+    for bone in bones:
+        np.testing.assert_allclose(bone.m_inv @ bone.m, np.eye(4), atol=1e-12)
+        np.testing.assert_allclose(bone.nm, np.linalg.inv(bone.m[:3, :3]).T, atol=1e-12)
+
+
+def test_bone_matrix_is_world_times_size_and_a_child_follows_its_parent(tmp_path):
+    app = load(tmp_path, """
+entities:
+  - name: root
+    transform: {translation: [1, 0, 0]}
+    bone: {size: [0.2, 2, 0.3]}
+    variation:
+      rotation: {times: [0, 1], points: [[0, 0, 0], [0, 0, 30], [0, 0, 60], [0, 0, 90]]}
+    children:
+      - name: child
+        transform: {translation: [0, 2, 0]}
+        bone: {size: [0.1, 1, 0.1]}
+""")
+    app.advance_to(1.0)
+    root, child = app.component("root", Bone), app.component("child", Bone)
+    c, s = 0.0, 1.0  # rotation of 90 degrees about z
+    rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    np.testing.assert_allclose(root.m[:3, :3], rz @ np.diag([0.2, 2, 0.3]), atol=1e-12)
+    np.testing.assert_allclose(root.m[:3, 3], [1, 0, 0], atol=1e-12)
+    # the child's joint sits at the parent's frame applied to (0, 2, 0), unscaled by the parent's size
+    np.testing.assert_allclose(child.m[:3, 3], [1 - 2, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(child.m[:3, :3], rz @ np.diag([0.1, 1, 0.1]), atol=1e-12)
+
+
+# ---- skinning motion --------------------------------------------------------------------------
+def test_translating_bone_moves_vertices_rigidly():
+    app = App().load(SCENES / "skin_slide.yaml")
+    skin = app.component("cube", Skin)
+    np.testing.assert_allclose(skin.positions, skin.rest_positions, atol=1e-6)
+    start = app.component("slider", Bone).m[:3, 3].copy()
+    for t in (0.5, 2.0, 3.3):
+        app.advance_to(t)
+        shift = app.component("slider", Bone).m[:3, 3] - start
+        assert np.linalg.norm(shift) > 0.1
+        np.testing.assert_allclose(skin.positions, skin.rest_positions + shift, atol=1e-5,
+                                   err_msg=f"t={t}: every vertex should move by the bone's shift")
+        np.testing.assert_allclose(skin.normals, skin.rest_normals, atol=1e-6)
+
+
+def _loop_skinning(rest, rest_normals, sizes, pose, now, max_distance):
+    """Independent per-vertex LBS with general inverses: weights by DESIGN §4, then
+    P = sum w_b M_b M0_b^-1 P0 and N = normalise(sum w_b (M_b M0_b^-1)^-T N0)."""
+    positions, normals, weights = [], [], []
+    for p, n in zip(rest.astype(float), rest_normals.astype(float)):
+        d = []
+        for size, m0 in zip(sizes, pose):
+            local = np.linalg.inv(m0) @ np.append(p, 1.0)
+            e = local[1] - min(max(local[1], 0.0), 1.0)
+            d.append(math.sqrt((size[0] * local[0]) ** 2 + (size[2] * local[2]) ** 2 + (size[1] * e) ** 2))
+        w = [max_distance - di if di < max_distance else 0.0 for di in d]
+        if sum(w) == 0:
+            w = [1.0 if i == int(np.argmin(d)) else 0.0 for i in range(len(d))]
+        w = [wi / sum(w) for wi in w]
+        q, k = np.zeros(3), np.zeros(3)
+        for wi, m0, m in zip(w, pose, now):
+            skinning = m @ np.linalg.inv(m0)
+            q += wi * (skinning @ np.append(p, 1.0))[:3]
+            k += wi * (np.linalg.inv(skinning[:3, :3]).T @ n)
+        positions.append(q)
+        normals.append(k / np.linalg.norm(k))
+        weights.append(w)
+    return np.array(positions), np.array(normals), np.array(weights)
+
+
+def _rz(degrees):
+    a = math.radians(degrees)
+    m = np.eye(4)
+    m[:2, :2] = [[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]
+    return m
+
+
+@pytest.mark.parametrize("t, angle", [(1.0, 57.29578 / 2), (2.0, 57.29578), (3.5, 57.29578 * (0.25 ** 3 + 3 * 0.25 ** 2 * 0.75))])
+def test_rotating_bone_bends_the_box_as_the_formula_says(t, angle):
+    app = App().load(SCENES / "skin_box.yaml")
+    skin = app.component("body", Skin)
+    app.advance_to(t)
+    size = np.diag([0.1, 2.0, 0.1, 1.0])
+    lower = np.eye(4)
+    lower[1, 3] = -2.0
+    pose = [lower @ size, size]
+    now = [lower @ size, _rz(angle) @ size]
+    positions, normals, weights = _loop_skinning(skin.rest_positions, skin.rest_normals, [(0.1, 2, 0.1)] * 2,
+                                                 pose, now, 1.0)
+    np.testing.assert_allclose(skin.weights, weights, atol=1e-6)
+    np.testing.assert_allclose(skin.positions, positions, atol=1e-5)
+    np.testing.assert_allclose(skin.normals, normals, atol=1e-5)
+    moved = np.linalg.norm(skin.positions - skin.rest_positions, axis=1)
+    assert moved.max() > 0.2, "the upper half should swing away"
+    assert np.all(moved[skin.rest_positions[:, 1] < -1.0] < 1e-6), "the lower half stays put"
+
+
+@pytest.mark.parametrize("scene, name", [("skin_box.yaml", "body"), ("mocap.yaml", "left_leg"), ("mocap.yaml", "torso")])
+def test_normals_stay_unit_length(scene, name):
+    app = App().load(SCENES / scene)
+    skin = app.component(name, Skin)
+    for t in (0.0, 0.6, 1.3, 1.9):
+        app.advance_to(t)
+        np.testing.assert_allclose(np.linalg.norm(skin.normals, axis=1), 1.0, atol=1e-5)
+
+
+def test_skin_on_a_moved_entity_works_in_skin_space(tmp_path):
+    # the same bend with the whole body placed elsewhere gives the same skin-space result
+    plain = App().load(SCENES / "skin_box.yaml")
+    text = (SCENES / "skin_box.yaml").read_text().replace(
+        "  - name: body\n", "  - name: body\n    transform: {translation: [3, 1, -2], rotation: [20, 30, 40], scale: [1, 2, 1]}\n")
+    moved = load(tmp_path, text)
+    for app in (plain, moved):
+        app.advance_to(1.5)
+    a, b = plain.component("body", Skin), moved.component("body", Skin)
+    np.testing.assert_allclose(a.weights, b.weights, atol=1e-6)
+    np.testing.assert_allclose(a.positions, b.positions, atol=1e-5)
+    np.testing.assert_allclose(a.normals, b.normals, atol=1e-5)
+
+
+def test_restart_returns_bones_and_skin_to_pose():
+    app = App().load(SCENES / "skin_box.yaml")
+    app.advance_to(2.0)
+    assert np.abs(app.component("body", Skin).positions - app.component("body", Skin).rest_positions).max() > 0.5
+    app.restart()
+    skin = app.component("body", Skin)
+    np.testing.assert_allclose(skin.positions, skin.rest_positions, atol=1e-6)
+
+
+# ---- inspect and errors -----------------------------------------------------------------------
+def test_inspect_json_has_skin_positions_normals_weights():
+    from ecs_anim.inspect import state
+
+    app = App().load(SCENES / "skin_box.yaml")
+    app.advance_to(1.0)
+    data = json.loads(json.dumps(state(app)))
+    skin = data["entities"]["body"]["skin"]
+    v = len(app.component("body", Skin).rest_positions)
+    assert np.array(skin["positions"]).shape == (v, 3) and np.array(skin["normals"]).shape == (v, 3)
+    assert np.array(skin["weights"]).shape == (v, 2)
+    np.testing.assert_allclose(skin["positions"], app.component("body", Skin).positions, atol=1e-6)
+
+
+def test_unknown_bone_name_is_a_located_error_with_a_suggestion(tmp_path):
+    text = (SCENES / "skin_box.yaml").read_text().replace("bones: [lower, upper]", "bones: [lower, uper]")
+    with pytest.raises(SceneError) as err:
+        load(tmp_path, text)
+    message = str(err.value)
+    line = next(i for i, l in enumerate(text.splitlines(), 1) if "uper]" in l)
+    assert f"scene.yaml:{line}:" in message and "'uper'" in message and "did you mean 'upper'" in message
+
+
+def test_wrong_weight_rows_and_columns_are_located_errors(tmp_path):
+    with pytest.raises(SceneError, match="weights has 2 rows but the mesh has 3 vertices"):
+        two_bone_scene(tmp_path, [[0, 0, 0], [1, 0, 0], [0, 1, 0]], extra=", weights: [[1, 0], [0, 1]]")
+    with pytest.raises(SceneError, match=r"skin.weights\[1\]: expected a row of 2 numbers"):
+        two_bone_scene(tmp_path, [[0, 0, 0], [1, 0, 0], [0, 1, 0]], extra=", weights: [[1, 0], [0, 1, 0], [1, 0]]")
+    with pytest.raises(SceneError, match="must not be negative"):
+        two_bone_scene(tmp_path, [[0, 0, 0], [1, 0, 0], [0, 1, 0]], extra=", weights: [[1, 0], [-1, 2], [1, 0]]")
+
+
+def test_skin_needs_a_mesh_and_bones_need_bone(tmp_path):
+    with pytest.raises(SceneError) as err:
+        load(tmp_path, """
+entities:
+  - name: body
+    skin: {bones: [arm]}
+    children:
+      - {name: arm}
+""")
+    assert "needs a mesh" in str(err.value) and "entity 'arm' has no bone" in str(err.value)
