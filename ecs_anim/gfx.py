@@ -23,7 +23,7 @@ MAX_LIGHTS = 8
 """Lights the lit shader takes, the headlight included."""
 
 CLEAR_COLOR = (0.11, 0.12, 0.14)
-"""Background, linear RGB."""
+"""Background as stored in the image (sRGB values in [0, 1]; a clear is not gamma-encoded)."""
 
 AMBIENT = 0.18
 """Ambient fraction of a surface's colour, lit or not."""
@@ -196,10 +196,10 @@ def grid_lines(half_size: int = 10, spacing: float = 1.0) -> tuple[_np.ndarray, 
     along_x = _np.stack([_np.full(n, -extent), _np.zeros(n), ticks, _np.full(n, extent), _np.zeros(n), ticks], 1)
     along_z = _np.stack([ticks, _np.zeros(n), _np.full(n, -extent), ticks, _np.zeros(n), _np.full(n, extent)], 1)
     lines = _np.concatenate([along_x, along_z]).reshape(-1, 3)
-    colors = _np.full((len(lines), 3), 0.22)
+    colors = _np.full((len(lines), 3), 0.07)
     mid = n // 2
-    colors[2 * mid: 2 * mid + 2] = (0.55, 0.18, 0.18)  # z = 0 line: the x axis
-    colors[2 * (n + mid): 2 * (n + mid) + 2] = (0.18, 0.25, 0.6)  # x = 0 line: the z axis
+    colors[2 * mid: 2 * mid + 2] = (0.45, 0.06, 0.06)  # z = 0 line: the x axis
+    colors[2 * (n + mid): 2 * (n + mid) + 2] = (0.06, 0.1, 0.5)  # x = 0 line: the z axis
     return lines.astype("f4"), colors.astype("f4")
 
 

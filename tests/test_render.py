@@ -14,6 +14,7 @@ from PIL import Image
 from ecs_anim import App, SceneError, math3d
 from ecs_anim import gfx
 from ecs_anim.offscreen import HeadlessRenderer, frame_times, render_command
+from ecs_anim.systems.render import view_state
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = sorted((ROOT / "scenes").glob("*.yaml"))
@@ -38,7 +39,7 @@ def headless(ctx, path, view="solid", size=SIZE, samples=0):
 
 
 def background_mask(pixels: np.ndarray) -> np.ndarray:
-    bg = np.round(255 * srgb(np.array(gfx.CLEAR_COLOR))).astype(int)
+    bg = np.round(255 * np.array(gfx.CLEAR_COLOR)).astype(int)  # a clear writes its value as is
     return np.all(np.abs(pixels.astype(int) - bg) <= 2, axis=-1)
 
 
@@ -65,8 +66,10 @@ def test_every_scene_renders_at_t1_to_png(ctx, path, tmp_path):
     gfx.save_png(r.frame(1.0), out)
     image = np.asarray(Image.open(out).convert("RGB"))
     assert image.shape == (SIZE[1], SIZE[0], 3)
-    drawn = ~background_mask(image)
-    assert drawn.mean() > 0.01, f"{path.name}: almost nothing drawn at t = 1 ({drawn.mean():.2%} of pixels)"
+    view_state(app).grid = False  # what the scene itself puts on screen
+    drawn = ~background_mask(r.frame())
+    assert drawn.mean() < 0.98, f"{path.name}: the background is not where expected"
+    assert drawn.sum() >= 40, f"{path.name}: almost nothing drawn at t = 1 ({drawn.sum()} pixels)"
     r.release()
 
 
@@ -224,3 +227,52 @@ def test_render_command_writes_numbered_pngs_and_video(tmp_path, write_scene):
     frames = sum(1 for _ in reader)
     assert frames == 6 and tuple(meta["size"]) == (66, 50)
     assert render_command(_args(scene=scene, output=str(tmp_path / "x.mp4"))) == 2  # one frame must be PNG
+
+
+def test_view_modes_draw_differently(ctx):
+    path = ROOT / "scenes" / "skin_box.yaml"
+    if not path.exists():
+        pytest.skip("scenes/skin_box.yaml not shipped")
+    images = {}
+    for view in ("solid", "wireframe", "points"):
+        app, r = headless(ctx, path, view)
+        view_state(app).grid = False
+        images[view] = ~background_mask(r.frame(1.0))
+    # the solid skin covers its silhouette; its wireframe covers less, its vertex points less still
+    assert images["solid"].sum() > images["wireframe"].sum() > images["points"].sum() > 20
+    assert not (images["wireframe"] & ~images["solid"]).sum() > 0.1 * images["wireframe"].sum(), \
+        "the wireframe should lie inside the solid silhouette"
+
+
+def test_particles_as_spheres_are_lit_discs_at_the_particle(ctx, write_scene):
+    from ecs_anim.components.particles import Particles
+
+    scene = PARTICLE_SCENE.replace("{shape: points, size: 0.25}", "{shape: spheres, size: 0.3}")
+    app, r = headless(ctx, write_scene(scene))
+    pixels = r.frame(0.5).astype(int)
+    position = app.component("spark", Particles).position[0].astype(float)
+    col, row = pixel_of(position, [1, 2, 6], [0, 0.5, 0], 40, SIZE)
+    center = pixels[int(row), int(col)]
+    assert center[1] > center[0] + 40 and center[1] > center[2] + 20, f"green sphere expected at the particle, got {center}"
+    window = lambda img: img[int(row) - 1:int(row) + 2, int(col) - 1:int(col) + 2].reshape(-1, 3)
+    assert len({tuple(px) for px in window(pixels)}) > 3, "a lit sphere is shaded, not one flat colour"
+    view_state(app).particle_geometry = False  # the P key: points instead
+    flat = window(r.frame().astype(int))
+    assert len({tuple(px) for px in flat}) == 1, "an unlit point disc is one colour"
+
+
+def test_a_scene_without_camera_is_framed(ctx, write_scene):
+    scene = """
+    entities:
+      - name: far_box
+        transform: {translation: [30, 5, -20]}
+        mesh: {primitive: box, size: [4, 4, 4]}
+    """
+    app, r = headless(ctx, write_scene(scene))
+    view_state(app).grid = False
+    p = r.frame(0).astype(int)
+    # the box is grey-lit (r = g = b) and must be on screen, away from the borders
+    box = (np.abs(p[..., 0] - p[..., 1]) < 3) & (p[..., 0] > 60)
+    rows, cols = np.nonzero(box)
+    assert len(rows) > 100, "the box is not on screen"
+    assert rows.min() > 0 and cols.min() > 0 and rows.max() < SIZE[1] - 1 and cols.max() < SIZE[0] - 1
