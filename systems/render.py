@@ -248,11 +248,14 @@ class RenderSystem(System):
             bones = [int(b) for b in skin.bones]
             skinned.update(bones)
             color, shininess = self._material(entity)
+            positions, normals = skin.positions, skin.normals
+            if len(positions) != len(mesh.vertices):  # not skinned yet: draw the rest pose
+                positions, normals = mesh.vertices, mesh.normals
             colors = None
-            if view.bones and Bone is not None and len(bones):
+            if view.bones and Bone is not None and len(bones) and skin.weights is not None:
                 bone_colors = self._bone_colors(bones)
                 colors = np.asarray(skin.weights, dtype=np.float32) @ bone_colors  # sum of colour x weight
-            self.renderer.draw_mesh(("skin", entity), skin, skin.positions, skin.normals, mesh.triangles, mesh.edges,
+            self.renderer.draw_mesh(("skin", entity), skin, positions, normals, mesh.triangles, mesh.edges,
                                     transform.world, color=color, colors=colors, shininess=shininess,
                                     mode=view.mode, dynamic=True)
         return skinned
