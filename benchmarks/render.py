@@ -140,6 +140,21 @@ def bench_skin(ctx, tmp: Path, size, frames: int, subdivide: int) -> dict:
     return result
 
 
+def bench_cpu(ctx, tmp: Path, frames: int) -> float:
+    """Seconds of CPU per frame of the render system itself: a mesh and a small emitter into
+    a 16x16 target, no wait for the GPU, so rasterisation is out of the figure."""
+    scene = PARTICLES.replace("count: 100000", "count: 10") + """
+  - name: box
+    mesh: {primitive: box}
+"""
+    app = App().load(write(tmp, "cpu.yaml", scene))
+    r = HeadlessRenderer(app, (16, 16), samples=0, ctx=ctx)
+    result = timed(app.render, frames * 5)
+    ctx.finish()
+    r.release()
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--frames", type=int, default=60)
@@ -156,6 +171,7 @@ def main() -> None:
         print(f"| {p['count'] // 1000}k-particle frame, render system | {p['ours'] * 1e3:.2f} ms |")
         print(f"| same points, bare moderngl draw | {p['bare'] * 1e3:.2f} ms |")
         print(f"| overhead (system / bare) | {p['ours'] / p['bare']:.2f}x (target <= 1.2x) |")
+        print(f"| render system CPU per frame (a mesh, an emitter, the grid; GPU excluded) | {bench_cpu(ctx, tmp, args.frames) * 1e3:.2f} ms |")
         for subdivide in (3, 5):
             s = bench_skin(ctx, tmp, size, args.frames, subdivide)
             print(f"| skin upload, {s['vertices']} vertices ({s['bytes'] / 1e6:.2f} MB) | "
