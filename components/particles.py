@@ -72,6 +72,26 @@ class Particles:
         return self._force
 
 
+_ROW = np.dtype((np.void, 12))
+
+
+def rows(array: np.ndarray) -> np.ndarray:
+    """An (N, 3) float32 C-contiguous array seen as (N,) 12-byte items: np.take/np.put on rows
+    through this view are several times faster than ``array[index]`` fancy indexing."""
+    return array.view(_ROW).reshape(len(array))
+
+
+def take_rows(array: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``array[index]`` for an (N, 3) float32 array, as a new (k, 3) array."""
+    return np.take(rows(array), index).view(np.float32).reshape(len(index), 3)
+
+
+def put_rows(array: np.ndarray, index: np.ndarray, values) -> None:
+    """``array[index] = values`` for an (N, 3) float32 array; ``values`` is (k, 3) or one (3,) row."""
+    values = np.ascontiguousarray(values, dtype=np.float32).reshape(-1, 3)
+    np.put(rows(array), index, rows(values))
+
+
 def to_json(pool: Particles) -> dict:
     """The pool for ``inspect --json`` (DESIGN §6), in pool order, as plain Python floats."""
     return {

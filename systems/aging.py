@@ -8,7 +8,7 @@ from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles
 
-CHUNK = 1 << 14
+CHUNK = 1 << 16
 """Particles per block, so the rule's temporaries stay in cache."""
 
 

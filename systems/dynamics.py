@@ -7,7 +7,7 @@ import numpy as np
 from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
-from ecs_anim.components.particles import Particles
+from ecs_anim.components.particles import Particles, put_rows, take_rows
 
 CHUNK = 1 << 14
 """Particles per block of the integration loop: the block's temporaries stay in cache, so a
@@ -58,7 +58,7 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
     born = pool.born
     keep = 0 < len(born) < n
     if keep:  # gather the few newborns, put them back untouched after the whole-pool pass
-        born_position, born_velocity = pool.position[born], pool.velocity[born]
+        born_position, born_velocity = take_rows(pool.position, born), take_rows(pool.velocity, born)
     total = np.zeros(3, dtype=np.float64)
     field = []
     for force in forces:
@@ -92,8 +92,8 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
         if not semi_implicit:
             _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
     if keep:
-        pool.position[born] = born_position
-        pool.velocity[born] = born_velocity
+        put_rows(pool.position, born, born_position)
+        put_rows(pool.velocity, born, born_velocity)
 
 
 def _kick(mode, vs, tmp, blocks, force, m, s, e, scale) -> None:

@@ -9,54 +9,82 @@ import numpy as np
 
 from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
-from ecs_anim.components.particles import Particles
+from ecs_anim.components.particles import Particles, put_rows
 from ecs_anim.components.transform import Transform
 
 _TWO_PI = 2.0 * math.pi
 
 
-def unit_directions(rng: np.random.Generator, k: int) -> np.ndarray:
-    """(k, 3) float64 directions uniform on the unit sphere (z uniform in [-1, 1), azimuth uniform:
-    Archimedes' hat-box theorem); two draws per particle, z first then azimuth."""
-    z = rng.uniform(-1.0, 1.0, k)
-    phi = rng.uniform(0.0, _TWO_PI, k)
-    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+def unit_directions(rng: np.random.Generator, k: int, length: np.ndarray | None = None) -> np.ndarray:
+    """(k, 3) float32 directions uniform on the unit sphere, times ``length`` (k,) if given.
+
+    z uniform in [-1, 1) and azimuth uniform in [0, 2 pi) (Archimedes' hat-box theorem); two
+    float32 draws per particle, all z first, then all azimuths. Columns are written one by one:
+    (k, 3) * (k, 1) broadcasting is several times slower in numpy.
+    """
+    out = np.empty((k, 3), dtype=np.float32)
+    z = rng.random(k, dtype=np.float32)
+    z *= np.float32(2.0)
+    z -= np.float32(1.0)
+    phi = rng.random(k, dtype=np.float32)
+    phi *= np.float32(_TWO_PI)
+    r = np.sqrt(np.maximum(np.float32(0.0), np.float32(1.0) - z * z))
+    if length is not None:
+        r *= length
+        z *= length
+    np.multiply(r, np.cos(phi), out=out[:, 0])
+    np.multiply(r, np.sin(phi), out=out[:, 1])
+    out[:, 2] = z
+    return out
 
 
 def point_source(emitter: Emitter, world: np.ndarray, rng: np.random.Generator, k: int):
     """Birth state of ``k`` particles from a point source (DESIGN §4).
 
-    Returns (position, velocity, color), each broadcastable to (k, 3): position is the source
-    point through the emitter's world matrix at birth; velocity is a uniform direction in WORLD
-    space (not turned by the entity's rotation: a uniform sphere has no orientation) times a
-    speed uniform in [speed_min, speed_max]; color is color + u * color_variation, u uniform in
-    [0, 1) per channel. Draw order: directions, speeds, colours.
+    Returns float32 (position, velocity, color): position is one (3,) row, the source point
+    through the emitter's world matrix at birth; velocity (k, 3) is a uniform direction in
+    WORLD space (not turned by the entity's rotation: a uniform sphere has no orientation) times
+    a speed uniform in [speed_min, speed_max]; color (k, 3) is color + u * color_variation, u
+    uniform in [0, 1) per channel. Draw order: speeds, directions (z, azimuth), colours.
     """
-    position = world[:3, :3] @ emitter.position + world[:3, 3]
-    velocity = unit_directions(rng, k)
-    velocity *= rng.uniform(emitter.speed_min, emitter.speed_max, k)[:, None]
-    color = emitter.color + rng.random((k, 3)) * emitter.color_variation
+    position = (world[:3, :3] @ emitter.position + world[:3, 3]).astype(np.float32)
+    speed = rng.random(k, dtype=np.float32)
+    speed *= np.float32(emitter.speed_max - emitter.speed_min)
+    speed += np.float32(emitter.speed_min)
+    velocity = unit_directions(rng, k, speed)
+    color = rng.random((k, 3), dtype=np.float32)
+    for channel in range(3):  # per column: see unit_directions
+        column = color[:, channel]
+        column *= np.float32(emitter.color_variation[channel])
+        column += np.float32(emitter.color[channel])
     return position, velocity, color
 
 
 SOURCES: dict[str, Callable] = {"point": point_source}
-"""Emitter shape -> source function ``(emitter, world, rng, k) -> (position, velocity, color)``
-with arrays broadcastable to (k, 3); add a shape here and to components/emitter.SHAPES."""
+"""Emitter shape -> source function ``(emitter, world, rng, k) -> (position, velocity, color)``,
+float32, each (k, 3) or one (3,) row; add a shape here and to components/emitter.SHAPES."""
 
 
-def emit(emitter: Emitter, pool: Particles, index, world: np.ndarray) -> None:
-    """Give the particles at ``index`` (a slice or an int array) a fresh birth state."""
-    k = pool.count if isinstance(index, slice) else len(index)
+def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.ndarray) -> None:
+    """Give the particles at ``index`` (int array; None: the whole pool) a fresh birth state."""
+    k = pool.count if index is None else len(index)
     if k == 0:
         return
     position, velocity, color = SOURCES[emitter.shape](emitter, world, pool.rng, k)
-    pool.position[index] = position
-    pool.velocity[index] = velocity
-    pool.color[index] = color
+    if index is None:
+        pool.position[:] = position
+        pool.velocity[:] = velocity
+        pool.color[:] = color
+        pool.age[:] = 0.0
+        pool.dying[:] = False
+        return
+    put_rows(pool.position, index, position)
+    put_rows(pool.velocity, index, velocity)
+    put_rows(pool.color, index, color)
     pool.age[index] = 0.0
-    pool.mass[index] = emitter.mass
     pool.dying[index] = False
+    if pool.uniform_mass is None:  # a plugin varies masses: a newborn starts at the emitter's
+        pool.mass[index] = emitter.mass
 
 
 class EmissionSystem(System):
@@ -80,7 +108,7 @@ class EmissionSystem(System):
             world = transform.world if transform is not None else np.eye(4)
             if not pool.emitted:
                 pool.born = np.arange(pool.count)
-                emit(emitter, pool, slice(None), world)
+                emit(emitter, pool, None, world)
                 pool.emitted = True
             else:
                 pool.born = np.flatnonzero(pool.dying)

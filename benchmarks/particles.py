@@ -1,0 +1,166 @@
+"""Particle step cost against a memory-bandwidth bound, and against one esper entity per particle.
+
+    python benchmarks/particles.py [--sizes 10000,100000,1000000,4000000]
+
+For each pool size: milliseconds per fixed step of a fountain (point source, ages 0.5 to 4 s,
+speeds 0 to 3 m/s, gravity), i.e. emission of the dead + explicit Euler + aging with the death
+rule, and the ratio to the bound = N * BYTES_PER_PARTICLE / (copy bandwidth), where the copy
+bandwidth is measured in this run as (bytes read + bytes written) / time of np.copyto on 256 MB.
+Then the 4M / 1M cost ratio (linear: 4), and the same fountain written the naive ECS way (one
+esper entity per particle, a processor looping over them) at 10k.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import random
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import esper
+import numpy as np
+
+from ecs_anim import App
+from ecs_anim.components.particles import Particles
+from ecs_anim.systems.core import CorePlugin
+from ecs_anim.systems.particles import ParticlesPlugin
+
+BYTES_PER_PARTICLE = 12 + 12 + 12 + 12 + 4 + 4 + 1 + 1
+"""What one step must touch per particle: position read + write, velocity read + write, age read
++ write (float32), the dying flag written by aging and read by emission. Mass, colour and the
+random draws are not counted (uniform mass is a scalar; draws are generated, not loaded)."""
+
+SCENE = """
+seed: 1
+timestep_ms: 10
+entities:
+  - name: fountain
+    emitter: {{count: {count}, speed: [0, 3], color: [.5, .5, .5], color_variation: [1, 1, 1], age: [0.5, 4], mass: 1}}
+    forces: [{{constant: [0, -10, 0]}}]
+"""
+
+
+def copy_bandwidth(megabytes: int = 256, repeats: int = 7) -> float:
+    """Bytes per second moved by np.copyto (read + write), best of ``repeats``."""
+    src = np.ones(megabytes * 2**20 // 4, dtype=np.float32)
+    dst = np.empty_like(src)
+    np.copyto(dst, src)
+    best = min(_timed(lambda: np.copyto(dst, src)) for _ in range(repeats))
+    return 2 * src.nbytes / best
+
+
+def _timed(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def pool_step_ms(count: int, directory: Path) -> float:
+    """Median over 5 batches of the mean ms per step, after 1.5 s of simulated warm-up churn."""
+    path = directory / f"fountain_{count}.yaml"
+    path.write_text(SCENE.format(count=count))
+    app = App(plugins=[CorePlugin, ParticlesPlugin]).load(path)
+    app.step(150)  # past age_min: the pool is replacing particles every step
+    steps = max(10, min(200, int(2e7 / count)))
+    batches = [_timed(lambda: app.step(steps)) / steps * 1e3 for _ in range(5)]
+    assert app.component("fountain", Particles).born.size > 0, "the benchmark must include replacements"
+    return statistics.median(batches)
+
+
+# ---- the naive way: one esper entity per particle --------------------------------------------
+
+@dataclass(slots=True)
+class Body:
+    x: float
+    y: float
+    z: float
+    vx: float
+    vy: float
+    vz: float
+    age: float
+    dying: bool = False
+
+
+def _birth(body: Body, rng: random.Random) -> None:
+    z = rng.uniform(-1, 1)
+    phi = rng.uniform(0, 2 * math.pi)
+    r = math.sqrt(1 - z * z)
+    speed = rng.uniform(0, 3)
+    body.x = body.y = body.z = 0.0
+    body.vx, body.vy, body.vz = speed * r * math.cos(phi), speed * r * math.sin(phi), speed * z
+    body.age, body.dying = 0.0, False
+
+
+class NaiveParticles(esper.Processor):
+    """The fountain with a Python loop over entities: the same rule, physics and replacement."""
+
+    def __init__(self, rng: random.Random):
+        self.rng = rng
+
+    def process(self, dt: float) -> None:
+        rng, age_min, width = self.rng, 0.5, 3.5
+        for _, body in esper.get_component(Body):
+            if body.dying:
+                _birth(body, rng)
+            else:
+                body.x += body.vx * dt
+                body.y += body.vy * dt
+                body.z += body.vz * dt
+                body.vy -= 10.0 * dt
+                body.age += dt
+            body.dying = (body.age + dt - age_min) / width > rng.random()
+
+
+def esper_step_ms(count: int) -> float:
+    esper.switch_world("benchmark_one_entity_per_particle")
+    esper.clear_database()
+    rng = random.Random(1)
+    for _ in range(count):
+        body = Body(0, 0, 0, 0, 0, 0, 0)
+        _birth(body, rng)
+        esper.create_entity(body)
+    esper.add_processor(NaiveParticles(rng))
+    for _ in range(150):
+        esper.process(0.01)
+    steps = 20
+    batches = [_timed(lambda: [esper.process(0.01) for _ in range(steps)]) / steps * 1e3 for _ in range(3)]
+    esper.clear_database()
+    return statistics.median(batches)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--sizes", default="10000,100000,1000000,4000000")
+    parser.add_argument("--esper", type=int, default=10_000, help="particles for the one-entity-each comparison")
+    args = parser.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    bandwidth = copy_bandwidth()
+    print(f"numpy copy bandwidth: {bandwidth / 1e9:.1f} GB/s (read + write); {BYTES_PER_PARTICLE} bytes/particle/step")
+    print(f"{'particles':>10s} {'ms/step':>9s} {'bound ms':>9s} {'ratio':>6s} {'ns/particle':>12s}")
+    results = {}
+    with tempfile.TemporaryDirectory() as directory:
+        for count in sizes:
+            ms = pool_step_ms(count, Path(directory))
+            bound = count * BYTES_PER_PARTICLE / bandwidth * 1e3
+            results[count] = ms
+            print(f"{count:10d} {ms:9.3f} {bound:9.3f} {ms / bound:6.2f} {ms * 1e6 / count:12.2f}")
+    if 1_000_000 in results and 4_000_000 in results:
+        print(f"linearity: 4M / 1M = {results[4_000_000] / results[1_000_000]:.2f} (ideal 4)")
+    if args.esper:
+        naive = esper_step_ms(args.esper)
+        pool = results.get(args.esper)
+        if pool is None:
+            with tempfile.TemporaryDirectory() as directory:
+                pool = pool_step_ms(args.esper, Path(directory))
+        print(f"one esper entity per particle at {args.esper}: {naive:.2f} ms/step, "
+              f"{naive / pool:.0f}x the pool's {pool:.3f} ms/step")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
