@@ -1,0 +1,131 @@
+"""Collider: a plane or a sphere that particles bounce off, in its entity's world space."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ecs_anim import math3d
+from ecs_anim.schema import Float, Record, Vec
+
+
+def _check_plane(value, nodes, node, where):
+    if not np.linalg.norm(value["normal"]) > 0:
+        return where.child("normal").fail(nodes.get("normal", node), "must be a non-zero vector, got [0, 0, 0]")
+    return value
+
+
+def _check_collider(value, nodes, node, where):
+    shapes = [k for k in ("plane", "sphere") if k in nodes]
+    if len(shapes) != 1:
+        got = "both plane and sphere" if shapes else "neither"
+        return where.fail(node, f"expected exactly one shape, plane: {{point, normal}} or sphere: {{center, radius}}; got {got}")
+    return value
+
+
+PLANE_SCHEMA = Record(
+    {
+        "point": Vec(3, default=(0, 0, 0), doc="metres, a point on the plane, in the entity's space"),
+        "normal": Vec(3, default=(0, 1, 0), doc="the side particles stay on (normalised)"),
+    },
+    default=None,
+    validate=_check_plane,
+)
+
+SPHERE_SCHEMA = Record(
+    {
+        "center": Vec(3, default=(0, 0, 0), doc="metres, in the entity's space"),
+        "radius": Float(default=1.0, positive=True, doc="metres, times the entity's largest axis scale"),
+    },
+    default=None,
+)
+
+SCHEMA = Record(
+    {
+        "plane": PLANE_SCHEMA,
+        "sphere": SPHERE_SCHEMA,
+        "restitution": Float(default=0.5, min=0.0, doc="normal speed kept after a bounce (0 stops, 1 elastic)"),
+        "friction": Float(default=0.0, min=0.0, max=1.0, doc="fraction of tangential speed lost per contact"),
+    },
+    validate=_check_collider,
+)
+
+
+@dataclass(slots=True)
+class Collider:
+    """A surface that particles of every emitter bounce off (YAML ``collider:``).
+
+    shape       : "plane" or "sphere"
+    point       : (3,) float64, metres, a point of the plane, in the entity's local space
+    normal      : (3,) float64, unit, the plane's outside (particles stay where (x - point).n >= 0)
+    center      : (3,) float64, metres, the sphere's centre in the entity's local space
+    radius      : metres, the sphere's radius in the entity's local space
+    restitution : after a hit the normal velocity is -restitution times what it was
+    friction    : after a hit the tangential velocity is (1 - friction) times what it was
+    The collider moves with its entity: CollisionSystem reads Transform.world every step and
+    keeps the result in world_point/world_normal (plane) or world_center/world_radius (sphere).
+    """
+
+    shape: str
+    restitution: float
+    friction: float
+    point: np.ndarray = None
+    normal: np.ndarray = None
+    center: np.ndarray = None
+    radius: float = 0.0
+    world_point: np.ndarray = None
+    world_normal: np.ndarray = None
+    world_center: np.ndarray = None
+    world_radius: float = 0.0
+
+    schema = SCHEMA
+
+    @classmethod
+    def from_yaml(cls, value: dict, ctx) -> "Collider":
+        if value["plane"] is not None:
+            normal = np.array(value["plane"]["normal"], dtype=np.float64)
+            return cls("plane", value["restitution"], value["friction"],
+                       point=np.array(value["plane"]["point"], dtype=np.float64), normal=normal / np.linalg.norm(normal))
+        sphere = value["sphere"]
+        return cls("sphere", value["restitution"], value["friction"],
+                   center=np.array(sphere["center"], dtype=np.float64), radius=float(sphere["radius"]))
+
+    def world_plane(self, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(point, unit normal), float64 (3,), in world space under the entity matrix ``world``."""
+        point = world[:3, :3] @ self.point + world[:3, 3]
+        normal = math3d.normal_matrix(world) @ self.normal
+        return point, normal / np.linalg.norm(normal)
+
+    def world_sphere(self, world: np.ndarray) -> tuple[np.ndarray, float]:
+        """(centre (3,) float64, radius) in world space. A non-uniform scale gives a sphere of the
+        largest axis scale (colliders are spheres, not ellipsoids)."""
+        center = world[:3, :3] @ self.center + world[:3, 3]
+        scale = float(np.linalg.norm(world[:3, :3], axis=0).max())
+        return center, self.radius * scale
+
+    def place(self, world: np.ndarray) -> None:
+        """Set the world_* fields from the entity matrix ``world``."""
+        if self.shape == "plane":
+            self.world_point, self.world_normal = self.world_plane(world)
+        else:
+            self.world_center, self.world_radius = self.world_sphere(world)
+
+
+def to_json(collider: Collider) -> dict:
+    """The collider in world space as last placed, for ``inspect --json``."""
+    out = {"shape": collider.shape, "restitution": collider.restitution, "friction": collider.friction}
+    if collider.shape == "plane" and collider.world_point is not None:
+        out.update(point=collider.world_point.tolist(), normal=collider.world_normal.tolist())
+    elif collider.shape == "sphere" and collider.world_center is not None:
+        out.update(center=collider.world_center.tolist(), radius=collider.world_radius)
+    return out
+
+
+def summary(collider: Collider) -> str:
+    fmt = lambda v: "(" + ", ".join(f"{x:.3g}" for x in v) + ")"  # noqa: E731
+    if collider.shape == "plane":
+        where = f"plane through {fmt(collider.world_point)} normal {fmt(collider.world_normal)}" if collider.world_point is not None else "plane"
+    else:
+        where = f"sphere at {fmt(collider.world_center)} radius {collider.world_radius:.3g}" if collider.world_center is not None else "sphere"
+    return f"{where}, restitution {collider.restitution:g}, friction {collider.friction:g}"
