@@ -3,6 +3,10 @@
 BUILTIN_PLUGINS = [
     "ecs_anim.systems.core:CorePlugin",
     "ecs_anim.systems.particles:ParticlesPlugin",
+    "ecs_anim.systems.wind:WindPlugin",
+    "ecs_anim.systems.drag:DragPlugin",
+    "ecs_anim.systems.collision:CollisionPlugin",
+    "ecs_anim.systems.box_source:BoxSourcePlugin",
     "ecs_anim.systems.skin_plugin:SkinPlugin",
     "ecs_anim.systems.render:RenderPlugin",
 ]
