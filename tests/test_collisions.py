@@ -1,0 +1,201 @@
+"""Plane and sphere colliders: bounce by hand-worked formulas, nobody ends a step inside."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ecs_anim import App, SceneError
+from ecs_anim.components.collider import Collider
+from ecs_anim.components.particles import Particles
+
+DT = 0.01
+
+
+def load(write_scene, text):
+    return App().load(write_scene(text))
+
+
+def set_state(app, name, position, velocity):
+    """Overwrite the pool after time 0 (long lives: emission replaces nobody)."""
+    pool = app.component(name, Particles)
+    pool.position[:] = np.asarray(position, dtype=np.float32).reshape(-1, 3)
+    pool.velocity[:] = np.asarray(velocity, dtype=np.float32).reshape(-1, 3)
+    return pool
+
+
+def one_particle(write_scene, collider, forces="[]"):
+    return load(write_scene, f"""
+        timestep_ms: 10
+        entities:
+          - name: wall
+            collider: {collider}
+          - name: p
+            emitter: {{count: 1, speed: [0, 0], age: [100, 200]}}
+            forces: {forces}
+        """)
+
+
+def test_plane_hit_lands_on_the_crossing_and_reflects_with_restitution_and_friction(write_scene):
+    app = one_particle(write_scene, "{plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0.5, friction: 0.25}")
+    # 20 steps reach y = 0.012; step 21 would end at y = -0.038, crossing at s = 0.012 / 0.05
+    pool = set_state(app, "p", [0.0, 1.012, 0.0], [2.0, -5.0, 0.0])
+    app.step(21)
+    s = 0.012 / 0.05
+    x_cross = 2.0 * DT * (20 + s)
+    assert pool.position[0] == pytest.approx([x_cross, 0.0, 0.0], abs=1e-5), "put on the plane where the path crossed it"
+    assert pool.position[0, 1] >= 0.0
+    assert pool.velocity[0] == pytest.approx([2.0 * 0.75, 5.0 * 0.5, 0.0], rel=1e-5), "normal * -e, tangential * (1 - f)"
+    app.step(10)  # flies away freely at the reflected velocity
+    assert pool.velocity[0] == pytest.approx([1.5, 2.5, 0.0], rel=1e-5)
+    assert pool.position[0] == pytest.approx([x_cross + 10 * DT * 1.5, 10 * DT * 2.5, 0.0], abs=1e-4)
+
+
+def test_sphere_oblique_hit_reflects_about_the_normal_at_the_hit_point(write_scene):
+    app = one_particle(write_scene, "{sphere: {center: [0, 0, 0], radius: 1}, restitution: 0.8, friction: 0.1}")
+    # along -x at height 0.5: meets the sphere at (sqrt(0.75), 0.5, 0)
+    pool = set_state(app, "p", [0.95, 0.5, 0.0], [-10.0, 0.0, 0.0])  # to x = 0.85 in one step
+    app.step(1)
+    hx = math.sqrt(0.75)
+    n = np.array([hx, 0.5, 0.0])
+    v = np.array([-10.0, 0.0, 0.0])
+    vn = v @ n
+    expected = -0.8 * vn * n + 0.9 * (v - vn * n)
+    assert pool.position[0] == pytest.approx([hx, 0.5, 0.0], abs=1e-5)
+    assert np.linalg.norm(pool.position[0].astype(float)) >= 1.0
+    assert pool.velocity[0] == pytest.approx(expected, rel=1e-5)
+
+
+def test_head_on_sphere_hit_reverses_with_restitution(write_scene):
+    app = one_particle(write_scene, "{sphere: {center: [0, 2, 0], radius: 0.5}, restitution: 0.6}")
+    pool = set_state(app, "p", [3.0, 2.0, 0.0], [-10.0, 0.0, 0.0])
+    for _ in range(60):
+        app.step()
+        assert np.linalg.norm(pool.position[0].astype(float) - [0, 2, 0]) >= 0.5
+    assert pool.velocity[0] == pytest.approx([6.0, 0.0, 0.0], rel=1e-5)
+
+
+def test_fast_particle_passing_through_in_one_step_is_caught(write_scene):
+    # 500 m/s at 10 ms: 5 m per step, both ends outside a 1 m ball; only a segment test sees it
+    app = one_particle(write_scene, "{sphere: {center: [0, 0, 0], radius: 1}, restitution: 1}")
+    pool = set_state(app, "p", [2.5, 0.0, 0.0], [-500.0, 0.0, 0.0])
+    app.step(1)
+    assert pool.position[0] == pytest.approx([1.0, 0.0, 0.0], abs=1e-5)
+    assert pool.velocity[0] == pytest.approx([500.0, 0.0, 0.0], rel=1e-6)
+
+
+def _random_pool_scene(collider_entity: str, count: int = 3000) -> str:
+    return f"""
+        seed: 5
+        timestep_ms: 10
+        entities:
+          {collider_entity}
+          - name: spray
+            transform: {{translation: [0, 3, 0]}}
+            emitter: {{count: {count}, speed: [1, 8], age: [0.5, 1.5]}}
+            forces: [{{constant: [0, -10, 0]}}]
+        """
+
+
+def test_nobody_ends_a_step_below_a_tilted_offset_plane(write_scene):
+    # the plane is in its entity's space: turned 30 degrees about z and lifted 0.5 m
+    app = load(write_scene, _random_pool_scene("""- name: ramp
+            transform: {translation: [0, 0.5, 0], rotation: [0, 0, 30]}
+            collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0.3, friction: 0.2}"""))
+    pool = app.component("spray", Particles)
+    a = math.radians(30)
+    normal, point = np.array([-math.sin(a), math.cos(a), 0.0]), np.array([0.0, 0.5, 0.0])
+    hits = 0
+    for _ in range(150):
+        app.step()
+        distance = (pool.position.astype(np.float64) - point) @ normal
+        assert distance.min() >= 0.0, f"a particle is {-distance.min():.3g} m below the plane at t={app.clock.time:.2f}"
+        hits += int((distance < 1e-4).sum())
+    assert hits > 1000, "the test must actually make particles hit the plane"
+
+
+def test_nobody_ends_a_step_inside_a_sphere_and_restart_is_identical(write_scene):
+    app = load(write_scene, _random_pool_scene("""- name: ball
+            transform: {translation: [0, 2, 0], scale: [0.5, 0.5, 0.5]}
+            collider: {sphere: {center: [0, 0, 0], radius: 2}, restitution: 0.7}"""))
+    pool = app.component("spray", Particles)
+    closest = np.inf
+    for _ in range(120):
+        app.step()
+        d = np.linalg.norm(pool.position.astype(np.float64) - [0, 2, 0], axis=1)
+        assert d.min() >= 1.0, f"a particle is inside the sphere (distance {d.min():.9f} < 1) at t={app.clock.time:.2f}"
+        closest = min(closest, d.min())
+    assert closest < 1.0 + 1e-4, "particles must reach the surface (scale 0.5 times radius 2 = 1)"
+    final = pool.position.copy()
+    app.restart()
+    app.step(120)
+    assert np.array_equal(app.component("spray", Particles).position, final)
+
+
+def test_animated_sphere_pushes_particles_out_of_its_way(write_scene):
+    app = load(write_scene, """
+        timestep_ms: 10
+        entities:
+          - name: plough
+            variation:
+              translation: {times: [0, 1], points: [[-3, 0, 0], [-1, 0, 0], [1, 0, 0], [3, 0, 0]]}
+            collider: {sphere: {radius: 0.5}, restitution: 0}
+          - name: dust
+            emitter: {count: 400, speed: [0, 0], age: [100, 200]}
+        """)
+    rng = np.random.default_rng(2)
+    pool = set_state(app, "dust", rng.uniform([-2, -0.4, -0.4], [2, 0.4, 0.4], (400, 3)), np.zeros((400, 3)))
+    moved = 0
+    for _ in range(100):
+        app.step()
+        center = np.array(app.component("plough", Collider).world_center)
+        d = np.linalg.norm(pool.position.astype(np.float64) - center, axis=1)
+        assert d.min() >= 0.5, f"a particle is inside the moving sphere at t={app.clock.time:.2f}"
+    moved = np.count_nonzero(np.abs(pool.position[:, 1:]).max(axis=1) > 0.4 + 1e-6)
+    assert moved > 50, "the sphere must have swept particles aside"
+
+
+def test_newborns_inside_a_collider_are_pushed_out_at_time_zero(write_scene):
+    app = load(write_scene, """
+        entities:
+          - name: ball
+            collider: {sphere: {radius: 1}}
+          - name: inside
+            emitter: {count: 200, shape: box, size: [1, 1, 1], speed: [0, 0], age: [100, 200]}
+        """)
+    d = np.linalg.norm(app.component("inside", Particles).position.astype(np.float64), axis=1)
+    assert d.min() >= 1.0
+    assert d.max() == pytest.approx(1.0, abs=1e-5)
+
+
+def test_collider_world_space_shows_in_inspect(write_scene):
+    from ecs_anim import inspect
+
+    app = load(write_scene, """
+        entities:
+          - name: floor
+            transform: {translation: [0, -1, 0], rotation: [90, 0, 0]}
+            collider: {plane: {normal: [0, 0, 1]}, friction: 0.5}
+        """)
+    c = inspect.state(app)["entities"]["floor"]["collider"]
+    assert c["shape"] == "plane" and c["friction"] == 0.5 and c["restitution"] == 0.5
+    assert c["point"] == pytest.approx([0, -1, 0])
+    assert c["normal"] == pytest.approx([0, -1, 0], abs=1e-12), "Rx(90) turns +z to -y"
+
+
+@pytest.mark.parametrize("collider, line, phrase", [
+    ("{plane: {normal: [0, 1, 0]}, sphere: {radius: 1}}", 3, "exactly one shape"),
+    ("{restitution: 0.5}", 3, "exactly one shape"),
+    ("{plane: {normal: [0, 0, 0]}}", 3, "non-zero vector"),
+    ("{sphere: {radius: -1}}", 3, "must be positive"),
+    ("{sphere: {radius: 1}, friction: 2}", 3, "at most 1"),
+    ("{sphere: {radius: 1}, restitusion: 2}", 3, "did you mean 'restitution'"),
+])
+def test_bad_collider_gives_a_located_error(write_scene, collider, line, phrase, cli):
+    path = write_scene(f"entities:\n  - name: c\n    collider: {collider}\n")
+    with pytest.raises(SceneError) as info:
+        App().load(path)
+    text = str(info.value)
+    assert f"{path.name}:{line}:" in text and phrase in text and "entity 'c'" in text, text
+    result = cli("validate", path)
+    assert result.returncode == 2 and phrase in result.stderr and "Traceback" not in result.stderr
