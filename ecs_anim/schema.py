@@ -184,7 +184,7 @@ class Vec(Schema):
 
     def __init__(self, n: int, default=_REQUIRED, *, min=None, positive=False, doc=""):
         self.n, self.min, self.positive, self.doc = n, min, positive, doc
-        self.default = default if default is _REQUIRED else tuple(float(x) for x in default)
+        self.default = default if default is _REQUIRED or default is None else tuple(float(x) for x in default)
         self.expected = f"a list of {n} numbers"
 
     def check(self, node, where):
@@ -203,7 +203,7 @@ class Range(Schema):
 
     def __init__(self, default=_REQUIRED, *, min=None, doc=""):
         self.min, self.doc = min, doc
-        self.default = default if default is _REQUIRED else (float(default[0]), float(default[1]))
+        self.default = default if default is _REQUIRED or default is None else (float(default[0]), float(default[1]))
         self.expected = "[min, max] with min <= max"
 
     def check(self, node, where):
