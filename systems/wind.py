@@ -102,7 +102,7 @@ def build_wind(value: dict, ctx) -> Wind:
     if gust["seed"] is not None:  # shared gusts: every wind with this seed blows alike
         stream = f"wind:seed:{gust['seed']}"
     else:  # the entity and what the wind says: stable across runs, restarts and edits elsewhere
-        stream = f"wind:{ctx.name}:{value['direction'].tolist()}:{value['strength']!r}:{gust['amplitude']!r}:{gust['period']!r}"
+        stream = f"wind:{ctx.name}:{[float(x) for x in value['direction']]}:{value['strength']!r}:{gust['amplitude']!r}:{gust['period']!r}"
     return Wind(value["direction"], value["strength"], gust["amplitude"], gust["period"], rng=ctx.app.rng(stream))
 
 
