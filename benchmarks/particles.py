@@ -39,7 +39,9 @@ SCENE = """
 seed: 1
 timestep_ms: 10
 entities:
-  - name: fountain
+"""
+EMITTER = """
+  - name: fountain{index}
     emitter: {{count: {count}, speed: [0, 3], color: [.5, .5, .5], color_variation: [1, 1, 1], age: [0.5, 4], mass: 1}}
     forces: [{{constant: [0, -10, 0]}}]
 """
@@ -60,15 +62,16 @@ def _timed(fn) -> float:
     return time.perf_counter() - start
 
 
-def pool_step_ms(count: int, directory: Path) -> float:
-    """Median over 5 batches of the mean ms per step, after 1.5 s of simulated warm-up churn."""
-    path = directory / f"fountain_{count}.yaml"
-    path.write_text(SCENE.format(count=count))
+def pool_step_ms(count: int, directory: Path, pools: int = 1) -> float:
+    """Median over 5 batches of the mean ms per step (of ``pools`` emitters of ``count`` each),
+    after 1.5 s of simulated warm-up, so the pools are replacing particles every step."""
+    path = directory / f"fountain_{count}x{pools}.yaml"
+    path.write_text(SCENE + "".join(EMITTER.format(index=i, count=count) for i in range(pools)))
     app = App(plugins=[CorePlugin, ParticlesPlugin]).load(path)
-    app.step(150)  # past age_min: the pool is replacing particles every step
-    steps = max(10, min(200, int(2e7 / count)))
+    app.step(150)
+    steps = max(10, min(200, int(2e7 / (count * pools))))
     batches = [_timed(lambda: app.step(steps)) / steps * 1e3 for _ in range(5)]
-    assert app.component("fountain", Particles).born.size > 0, "the benchmark must include replacements"
+    assert app.component("fountain0", Particles).born.size > 0, "the benchmark must include replacements"
     return statistics.median(batches)
 
 
@@ -151,6 +154,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{count:10d} {ms:9.3f} {bound:9.3f} {ms / bound:6.2f} {ms * 1e6 / count:12.2f}")
     if 1_000_000 in results and 4_000_000 in results:
         print(f"linearity: 4M / 1M = {results[4_000_000] / results[1_000_000]:.2f} (ideal 4)")
+        with tempfile.TemporaryDirectory() as directory:  # the same 4M working set, as 4 pools of 1M
+            four = pool_step_ms(1_000_000, Path(directory), pools=4)
+        print(f"4 pools of 1M (the 4M working set): {four:.3f} ms/step; 4M / (4 x 1M) = {results[4_000_000] / four:.2f}; "
+              f"a lone 1M pool costs {4 * results[1_000_000] / four:.2f}x as much per particle (it stays in cache)")
     if args.esper:
         naive = esper_step_ms(args.esper)
         pool = results.get(args.esper)
