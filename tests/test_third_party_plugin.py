@@ -1,0 +1,199 @@
+"""Third-party plugins: found by entry point and by `plugins: [module:Name]`, ordered by
+before/after, and a plugin that fails to import or build is named in a clear error."""
+
+import importlib.metadata
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from ecs_anim import App, PluginError, SceneError
+from ecs_anim.components.forces import Forces
+from ecs_anim.components.particles import Particles
+from conftest import ROOT
+
+DT = 0.01
+
+
+def _vortex_installed() -> bool:
+    return any(ep.name == "vortex" for ep in importlib.metadata.entry_points(group="ecs_anim.plugins"))
+
+
+needs_vortex = pytest.mark.skipif(
+    not _vortex_installed(),
+    reason="the example plugin is not installed: pip install -e examples/plugin_vortex",
+)
+
+
+@needs_vortex
+def test_entry_point_plugin_is_loaded_by_default_and_its_force_acts(write_scene):
+    from ecs_anim_vortex import Vortex, VortexPlugin
+
+    app = App()
+    assert isinstance(app.plugins.get("vortex"), VortexPlugin), "App() loads the ecs_anim.plugins entry points"
+    app.load(write_scene("""
+        seed: 3
+        entities:
+          - name: swirl
+            emitter: {count: 300, speed: [0, 2], age: [100, 200], mass: 2}
+            forces: [{vortex: {center: [1, 0, 0], axis: [0, 3, 0], strength: 2, pull: 0.5}}]
+        """))
+    assert isinstance(app.component("swirl", Forces).forces[0], Vortex)
+    pool = app.component("swirl", Particles)
+    x0, v0 = pool.position.astype(np.float64).copy(), pool.velocity.astype(np.float64).copy()
+    app.step()
+    # independently: F = 2 (y x d) - 0.5 (d - (d.y) y) with d = x - c, one particle at a time
+    axis = np.array([0.0, 1.0, 0.0])
+    for i in range(0, 300, 37):
+        d = x0[i] - [1.0, 0.0, 0.0]
+        force = 2.0 * np.cross(axis, d) - 0.5 * (d - (d @ axis) * axis)
+        assert pool.velocity[i] == pytest.approx(v0[i] + force / 2.0 * DT, abs=1e-5)
+        assert pool.position[i] == pytest.approx(x0[i] + v0[i] * DT, abs=1e-6)
+
+
+@needs_vortex
+def test_entry_points_can_be_turned_off():
+    from ecs_anim.builtins import BUILTIN_PLUGINS
+
+    assert "vortex" not in App(plugins=list(BUILTIN_PLUGINS)).plugins
+    assert "vortex" not in App(entry_points=False).plugins
+
+
+ORDER_MODULE = '''
+from ecs_anim import Plugin, Stage, System
+from ecs_anim.components.particles import Particles
+from ecs_anim.systems.collision import CollisionSystem
+from ecs_anim.systems.dynamics import DynamicsSystem
+
+SEEN = []
+
+
+class Look(System):
+    stage = Stage.DYNAMICS
+
+    def process(self, dt):
+        for _, pool in self.query(Particles):
+            SEEN.append((type(self).__name__, self.app.clock.steps, pool.position[:, 1].copy()))
+
+
+class AfterCollision(Look):
+    pass
+
+
+class BeforeDynamics(Look):
+    pass
+
+
+class BetweenDynamicsAndCollision(Look):
+    pass
+
+
+class OrderPlugin(Plugin):
+    name = "order"
+
+    def build(self, app):
+        # registered in the "wrong" order on purpose: the schedule sorts them
+        app.add_system(AfterCollision(), after=CollisionSystem)
+        app.add_system(BetweenDynamicsAndCollision(), after=DynamicsSystem, before=CollisionSystem)
+        app.add_system(BeforeDynamics(), before=DynamicsSystem)
+'''
+
+
+def test_scene_plugin_by_module_path_runs_in_before_after_order(write_scene, tmp_path, monkeypatch):
+    (tmp_path / "order_plugin.py").write_text(ORDER_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    app = App().load(write_scene("""
+        plugins: [order_plugin:OrderPlugin]
+        entities:
+          - name: ground
+            collider: {plane: {normal: [0, 1, 0]}, restitution: 0}
+          - name: p
+            transform: {translation: [0, 0.003, 0]}
+            emitter: {count: 20, speed: [0, 0], age: [100, 200]}
+            forces: [{constant: [0, -60, 0]}]
+        """))
+    import order_plugin
+
+    names = [type(s).__name__ for s in app.systems]
+    order = [names.index(n) for n in ("BeforeDynamics", "DynamicsSystem", "BetweenDynamicsAndCollision",
+                                      "CollisionSystem", "AfterCollision")]
+    assert order == sorted(order), f"schedule order is {names}"
+    order_plugin.SEEN.clear()
+    app.step(2)
+    seen = {(name, step): y for name, step, y in order_plugin.SEEN}
+    # step 1 moves nobody (v was 0, explicit Euler); step 2 moves them 0.006 m down, through the
+    # ground: between dynamics and collision they are below it, after collision back on it
+    assert np.all(seen[("BeforeDynamics", 2)] == pytest.approx(0.003))
+    assert np.all(seen[("BetweenDynamicsAndCollision", 2)] < 0), "runs after dynamics integrated"
+    assert np.all(seen[("AfterCollision", 2)] >= 0), "runs after collision put them back"
+
+
+BROKEN_BUILD = '''
+from ecs_anim import Plugin
+
+
+class ExplodingPlugin(Plugin):
+    name = "exploding"
+
+    def build(self, app):
+        raise RuntimeError("the weather station is offline")
+'''
+
+BROKEN_IMPORT = "import no_such_dependency_for_tests  # noqa\n"
+
+
+@pytest.fixture
+def broken_modules(tmp_path, monkeypatch):
+    (tmp_path / "exploding_plugin.py").write_text(BROKEN_BUILD)
+    (tmp_path / "missing_dep_plugin.py").write_text(BROKEN_IMPORT)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return tmp_path
+
+
+@pytest.mark.parametrize("plugin, phrase", [
+    ("exploding_plugin:ExplodingPlugin", "plugin 'exploding' failed to build: RuntimeError: the weather station is offline"),
+    ("missing_dep_plugin:Weather", "cannot import module 'missing_dep_plugin': ModuleNotFoundError"),
+    ("no_such_module_xyz:Weather", "plugin 'no_such_module_xyz:Weather': cannot import module"),
+])
+def test_scene_plugin_failing_to_import_or_build_is_named(write_scene, broken_modules, cli, plugin, phrase):
+    path = write_scene(f"seed: 1\nplugins: [{plugin}]\nentities: []\n")
+    with pytest.raises(SceneError) as info:
+        App().load(path)
+    assert f"{path.name}:2:" in str(info.value) and phrase in str(info.value), str(info.value)
+    result = cli("validate", path)
+    assert result.returncode == 2, result.stderr
+    assert f"{path.name}:2:" in result.stderr and phrase in result.stderr and "Traceback" not in result.stderr
+
+
+def test_plugin_failing_to_build_in_code_raises_plugin_error(broken_modules):
+    import exploding_plugin
+
+    with pytest.raises(PluginError, match="plugin 'exploding' failed to build: RuntimeError"):
+        App(plugins=[exploding_plugin.ExplodingPlugin])
+
+
+def _fake_distribution(root, target: str) -> None:
+    """An installed distribution (as pip leaves it) whose ecs_anim.plugins entry point is ``target``."""
+    info = root / "broken_weather-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-weather\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[ecs_anim.plugins]\nweather = {target}\n")
+
+
+@pytest.mark.parametrize("target, phrase", [
+    ("missing_dep_plugin:Weather", "cannot import module 'missing_dep_plugin'"),
+    ("exploding_plugin:ExplodingPlugin", "plugin 'exploding' failed to build"),
+])
+def test_entry_point_plugin_failing_is_named(broken_modules, write_scene, target, phrase):
+    _fake_distribution(broken_modules, target)
+    with pytest.raises(PluginError, match=phrase):
+        App()
+    path = write_scene("entities: []\n")
+    result = subprocess.run([sys.executable, "-m", "ecs_anim.cli", "validate", str(path)],
+                            capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert str(path) in result.stderr and phrase in result.stderr and "Traceback" not in result.stderr, result.stderr
