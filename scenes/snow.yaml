@@ -1,0 +1,28 @@
+# Snow: flakes born anywhere in a tall box above the ground (the pool is full from time 0, so
+# the air is full of snow at once), falling slowly. Drag makes
+# them drift at terminal speed (weight / k = 0.5 m/s), a gentle gusting wind pushes them
+# sideways, and they stop where they land (ground restitution 0, friction 1).
+seed: 21
+timestep_ms: 10
+duration: 20
+camera: {eye: [0, 2.5, 12], target: [0, 2.5, 0], fov: 55}
+entities:
+  - name: ground
+    collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0, friction: 1}
+  - name: sky
+    transform: {translation: [0, 3.25, 0]}
+    emitter:
+      count: 30000
+      shape: box
+      size: [14, 5.5, 8]
+      velocity: [0, -0.5, 0]
+      speed: [0, 0.15]
+      color: [0.9, 0.92, 1.0]
+      color_variation: [0.1, 0.08, 0]
+      age: [10, 16]
+      mass: 0.001
+    forces:
+      - constant: [0, -0.0098, 0]                  # gravity on 1 g
+      - drag: 0.0196                               # terminal speed 0.5 m/s
+      - wind: {direction: [1, 0, 0.3], strength: 0.003, gust: {amplitude: 0.004, period: 2.5}}
+    particle_style: {shape: spheres, size: 0.04}
