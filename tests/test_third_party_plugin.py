@@ -197,3 +197,14 @@ def test_entry_point_plugin_failing_is_named(broken_modules, write_scene, target
                             capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert result.returncode == 2, result.stderr
     assert str(path) in result.stderr and phrase in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_the_plugin_guide_snippets_run(tmp_path, monkeypatch, capsys):
+    """docs/plugins.md promises runnable snippets: run its python blocks as one file."""
+    import re
+
+    text = (ROOT / "docs" / "plugins.md").read_text()
+    code = "\n".join(re.findall(r"```python\n(.*?)```", text, flags=re.S))
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs/plugins.md", "exec"), {"__name__": "plugins_guide"})
+    assert "mean height after 1 s" in capsys.readouterr().out
