@@ -10,7 +10,8 @@ Layouts, all measured in the same run on the same data:
   general   : the same with separate normal matrices, a (21, B) product (scaled bones).
   rows-V3   : the same dense product but per-vertex (V, 21) rows and (V, 3) arithmetic.
   topk-3V   : k = 4 (index, weight) pairs per vertex gathered in the (3, V) layout.
-The engine's SkinningSystem also pays a few bone-matrix products per skin (a fixed ~50 us).
+The engine's systems also pay a few bone-matrix products per skin and step; the last table
+gives BoneSystem and SkinningSystem per step on scenes/mocap.yaml (mean of the faster half).
 """
 
 from __future__ import annotations
@@ -100,10 +101,11 @@ def reference(rest, normals, weights, k, nk):
     return p, n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def timed(run, repeats: int) -> float:
+def timed(run, repeats: int, rounds: int = 7) -> float:
+    """Best mean over ``rounds`` rounds: the machine is shared, the minimum is the stable figure."""
     run()  # warm up (allocations, BLAS threads)
     best = float("inf")
-    for _ in range(3):
+    for _ in range(rounds):
         start = time.perf_counter()
         for _ in range(repeats):
             run()
@@ -120,7 +122,7 @@ def main(argv: list[str]) -> None:
         for bones in (2, 16, 64):
             data = setup(vertices, bones)
             expected = reference(*data)
-            repeats = max(3, int(2_000_000 / vertices))
+            repeats = max(2, int(1_000_000 / vertices))
             ms = {}
             for name, make in layouts.items():
                 run = make(*data)
@@ -130,6 +132,24 @@ def main(argv: list[str]) -> None:
             rate = vertices / (ms["dense-3V"] * 1e-3) / 1e6
             print(f"{vertices:>9} {bones:>5} " + " ".join(f"{ms[name]:>12.3f}" for name in layouts)
                   + f" {rate:>13.1f} {ms['rows-V3'] / ms['dense-3V']:>10.2f} {ms['topk-3V'] / ms['dense-3V']:>10.2f}")
+    engine_step()
+
+
+def engine_step() -> None:
+    """Per-step cost of the two systems on the shipped mocap scene (17 bones, 8 skins, 2.9k vertices)."""
+    from pathlib import Path
+
+    from ecs_anim import App
+
+    app = App().load(Path(__file__).resolve().parent.parent / "scenes" / "mocap.yaml")
+    app.step(20)
+    app.profile = {}
+    app.step(400)
+    print()
+    print(f"{'mocap.yaml system':24} {'mean ms per step':>16}")
+    for name in ("BoneSystem", "SkinningSystem", "KeyframingSystem", "TransformPropagationSystem"):
+        times = sorted(app.profile.get(name, [0.0]))
+        print(f"{name:24} {1e3 * sum(times[: len(times) // 2]) / max(1, len(times) // 2):>16.3f}")
 
 
 if __name__ == "__main__":
