@@ -93,7 +93,12 @@ class Skeleton:
         from ecs_anim import bvh as bvh_module
 
         path = (Path(ctx.scene_dir) / value["bvh"]).resolve()
-        tracks, motion = _cached_tracks(ctx.app, path, value["scale"], bvh_module)
+        try:
+            tracks, motion = _cached_tracks(ctx.app, path, value["scale"], bvh_module)
+        except (ValueError, OSError):
+            # skins naming "<entity>/<joint>" would each report a missing bone: say it once
+            failed_skeletons(ctx.problems).add(ctx.name)
+            raise
         skeleton = cls(frame_time=motion.frame_time, frames=motion.frames, path=str(path))
         parent_transform = ctx.app.try_component(ctx.entity, Transform)
         entities: list[int] = []
@@ -133,6 +138,14 @@ class Skeleton:
         return skeleton
 
 
+def failed_skeletons(problems) -> set[str]:
+    """Names of entities whose skeleton could not be read in this build (kept on its problems)."""
+    failed = getattr(problems, "failed_skeletons", None)
+    if failed is None:
+        failed = problems.failed_skeletons = set()
+    return failed
+
+
 def _linear_spline(times: np.ndarray, values: np.ndarray) -> KeyframeBezierSpline:
     """Piecewise linear Bezier spline through ``values`` (F, D) at ``times`` (F,): control
     points p, p + (q-p)/3, p + 2(q-p)/3, q per segment, so it is exact at every frame."""
@@ -148,7 +161,7 @@ def _cached_tracks(app, path: Path, scale: float, bvh_module):
     try:
         stamp = path.stat().st_mtime_ns
     except FileNotFoundError:
-        raise ValueError(f"BVH file not found: {path}") from None
+        raise ValueError(f"BVH file not found: {path.name} (looked for {path})") from None
     key = (str(path), stamp, scale)
     if key not in cache:
         motion = bvh_module.read_bvh(path)

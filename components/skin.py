@@ -106,14 +106,17 @@ def _find_key(node, key):
 
 def _resolve(skin: Skin, ctx, bones_node, weights_node) -> None:
     """Once every entity exists: bone names to ids, and the mesh's rest geometry."""
-    from ecs_anim.components.bone import Bone
+    from ecs_anim.components.bone import Bone, failed_skeletons
 
     app = ctx.app
     ok = True
+    unread = failed_skeletons(ctx.problems)
     for i, name in enumerate(skin.bone_names):
         item = bones_node.value[i] if bones_node is not None else None
         entity = ctx.lookup(name)
-        if entity is None:
+        if entity is None and name.rpartition("/")[0] in unread:
+            ok = False  # its skeleton's file already has an error of its own
+        elif entity is None:
             ctx.error(f"no entity named {name!r}{did_you_mean(name, app.names)}", item, key=f"skin.bones[{i}]")
             ok = False
         elif app.try_component(entity, Bone) is None:

@@ -189,9 +189,12 @@ def test_unreadable_bvh_in_a_scene_is_a_located_error(tmp_path):
     with pytest.raises(SceneError) as err:
         _skeleton_scene(tmp_path, SMALL.replace("OFFSET 0 -4 0", "OFFSET 0 -4"))
     assert "scene.yaml:5:" in str(err.value) and "small.bvh:9:" in str(err.value)
-    (tmp_path / "scene.yaml").write_text("entities:\n  - name: rig\n    skeleton: {bvh: missing.bvh}\n")
-    with pytest.raises(SceneError, match="BVH file not found"):
+    (tmp_path / "scene.yaml").write_text(
+        "entities:\n  - name: rig\n    skeleton: {bvh: missing.bvh}\n"
+        "  - name: leg\n    mesh: {primitive: box}\n    skin: {bones: [rig/Knee, rig/Tail]}\n")
+    with pytest.raises(SceneError, match="BVH file not found: missing.bvh") as err:
         App().load(tmp_path / "scene.yaml")
+    assert len(err.value.problems) == 1, "the skin's bones of an unread skeleton should not add problems"
 
 
 def test_shipped_walk_is_what_the_generator_makes():
