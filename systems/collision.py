@@ -20,9 +20,10 @@ velocity). Colliders are applied one after another; a particle pushed out of one
 into another within one step is resolved by the next step.
 
 The search is vectorised in cache-sized blocks: one float32 dot per plane and one squared
-distance per sphere per particle pick the few candidates, which are then resolved exactly in
-float64. Positions are put a rounding margin (about 1e-6 of their magnitude) outside the
-surface, so the float32 result is never inside.
+distance per sphere per particle pick the candidates (with a slack, so rounding never hides
+one), which are then resolved together, vectorised, in float32. A hit particle is put a
+rounding margin (4e-6 of the coordinates' size: 4 um at 1 m) outside the surface, so its
+float32 position is never inside. Cost: see benchmarks/collisions.py.
 """
 
 from __future__ import annotations
@@ -35,15 +36,12 @@ from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.dynamics import DynamicsSystem
 
-CHUNK = 1 << 15
+CHUNK = 1 << 14
 """Particles per block of the candidate search (its temporaries stay in cache)."""
 
 SLACK = 1e-4
 """Metres: a candidate test in float32 accepts particles this far outside a surface, so float32
 rounding (about 2e-7 of the coordinates) never hides a particle that is just inside."""
-
-MARGIN = 1e-6
-"""Relative distance outside the surface where a hit particle is put (float32 rounding is 6e-8)."""
 
 _EYE = np.eye(4)
 
@@ -112,66 +110,74 @@ def collide(position: np.ndarray, velocity: np.ndarray, previous: np.ndarray, co
     """Resolve the paths ``previous`` -> ``position`` ((N, 3) float32) against placed colliders.
 
     Writes ``position`` and ``velocity`` of the particles that hit; returns how many hits.
-    Per block, one matrix product gives every particle's projections on the plane normals and
-    sphere centres; with |x|^2 and the block's largest step that picks the candidates.
+    Colliders are taken one after another (planes first): a pass over the pool in cache-sized
+    blocks picks the candidates with float32 dot products, then all of them are resolved at
+    once, exactly (planes in float32 with a rounding margin, spheres in float64).
     """
     n = len(position)
-    planes = [c for c in colliders if c.shape == "plane"]
-    spheres = [c for c in colliders if c.shape == "sphere"]
-    # rows of W: plane normals (x.n below n.point + slack is a candidate), then 2 c per sphere,
-    # since |x - c|^2 = |x|^2 - 2 x.c + |c|^2 < reach^2 is |x|^2 - x.(2c) < reach^2 - |c|^2
-    rows, limits = [], []
-    for c in planes:
-        offset = float(c.world_normal @ c.world_point)
-        rows.append(c.world_normal)
-        limits.append(offset + SLACK * (1.0 + abs(offset)))
-    for c in spheres:
-        center, r = c.world_center, c.world_radius
-        rows.append(2.0 * center)
-        limits.append((r, float(center @ center), SLACK * (1.0 + r) + 1e-6 * (1.0 + np.abs(center).sum() + r) ** 2))
-    w = np.array(rows, dtype=np.float32).reshape(len(rows), 3)
     size = min(chunk, n)
-    projections = np.empty(len(rows) * size, dtype=np.float32)
+    dots = np.empty(size, dtype=np.float32)
+    mask = np.empty(size, dtype=bool)
+    hits = 0
+    for c in colliders:
+        if c.shape != "plane":
+            continue
+        normal = c.world_normal.astype(np.float32)
+        offset = float(c.world_normal @ c.world_point)
+        limit = np.float32(offset + SLACK * (1.0 + abs(offset)))
+        found = []
+        for s in range(0, n, chunk):
+            e = min(s + chunk, n)
+            d, m = dots[: e - s], mask[: e - s]
+            np.dot(position[s:e], normal, out=d)  # x.n; inside where below n.point
+            np.less(d, limit, out=m)
+            if m.any():
+                found.append(np.flatnonzero(m) + s)
+        if found:
+            hits += _resolve_plane(c, position, velocity, previous, np.concatenate(found))
+    spheres = [c for c in colliders if c.shape == "sphere"]
+    if not spheres:
+        return hits
+    # |x - c|^2 = |x|^2 - x.(2c) + |c|^2: per block one |x|^2 for all spheres, one dot per sphere;
+    # a path of length L that meets a ball ends within radius + L of its centre
+    flat_position, flat_previous = position.reshape(-1), previous.reshape(-1)
     squares = np.empty(3 * size, dtype=np.float32)
     norms = np.empty(size, dtype=np.float32)
-    test = np.empty(size, dtype=np.float32)
-    mask = np.empty(size, dtype=bool)
+    travel = np.empty(size, dtype=np.float32)
+    reach = np.empty(size, dtype=np.float32)
     ones = np.ones(3, dtype=np.float32)
-    flat_position, flat_previous = position.reshape(-1), previous.reshape(-1)
-    hits = 0
+    twice = [(2.0 * c.world_center).astype(np.float32) for c in spheres]
+    found = [[] for _ in spheres]
     for s in range(0, n, chunk):
         e = min(s + chunk, n)
         k = e - s
-        x1, p, m = position[s:e], projections[: len(rows) * k].reshape(len(rows), k), mask[:k]
-        np.dot(w, x1.T, out=p)
-        for j, c in enumerate(planes):
-            np.less(p[j], limits[j], out=m)
+        sq, d, m, t, q = squares[: 3 * k], dots[:k], mask[:k], travel[:k], reach[:k]
+        np.subtract(flat_position[3 * s:3 * e], flat_previous[3 * s:3 * e], out=sq)
+        np.multiply(sq, sq, out=sq)
+        np.dot(sq.reshape(k, 3), ones, out=t)
+        np.sqrt(t, out=t)  # L, metres travelled this step
+        np.multiply(flat_position[3 * s:3 * e], flat_position[3 * s:3 * e], out=sq)
+        np.dot(sq.reshape(k, 3), ones, out=norms[:k])
+        for j, c in enumerate(spheres):
+            r, center = c.world_radius, c.world_center
+            # float32 rounding of |x|^2 - 2 x.c is a few 1e-7 of (|c| + r)^2: widen by 1e-6 of it
+            tol = SLACK * (1.0 + r) + 1e-6 * (1.0 + np.abs(center).sum() + r) ** 2
+            np.add(t, np.float32(r + SLACK), out=q)
+            np.multiply(q, q, out=q)
+            q += np.float32(tol - center @ center)
+            np.dot(position[s:e], twice[j], out=d)
+            np.subtract(norms[:k], d, out=d)
+            np.less(d, q, out=m)
             if m.any():
-                hits += _resolve_plane(c, position, velocity, previous, np.flatnonzero(m) + s)
-                if spheres:
-                    np.dot(w, x1.T, out=p)  # hits moved particles: fresh projections for the spheres
-        if spheres:
-            sq = squares[: 3 * k]
-            # the path is within `travel` of x1, so a ball it meets is within radius + travel of x1
-            np.subtract(flat_position[3 * s:3 * e], flat_previous[3 * s:3 * e], out=sq)
-            travel = 1.7320508 * max(float(sq.max()), -float(sq.min()))
-            np.multiply(flat_position[3 * s:3 * e], flat_position[3 * s:3 * e], out=sq)
-            np.dot(sq.reshape(k, 3), ones, out=norms[:k])
-            for j, c in enumerate(spheres, start=len(planes)):
-                r, cc, tol = limits[j]
-                np.subtract(norms[:k], p[j], out=test[:k])
-                np.less(test[:k], np.float32((r + travel) ** 2 - cc + tol), out=m)
-                if m.any():
-                    hits += _resolve_sphere(c, position, velocity, previous, np.flatnonzero(m) + s)
+                found[j].append(np.flatnonzero(m) + s)
+    for c, idx in zip(spheres, found):
+        if idx:
+            # a particle resolved by an earlier sphere was moved along its path: test it again
+            hits += _resolve_sphere(c, position, velocity, previous, np.concatenate(idx))
     return hits
 
 
 _ROW = np.dtype((np.void, 12))
-
-
-def _take(array: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """``array[index]`` of an (N, 3) float32 array as float64; gathers 12-byte rows (fast)."""
-    return np.take(array.view(_ROW).reshape(len(array)), index).view(np.float32).reshape(len(index), 3).astype(np.float64)
 
 
 def _put(array: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
@@ -183,63 +189,106 @@ def _put(array: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
 def bounce(v: np.ndarray, normal: np.ndarray, restitution: float, friction: float) -> np.ndarray:
     """(k, 3) velocities after a contact with unit ``normal`` ((3,) or (k, 3)): the normal part
     times -restitution if it points inwards (kept otherwise), the tangential part times (1 - friction)."""
-    vn = np.sum(v * normal, axis=-1)
+    vn = _rowdot(v, normal) if normal.ndim == 2 else v @ normal
     tangential = v - vn[:, None] * normal
-    vn = np.where(vn < 0.0, -restitution * vn, vn)
-    return vn[:, None] * normal + (1.0 - friction) * tangential
+    vn = np.where(vn < 0, np.float32(-restitution) * vn, vn)
+    tangential *= np.float32(1.0 - friction)
+    tangential += vn[:, None] * normal
+    return tangential
 
 
-def _margin(points: np.ndarray) -> np.ndarray:
-    return MARGIN * (1.0 + np.abs(points).max(axis=1))
+def _take32(array: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``array[index]`` of an (N, 3) float32 array, as (k, 3) float32."""
+    return np.take(array.view(_ROW).reshape(len(array)), index).view(np.float32).reshape(len(index), 3)
+
+
+MARGIN32 = 4e-6
+"""Relative distance outside a plane where a hit particle is put; the plane path works in
+float32, whose rounding of the distance is a few 1e-7 of the coordinates' size."""
 
 
 def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray) -> int:
-    n = c.world_normal
-    offset = float(n @ c.world_point)
-    x1 = _take(position, idx)
-    d1 = x1 @ n - offset
-    inside = d1 < 0.0
-    if not inside.any():
+    # float32 throughout: resting particles touch the ground every step, so this path is hot
+    n = c.world_normal.astype(np.float32)
+    offset = np.float32(c.world_normal @ c.world_point)
+    x1 = _take32(position, idx)
+    d1 = x1 @ n
+    d1 -= offset
+    inside = np.flatnonzero(d1 < 0)
+    if len(inside) == 0:
         return 0
-    idx, x1, d1 = idx[inside], x1[inside], d1[inside]
-    x0 = _take(previous, idx)
-    d0 = x0 @ n - offset
-    crossed = d0 >= 0.0
-    # crossed: the point of the segment where the signed distance is 0; else the nearest surface point
-    s = np.where(crossed, d0 / np.where(crossed, d0 - d1, 1.0), 0.0)
-    hit = np.where(crossed[:, None], x0 + s[:, None] * (x1 - x0), x1)
-    hit -= (hit @ n - offset)[:, None] * n
-    hit += _margin(hit)[:, None] * n
+    if len(inside) < len(idx):
+        idx, d1 = idx[inside], d1[inside]
+        x1 = np.take(x1.view(_ROW).reshape(len(x1)), inside).view(np.float32).reshape(len(inside), 3)
+    x0 = _take32(previous, idx)
+    d0 = x0 @ n
+    d0 -= offset
+    # crossed (d0 >= 0): the path's point at signed distance 0, s = d0 / (d0 - d1) in [0, 1];
+    # else (started inside) s = 1: x1, then moved to its nearest surface point
+    s = np.ones_like(d0)
+    crossed = d0 >= 0
+    np.divide(d0, d0 - d1, out=s, where=crossed)
+    hit = x1 - x0
+    hit *= s[:, None]
+    hit += x0
+    margin = np.float32(MARGIN32 * (1.0 + abs(float(offset)) + float(np.abs(hit).max())))
+    depth = hit @ n
+    depth -= offset + margin
+    hit -= depth[:, None] * n
     _put(position, idx, hit)
-    _put(velocity, idx, bounce(_take(velocity, idx), n, c.restitution, c.friction))
+    # v' = v M with M = (1 - f)(I - n n^T) - e n n^T: linear for the usual inward hit;
+    # the rare particle already moving outwards keeps its normal part (M with +n n^T)
+    v = _take32(velocity, idx)
+    vn = v @ n
+    nn = np.outer(c.world_normal, c.world_normal)
+    tangential = (1.0 - c.friction) * (np.eye(3) - nn)
+    v_new = v @ (tangential - c.restitution * nn).astype(np.float32)
+    outward = np.flatnonzero(vn >= 0)
+    if len(outward):
+        v_new[outward] = v[outward] @ (tangential + nn).astype(np.float32)
+    _put(velocity, idx, v_new)
     return len(idx)
 
 
+_ONES = np.ones(3, dtype=np.float32)
+
+
+def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) float32 dot products of the rows of two (k, 3) float32 arrays."""
+    return (a * b) @ _ONES
+
+
 def _resolve_sphere(c: Collider, position, velocity, previous, idx: np.ndarray) -> int:
-    center, r = c.world_center, c.world_radius
-    x1 = _take(position, idx)
-    x0 = _take(previous, idx)
-    q0, step, q1 = x0 - center, x1 - x0, x1 - center
-    a = np.einsum("ij,ij->i", step, step)
-    b = np.einsum("ij,ij->i", q0, step)
-    c0 = np.einsum("ij,ij->i", q0, q0) - r * r
-    c1 = np.einsum("ij,ij->i", q1, q1) - r * r
+    center, r = c.world_center.astype(np.float32), np.float32(c.world_radius)
+    x1 = _take32(position, idx)
+    x0 = _take32(previous, idx)
+    q0, step = x0 - center, x1 - x0
+    q1 = q0 + step
+    c1 = _rowdot(q1, q1) - r * r
+    c0 = _rowdot(q0, q0) - r * r
+    a = _rowdot(step, step)
+    b = _rowdot(q0, step)
+    # first root of |q0 + s step|^2 = r^2, a s^2 + 2 b s + c0 = 0, for paths starting outside
     disc = b * b - a * c0
-    moving = a > 0.0
-    root = (-b - np.sqrt(np.maximum(disc, 0.0))) / np.where(moving, a, 1.0)
-    crossed = (c0 >= 0.0) & moving & (disc >= 0.0) & (root >= 0.0) & (root <= 1.0)
-    fix = crossed | (c1 < 0.0)
-    if not fix.any():
+    moving = a > 0
+    root = np.full_like(a, 2.0)
+    np.divide(-b - np.sqrt(np.maximum(disc, 0)), a, out=root, where=moving)
+    crossed = (c0 >= 0) & moving & (disc >= 0) & (root >= 0) & (root <= 1)
+    fix = np.flatnonzero(crossed | (c1 < 0))
+    if len(fix) == 0:
         return 0
-    idx, x0, step, x1, root, crossed = idx[fix], x0[fix], step[fix], x1[fix], root[fix], crossed[fix]
-    hit = np.where(crossed[:, None], x0 + root[:, None] * step, x1)
-    radial = hit - center
-    length = np.sqrt(np.einsum("ij,ij->i", radial, radial))
-    at_center = length == 0.0
-    normal = np.where(at_center[:, None], (0.0, 1.0, 0.0), radial / np.where(at_center, 1.0, length)[:, None])
-    margin = MARGIN * (1.0 + r + float(np.abs(center).max()))
-    _put(position, idx, center + normal * (r + margin))
-    _put(velocity, idx, bounce(_take(velocity, idx), normal, c.restitution, c.friction))
+    idx, q0, step, q1, root, crossed = idx[fix], q0[fix], step[fix], q1[fix], root[fix], crossed[fix]
+    # the hit (or, for a particle found inside, its end point) seen from the centre
+    radial = np.where(crossed[:, None], q0 + root[:, None] * step, q1)
+    length = np.sqrt(_rowdot(radial, radial))
+    at_center = length == 0
+    if at_center.any():  # exactly at the centre: leave upwards
+        radial[at_center] = (0.0, 1.0, 0.0)
+        length[at_center] = 1.0
+    normal = radial / length[:, None]
+    margin = MARGIN32 * (1.0 + float(np.abs(c.world_center).max()) + c.world_radius)
+    _put(position, idx, center + normal * np.float32(c.world_radius + margin))
+    _put(velocity, idx, bounce(_take32(velocity, idx), normal, c.restitution, c.friction))
     return len(idx)
 
 
