@@ -16,8 +16,9 @@ Two systems in stage DYNAMICS bracket DynamicsSystem:
   same way, so no particle ends a step inside a collider.
 
 Colliders are static during a step (a moving collider pushes particles out but gives them no
-velocity). Colliders are applied one after another; a particle pushed out of one collider
-into another within one step is resolved by the next step.
+velocity). Colliders are applied one after another, planes then spheres; a particle a sphere
+moved is tested again against the later spheres and the planes (one round: a particle wedged
+between colliders may stay inside the sphere it was pushed back into until the next step).
 
 The search is vectorised in cache-sized blocks: one float32 dot per plane and one squared
 distance per sphere per particle pick the candidates (with a slack, so rounding never hides
@@ -112,16 +113,17 @@ def collide(position: np.ndarray, velocity: np.ndarray, previous: np.ndarray, co
     Writes ``position`` and ``velocity`` of the particles that hit; returns how many hits.
     Colliders are taken one after another (planes first): a pass over the pool in cache-sized
     blocks picks the candidates with float32 dot products, then all of them are resolved at
-    once, exactly (planes in float32 with a rounding margin, spheres in float64).
+    once, vectorised in float32 (a hit is put a rounding margin outside the surface). Particles
+    a sphere moved are tested again against the later spheres and then the planes, so touching
+    colliders (a ball resting on the ground) do not leave a particle inside one of them.
     """
     n = len(position)
     size = min(chunk, n)
     dots = np.empty(size, dtype=np.float32)
     mask = np.empty(size, dtype=bool)
     hits = 0
-    for c in colliders:
-        if c.shape != "plane":
-            continue
+    planes = [c for c in colliders if c.shape == "plane"]
+    for c in planes:
         normal = c.world_normal.astype(np.float32)
         offset = float(c.world_normal @ c.world_point)
         limit = np.float32(offset + SLACK * (1.0 + abs(offset)))
@@ -170,10 +172,16 @@ def collide(position: np.ndarray, velocity: np.ndarray, previous: np.ndarray, co
             np.less(d, q, out=m)
             if m.any():
                 found[j].append(np.flatnonzero(m) + s)
+    moved = []
     for c, idx in zip(spheres, found):
-        if idx:
-            # a particle resolved by an earlier sphere was moved along its path: test it again
-            hits += _resolve_sphere(c, position, velocity, previous, np.concatenate(idx))
+        if idx or moved:
+            fixed = _resolve_sphere(c, position, velocity, previous, np.unique(np.concatenate(idx + moved)))
+            hits += len(fixed)
+            moved.append(fixed)
+    if moved and planes:
+        again = np.unique(np.concatenate(moved))
+        for c in planes:
+            hits += _resolve_plane(c, position, velocity, previous, again, along_path=False)
     return hits
 
 
@@ -207,7 +215,10 @@ MARGIN32 = 4e-6
 float32, whose rounding of the distance is a few 1e-7 of the coordinates' size."""
 
 
-def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray) -> int:
+def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray, along_path: bool = True) -> int:
+    """Resolve the candidates ``idx`` against plane ``c``; returns how many it moved.
+    ``along_path=False``: a particle inside goes to its nearest surface point, whatever its path
+    (for particles another collider has already moved off their path)."""
     # float32 throughout: resting particles touch the ground every step, so this path is hot
     n = c.world_normal.astype(np.float32)
     offset = np.float32(c.world_normal @ c.world_point)
@@ -220,7 +231,7 @@ def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray) -
     if len(inside) < len(idx):
         idx, d1 = idx[inside], d1[inside]
         x1 = np.take(x1.view(_ROW).reshape(len(x1)), inside).view(np.float32).reshape(len(inside), 3)
-    x0 = _take32(previous, idx)
+    x0 = _take32(previous if along_path else position, idx)
     d0 = x0 @ n
     d0 -= offset
     # crossed (d0 >= 0): the path's point at signed distance 0, s = d0 / (d0 - d1) in [0, 1];
@@ -258,7 +269,8 @@ def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a * b) @ _ONES
 
 
-def _resolve_sphere(c: Collider, position, velocity, previous, idx: np.ndarray) -> int:
+def _resolve_sphere(c: Collider, position, velocity, previous, idx: np.ndarray) -> np.ndarray:
+    """Resolve the candidates ``idx`` against sphere ``c``; returns the indices it moved."""
     center, r = c.world_center.astype(np.float32), np.float32(c.world_radius)
     x1 = _take32(position, idx)
     x0 = _take32(previous, idx)
@@ -276,7 +288,7 @@ def _resolve_sphere(c: Collider, position, velocity, previous, idx: np.ndarray) 
     crossed = (c0 >= 0) & moving & (disc >= 0) & (root >= 0) & (root <= 1)
     fix = np.flatnonzero(crossed | (c1 < 0))
     if len(fix) == 0:
-        return 0
+        return fix
     idx, q0, step, q1, root, crossed = idx[fix], q0[fix], step[fix], q1[fix], root[fix], crossed[fix]
     # the hit (or, for a particle found inside, its end point) seen from the centre
     radial = np.where(crossed[:, None], q0 + root[:, None] * step, q1)
@@ -289,7 +301,7 @@ def _resolve_sphere(c: Collider, position, velocity, previous, idx: np.ndarray) 
     margin = MARGIN32 * (1.0 + float(np.abs(c.world_center).max()) + c.world_radius)
     _put(position, idx, center + normal * np.float32(c.world_radius + margin))
     _put(velocity, idx, bounce(_take32(velocity, idx), normal, c.restitution, c.friction))
-    return len(idx)
+    return idx
 
 
 class CollisionPlugin(Plugin):

@@ -199,3 +199,50 @@ def test_bad_collider_gives_a_located_error(write_scene, collider, line, phrase,
     assert f"{path.name}:{line}:" in text and phrase in text and "entity 'c'" in text, text
     result = cli("validate", path)
     assert result.returncode == 2 and phrase in result.stderr and "Traceback" not in result.stderr
+
+
+def test_particles_driven_into_the_crease_of_ball_and_ground_end_outside_both(write_scene):
+    # the ball (centre 0.8 m up, radius 1) dips into the ground; the crease is the circle at
+    # x^2 + z^2 = 0.36. Particles just above the ground run into the ball there: the sphere's
+    # normal at the hit points down and out, so its push-out alone would leave them under ground.
+    app = load(write_scene, """
+        timestep_ms: 10
+        entities:
+          - name: ground
+            collider: {plane: {normal: [0, 1, 0]}, restitution: 0.2}
+          - name: ball
+            transform: {translation: [0, 0.8, 0]}
+            collider: {sphere: {radius: 1}, restitution: 0.2}
+          - name: p
+            emitter: {count: 500, speed: [0, 0], age: [100, 200]}
+        """)
+    rng = np.random.default_rng(8)
+    angle = rng.uniform(0, 2 * np.pi, 500)
+    radial = np.stack([np.cos(angle), np.zeros(500), np.sin(angle)], axis=1)
+    start = radial * rng.uniform(0.605, 0.64, 500)[:, None]
+    start[:, 1] = rng.uniform(5e-7, 4e-6, 500)  # skimming the ground: hits within the margin of it
+    pool = set_state(app, "p", start, -radial * 5.0)
+    app.step(1)
+    x = pool.position.astype(np.float64)
+    assert x[:, 1].min() >= 0.0, f"{np.count_nonzero(x[:, 1] < 0)} particles below the ground"
+    distance = np.linalg.norm(x - [0, 0.8, 0], axis=1)
+    assert distance.min() >= 1.0 - 1e-5, f"{np.count_nonzero(distance < 1)} particles inside the ball"
+    assert np.count_nonzero(np.abs(np.linalg.norm(x[:, [0, 2]], axis=1) - 0.6) < 0.01) > 400, "they end in the crease"
+
+
+def test_ball_resting_on_the_ground_leaves_nobody_inside_either(write_scene):
+    # the sphere dips 0.2 m into the ground: pushing a particle out of one can push it into the other
+    app = load(write_scene, _random_pool_scene("""- name: ground
+            collider: {plane: {normal: [0, 1, 0]}, restitution: 0.2}
+          - name: ball
+            transform: {translation: [0.5, 0.8, 0]}
+            collider: {sphere: {radius: 1}, restitution: 0.2}""", count=4000))
+    pool = app.component("spray", Particles)
+    worst_plane, worst_sphere = np.inf, np.inf
+    for _ in range(150):
+        app.step()
+        x = pool.position.astype(np.float64)
+        outside_ball = np.linalg.norm(x - [0.5, 0.8, 0], axis=1) - 1
+        worst_plane = min(worst_plane, x[:, 1].min())
+        worst_sphere = min(worst_sphere, outside_ball.min())
+    assert worst_plane >= 0.0 and worst_sphere >= 0.0, (worst_plane, worst_sphere)
