@@ -1,6 +1,7 @@
 # Every feature at once: a keyframed hierarchy (a robot arm whose gripper carries a
-# particle emitter, so the sparks trail behind its motion), a fountain under gravity, and a
-# figure skinned to the shipped motion capture (walk.bvh), walking on the spot.
+# particle emitter, so the sparks trail behind its motion), a fountain under gravity and
+# wind that splashes on a ball and the ground (colliders), and a figure skinned to the
+# shipped motion capture (walk.bvh), walking on the spot.
 seed: 3
 timestep_ms: 10
 duration: 4
@@ -12,6 +13,12 @@ entities:
     transform: {translation: [0, -0.01, 0]}
     mesh: {primitive: plane, size: [8, 6]}
     material: {color: [0.32, 0.33, 0.36], shininess: 0}
+    collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0.3, friction: 0.3}
+  - name: ball
+    transform: {translation: [-2, 1.2, -1]}
+    mesh: {primitive: sphere, radius: 0.35}
+    material: {color: [0.8, 0.3, 0.2]}
+    collider: {sphere: {center: [0, 0, 0], radius: 0.35}, restitution: 0.5, friction: 0.05}
   - name: arm_base
     transform: {translation: [2, 0, -1]}
     mesh: {primitive: cylinder, radius: 0.4, height: 0.2}
@@ -54,8 +61,9 @@ entities:
                 forces: [{constant: [0, -4, 0]}]
   - name: fountain
     transform: {translation: [-2, 0, -1]}
-    emitter: {count: 8000, speed: [2.5, 4], color: [0.2, 0.4, 0.9], color_variation: [0.2, 0.3, 0.1], age: [1, 2.5], mass: 1}
-    forces: [{constant: [0, -9.81, 0]}]
+    emitter: {count: 8000, shape: box, size: [0.1, 0, 0.1], velocity: [0, 5.5, 0], speed: [0, 1.5],
+              color: [0.2, 0.4, 0.9], color_variation: [0.2, 0.3, 0.1], age: [1.5, 3], mass: 1}
+    forces: [{constant: [0, -9.81, 0]}, {wind: {direction: [1, 0, 0], strength: 0.8, gust: {amplitude: 0.5, period: 2}}}]
   - name: walker
     transform: {translation: [0, 0, 0.5]}
     children:
