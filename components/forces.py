@@ -63,7 +63,7 @@ class Force:
 
     def total(self, t: float) -> np.ndarray:
         """The (3,) newtons on every particle at time ``t`` (uniform forces only)."""
-        raise NotImplementedError(f"{type(self).__name__} is not uniform; use accumulate()")
+        raise TypeError(f"{type(self).__name__} is not uniform; use accumulate()")
 
 
 class ConstantForce(Force):
