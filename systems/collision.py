@@ -20,9 +20,10 @@ velocity). Colliders are applied one after another, planes then spheres; a parti
 moved is tested again against the later spheres and the planes (one round: a particle wedged
 between colliders may stay inside the sphere it was pushed back into until the next step).
 
-The search is vectorised in cache-sized blocks: one float32 dot per plane and one squared
-distance per sphere per particle pick the candidates (with a slack, so rounding never hides
-one), which are then resolved together, vectorised, in float32. A hit particle is put a
+The search is vectorised in cache-sized blocks with reused work arrays: one float32 dot per
+plane and one squared distance per sphere per particle, against a bound on the block's path
+lengths (then each particle's own for the few near a sphere), pick the candidates (with a
+slack, so rounding never hides one), which are then resolved together, vectorised, in float32. A hit particle is put a
 rounding margin (4e-6 of the coordinates' size: 4 um at 1 m) outside the surface, so its
 float32 position is never inside. Cost: see benchmarks/collisions.py.
 """
@@ -111,78 +112,123 @@ def collide(position: np.ndarray, velocity: np.ndarray, previous: np.ndarray, co
     """Resolve the paths ``previous`` -> ``position`` ((N, 3) float32) against placed colliders.
 
     Writes ``position`` and ``velocity`` of the particles that hit; returns how many hits.
-    Colliders are taken one after another (planes first): a pass over the pool in cache-sized
-    blocks picks the candidates with float32 dot products, then all of them are resolved at
-    once, vectorised in float32 (a hit is put a rounding margin outside the surface). Particles
-    a sphere moved are tested again against the later spheres and then the planes, so touching
-    colliders (a ball resting on the ground) do not leave a particle inside one of them.
+    Colliders are taken one after another, planes first, each with a pass over the pool in
+    cache-sized blocks that picks its candidates in float32 (one dot per particle per plane:
+    those that end the step inside; for the spheres one |x|^2 per particle and one x.(2c) per
+    sphere: those that end within radius + L of the centre, L bounding the block's path
+    lengths by its largest coordinate step times sqrt(3), then the few left each with its own
+    path length: a path that meets the ball ends within radius + its length of the centre).
+    Only the candidates are then resolved, vectorised in float32 (a hit is put a rounding
+    margin outside the surface). Particles a sphere moved are tested again against the later
+    spheres and then the planes, so touching colliders (a ball resting on the ground) do not
+    leave a particle inside one of them. Work arrays are reused between calls.
     """
     n = len(position)
-    size = min(chunk, n)
-    dots = np.empty(size, dtype=np.float32)
-    mask = np.empty(size, dtype=bool)
-    hits = 0
+    if n == 0:
+        return 0
     planes = [c for c in colliders if c.shape == "plane"]
+    spheres = [c for c in colliders if c.shape == "sphere"]
+    size = min(chunk, n)
+    scratch = _scratch(size)
+    columns = []  # one (3,) float32 vector per collider: its normal (plane), 2 c (sphere)
+    limits = []
     for c in planes:
-        normal = c.world_normal.astype(np.float32)
+        columns.append(c.world_normal.astype(np.float32))
         offset = float(c.world_normal @ c.world_point)
-        limit = np.float32(offset + SLACK * (1.0 + abs(offset)))
-        found = []
+        limits.append(np.float32(offset + SLACK * (1.0 + abs(offset))))
+    base, tols = [], []
+    for j, c in enumerate(spheres):
+        columns.append((2.0 * c.world_center).astype(np.float32))
+        r, center = c.world_radius, c.world_center
+        # float32 rounding of |x|^2 - 2 x.c is a few 1e-7 of (|c| + r)^2: widen by 1e-6 of it
+        tols.append(SLACK * (1.0 + r) + 1e-6 * (1.0 + np.abs(center).sum() + r) ** 2 - center @ center)
+        base.append(r + SLACK)
+    products, squares, steps, norms, mask = scratch
+    flat_position, flat_previous = position.reshape(-1), previous.reshape(-1)
+    found = [[] for _ in colliders]
+    same = previous is position
+    hits = 0
+    for j, (c, limit) in enumerate(zip(planes, limits)):
         for s in range(0, n, chunk):
             e = min(s + chunk, n)
-            d, m = dots[: e - s], mask[: e - s]
-            np.dot(position[s:e], normal, out=d)  # x.n; inside where below n.point
-            np.less(d, limit, out=m)
-            if m.any():
-                found.append(np.flatnonzero(m) + s)
-        if found:
-            hits += _resolve_plane(c, position, velocity, previous, np.concatenate(found))
-    spheres = [c for c in colliders if c.shape == "sphere"]
-    if not spheres:
-        return hits
-    # |x - c|^2 = |x|^2 - x.(2c) + |c|^2: per block one |x|^2 for all spheres, one dot per sphere;
-    # a path of length L that meets a ball ends within radius + L of its centre
-    flat_position, flat_previous = position.reshape(-1), previous.reshape(-1)
-    squares = np.empty(3 * size, dtype=np.float32)
-    norms = np.empty(size, dtype=np.float32)
-    travel = np.empty(size, dtype=np.float32)
-    reach = np.empty(size, dtype=np.float32)
-    ones = np.ones(3, dtype=np.float32)
-    twice = [(2.0 * c.world_center).astype(np.float32) for c in spheres]
-    found = [[] for _ in spheres]
-    for s in range(0, n, chunk):
-        e = min(s + chunk, n)
-        k = e - s
-        sq, d, m, t, q = squares[: 3 * k], dots[:k], mask[:k], travel[:k], reach[:k]
-        np.subtract(flat_position[3 * s:3 * e], flat_previous[3 * s:3 * e], out=sq)
-        np.multiply(sq, sq, out=sq)
-        np.dot(sq.reshape(k, 3), ones, out=t)
-        np.sqrt(t, out=t)  # L, metres travelled this step
-        np.multiply(flat_position[3 * s:3 * e], flat_position[3 * s:3 * e], out=sq)
-        np.dot(sq.reshape(k, 3), ones, out=norms[:k])
-        for j, c in enumerate(spheres):
-            r, center = c.world_radius, c.world_center
-            # float32 rounding of |x|^2 - 2 x.c is a few 1e-7 of (|c| + r)^2: widen by 1e-6 of it
-            tol = SLACK * (1.0 + r) + 1e-6 * (1.0 + np.abs(center).sum() + r) ** 2
-            np.add(t, np.float32(r + SLACK), out=q)
-            np.multiply(q, q, out=q)
-            q += np.float32(tol - center @ center)
-            np.dot(position[s:e], twice[j], out=d)
-            np.subtract(norms[:k], d, out=d)
-            np.less(d, q, out=m)
+            p, m = products[: e - s], mask[: e - s]
+            np.dot(position[s:e], columns[j], out=p)  # x.n; inside where below n.point
+            np.less(p, limit, out=m)
             if m.any():
                 found[j].append(np.flatnonzero(m) + s)
+        if found[j]:
+            hits += len(_resolve_plane(c, position, velocity, previous, np.concatenate(found[j])))
+    # the spheres are searched after the planes moved their hits, so they see the moved positions
+    for s in range(0, n if spheres else 0, chunk):
+        e = min(s + chunk, n)
+        k = e - s
+        x, p, m = position[s:e], products[:k], mask[:k]
+        sq, step = squares[: 3 * k], steps[: 3 * k]
+        if same:
+            travel = 0.0
+        else:  # a bound on every path length of the block: its largest coordinate step, times sqrt(3)
+            np.subtract(flat_position[3 * s:3 * e], flat_previous[3 * s:3 * e], out=step)
+            travel = 1.7320513 * (1.0 + 1e-6) * max(float(step.max()), -float(step.min()))
+        np.multiply(flat_position[3 * s:3 * e], flat_position[3 * s:3 * e], out=sq)
+        q = norms[:k]
+        np.dot(sq.reshape(k, 3), _ONES, out=q)  # |x|^2
+        for j in range(len(spheres)):
+            # |x - c|^2 = |x|^2 - x.(2c) + |c|^2 < (r + L)^2
+            column = len(planes) + j
+            np.dot(x, columns[column], out=p)
+            np.subtract(q, p, out=p)
+            np.less(p, np.float32((base[j] + travel) ** 2 + tols[j]), out=m)
+            if m.any():
+                idx = np.flatnonzero(m)
+                if travel > 0:  # then each with its own path length L: |x - c|^2 < (r + L)^2
+                    d = np.take(step.reshape(k, 3), idx, axis=0)
+                    reach = np.sqrt(_rowdot(d, d))
+                    reach += np.float32(base[j])
+                    reach *= reach
+                    reach += np.float32(tols[j])
+                    idx = idx[np.take(p, idx) < reach]
+                found[column].append(idx + s)
     moved = []
-    for c, idx in zip(spheres, found):
-        if idx or moved:
-            fixed = _resolve_sphere(c, position, velocity, previous, np.unique(np.concatenate(idx + moved)))
+    for c, idx in zip(spheres, found[len(planes):]):
+        extra = [a for a in moved if len(a)]
+        if idx or extra:
+            # the search's blocks come in order (sorted, distinct); the re-tested ones do not
+            candidates = np.concatenate(idx) if idx else np.zeros(0, dtype=np.intp)
+            fixed = _resolve_sphere(c, position, velocity, previous, _union([candidates] + extra))
             hits += len(fixed)
             moved.append(fixed)
     if moved and planes:
-        again = np.unique(np.concatenate(moved))
+        again = _union(moved)
         for c in planes:
-            hits += _resolve_plane(c, position, velocity, previous, again, along_path=False)
+            hits += len(_resolve_plane(c, position, velocity, previous, again, along_path=False))
     return hits
+
+
+def _union(parts: list[np.ndarray]) -> np.ndarray:
+    """The sorted distinct indices of ``parts`` (np.unique's hash path is slow on numpy 2.4)."""
+    if len(parts) == 1:
+        return parts[0]
+    merged = np.concatenate(parts)
+    merged.sort()
+    if len(merged) > 1:
+        keep = np.empty(len(merged), dtype=bool)
+        keep[0] = True
+        np.not_equal(merged[1:], merged[:-1], out=keep[1:])
+        merged = merged[keep]
+    return merged
+
+
+_SCRATCH: dict[int, tuple] = {}
+
+
+def _scratch(size: int) -> tuple:
+    """Block work arrays (products, squares, steps, |x|^2, mask), reused by every step."""
+    arrays = _SCRATCH.get(size)
+    if arrays is None:
+        arrays = _SCRATCH[size] = (
+            np.empty(size, dtype=np.float32), np.empty(3 * size, dtype=np.float32), np.empty(3 * size, dtype=np.float32),
+            np.empty(size, dtype=np.float32), np.empty(size, dtype=bool))
+    return arrays
 
 
 _ROW = np.dtype((np.void, 12))
@@ -207,7 +253,7 @@ def bounce(v: np.ndarray, normal: np.ndarray, restitution: float, friction: floa
 
 def _take32(array: np.ndarray, index: np.ndarray) -> np.ndarray:
     """``array[index]`` of an (N, 3) float32 array, as (k, 3) float32."""
-    return np.take(array.view(_ROW).reshape(len(array)), index).view(np.float32).reshape(len(index), 3)
+    return np.take(array, index, axis=0)  # faster than on a 12-byte row view, unlike np.put
 
 
 MARGIN32 = 4e-6
@@ -215,8 +261,8 @@ MARGIN32 = 4e-6
 float32, whose rounding of the distance is a few 1e-7 of the coordinates' size."""
 
 
-def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray, along_path: bool = True) -> int:
-    """Resolve the candidates ``idx`` against plane ``c``; returns how many it moved.
+def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray, along_path: bool = True) -> np.ndarray:
+    """Resolve the candidates ``idx`` against plane ``c``; returns the indices it moved.
     ``along_path=False``: a particle inside goes to its nearest surface point, whatever its path
     (for particles another collider has already moved off their path)."""
     # float32 throughout: resting particles touch the ground every step, so this path is hot
@@ -227,10 +273,10 @@ def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray, a
     d1 -= offset
     inside = np.flatnonzero(d1 < 0)
     if len(inside) == 0:
-        return 0
+        return inside
     if len(inside) < len(idx):
         idx, d1 = idx[inside], d1[inside]
-        x1 = np.take(x1.view(_ROW).reshape(len(x1)), inside).view(np.float32).reshape(len(inside), 3)
+        x1 = np.take(x1, inside, axis=0)
     x0 = _take32(previous if along_path else position, idx)
     d0 = x0 @ n
     d0 -= offset
@@ -258,7 +304,7 @@ def _resolve_plane(c: Collider, position, velocity, previous, idx: np.ndarray, a
     if len(outward):
         v_new[outward] = v[outward] @ (tangential + nn).astype(np.float32)
     _put(velocity, idx, v_new)
-    return len(idx)
+    return idx
 
 
 _ONES = np.ones(3, dtype=np.float32)
