@@ -231,14 +231,52 @@ class App:
 
     def load(self, path) -> "App":
         """Load a scene file (raises SceneError listing every problem)."""
+        from .errors import SceneError
         from .scene import parse_scene
 
-        self.scene = parse_scene(self, _Path(path))
-        self._build_cache: dict = {}
-        self.clock.timestep = self.scene.timestep_ms / 1000.0
-        self.clock.duration = self.scene.duration
-        self.restart()
+        scene = parse_scene(self, _Path(path))
+        if scene.problems:
+            raise SceneError(scene.problems + self._trial_build(scene))
+        previous = (self.scene, self._build_cache, self.clock.timestep, self.clock.duration, self.clock.time)
+        self.scene, self._build_cache = scene, {}
+        self.clock.timestep = scene.timestep_ms / 1000.0
+        self.clock.duration = scene.duration
+        try:
+            self.restart()
+        except SceneError:
+            # a scene that fails to build leaves the app as it was (live reload keeps showing it)
+            self.scene, self._build_cache, self.clock.timestep, self.clock.duration, time = previous
+            if self.scene is not None:
+                self.restart()
+                self.advance_to(time)
+            raise
         return self
+
+    def _trial_build(self, scene) -> list:
+        """Build problems of the entities that passed their schema checks, found in a scratch
+        world, so ``validate`` reports missing bones and files together with schema problems."""
+        from .errors import SceneError
+        from .scene import build_world
+
+        saved = (dict(self.names), dict(self.name_of), self.seed, self.settings, self._build_cache)
+        self.names.clear()
+        self.name_of.clear()
+        self._build_cache = {}
+        real_world, self.world = self.world, self.world + "_trial"
+        self._activate()
+        try:
+            build_world(self, scene)
+            found = []
+        except SceneError as exc:
+            found = [p for p in exc.problems if p.entity not in scene.invalid]
+        except Exception:  # noqa: BLE001 - a builder confused by an invalid neighbour: schema problems suffice
+            found = []
+        finally:
+            scratch, self.world = self.world, real_world
+            self._activate()
+            _esper.delete_world(scratch)
+            self.names, self.name_of, self.seed, self.settings, self._build_cache = saved
+        return found
 
     def restart(self) -> None:
         """Back to time 0: the world rebuilt from the scene, generators re-seeded, systems reset,

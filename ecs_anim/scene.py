@@ -54,6 +54,7 @@ class EntitySpec:
     node: _Any
     values: dict[str, _Any] = _field(default_factory=dict)
     nodes: dict[str, _Any] = _field(default_factory=dict)
+    problems: bool = False  #: whether checking this entity's own keys found problems
 
 
 @_dataclass(slots=True)
@@ -68,6 +69,8 @@ class Scene:
     settings: dict[str, _Any]
     entities: list[EntitySpec]
     plugins: list[str]
+    problems: list = _field(default_factory=list)  #: schema problems (load raises them with build problems)
+    invalid: set = _field(default_factory=set)  #: names of entities that had schema problems
 
 
 def compose(path: _Path, problems: _Problems):
@@ -150,7 +153,7 @@ def parse_scene(app, path: _Path) -> Scene:
                 _parse_entity(app, item, None, entities, names, problems)
     if len(entities) > MAX_ENTITIES:
         problems.add(root, f"too many entities: {len(entities)} (at most {MAX_ENTITIES})")
-    problems.raise_if_any()
+        problems.raise_if_any()
     return Scene(
         path=path,
         seed=settings.pop("seed"),
@@ -160,6 +163,8 @@ def parse_scene(app, path: _Path) -> Scene:
         settings=settings,
         entities=entities,
         plugins=plugin_paths,
+        problems=problems.items,
+        invalid={e.name for e in entities if e.problems},
     )
 
 
@@ -183,6 +188,7 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
             names[name] = name_node
     label = name if name is not None else f"<unnamed at line {node.start_mark.line + 1}>"
     spec = EntitySpec(label, parent, node)
+    before = len(problems.items)
     allowed = set(app.components) | {"name", "children"}
     seen: set[str] = set()
     for key_node, value_node in node.value:
@@ -200,6 +206,7 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
         if value is not _INVALID:
             spec.values[key] = value
             spec.nodes[key] = value_node
+    spec.problems = len(problems.items) > before or name is None
     out.append(spec)
     if "children" in keys:
         children = keys["children"][1]
@@ -220,10 +227,16 @@ def build_world(app, scene: Scene) -> None:
     problems = _Problems(str(scene.path))
     deferred: list = []
     for spec in scene.entities:
+        if spec.name in app.names:  # a duplicate name (already reported): build the first only
+            continue
         entity = _esper.create_entity()
         app.names[spec.name] = entity
         app.name_of[entity] = spec.name
+    done: set[str] = set()
     for spec in scene.entities:
+        if spec.name in done:
+            continue
+        done.add(spec.name)
         entity = app.names[spec.name]
         parent = app.names.get(spec.parent) if spec.parent else None
         for key, kind in app.components.items():

@@ -28,6 +28,10 @@ CASES = {
     "plugin_missing_class": ("plugins: ['ecs_anim.app:NoSuchPlugin']\nentities: []\n", 1, "has no 'NoSuchPlugin'"),
     "entities_not_list": ("entities: {a: 1}\n", 1, "expected a list of entities"),
     "missing_mesh_file": ("entities:\n  - name: m\n    mesh: {file: no_such_mesh.obj}\n", 3, "no_such_mesh.obj"),
+    "missing_bone_reference": (
+        "entities:\n  - name: body\n    mesh: {primitive: box}\n    skin: {bones: [uper]}\n"
+        "    children:\n      - {name: upper, bone: {size: [0.1, 2, 0.1]}}\n",
+        4, "no entity named 'uper' (did you mean 'upper'?)"),
     "seed_float": ("seed: 1.5\nentities: []\n", 1, "seed: expected a whole number"),
 }
 
@@ -81,3 +85,37 @@ def test_valid_scene_validates(write_scene, cli):
     result = cli("validate", path)
     assert result.returncode == 0, result.stderr
     assert "ok" in result.stdout
+
+
+def test_validate_reports_schema_and_build_problems_together(write_scene, cli):
+    path = write_scene(
+        "entities:\n"
+        "  - name: body\n"
+        "    mesh: {primitive: box, size: [1, 4, 1]}\n"
+        "    skin: {bones: [lowr]}\n"
+        "    children:\n"
+        "      - {name: lower, bone: {size: [0.1, 2, 0.1]}}\n"
+        "  - name: bad\n"
+        "    transform: {translation: [1, 2]}\n"
+        "  - name: m\n"
+        "    mesh: {file: nope.obj}\n"
+    )
+    result = cli("validate", path)
+    assert result.returncode == 2
+    assert ":4:" in result.stderr and "'lowr'" in result.stderr, "a missing bone is found even when the schema has problems"
+    assert ":8:" in result.stderr and ":10:" in result.stderr and "nope.obj" in result.stderr
+    assert "3 problems found" in result.stderr, result.stderr
+
+
+def test_a_scene_that_fails_to_build_leaves_the_app_as_it_was(write_scene):
+    from ecs_anim import App, SceneError
+    from ecs_anim.components.transform import Transform
+
+    good = write_scene("entities:\n  - name: a\n    transform: {translation: [1, 0, 0]}\n", "good.yaml")
+    bad = write_scene("entities:\n  - name: b\n    mesh: {file: missing.obj}\n", "bad.yaml")
+    app = App().load(good)
+    app.step(25)
+    with pytest.raises(SceneError, match="missing.obj"):
+        app.load(bad)
+    assert set(app.names) == {"a"} and app.clock.steps == 25, "live reload keeps showing the last good scene"
+    assert app.component("a", Transform).world[0, 3] == 1
