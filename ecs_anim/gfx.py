@@ -318,6 +318,72 @@ class _GpuPoints:
         self.colors.release()
 
 
+class _GpuGeometry:
+    """A static mesh for instancing: positions, normals and triangle indices, uploaded once."""
+
+    def __init__(self, renderer: "Renderer", source, vertices, normals, triangles):
+        ctx = renderer.ctx
+        self.source = source
+        vertices = _np.ascontiguousarray(vertices, dtype="f4")
+        normals = vertices if normals is None else _np.ascontiguousarray(normals, dtype="f4")
+        self.positions = ctx.buffer(vertices.tobytes() or b"\0" * 12)
+        self.normals = ctx.buffer(normals.tobytes() or b"\0" * 12)
+        self.tri = ctx.buffer(_np.ascontiguousarray(triangles, dtype="u4").tobytes() or b"\0" * 12)
+        self.tri_count = int(_np.size(triangles))
+
+    def release(self) -> None:
+        for b in (self.positions, self.normals, self.tri):
+            b.release()
+
+
+class _GpuInstances:
+    """Per-instance positions, colours and (optionally) velocities, orphaned and rewritten
+    every frame, and the vertex array that draws a _GpuGeometry once per instance."""
+
+    def __init__(self, renderer: "Renderer", source, geometry: _GpuGeometry, positions, colors, velocities):
+        ctx = renderer.ctx
+        self.source = source
+        self.renderer = renderer
+        self.geometry = geometry
+        self.positions = _Stream(ctx, positions)
+        self.colors = _Stream(ctx, colors)
+        self.velocities = None if velocities is None else _Stream(ctx, velocities)
+        self.count = len(positions)
+        self._build()
+
+    def _build(self) -> None:
+        r, g = self.renderer, self.geometry
+        attrs = [(g.positions, "3f", "in_position"), (g.normals, "3f", "in_normal"),
+                 (self.positions.buffer, "3f/i", "in_offset"), (self.colors.buffer, "3f/i", "in_icolor")]
+        if self.velocities is not None:
+            attrs.append((self.velocities.buffer, "3f/i", "in_ivelocity"))
+        self.vao = r.ctx.vertex_array(r.lit, attrs, index_buffer=g.tri, index_element_size=4, skip_errors=True)
+
+    def update(self, geometry: _GpuGeometry, positions, colors, velocities) -> None:
+        rebuild = geometry is not self.geometry or (velocities is None) != (self.velocities is None)
+        self.geometry = geometry
+        rebuild |= self.positions.write(positions)
+        rebuild |= self.colors.write(colors)
+        if velocities is None:
+            if self.velocities is not None:
+                self.velocities.release()
+                self.velocities = None
+        elif self.velocities is None:
+            self.velocities = _Stream(self.renderer.ctx, velocities)
+        else:
+            rebuild |= self.velocities.write(velocities)
+        self.count = len(positions)
+        if rebuild:
+            self.vao.release()
+            self._build()
+
+    def release(self) -> None:
+        self.vao.release()
+        for s in (self.positions, self.colors, self.velocities):
+            if s is not None:
+                s.release()
+
+
 class Renderer:
     """Draws arrays into a framebuffer with a moderngl context it is given.
 
@@ -408,8 +474,10 @@ class Renderer:
         f["u_point_size"].value = float(point_size)
         f["u_round_points"].value = int(round_points)
 
-    def _lit(self, color=None, shininess: float = 32.0, instanced: bool = False, radius: float = 1.0) -> None:
+    def _lit(self, color=None, shininess: float = 32.0, instanced: bool = False, radius: float = 1.0,
+             align: bool = False) -> None:
         lit = self.lit
+        lit["u_align"].value = int(align)
         lit["u_use_vertex_color"].value = 0.0 if color is not None else 1.0
         lit["u_color"].value = tuple(float(c) for c in (color if color is not None else (1, 1, 1)))
         lit["u_shininess"].value = float(shininess)
@@ -455,6 +523,24 @@ class Renderer:
         else:
             self._flat(None, point_size=size, round_points=True)
             entry.vao.render(self._mgl.POINTS, vertices=entry.count)
+
+    def draw_instanced(self, key, source, mesh_source, vertices, normals, triangles, positions, colors,
+                       velocities=None, *, scale: float = 1.0, shininess: float = 16.0) -> None:
+        """One lit mesh drawn once per row of ``positions`` (N, 3), in one draw call: each
+        instance is the mesh scaled by ``scale``, turned so its +y axis runs along its row of
+        ``velocities`` (N, 3) when given (not turned where the velocity is 0), moved to its
+        position and coloured by its row of ``colors`` (N, 3).
+
+        The mesh's buffers are made once per ``mesh_source`` object; the per-instance
+        buffers (cached by ``source``) are orphaned and rewritten every frame."""
+        geometry = self._cached(("instanced-mesh", key), mesh_source,
+                                lambda: _GpuGeometry(self, mesh_source, vertices, normals, triangles))
+        entry = self._cached(key, source, lambda: _GpuInstances(self, source, geometry, positions, colors, velocities))
+        if not entry.fresh:
+            entry.update(geometry, positions, colors, velocities)
+        self._set_model(_np.eye(4))
+        self._lit(None, shininess, instanced=True, radius=scale, align=velocities is not None)
+        entry.vao.render(self._mgl.TRIANGLES, vertices=geometry.tri_count, instances=entry.count)
 
     def draw_lines(self, key, source, positions, colors) -> None:
         """World-space line segments (pairs of rows), rewritten every frame."""

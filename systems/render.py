@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import yaml
 
 from ecs_anim import App, Plugin, Stage, System
 from ecs_anim import gfx
@@ -40,7 +41,8 @@ try:
 except ImportError:  # pragma: no cover
     Bone = None
 
-PARTICLE_SHAPES = ("points", "spheres", "streaks")
+PARTICLE_SHAPES = ("points", "spheres", "streaks", "geometry")
+PARTICLE_ALIGN = ("none", "velocity")
 
 BONE_PALETTE = np.array(
     [[0.9, 0.25, 0.2], [0.2, 0.55, 0.95], [0.25, 0.8, 0.3], [0.95, 0.75, 0.15], [0.7, 0.3, 0.85],
@@ -56,8 +58,9 @@ class ViewState:
 
     mode               : "solid", "wireframe" or "points"
     bones              : draw bones over their skins and colour skins by bone weight
-    particle_geometry  : None = each emitter's particle_style; True = geometry (spheres or
-                         streaks); False = GL points
+    particle_geometry  : None = each emitter's particle_style; True = geometry (the style's
+                         spheres, streaks or geometry; a points style becomes the emitter's
+                         ``geometry:`` if it has one, else spheres); False = GL points
     grid               : draw the ground grid
     """
 
@@ -76,27 +79,91 @@ class ViewState:
 class ParticleStyle:
     """How an emitter's particles are drawn (YAML key ``particle_style``).
 
-    shape   : "points" (distance-attenuated discs), "spheres" (instanced) or "streaks"
-              (a line from each particle back along its velocity, e.g. rain)
-    size    : metres, disc or sphere diameter
+    shape   : "points" (distance-attenuated discs), "spheres" (instanced), "streaks"
+              (a line from each particle back along its velocity, e.g. rain) or "geometry"
+              (the entity's ``geometry:`` mesh, instanced)
+    size    : metres across (disc or sphere diameter; geometry: its longest bounding-box
+              side), or None when not given (points and spheres: DEFAULT_POINT_SIZE;
+              geometry: drawn at its authored size)
     streak  : seconds of velocity a streak covers (length = speed * streak)
+    align   : "none" or "velocity" (geometry: its +y axis turned along the velocity)
     """
 
     shape: str = "points"
-    size: float = gfx.DEFAULT_POINT_SIZE
+    size: float | None = None
     streak: float = 0.03
+    align: str = "none"
 
     schema = Record(
         {
-            "shape": Enum(PARTICLE_SHAPES, default="points", doc="points, spheres or streaks"),
-            "size": Float(default=gfx.DEFAULT_POINT_SIZE, positive=True, max=100.0, doc="metres across"),
+            "shape": Enum(PARTICLE_SHAPES, default="points", doc="points, spheres, streaks or geometry"),
+            "size": Float(default=None, positive=True, max=100.0, doc="metres across"),
             "streak": Float(default=0.03, positive=True, max=100.0, doc="seconds of velocity per streak"),
+            "align": Enum(PARTICLE_ALIGN, default="none", doc="geometry: none, or velocity (+y along the velocity)"),
         }
     )
 
+    @property
+    def diameter(self) -> float:
+        """Disc or sphere diameter in metres."""
+        return gfx.DEFAULT_POINT_SIZE if self.size is None else self.size
+
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "ParticleStyle":
-        return cls(value["shape"], value["size"], value["streak"])
+        style = cls(value["shape"], value["size"], value["streak"], value["align"])
+        if style.shape == "geometry":
+            ctx.defer(lambda: _check_geometry_given(ctx))
+        return style
+
+
+def _check_geometry_given(ctx) -> None:
+    if ParticleGeometry is None or ctx.app.try_component(ctx.entity, ParticleGeometry) is None:
+        ctx.error("shape: geometry draws each particle as the entity's geometry:, but this entity has no "
+                  "geometry: key (add e.g. geometry: {primitive: box, size: [0.1, 0.1, 0.1]}, or use spheres)",
+                  _child(ctx.node, "shape"), key=f"{ctx.key}.shape")
+
+
+def _child(node, key: str):
+    """The value node of ``key`` in a mapping node (the node itself when absent)."""
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            if k.value == key:
+                return v
+    return node
+
+
+if Mesh is not None:
+
+    @dataclass(slots=True)
+    class ParticleGeometry:
+        """The mesh every particle of the entity's pool is drawn as, when its particle_style
+        shape is ``geometry`` (YAML key ``geometry``: the forms of ``mesh:``).
+
+        mesh    : Mesh in particle space (metres, centred where the particle is)
+        extent  : metres, longest side of the mesh's bounding box (> 0 for a drawable mesh)
+        """
+
+        mesh: Mesh
+        extent: float
+
+        schema = Mesh.schema
+
+        @classmethod
+        def from_yaml(cls, value: dict, ctx) -> "ParticleGeometry | None":
+            mesh = Mesh.from_yaml(value, ctx)
+            if mesh is None:
+                return None
+            extent = float(np.ptp(mesh.vertices, axis=0).max()) if len(mesh.vertices) else 0.0
+            return cls(mesh, extent)
+
+        def scale(self, style: ParticleStyle) -> float:
+            """Factor from the authored mesh to the drawn one: 1, or ``size`` / extent."""
+            if style.size is None or not self.extent > 0:
+                return 1.0
+            return style.size / self.extent
+
+else:  # pragma: no cover - depends on which plugins exist
+    ParticleGeometry = None
 
 
 def _check_light(value, nodes, node, where):
@@ -285,28 +352,53 @@ class RenderSystem(System):
     def _draw_particles(self, view: ViewState) -> None:
         for entity, pool in self.query(Particles):
             style = self.app.try_component(entity, ParticleStyle) or _DEFAULT_STYLE
-            geometry = style.shape != "points" if view.particle_geometry is None else view.particle_geometry
-            shape = "points" if view.mode == "points" or not geometry else (style.shape if style.shape != "points" else "spheres")
+            shape = particle_shape(view, style, self._particle_geometry(entity) is not None)
             if shape == "streaks":
                 position = np.asarray(pool.position, dtype=np.float32)
                 tail = position - np.asarray(pool.velocity, dtype=np.float32) * np.float32(style.streak)
                 lines = np.stack((position, tail), axis=1).reshape(-1, 3)
                 colors = np.repeat(np.asarray(pool.color, dtype=np.float32), 2, axis=0)
                 self.renderer.draw_lines(("streaks", entity), pool, lines, colors)
+            elif shape == "geometry":
+                geometry = self._particle_geometry(entity)
+                mesh = geometry.mesh
+                self.renderer.draw_instanced(("geometry", entity), pool, mesh, mesh.vertices, mesh.normals,
+                                             mesh.triangles, pool.position, pool.color,
+                                             pool.velocity if style.align == "velocity" else None,
+                                             scale=geometry.scale(style))
             else:
-                self.renderer.draw_points(("particles", entity), pool, pool.position, pool.color, style.size,
+                self.renderer.draw_points(("particles", entity), pool, pool.position, pool.color, style.diameter,
                                           as_spheres=shape == "spheres")
+
+    def _particle_geometry(self, entity: int):
+        return None if ParticleGeometry is None else self.app.try_component(entity, ParticleGeometry)
+
+
+def particle_shape(view: ViewState, style: ParticleStyle, has_geometry: bool) -> str:
+    """What an emitter's particles are drawn as now: its style, unless the P key (view.
+    particle_geometry) or the points view mode says otherwise."""
+    geometry = style.shape != "points" if view.particle_geometry is None else view.particle_geometry
+    if view.mode == "points" or not geometry:
+        return "points"
+    if style.shape == "points":
+        return "geometry" if has_geometry else "spheres"
+    if style.shape == "geometry" and not has_geometry:  # built from Python without a geometry
+        return "spheres"
+    return style.shape
 
 
 _DEFAULT_STYLE = ParticleStyle()
 
 
 class RenderPlugin(Plugin):
-    """The RENDER stage, the ``lights:`` scene setting and the ``particle_style:`` entity key."""
+    """The RENDER stage, the ``lights:`` scene setting and the ``particle_style:`` and
+    ``geometry:`` entity keys."""
 
     name = "render"
 
     def build(self, app: App) -> None:
         app.add_setting("lights", LIGHTS)
         app.add_component("particle_style", ParticleStyle)
+        if ParticleGeometry is not None:
+            app.add_component("geometry", ParticleGeometry, cache=True)  # immutable: built once per load
         app.add_system(RenderSystem())

@@ -276,3 +276,175 @@ def test_a_scene_without_camera_is_framed(ctx, write_scene):
     rows, cols = np.nonzero(box)
     assert len(rows) > 100, "the box is not on screen"
     assert rows.min() > 0 and cols.min() > 0 and rows.max() < SIZE[1] - 1 and cols.max() < SIZE[0] - 1
+
+
+# ---- particles drawn as the emitter's geometry: ---------------------------------------------
+GEOMETRY_SIZE = (320, 240)
+EYE, TARGET, FOV = np.array([1.0, 2, 6]), np.array([0.0, 0.5, 0]), 40
+GREEN = np.array([0.2, 0.9, 0.4])
+
+
+def _greenish(pixels):
+    """Pixels of the green particle, lit or in shadow (the background and grid are grey)."""
+    p = pixels.astype(int)
+    return (p[..., 1] > p[..., 0] + 25) & (p[..., 1] > p[..., 2] + 10)
+
+
+def _hull_area(points):
+    """Area of the convex hull of 2-D points (monotone chain, then the shoelace formula)."""
+    pts = sorted(map(tuple, points))
+    cross = lambda o, a, b: (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    hull = []
+    for seq in (pts, pts[::-1]):
+        part = []
+        for p in seq:
+            while len(part) >= 2 and cross(part[-2], part[-1], p) <= 0:
+                part.pop()
+            part.append(p)
+        hull += part[:-1]
+    x, y = np.array(hull).T
+    return 0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1)))
+
+
+def _ray_box_colour(col, row, center, half):
+    """Blinn-Phong colour (sRGB, 0..255) of the axis-aligned box seen through pixel (col, row),
+    by casting the pixel's ray at the box: ambient 0.18, the headlight (0.85, from the eye's
+    direction tilted up by 0.6, see docs/rendering.md), specular 0.3 x (n.h)^16."""
+    w, h = GEOMETRY_SIZE
+    inv = np.linalg.inv(math3d.perspective(FOV, w / h, 0.1, 100.0) @ math3d.look_at(EYE, TARGET))
+    ndc = np.array([(col + 0.5) / w * 2 - 1, 1 - (row + 0.5) / h * 2, 0.5, 1.0])
+    far = inv @ ndc
+    d = far[:3] / far[3] - EYE
+    d /= np.linalg.norm(d)
+    t1, t2 = (center - half - EYE) / d, (center + half - EYE) / d
+    t_near = np.minimum(t1, t2)
+    axis = int(np.argmax(t_near))
+    hit = EYE + t_near[axis] * d
+    normal = np.zeros(3)
+    normal[axis] = -np.sign(d[axis])
+    light = (EYE - TARGET) / np.linalg.norm(EYE - TARGET) + [0, 0.6, 0]
+    light /= np.linalg.norm(light)
+    to_eye = (EYE - hit) / np.linalg.norm(EYE - hit)
+    diffuse = max(normal @ light, 0.0)
+    half_vector = (light + to_eye) / np.linalg.norm(light + to_eye)
+    specular = 0.3 * max(normal @ half_vector, 0.0) ** 16 if diffuse > 0 else 0.0
+    linear = 0.18 * GREEN + 0.85 * (GREEN * diffuse + specular)
+    return np.round(255 * srgb(linear))
+
+
+GEOMETRY_SCENE = """
+seed: 3
+camera: {eye: [1, 2, 6], target: [0, 0.5, 0], fov: 40}
+entities:
+  - name: spark
+    transform: {translation: [0.5, 0.8, -0.5]}
+    emitter: {count: 1, position: [0, 0, 0], speed: [1, 1], color: [0.2, 0.9, 0.4],
+              color_variation: [0, 0, 0], age: [100, 100], mass: 1}
+    geometry: %s
+    particle_style: %s
+"""
+
+
+@pytest.mark.parametrize("geometry, style, side", [
+    ("{primitive: box, size: [0.6, 0.6, 0.6]}", "{shape: geometry}", 0.6),               # authored size
+    ("{primitive: box, size: [0.2, 0.2, 0.2]}", "{shape: geometry, size: 0.9}", 0.9),    # scaled to size
+])
+def test_particles_drawn_as_the_emitters_geometry(ctx, write_scene, geometry, style, side):
+    from ecs_anim.components.particles import Particles
+
+    app, r = headless(ctx, write_scene(GEOMETRY_SCENE % (geometry, style)), size=GEOMETRY_SIZE)
+    view_state(app).grid = False
+    pixels = r.frame(0.5)
+    position = app.component("spark", Particles).position[0].astype(float)
+    col, row = pixel_of(position, EYE, TARGET, FOV, GEOMETRY_SIZE)
+    # the lit box colour where the particle projects (and a pixel off-centre, on the same box)
+    for c, r_ in ((int(col), int(row)), (int(col) + 3, int(row) - 2)):
+        expected = _ray_box_colour(c, r_, position, side / 2)
+        got = pixels[r_, c].astype(float)
+        assert np.abs(got - expected).max() <= 4, f"pixel ({c}, {r_}) is {got}, the lit box there is {expected}"
+    # covering the box's projected silhouette: the hull of its 8 projected corners
+    corners = position + side / 2 * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    area = _hull_area([pixel_of(c, EYE, TARGET, FOV, GEOMETRY_SIZE) for c in corners])
+    drawn = _greenish(pixels)
+    assert drawn.sum() == pytest.approx(area, rel=0.12), f"{drawn.sum()} box pixels, projected area {area:.0f}"
+    rows, cols = np.nonzero(drawn)
+    assert abs(rows.mean() - row) < 3 and abs(cols.mean() - col) < 3, "the box is not centred on the particle"
+
+
+def test_p_toggles_points_and_the_emitters_geometry(ctx, write_scene):
+    from ecs_anim.components.particles import Particles
+    from ecs_anim.systems.render import RenderSystem
+    from ecs_anim.viewer import Controls
+
+    scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.6, 0.6, 0.6]}", "{shape: points, size: 0.12}")
+    app, r = headless(ctx, write_scene(scene), size=GEOMETRY_SIZE)
+    view_state(app).grid = False
+    controls = Controls(app, out=lambda text: None)
+    points = _greenish(r.frame(0.5)).sum()
+    controls.press("p")
+    box = _greenish(r.frame()).sum()
+    renderer = app.get_system(RenderSystem).renderer
+    mesh_buffers = renderer._cache[("instanced-mesh", ("geometry", app.entity("spark")))]
+    instances = renderer._cache[("geometry", app.entity("spark"))]
+    glo = mesh_buffers.positions.glo
+    r.frame(0.6)  # the next frame rewrites the instances, keeps the mesh
+    assert renderer._cache[("instanced-mesh", ("geometry", app.entity("spark")))] is mesh_buffers
+    assert mesh_buffers.positions.glo == glo and renderer._cache[("geometry", app.entity("spark"))] is instances
+    uploaded = np.frombuffer(instances.positions.buffer.read(size=12), dtype=np.float32).reshape(1, 3)
+    np.testing.assert_array_equal(uploaded, app.component("spark", Particles).position)
+    controls.press("p")
+    back = _greenish(r.frame()).sum()
+    # size: 0.12 is the disc's diameter and, given, the box's longest side: a 0.12 m box
+    # covers more than the 0.12 m disc inscribed in its silhouette, and is shaded
+    assert 0 < points < box < 4 * points and back == pytest.approx(points, abs=3)
+    scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.6, 0.6, 0.6]}", "{shape: points}")
+    app, r = headless(ctx, write_scene(scene, "authored.yaml"), size=GEOMETRY_SIZE)
+    view_state(app).grid = False
+    small = _greenish(r.frame(0.5)).sum()
+    Controls(app, out=lambda text: None).press("p")
+    # a default 0.04 m disc against the box at its authored 0.6 m: about (0.6 / 0.04)^2 apart
+    assert 0 < small and _greenish(r.frame()).sum() > 50 * small
+
+
+def test_geometry_aligned_with_the_velocity(ctx, write_scene):
+    from ecs_anim.components.particles import Particles
+
+    def long_axis(style):
+        scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.08, 1.2, 0.08]}", style)
+        app, r = headless(ctx, write_scene(scene, f"{len(style)}.yaml"), size=GEOMETRY_SIZE)
+        view_state(app).grid = False
+        rows, cols = np.nonzero(_greenish(r.frame(0.5)))
+        xy = np.stack([cols, rows], 1) - [cols.mean(), rows.mean()]
+        axis = np.linalg.eigh(xy.T @ xy)[1][:, -1]  # principal direction of the drawn pixels
+        pool = app.component("spark", Particles)
+        return axis, pool.position[0].astype(float), pool.velocity[0].astype(float)
+
+    def projected(p, d):
+        a, b = np.array(pixel_of(p - 0.3 * d, EYE, TARGET, FOV, GEOMETRY_SIZE)), np.array(pixel_of(p + 0.3 * d, EYE, TARGET, FOV, GEOMETRY_SIZE))
+        return (b - a) / np.linalg.norm(b - a)
+
+    axis, p, v = long_axis("{shape: geometry, align: velocity}")
+    assert abs(axis @ projected(p, v / np.linalg.norm(v))) > np.cos(np.radians(6)), "box not along the velocity"
+    axis, p, v = long_axis("{shape: geometry}")
+    assert abs(axis @ projected(p, np.array([0.0, 1, 0]))) > np.cos(np.radians(6)), "unaligned box not along +y"
+    assert abs(projected(p, v / np.linalg.norm(v)) @ projected(p, np.array([0.0, 1, 0]))) < 0.9, "test needs v off y"
+
+
+@pytest.mark.parametrize("geometry, style, where, message", [
+    ("{primitive: cube}", "{shape: geometry}", "'spark': geometry.primitive", "box"),
+    ("{primitive: box, radius: 1}", "{shape: geometry}", "'spark': geometry.radius", "does not apply to primitive box"),
+    ("{primitive: box}", "{shape: geometry, align: sideways}", "'spark': particle_style.align", "none, velocity, got 'sideways'"),
+])
+def test_bad_geometry_keys_are_located_errors(write_scene, geometry, style, where, message):
+    with pytest.raises(SceneError) as info:
+        App().load(write_scene(GEOMETRY_SCENE % (geometry, style)))
+    text = str(info.value)
+    assert where in text and message in text, text
+
+
+def test_shape_geometry_without_a_geometry_key_is_a_located_error(write_scene):
+    scene = "\n".join(l for l in (GEOMETRY_SCENE % ("x", "{shape: geometry}")).splitlines() if "geometry: x" not in l)
+    with pytest.raises(SceneError) as info:
+        App().load(write_scene(scene))
+    text = str(info.value)
+    assert ":8:29:" in text  # the shape: value of particle_style and "particle_style.shape" in text and "no geometry: key" in text, text
