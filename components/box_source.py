@@ -14,5 +14,4 @@ FIELDS = {
     "size": Vec(3, default=(1, 1, 1), min=0.0, doc="metres, box extent along the entity's x, y, z (shape box)"),
     "velocity": Vec(3, default=(0, 0, 0), doc="m/s, world space, every newborn's mean velocity (shape box)"),
 }
-"""Keys that ``shape: box`` adds to ``emitter:``; register_shape gives them to every emitter schema
-(a point emitter ignores them)."""
+"""Keys that ``shape: box`` adds to ``emitter:``; on an emitter of another shape they are an error."""

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ecs_anim.schema import Enum, Float, Int, Range, Record, Vec
+from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec
 
 from .particles import Particles
 
@@ -29,8 +29,23 @@ SCHEMA = Record(
         "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule"),
         "mass": Float(default=1.0, positive=True, doc="kilograms per particle"),
         "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler or semi_implicit"),
-    }
+    },
+    validate=lambda value, nodes, node, where: _check_shape_keys(value, nodes, where),
 )
+
+SHAPE_KEYS: dict[str, set[str]] = {"point": set()}
+"""Shape -> the keys only that shape takes (filled by register_shape)."""
+
+
+def _check_shape_keys(value, nodes, where):
+    """A key that belongs to another shape is a mistake (e.g. ``size`` without ``shape: box``)."""
+    shape, ok = value["shape"], True
+    for key, key_node in nodes.items():
+        owners = [s for s, keys in SHAPE_KEYS.items() if key in keys]
+        if owners and shape not in owners:
+            where.child(key).fail(key_node, f"applies only to shape {' or '.join(owners)}; this emitter's shape is {shape!r}")
+            ok = False
+    return value if ok else INVALID
 
 
 def register_shape(name: str, fields: dict | None = None) -> None:
@@ -43,6 +58,7 @@ def register_shape(name: str, fields: dict | None = None) -> None:
         SCHEMA.fields["shape"] = Enum(SHAPES, default="point", doc="source shape")
     for key, schema in (fields or {}).items():
         SCHEMA.fields.setdefault(key, schema)
+    SHAPE_KEYS.setdefault(name, set()).update(fields or {})
 
 
 @dataclass(slots=True)

@@ -32,6 +32,8 @@ CASES = {
         "entities:\n  - name: body\n    mesh: {primitive: box}\n    skin: {bones: [uper]}\n"
         "    children:\n      - {name: upper, bone: {size: [0.1, 2, 0.1]}}\n",
         4, "no entity named 'uper' (did you mean 'upper'?)"),
+    "key_of_another_shape": ("entities:\n  - name: e\n    emitter: {count: 10, size: [1, 1, 1]}\n", 3, "applies only to shape box"),
+    "absurd_particle_count": ("entities:\n  - name: e\n    emitter: {count: 1000000000000}\n", 3, "must be at most"),
     "seed_float": ("seed: 1.5\nentities: []\n", 1, "seed: expected a whole number"),
 }
 
