@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path as _Path
 
 import numpy as _np
-import yaml as _yaml
 
 from ecs_anim.schema import INVALID as _INVALID
+from ecs_anim.schema import child_node
 from ecs_anim.schema import AnyValue as _AnyValue
 from ecs_anim.schema import Array as _Array
 from ecs_anim.schema import Enum as _Enum
@@ -70,7 +70,7 @@ class Mesh:
         elif value["file"] is not None:
             loaded = _load_file(ctx.scene_dir / value["file"])
             if isinstance(loaded, str):
-                ctx.error(loaded, _child(ctx.node, "file"), key=f"{ctx.key}.file")
+                ctx.error(loaded, child_node(ctx.node, "file"), key=f"{ctx.key}.file")
                 return None
             (vertices, tris), quads, normals = loaded, _NO_QUADS, None
             count = subdivided_vertex_count(len(vertices), tris, quads, levels)
@@ -80,7 +80,7 @@ class Mesh:
             count = subdivided_vertex_count(len(vertices), tris, quads, levels)
         if count > MAX_VERTICES:
             ctx.error(f"the mesh would have {count:,} vertices after subdivide: {levels}; at most {MAX_VERTICES:,} "
-                      f"are allowed (use fewer levels or a coarser mesh)", _child(ctx.node, "subdivide"),
+                      f"are allowed (use fewer levels or a coarser mesh)", child_node(ctx.node, "subdivide"),
                       key=f"{ctx.key}.subdivide")
             return None
         if kind is not None:
@@ -373,13 +373,6 @@ def _load_file(path: _Path):
 # --- YAML -----------------------------------------------------------------------------
 
 
-def _child(node, key: str):
-    """The value node of ``key`` in a mapping node (the node itself when absent)."""
-    if isinstance(node, _yaml.MappingNode):
-        for k, v in node.value:
-            if k.value == key:
-                return v
-    return node
 
 
 def _validate(value: dict, nodes: dict, node, where):

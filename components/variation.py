@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecs_anim.schema import INVALID, Array, List, Float, Record
+from ecs_anim.schema import Array, Float, List, Record
 
 # Cubic Bernstein basis as a matrix: [B0..B3](s) = [1, s, s^2, s^3] @ _POWER_TO_BERNSTEIN
 _POWER_TO_BERNSTEIN = np.array(

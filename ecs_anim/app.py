@@ -7,7 +7,7 @@ import importlib.metadata as _metadata
 import itertools as _itertools
 import time as _time
 import zlib as _zlib
-from dataclasses import dataclass as _dataclass, field as _field
+from dataclasses import dataclass as _dataclass
 from pathlib import Path as _Path
 from typing import Any as _Any, Callable as _Callable, ClassVar as _ClassVar
 

@@ -364,6 +364,16 @@ class AnyValue(Schema):
         return node
 
 
+def child_node(node, key: str):
+    """The value node of ``key`` in a mapping node (the node itself when absent), to locate
+    a builder's error at the key it is about."""
+    if isinstance(node, _yaml.MappingNode):
+        for k, v in node.value:
+            if k.value == key:
+                return v
+    return node
+
+
 def _did_you_mean(word: str, options) -> str:
     close = _difflib.get_close_matches(str(word), list(options), n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""

@@ -14,13 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
 from ecs_anim import App, Plugin, Stage, System
 from ecs_anim import gfx
 from ecs_anim.components.material import Material
 from ecs_anim.components.transform import Transform
-from ecs_anim.schema import Enum, Float, List, Record, Vec
+from ecs_anim.schema import Enum, Float, List, Record, Vec, child_node
 
 # The drawn components arrive from other plugins; each draw path is skipped if its
 # component is not there, so rendering works whatever subset of plugins is installed.
@@ -120,16 +119,9 @@ def _check_geometry_given(ctx) -> None:
     if ParticleGeometry is None or ctx.app.try_component(ctx.entity, ParticleGeometry) is None:
         ctx.error("shape: geometry draws each particle as the entity's geometry:, but this entity has no "
                   "geometry: key (add e.g. geometry: {primitive: box, size: [0.1, 0.1, 0.1]}, or use spheres)",
-                  _child(ctx.node, "shape"), key=f"{ctx.key}.shape")
+                  child_node(ctx.node, "shape"), key=f"{ctx.key}.shape")
 
 
-def _child(node, key: str):
-    """The value node of ``key`` in a mapping node (the node itself when absent)."""
-    if isinstance(node, yaml.MappingNode):
-        for k, v in node.value:
-            if k.value == key:
-                return v
-    return node
 
 
 if Mesh is not None:

@@ -1,7 +1,6 @@
 """Transforms: rotation order T Rx Ry Rz S, hierarchy world matrices, keyframing, restart."""
 
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from ecs_anim import App, math3d
