@@ -4,8 +4,14 @@
 
 For each pool size: milliseconds per fixed step of a fountain (point source, ages 0.5 to 4 s,
 speeds 0 to 3 m/s, gravity), i.e. emission of the dead + explicit Euler + aging with the death
-rule, and the ratio to the bound = N * BYTES_PER_PARTICLE / (copy bandwidth), where the copy
-bandwidth is measured in this run as (bytes read + bytes written) / time of np.copyto on 256 MB.
+rule, and two ratios to a bound = N * BYTES_PER_PARTICLE / (copy bandwidth), the bandwidth
+measured in this run as (bytes read + bytes written) / time of np.copyto (best of several):
+- "ratio 256MB": the copy is 256 MB to 256 MB, out of every cache: a fixed memory bound;
+- "ratio same": the copy's source + destination hold as many bytes as the pool arrays the step
+  streams (N * FOOTPRINT), so a pool that stays in the last-level cache is compared with a copy
+  that does too (cache effects in numerator and denominator).
+Every size is warmed the same way (150 steps, then one untimed batch) and timed as the best of
+7 batches; the median is printed too.
 Then the 4M / 1M cost ratio (linear: 4), and the same fountain written the naive ECS way (one
 esper entity per particle, a processor looping over them) at 10k.
 """
@@ -35,6 +41,9 @@ BYTES_PER_PARTICLE = 12 + 12 + 12 + 12 + 4 + 4 + 1 + 1
 + write (float32), the dying flag written by aging and read by emission. Mass, colour and the
 random draws are not counted (uniform mass is a scalar; draws are generated, not loaded)."""
 
+FOOTPRINT = 12 + 12 + 4 + 1
+"""Bytes per particle of the arrays a step streams (position, velocity, age, dying), in place."""
+
 SCENE = """
 seed: 1
 timestep_ms: 10
@@ -47,12 +56,14 @@ EMITTER = """
 """
 
 
-def copy_bandwidth(megabytes: int = 256, repeats: int = 7) -> float:
-    """Bytes per second moved by np.copyto (read + write), best of ``repeats``."""
-    src = np.ones(megabytes * 2**20 // 4, dtype=np.float32)
+def copy_bandwidth(nbytes: int = 256 * 2**20, repeats: int = 7) -> float:
+    """Bytes per second moved by np.copyto (read + write) of ``nbytes`` into ``nbytes``, best of
+    ``repeats`` (enough copies that each timing lasts a few ms)."""
+    src = np.ones(max(nbytes // 4, 1024), dtype=np.float32)
     dst = np.empty_like(src)
     np.copyto(dst, src)
-    best = min(_timed(lambda: np.copyto(dst, src)) for _ in range(repeats))
+    inner = max(1, int(4e6 // src.nbytes))
+    best = min(_timed(lambda: [np.copyto(dst, src) for _ in range(inner)]) for _ in range(repeats)) / inner
     return 2 * src.nbytes / best
 
 
@@ -62,17 +73,19 @@ def _timed(fn) -> float:
     return time.perf_counter() - start
 
 
-def pool_step_ms(count: int, directory: Path, pools: int = 1) -> float:
-    """Median over 5 batches of the mean ms per step (of ``pools`` emitters of ``count`` each),
-    after 1.5 s of simulated warm-up, so the pools are replacing particles every step."""
+def pool_step_ms(count: int, directory: Path, pools: int = 1, batches: int = 7) -> tuple[float, float]:
+    """(best, median) over ``batches`` of the mean ms per step (of ``pools`` emitters of ``count``
+    each), after 1.5 s of simulated warm-up and one untimed batch, so the pools are replacing
+    particles every step and every size starts equally warm."""
     path = directory / f"fountain_{count}x{pools}.yaml"
     path.write_text(SCENE + "".join(EMITTER.format(index=i, count=count) for i in range(pools)))
     app = App(plugins=[CorePlugin, ParticlesPlugin]).load(path)
     app.step(150)
     steps = max(10, min(200, int(2e7 / (count * pools))))
-    batches = [_timed(lambda: app.step(steps)) / steps * 1e3 for _ in range(5)]
+    app.step(steps)
+    times = [_timed(lambda: app.step(steps)) / steps * 1e3 for _ in range(batches)]
     assert app.component("fountain0", Particles).born.size > 0, "the benchmark must include replacements"
-    return statistics.median(batches)
+    return min(times), statistics.median(times)
 
 
 # ---- the naive way: one esper entity per particle --------------------------------------------
@@ -143,27 +156,32 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
     bandwidth = copy_bandwidth()
-    print(f"numpy copy bandwidth: {bandwidth / 1e9:.1f} GB/s (read + write); {BYTES_PER_PARTICLE} bytes/particle/step")
-    print(f"{'particles':>10s} {'ms/step':>9s} {'bound ms':>9s} {'ratio':>6s} {'ns/particle':>12s}")
+    print(f"numpy copy bandwidth 256 MB: {bandwidth / 1e9:.1f} GB/s (read + write); {BYTES_PER_PARTICLE} bytes/particle/step; "
+          f"same-size copies hold {FOOTPRINT} bytes/particle")
+    print(f"{'particles':>10s} {'ms/step':>9s} {'median':>8s} {'bound ms':>9s} {'ratio 256MB':>12s} "
+          f"{'same GB/s':>10s} {'ratio same':>11s} {'ns/particle':>12s}")
     results = {}
     with tempfile.TemporaryDirectory() as directory:
         for count in sizes:
-            ms = pool_step_ms(count, Path(directory))
+            ms, median = pool_step_ms(count, Path(directory))
             bound = count * BYTES_PER_PARTICLE / bandwidth * 1e3
+            same = copy_bandwidth(count * FOOTPRINT // 2)
+            same_bound = count * BYTES_PER_PARTICLE / same * 1e3
             results[count] = ms
-            print(f"{count:10d} {ms:9.3f} {bound:9.3f} {ms / bound:6.2f} {ms * 1e6 / count:12.2f}")
+            print(f"{count:10d} {ms:9.3f} {median:8.3f} {bound:9.3f} {ms / bound:12.2f} "
+                  f"{same / 1e9:10.1f} {ms / same_bound:11.2f} {ms * 1e6 / count:12.2f}")
     if 1_000_000 in results and 4_000_000 in results:
         print(f"linearity: 4M / 1M = {results[4_000_000] / results[1_000_000]:.2f} (ideal 4)")
         with tempfile.TemporaryDirectory() as directory:  # the same 4M working set, as 4 pools of 1M
-            four = pool_step_ms(1_000_000, Path(directory), pools=4)
+            four = pool_step_ms(1_000_000, Path(directory), pools=4)[0]
         print(f"4 pools of 1M (the 4M working set): {four:.3f} ms/step; 4M / (4 x 1M) = {results[4_000_000] / four:.2f}; "
-              f"a lone 1M pool costs {4 * results[1_000_000] / four:.2f}x as much per particle (it stays in cache)")
+              f"a lone 1M pool costs {4 * results[1_000_000] / four:.2f}x as much per particle")
     if args.esper:
         naive = esper_step_ms(args.esper)
         pool = results.get(args.esper)
         if pool is None:
             with tempfile.TemporaryDirectory() as directory:
-                pool = pool_step_ms(args.esper, Path(directory))
+                pool = pool_step_ms(args.esper, Path(directory))[0]
         print(f"one esper entity per particle at {args.esper}: {naive:.2f} ms/step, "
               f"{naive / pool:.0f}x the pool's {pool:.3f} ms/step")
     return 0

@@ -25,7 +25,8 @@ class Particles:
     mass     : (N,)   float32, kilograms
     dying    : (N,)   bool, marked by AgingSystem at the end of a step: the particle is dead at
                the next step's time and EmissionSystem replaces it at the start of that step
-    born     : (k,)   int64, indices of the particles born in the current step (all N at time 0)
+    born     : (k,)   int64, SORTED indices of the particles born in the current step (all N at
+               time 0); dynamics and aging rely on the order to handle them block by block
     emitted  : whether the initial ``count`` particles exist (False until the time-0 evaluation)
     uniform_mass : the one mass of every particle (kg), or None if masses differ; DynamicsSystem
                uses the scalar path when set, so a plugin writing ``mass`` per particle sets None
@@ -90,6 +91,12 @@ def put_rows(array: np.ndarray, index: np.ndarray, values) -> None:
     """``array[index] = values`` for an (N, 3) float32 array; ``values`` is (k, 3) or one (3,) row."""
     values = np.ascontiguousarray(values, dtype=np.float32).reshape(-1, 3)
     np.put(rows(array), index, rows(values))
+
+
+def block_bounds(index: np.ndarray, n: int, chunk: int) -> np.ndarray:
+    """For sorted indices into a pool of ``n``, cut in blocks [s, s + chunk): ``index[b[j]:b[j+1]]``
+    are the indices that fall in block j (so a blocked pass touches them while the block is in cache)."""
+    return np.searchsorted(index, np.arange(0, n + chunk, chunk))
 
 
 def to_json(pool: Particles) -> dict:

@@ -6,7 +6,7 @@ import numpy as np
 
 from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
-from ecs_anim.components.particles import Particles
+from ecs_anim.components.particles import Particles, block_bounds
 
 CHUNK = 1 << 16
 """Particles per block, so the rule's temporaries stay in cache."""
@@ -37,7 +37,7 @@ class AgingSystem(System):
 
 
 def age_and_mark(pool: Particles, age_min: float, age_max: float, dt: float, next_dt: float,
-                 block: np.ndarray, draws: np.ndarray) -> None:
+                 block_work: np.ndarray, draws: np.ndarray) -> None:
     """age += dt except for this step's newborns, then draw ``pool.dying`` for age + next_dt."""
     dt32, next32 = np.float32(dt), np.float32(next_dt)
     amin, amax = np.float32(age_min), np.float32(age_max)
@@ -45,14 +45,16 @@ def age_and_mark(pool: Particles, age_min: float, age_max: float, dt: float, nex
     # u < 1 times the float below width is < width <= fl(a - amin) whenever a >= age_max, so
     # one comparison does all three cases of the rule exactly in float32
     scale = np.float32(np.nextafter(width, np.float32(0)) * np.float32(2.0**-32)) if width > 0 else np.float32(0)
-    if dt32 != 0 and len(pool.born):
-        pool.age[pool.born] = -dt32  # -dt + dt is exactly 0: newborns end the step at age 0
-    age, dying, rng, n = pool.age, pool.dying, pool.rng, pool.count
-    for s in range(0, n, CHUNK):
+    age, dying, rng, n, born = pool.age, pool.dying, pool.rng, pool.count, pool.born
+    # this step's newborns (sorted) stay at age 0: set block by block, while the block is in cache
+    bounds = block_bounds(born, n, CHUNK) if dt32 != 0 and len(born) else None
+    for block, s in enumerate(range(0, n, CHUNK)):
         e = min(s + CHUNK, n)
-        a, tmp = age[s:e], block[: e - s]
+        a, tmp = age[s:e], block_work[: e - s]
         if dt32 != 0:
             np.add(a, dt32, out=a)
+            if bounds is not None and bounds[block] < bounds[block + 1]:
+                a[born[bounds[block]:bounds[block + 1]] - s] = 0.0
         np.add(a, next32, out=tmp)
         np.subtract(tmp, amin, out=tmp)
         if width > 0:

@@ -7,11 +7,17 @@ import numpy as np
 from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
-from ecs_anim.components.particles import Particles, put_rows, take_rows
+from ecs_anim.components.particles import Particles, block_bounds, rows
 
 CHUNK = 1 << 14
 """Particles per block of the integration loop: the block's temporaries stay in cache, so a
 step touches memory only for the pool itself (a Python loop over blocks, not particles)."""
+
+RESTORE = 1 << 20
+"""Particles per group (a multiple of CHUNK) after which this step's newborns are put back:
+24 MB of position and velocity, still in the last-level cache when the group ends, while a
+put after the whole pass of a 4M pool missed the cache on every newborn row; per group rather
+than per block, so a 1M pool makes one numpy call for it, not 64."""
 
 
 class DynamicsSystem(System):
@@ -56,9 +62,12 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
     blocks = blocks or Blocks()
     n = pool.count
     born = pool.born
-    keep = 0 < len(born) < n
-    if keep:  # gather the few newborns, put them back untouched after the whole-pool pass
-        born_position, born_velocity = take_rows(pool.position, born), take_rows(pool.velocity, born)
+    if len(born) == n:  # every particle was born this step: none is integrated
+        return
+    keep = len(born) > 0
+    if keep:  # gather the newborns (their rows are hot: emission just wrote them)
+        born_position, born_velocity = np.take(rows(pool.position), born), np.take(rows(pool.velocity), born)
+        bounds = block_bounds(born, n, RESTORE)
     total = np.zeros(3, dtype=np.float64)
     field = []
     for force in forces:
@@ -91,9 +100,12 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
         np.add(xs, tmp, out=xs)
         if not semi_implicit:
             _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
-    if keep:
-        put_rows(pool.position, born, born_position)
-        put_rows(pool.velocity, born, born_velocity)
+        if keep and (e % RESTORE == 0 or e == n):  # put the group's newborns back while it is in cache
+            group = (e - 1) // RESTORE
+            lo, hi = bounds[group], bounds[group + 1]
+            if lo < hi:
+                np.put(rows(x), born[lo:hi], born_position[lo:hi])
+                np.put(rows(v), born[lo:hi], born_velocity[lo:hi])
 
 
 def _kick(mode, vs, tmp, blocks, force, m, s, e, scale) -> None:
