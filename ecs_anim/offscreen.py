@@ -93,6 +93,10 @@ def render_command(args) -> int:
     if not ranged and suffix != ".png":
         print(f"render: one frame is written as PNG, got {output!r} (for a video give --end)", file=_sys.stderr)
         return 2
+    folder = _Path(output).parent
+    if not folder.is_dir():
+        print(f"render: the folder of {output!r} does not exist ({folder}); create it first", file=_sys.stderr)
+        return 2
     start = float(getattr(args, "start", 0.0) or 0.0)
     if ranged and args.end < start:
         print(f"render: --end ({args.end:g}) is before --start ({start:g})", file=_sys.stderr)

@@ -121,3 +121,9 @@ def test_a_scene_that_fails_to_build_leaves_the_app_as_it_was(write_scene):
         app.load(bad)
     assert set(app.names) == {"a"} and app.clock.steps == 25, "live reload keeps showing the last good scene"
     assert app.component("a", Transform).world[0, 3] == 1
+
+
+def test_render_into_a_missing_folder_is_a_clear_error(write_scene, cli, tmp_path):
+    path = write_scene("entities:\n  - name: a\n")
+    result = cli("render", path, "--time", "0", "-o", tmp_path / "no_such_dir" / "f.png")
+    assert result.returncode == 2 and "does not exist" in result.stderr and "Traceback" not in result.stderr
