@@ -5,21 +5,32 @@
 A fountain of COUNT particles under gravity sprays onto a ground plane and a sphere above it;
 the scene is stepped and every system timed (App.profile). Two cases: "in flight" (short lives:
 most particles are in the air, a few percent hit per step) and "resting" (long lives: many
-particles lie on the ground and touch it every step, the heaviest load for collisions). "collision" is StepStartPositions (the copy
-of positions at the start of the step) plus CollisionSystem (placing colliders, the candidate
-search and the exact resolution); "dynamics" is DynamicsSystem in the same run. Target:
-collision / dynamics <= 1.
+particles lie on the ground and touch it every step, the heaviest load for collisions).
+
+The candidate search runs inside DynamicsSystem (its block hook), so DynamicsSystem's time
+holds part of the collision cost. Before each timed step the same pool state is integrated
+once more without hooks, on a copy ("dynamics": the bare dynamics step, same state, same
+run). "in dynamics" = DynamicsSystem with the hook minus the bare step (the block copy, the
+search, the per-block newborn restore); "collision" = that + ColliderPlacement +
+CollisionSystem (the resolution of the candidates). Target: collision / dynamics <= 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import statistics
 import tempfile
 import textwrap
+import time
 from pathlib import Path
 
 from ecs_anim import App
+from ecs_anim.components.emitter import Emitter
+from ecs_anim.components.forces import Forces
+from ecs_anim.components.particles import Particles
+from ecs_anim.systems.collision import CollisionSystem
+from ecs_anim.systems.dynamics import Blocks, integrate
 
 SCENE = """
 seed: 1
@@ -48,17 +59,27 @@ def run(count: int, steps: int, age: str, warmup: int = 80) -> dict:
         app = App().load(path)
     app.step(warmup)  # a developed spray: particles on the ground, on the ball, in the air
     app.profile = {}
-    from ecs_anim.systems.collision import CollisionSystem
-
-    contacts = []
+    entity = app.entity("fountain")
+    emitter, forces = app.component("fountain", Emitter), app.component("fountain", Forces).forces
+    blocks, bare, contacts = Blocks(), [], []
     for _ in range(steps):
+        # the bare dynamics step on a copy of this state: what the step costs without collisions
+        twin = copy.deepcopy(app.component("fountain", Particles))
+        dt = app.clock.timestep
+        # (emission of the coming step has not run yet: its newborns are integrated here, a few rows)
+        start = time.perf_counter()
+        integrate(twin, forces, app.clock.time, dt, semi_implicit=emitter.integrator == "semi_implicit", blocks=blocks)
+        bare.append(time.perf_counter() - start)
+        del twin
         app.step()
         contacts.append(app.get_system(CollisionSystem).contacts)
     ms = {name: 1e3 * statistics.median(times) for name, times in app.profile.items()}
-    collision = ms["StepStartPositions"] + ms["CollisionSystem"]
-    return {"count": count, "dynamics": ms["DynamicsSystem"], "snapshot": ms["StepStartPositions"],
-            "resolve": ms["CollisionSystem"], "collision": collision,
-            "ratio": collision / ms["DynamicsSystem"], "contacts": statistics.median(contacts)}
+    dynamics = 1e3 * statistics.median(bare)
+    hooked = ms["DynamicsSystem"] - dynamics
+    collision = hooked + ms["ColliderPlacement"] + ms["CollisionSystem"]
+    return {"count": count, "dynamics": dynamics, "with hook": ms["DynamicsSystem"], "hooked": hooked,
+            "place": ms["ColliderPlacement"], "resolve": ms["CollisionSystem"], "collision": collision,
+            "ratio": collision / dynamics, "contacts": statistics.median(contacts), "entity": entity}
 
 
 def main() -> None:
@@ -66,13 +87,14 @@ def main() -> None:
     parser.add_argument("--count", type=int, nargs="+", default=[100_000, 1_000_000])
     parser.add_argument("--steps", type=int, default=40)
     args = parser.parse_args()
-    print(f"{'case':>10} {'particles':>10} {'dynamics ms':>12} {'copy ms':>8} {'collide ms':>11} "
-          f"{'collision ms':>13} {'ratio':>6} {'hits/step':>10}")
+    print(f"{'case':>10} {'particles':>10} {'dynamics ms':>12} {'with hook ms':>13} {'in dynamics ms':>15} "
+          f"{'place ms':>9} {'resolve ms':>11} {'collision ms':>13} {'ratio':>6} {'hits/step':>10}")
     for case, age in CASES.items():
         for count in args.count:
             r = run(count, args.steps, age)
-            print(f"{case:>10} {r['count']:>10} {r['dynamics']:>12.2f} {r['snapshot']:>8.2f} {r['resolve']:>11.2f} "
-                  f"{r['collision']:>13.2f} {r['ratio']:>6.2f} {r['contacts']:>10.0f}")
+            print(f"{case:>10} {r['count']:>10} {r['dynamics']:>12.2f} {r['with hook']:>13.2f} {r['hooked']:>15.2f} "
+                  f"{r['place']:>9.2f} {r['resolve']:>11.2f} {r['collision']:>13.2f} {r['ratio']:>6.2f} "
+                  f"{r['contacts']:>10.0f}")
 
 
 if __name__ == "__main__":

@@ -1,19 +1,30 @@
 """Collision: particles bounce off plane and sphere colliders, tested along each step's path.
 
-Two systems in stage DYNAMICS bracket DynamicsSystem:
+Two systems in stage DYNAMICS bracket DynamicsSystem, and the search runs inside it:
 
-- ``StepStartPositions`` (before DynamicsSystem) copies every pool's positions, so the path of
-  each particle over the step is the segment from that copy (x0) to where dynamics put it (x1).
-  The copy is the only extra memory pass; it is skipped while the world has no collider.
-- ``CollisionSystem`` (after DynamicsSystem) places each collider in world space from its
-  entity's Transform.world, then for every pool finds the particles whose segment entered a
-  collider (plane: x0 on the outside, x1 inside; sphere: the segment meets the ball, the first
-  root of |x0 + s (x1 - x0) - c| = r in [0, 1]), puts each on the surface at the crossing and
-  reflects its velocity about the surface normal n there:
+- ``ColliderPlacement`` (before DynamicsSystem) places each collider in world space from its
+  entity's Transform.world, once per step, and prepares the search constants.
+- The dynamics block hook ``collision`` (systems/dynamics.add_block_hook) runs on each block
+  of 16k particles right after DynamicsSystem integrated it, while the block's positions
+  before the step (x0, a scratch copy dynamics makes) and after it (x1) are in cache: it picks
+  the block's candidates (a superset of the particles any collider could move) and keeps
+  their indices and x0 rows. No copy of the whole pool, no second read of it.
+- ``CollisionSystem`` (after DynamicsSystem) gathers the candidates and resolves them as one
+  small pool with ``collide``: for each, the segment x0 -> x1 is tested (plane: x0 on the
+  outside, x1 inside; sphere: the segment meets the ball, the first root of
+  |x0 + s (x1 - x0) - c| = r in [0, 1]); a hit is put on the surface at the crossing and its
+  velocity reflected about the surface normal n there:
   v = -restitution (v.n) n + (1 - friction) (v - (v.n) n), the normal part flipped only if it
   points inwards. A particle inside a collider without having crossed it this step (born
   inside, or swept up by a moving collider) is pushed out to the nearest surface point the
-  same way, so no particle ends a step inside a collider.
+  same way, so no particle ends a step inside a collider. The result is that of ``collide``
+  over the whole pool (the particles left out are moved by no collider).
+
+When another system is scheduled between DynamicsSystem and CollisionSystem (it must see the
+integrated, unresolved positions, and may move particles), the hook only copies each block's
+x0 into a whole-pool buffer and CollisionSystem runs ``collide`` over the whole pool. A pool
+the hook did not see (time 0, every particle born this step) has not moved: only push-out.
+Newborns of the step are not integrated: their path is empty (push-out only).
 
 Colliders are static during a step (a moving collider pushes particles out but gives them no
 velocity). Colliders are applied one after another, planes then spheres; a particle a sphere
@@ -36,10 +47,7 @@ from ecs_anim import App, Plugin, Stage, System
 from ecs_anim.components.collider import Collider, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
-from ecs_anim.systems.dynamics import DynamicsSystem
-
-CHUNK = 1 << 14
-"""Particles per block of the candidate search (its temporaries stay in cache)."""
+from ecs_anim.systems.dynamics import CHUNK, DynamicsSystem, add_block_hook
 
 SLACK = 1e-4
 """Metres: a candidate test in float32 accepts particles this far outside a surface, so float32
@@ -48,64 +56,199 @@ rounding (about 2e-7 of the coordinates) never hides a particle that is just ins
 _EYE = np.eye(4)
 
 
-class StepStartPositions(System):
-    """Keeps each pool's positions as they were at the start of the step (after emission).
+class CollisionStep:
+    """What the collision systems and the dynamics block hook share during one step.
 
-    Stage DYNAMICS, before DynamicsSystem. Reads Particles.position; writes ``previous``
-    (entity -> (N, 3) float32 metres, world space). Does nothing while there is no Collider.
+    colliders : the placed Collider components (planes and spheres), this step
+    fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then picks
+                each block's candidates (x1 and x0 rows in cache) and CollisionSystem resolves
+                only those; False when another system runs between them (it must see the
+                integrated, unresolved positions, and may move particles): the hook then only
+                copies each block's start-of-step positions into ``previous`` and
+                CollisionSystem makes the full-pool pass
+    found     : id(pool) -> list of (global indices (k,) intp, x0 rows (k, 3) float32)
+    done      : ids of the pools the hook saw this step (integrated by DynamicsSystem)
+    previous  : id(pool) -> (N, 3) float32 start-of-step positions (fused = False only)
+    """
+
+    def __init__(self) -> None:
+        self.colliders: list[Collider] = []
+        self.prepared = None
+        self.fused = True
+        self.found: dict[int, list] = {}
+        self.done: set[int] = set()
+        self.previous: dict[int, np.ndarray] = {}
+
+    def clear(self) -> None:
+        self.colliders, self.prepared = [], None
+        self.found.clear()
+        self.done.clear()
+
+    def wants(self, pool: Particles) -> bool:
+        return bool(self.colliders) and pool.emitted
+
+    def block(self, pool: Particles, start: int, stop: int, old: np.ndarray, dt: float, t: float) -> None:
+        """The dynamics block hook: candidates of rows [start, stop), or their x0 kept."""
+        key = id(pool)
+        self.done.add(key)
+        if not self.fused:
+            buffer = self.previous.get(key)
+            if buffer is None or buffer.shape != pool.position.shape:
+                buffer = self.previous[key] = np.empty_like(pool.position)
+            buffer[start:stop] = old
+            return
+        idx = search_block(pool.position[start:stop], old, self.prepared)
+        if idx is not None:
+            self.found.setdefault(key, []).append((idx + start, np.take(old, idx, axis=0)))
+
+
+class ColliderPlacement(System):
+    """Places every Collider in world space from its entity's Transform.world, once per step.
+
+    Stage DYNAMICS, before DynamicsSystem (transforms are final after KEYFRAMING). Reads
+    Collider, Transform.world and the schedule; writes the colliders' world_* fields and the
+    shared CollisionStep (which the dynamics block hook reads).
     """
 
     stage = Stage.DYNAMICS
 
-    def __init__(self) -> None:
-        self.previous: dict[int, np.ndarray] = {}
+    def __init__(self, step: CollisionStep) -> None:
+        self.step = step
 
     def reset(self) -> None:
-        self.previous.clear()
+        self.step.clear()
+        self.step.previous.clear()
 
     def process(self, dt: float) -> None:
-        if not any(True for _ in self.query(Collider)):
+        step = self.step
+        step.clear()
+        for entity, collider in self.query(Collider):
+            transform = self.app.try_component(entity, Transform)
+            collider.place(transform.world if transform is not None else _EYE)
+            step.colliders.append(collider)
+        if not step.colliders:
             return
-        for entity, pool in self.query(Particles):
-            buffer = self.previous.get(entity)
-            if buffer is None or buffer.shape != pool.position.shape:
-                buffer = self.previous[entity] = np.empty_like(pool.position)
-            np.copyto(buffer, pool.position)
+        step.prepared = _prepare(step.colliders)
+        systems = self.app.systems
+        kinds = [type(s) for s in systems]
+        step.fused = (DynamicsSystem in kinds and CollisionSystem in kinds
+                      and kinds.index(CollisionSystem) == kinds.index(DynamicsSystem) + 1)
 
 
 class CollisionSystem(System):
     """Bounces every pool's particles off every Collider (see the module docstring).
 
-    Stage DYNAMICS, after DynamicsSystem. Reads Collider, Transform.world and the step-start
-    positions of StepStartPositions; writes Particles.position/velocity of the particles that
-    hit, and the colliders' world_* fields. ``contacts`` counts the hits of the last step.
+    Stage DYNAMICS, after DynamicsSystem. Reads the shared CollisionStep (placed colliders,
+    the candidates or start-of-step positions the dynamics block hook kept); writes
+    Particles.position/velocity of the particles that hit. ``contacts`` counts the hits of
+    the last step. A pool the hook did not see this step (time 0, every particle just born,
+    no Emitter) has not moved: only its particles inside a collider are pushed out.
     """
 
     stage = Stage.DYNAMICS
 
-    def __init__(self, start: StepStartPositions | None = None) -> None:
-        self.start = start if start is not None else StepStartPositions()
+    def __init__(self, step: CollisionStep | None = None) -> None:
+        self.step = step if step is not None else CollisionStep()
         self.contacts = 0
 
     def reset(self) -> None:
         self.contacts = 0
 
     def process(self, dt: float) -> None:
-        colliders = []
-        for entity, collider in self.query(Collider):
-            transform = self.app.try_component(entity, Transform)
-            collider.place(transform.world if transform is not None else _EYE)
-            colliders.append(collider)
+        step = self.step
         self.contacts = 0
-        if not colliders:
+        if not step.colliders:
             return
         for entity, pool in self.query(Particles):
             if not pool.emitted:
                 continue
-            previous = self.start.previous.get(entity)
-            if previous is None or previous.shape != pool.position.shape:
-                previous = pool.position  # no step-start copy: only push-out of particles inside
-            self.contacts += collide(pool.position, pool.velocity, previous, colliders)
+            key = id(pool)
+            if key not in step.done:
+                self.contacts += collide(pool.position, pool.velocity, pool.position, step.colliders)
+            elif step.fused:
+                self.contacts += resolve_found(pool, step.found.get(key), step.colliders)
+            else:
+                self.contacts += collide(pool.position, pool.velocity, step.previous[key], step.colliders)
+
+
+def search_block(position: np.ndarray, previous: np.ndarray, prepared) -> np.ndarray | None:
+    """Sorted local indices of the rows of one block (at most CHUNK rows) that collide() could
+    move, or None: those ending within SLACK of a plane's inside (before any is resolved), and
+    those within radius + their path length (+ slack) of a sphere's centre. A superset: a row
+    left out is moved by no collider, so resolving only these gives collide()'s result."""
+    planes, spheres, columns, limits, base, tols = prepared
+    k = len(position)
+    products, squares, steps, norms, mask = _scratch(CHUNK)
+    p, m = products[:k], mask[:k]
+    parts = []
+    for j in range(len(planes)):
+        np.dot(position, columns[j], out=p)
+        np.less(p, limits[j], out=m)
+        if m.any():
+            parts.append(np.flatnonzero(m))
+    if spheres:
+        flat_position = position.reshape(-1)
+        sq, step = squares[: 3 * k], steps[: 3 * k]
+        np.subtract(flat_position, previous.reshape(-1), out=step)
+        travel = 1.7320513 * (1.0 + 1e-6) * max(float(step.max()), -float(step.min()))
+        np.multiply(flat_position, flat_position, out=sq)
+        q = norms[:k]
+        np.dot(sq.reshape(k, 3), _ONES, out=q)
+        for j in range(len(spheres)):
+            np.dot(position, columns[len(planes) + j], out=p)
+            np.subtract(q, p, out=p)
+            np.less(p, np.float32((base[j] + travel) ** 2 + tols[j]), out=m)
+            if m.any():
+                idx = np.flatnonzero(m)
+                if travel > 0:
+                    d = np.take(step.reshape(k, 3), idx, axis=0)
+                    reach = np.sqrt(_rowdot(d, d))
+                    reach += np.float32(base[j])
+                    reach *= reach
+                    reach += np.float32(tols[j])
+                    idx = idx[np.take(p, idx) < reach]
+                if len(idx):
+                    parts.append(idx)
+    return _union(parts) if parts else None
+
+
+def resolve_found(pool: Particles, found, colliders) -> int:
+    """collide() on the hook's candidates only: gathered, resolved as a small pool, put back."""
+    if not found:
+        return 0
+    if len(found) == 1:
+        idx, x0 = found[0]
+    else:
+        idx = np.concatenate([i for i, _ in found])
+        x0 = np.concatenate([x for _, x in found])
+    x1 = np.take(pool.position, idx, axis=0)
+    v = np.take(pool.velocity, idx, axis=0)
+    hits = collide(x1, v, x0, colliders)
+    if hits:
+        _put(pool.position, idx, x1)
+        _put(pool.velocity, idx, v)
+    return hits
+
+
+def _prepare(colliders) -> tuple:
+    """Per-step search constants: (planes, spheres, columns, limits, base, tols); columns are
+    (3,) float32: a plane's normal, a sphere's 2 c."""
+    planes = [c for c in colliders if c.shape == "plane"]
+    spheres = [c for c in colliders if c.shape == "sphere"]
+    columns = []
+    limits = []
+    for c in planes:
+        columns.append(c.world_normal.astype(np.float32))
+        offset = float(c.world_normal @ c.world_point)
+        limits.append(np.float32(offset + SLACK * (1.0 + abs(offset))))
+    base, tols = [], []
+    for c in spheres:
+        columns.append((2.0 * c.world_center).astype(np.float32))
+        r, center = c.world_radius, c.world_center
+        # float32 rounding of |x|^2 - 2 x.c is a few 1e-7 of (|c| + r)^2: widen by 1e-6 of it
+        tols.append(SLACK * (1.0 + r) + 1e-6 * (1.0 + np.abs(center).sum() + r) ** 2 - center @ center)
+        base.append(r + SLACK)
+    return planes, spheres, columns, limits, base, tols
 
 
 def collide(position: np.ndarray, velocity: np.ndarray, previous: np.ndarray, colliders, chunk: int = CHUNK) -> int:
@@ -126,23 +269,8 @@ def collide(position: np.ndarray, velocity: np.ndarray, previous: np.ndarray, co
     n = len(position)
     if n == 0:
         return 0
-    planes = [c for c in colliders if c.shape == "plane"]
-    spheres = [c for c in colliders if c.shape == "sphere"]
-    size = min(chunk, n)
-    scratch = _scratch(size)
-    columns = []  # one (3,) float32 vector per collider: its normal (plane), 2 c (sphere)
-    limits = []
-    for c in planes:
-        columns.append(c.world_normal.astype(np.float32))
-        offset = float(c.world_normal @ c.world_point)
-        limits.append(np.float32(offset + SLACK * (1.0 + abs(offset))))
-    base, tols = [], []
-    for j, c in enumerate(spheres):
-        columns.append((2.0 * c.world_center).astype(np.float32))
-        r, center = c.world_radius, c.world_center
-        # float32 rounding of |x|^2 - 2 x.c is a few 1e-7 of (|c| + r)^2: widen by 1e-6 of it
-        tols.append(SLACK * (1.0 + r) + 1e-6 * (1.0 + np.abs(center).sum() + r) ** 2 - center @ center)
-        base.append(r + SLACK)
+    planes, spheres, columns, limits, base, tols = _prepare(colliders)
+    scratch = _scratch(chunk)  # one size: a small pool does not add an entry
     products, squares, steps, norms, mask = scratch
     flat_position, flat_previous = position.reshape(-1), previous.reshape(-1)
     found = [[] for _ in colliders]
@@ -351,14 +479,15 @@ def _resolve_sphere(c: Collider, position, velocity, previous, idx: np.ndarray) 
 
 
 class CollisionPlugin(Plugin):
-    """YAML ``collider:`` (components/collider.py); StepStartPositions before and CollisionSystem
-    after DynamicsSystem; inspect key ``collider`` (world-space shape)."""
+    """YAML ``collider:`` (components/collider.py); ColliderPlacement before DynamicsSystem, the
+    search as its block hook ``collision``, CollisionSystem after it; inspect key ``collider``."""
 
     name = "collision"
 
     def build(self, app: App) -> None:
         app.add_component("collider", Collider)
-        start = StepStartPositions()
-        app.add_system(start, before=DynamicsSystem)
-        app.add_system(CollisionSystem(start), after=DynamicsSystem)
+        step = CollisionStep()
+        app.add_system(ColliderPlacement(step), before=DynamicsSystem)
+        app.add_system(CollisionSystem(step), after=DynamicsSystem)
+        add_block_hook(app, "collision", step.block, step.wants)
         app.add_inspector(Collider, "collider", to_json, summary)

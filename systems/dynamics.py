@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
 
 from ecs_anim import Stage, System
@@ -17,7 +20,36 @@ RESTORE = 1 << 20
 """Particles per group (a multiple of CHUNK) after which this step's newborns are put back:
 24 MB of position and velocity, still in the last-level cache when the group ends, while a
 put after the whole pass of a 4M pool missed the cache on every newborn row; per group rather
-than per block, so a 1M pool makes one numpy call for it, not 64."""
+than per block, so a 1M pool makes one numpy call for it, not 64 (with block hooks they are
+put back per block, before the hooks see the block)."""
+
+BLOCK_HOOKS = "dynamics.block_hooks"
+"""``app.registry(BLOCK_HOOKS)``: name -> BlockHook, called inside the integration loop."""
+
+
+@dataclass(frozen=True, slots=True)
+class BlockHook:
+    """Work done on each block of a pool right after DynamicsSystem integrated it, while the
+    block (and its positions from before the step) are still in cache.
+
+    call  : ``call(pool, start, stop, old_position, dt, t)`` after rows [start, stop) of ``pool``
+            were integrated (this step's newborns, ``pool.born``, are back at their unintegrated
+            position and velocity); ``old_position`` is a (stop - start, 3) float32 scratch copy
+            of the block's positions before the step (valid during the call only); ``t`` is the
+            time at the start of the step, ``dt`` the step in seconds. The hook may write any
+            rows of the block [start, stop) of the pool.
+    wants : ``wants(pool) -> bool``, asked once per pool per step; when no hook wants a pool, it is
+            integrated without the copy or the calls. None: every pool.
+    Hooks are not called at dt = 0, nor for a pool whose every particle was born this step.
+    """
+
+    call: Callable
+    wants: Callable | None = None
+
+
+def add_block_hook(app, name: str, call: Callable, wants: Callable | None = None) -> None:
+    """Register ``call`` (see BlockHook) under ``name`` (replacing one of that name)."""
+    app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants)
 
 
 class DynamicsSystem(System):
@@ -28,8 +60,11 @@ class DynamicsSystem(System):
     ``force.accumulate(pool, t - dt, pool.force)``. Then, with a = F / m:
     explicit_euler: x += v dt, then v += a dt (old v on the right);
     semi_implicit:  v += a dt, then x += v dt.
-    Particles born this step (Particles.born) are not integrated. Collisions and other velocity
-    fixes run ``after=DynamicsSystem``. Reads Emitter, Forces; writes Particles.position/velocity.
+    Particles born this step (Particles.born) are not integrated. Block hooks
+    (``add_block_hook``, registry ``dynamics.block_hooks``) run on each block right after it is
+    integrated, with the block's start-of-step positions (the collision search runs there).
+    Other velocity fixes run ``after=DynamicsSystem``. Reads Emitter, Forces; writes
+    Particles.position/velocity.
     """
 
     stage = Stage.DYNAMICS
@@ -41,10 +76,12 @@ class DynamicsSystem(System):
         if dt <= 0.0:
             return
         t = self.app.clock.time - dt
+        hooks = tuple(self.app.registries.get(BLOCK_HOOKS, {}).values())
         for entity, (emitter, pool) in self.query(Emitter, Particles):
             forces = self.app.try_component(entity, Forces)
+            wanted = tuple(h.call for h in hooks if h.wants is None or h.wants(pool))
             integrate(pool, forces.forces if forces is not None else (), t, dt,
-                      semi_implicit=emitter.integrator == "semi_implicit", blocks=self._blocks)
+                      semi_implicit=emitter.integrator == "semi_implicit", blocks=self._blocks, hooks=wanted)
 
 
 class Blocks:
@@ -54,11 +91,13 @@ class Blocks:
         self.work = np.zeros((CHUNK, 3), dtype=np.float32)
         self.kick = np.zeros((CHUNK, 3), dtype=np.float32)  # a dt repeated: (n, 3) + (3,) broadcasts slowly
         self.inverse_mass = np.zeros(CHUNK, dtype=np.float32)
+        self.old = np.zeros((CHUNK, 3), dtype=np.float32)  # a block's positions before the step, for hooks
 
 
 def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bool = False,
-              blocks: Blocks | None = None) -> None:
-    """Advance ``pool`` by ``dt`` seconds under ``forces`` evaluated at time ``t``; newborns stay."""
+              blocks: Blocks | None = None, hooks=()) -> None:
+    """Advance ``pool`` by ``dt`` seconds under ``forces`` evaluated at time ``t``; newborns stay.
+    ``hooks``: BlockHook.call functions, called on each block after it is integrated."""
     blocks = blocks or Blocks()
     n = pool.count
     born = pool.born
@@ -67,7 +106,8 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
     keep = len(born) > 0
     if keep:  # gather the newborns (their rows are hot: emission just wrote them)
         born_position, born_velocity = np.take(rows(pool.position), born), np.take(rows(pool.velocity), born)
-        bounds = block_bounds(born, n, RESTORE)
+        group_size = CHUNK if hooks else RESTORE  # hooks must see the block's newborns back in place
+        bounds = block_bounds(born, n, group_size)
     total = np.zeros(3, dtype=np.float64)
     field = []
     for force in forces:
@@ -94,18 +134,23 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
     for s in range(0, n, CHUNK):
         e = min(s + CHUNK, n)
         xs, vs, tmp = x[s:e], v[s:e], work[: e - s]
+        if hooks:
+            old = blocks.old[: e - s]
+            np.copyto(old, xs)
         if semi_implicit:
             _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
         np.multiply(vs, dt32, out=tmp)
         np.add(xs, tmp, out=xs)
         if not semi_implicit:
             _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
-        if keep and (e % RESTORE == 0 or e == n):  # put the group's newborns back while it is in cache
-            group = (e - 1) // RESTORE
+        if keep and (e % group_size == 0 or e == n):  # put the group's newborns back while it is in cache
+            group = (e - 1) // group_size
             lo, hi = bounds[group], bounds[group + 1]
             if lo < hi:
                 np.put(rows(x), born[lo:hi], born_position[lo:hi])
                 np.put(rows(v), born[lo:hi], born_velocity[lo:hi])
+        for hook in hooks:
+            hook(pool, s, e, old, dt, t)
 
 
 def _kick(mode, vs, tmp, blocks, force, m, s, e, scale) -> None:
