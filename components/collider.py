@@ -63,7 +63,7 @@ class Collider:
     radius      : metres, the sphere's radius in the entity's local space
     restitution : after a hit the normal velocity is -restitution times what it was
     friction    : after a hit the tangential velocity is (1 - friction) times what it was
-    The collider moves with its entity: CollisionSystem reads Transform.world every step and
+    The collider moves with its entity: ColliderPlacement reads Transform.world every step and
     keeps the result in world_point/world_normal (plane) or world_center/world_radius (sphere).
     """
 
