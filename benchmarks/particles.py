@@ -88,6 +88,21 @@ def pool_step_ms(count: int, directory: Path, pools: int = 1, batches: int = 7) 
     return min(times), statistics.median(times)
 
 
+def evicted_step_ms(count: int, directory: Path, steps: int = 30) -> float:
+    """Median ms per step when a 1 GiB buffer is rewritten before every step, so the pool comes
+    from memory at every size (the warm figures let a 1M pool stay in this VM's large cache)."""
+    path = directory / f"fountain_{count}_evicted.yaml"
+    path.write_text(SCENE + EMITTER.format(index=0, count=count))
+    app = App(plugins=[CorePlugin, ParticlesPlugin]).load(path)
+    app.step(150)
+    evict = np.ones(1 << 28, dtype=np.float32)
+    times = []
+    for _ in range(steps):
+        np.add(evict, 1.0, out=evict)
+        times.append(_timed(app.step) * 1e3)
+    return statistics.median(times)
+
+
 # ---- the naive way: one esper entity per particle --------------------------------------------
 
 @dataclass(slots=True)
@@ -176,6 +191,10 @@ def main(argv: list[str] | None = None) -> int:
             four = pool_step_ms(1_000_000, Path(directory), pools=4)[0]
         print(f"4 pools of 1M (the 4M working set): {four:.3f} ms/step; 4M / (4 x 1M) = {results[4_000_000] / four:.2f}; "
               f"a lone 1M pool costs {4 * results[1_000_000] / four:.2f}x as much per particle")
+        with tempfile.TemporaryDirectory() as directory:
+            one, big = (evicted_step_ms(n, Path(directory)) for n in (1_000_000, 4_000_000))
+        print(f"caches evicted before every step: 1M {one:.2f} ms ({one / (1e6 * BYTES_PER_PARTICLE / bandwidth * 1e3):.2f}x "
+              f"the 256MB bound), 4M {big:.2f} ms; 4M / 1M = {big / one:.2f}")
     if args.esper:
         naive = esper_step_ms(args.esper)
         pool = results.get(args.esper)
