@@ -13,6 +13,9 @@ once more without hooks, on a copy ("dynamics": the bare dynamics step, same sta
 run). "in dynamics" = DynamicsSystem with the hook minus the bare step (the block copy, the
 search, the per-block newborn restore); "collision" = that + ColliderPlacement +
 CollisionSystem (the resolution of the candidates). Target: collision / dynamics <= 1.
+
+The search is a numba kernel: it is compiled (or loaded from __pycache__) once, by
+``warm_up()`` before anything is timed; that first-call time is printed first.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from ecs_anim import App
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems.collision import CollisionSystem
+from ecs_anim.systems.collision import CollisionSystem, warm_up
 from ecs_anim.systems.dynamics import Blocks, integrate
 
 SCENE = """
@@ -87,6 +90,7 @@ def main() -> None:
     parser.add_argument("--count", type=int, nargs="+", default=[100_000, 1_000_000])
     parser.add_argument("--steps", type=int, default=40)
     args = parser.parse_args()
+    print(f"search kernel first call (compile, or load from __pycache__): {warm_up():.2f} s")
     print(f"{'case':>10} {'particles':>10} {'dynamics ms':>12} {'with hook ms':>13} {'in dynamics ms':>15} "
           f"{'place ms':>9} {'resolve ms':>11} {'collision ms':>13} {'ratio':>6} {'hits/step':>10}")
     for case, age in CASES.items():

@@ -3,14 +3,15 @@
 Two systems in stage DYNAMICS bracket DynamicsSystem, and the search runs inside it:
 
 - ``ColliderPlacement`` (before DynamicsSystem) places each collider in world space from its
-  entity's Transform.world, once per step, and prepares the search constants.
+  entity's Transform.world, once per step, and packs them for the search kernel.
 - The dynamics block hook ``collision`` (systems/dynamics.add_block_hook) runs on each block
   of 16k particles right after DynamicsSystem integrated it, while the block's positions
-  before the step (x0, a scratch copy dynamics makes) and after it (x1) are in cache: it picks
-  the block's candidates (a superset of the particles any collider could move) and keeps
-  their indices and x0 rows. No copy of the whole pool, no second read of it.
+  before the step (x0, a scratch copy dynamics makes) and after it (x1) are in cache: one
+  compiled pass (numba, ``_search``) appends the block's candidates (index, which kinds of
+  collider, x0 row) to the pool's candidate buffers. No copy of the whole pool, no second
+  read of it.
 - ``CollisionSystem`` (after DynamicsSystem) gathers the candidates and resolves them as one
-  small pool with ``collide``: for each, the segment x0 -> x1 is tested (plane: x0 on the
+  small pool with ``resolve``: for each, the segment x0 -> x1 is tested (plane: x0 on the
   outside, x1 inside; sphere: the segment meets the ball, the first root of
   |x0 + s (x1 - x0) - c| = r in [0, 1]); a hit is put on the surface at the crossing and its
   velocity reflected about the surface normal n there:
@@ -22,25 +23,32 @@ Two systems in stage DYNAMICS bracket DynamicsSystem, and the search runs inside
 
 When another system is scheduled between DynamicsSystem and CollisionSystem (it must see the
 integrated, unresolved positions, and may move particles), the hook only copies each block's
-x0 into a whole-pool buffer and CollisionSystem runs ``collide`` over the whole pool. A pool
-the hook did not see (time 0, every particle born this step) has not moved: only push-out.
-Newborns of the step are not integrated: their path is empty (push-out only).
+x0 into a whole-pool buffer and CollisionSystem runs ``collide`` (the same kernel over the
+whole pool, then ``resolve``). A pool the hook did not see (time 0, every particle born this
+step) has not moved: only push-out. Newborns of the step are not integrated: their path is
+empty (push-out only).
 
 Colliders are static during a step (a moving collider pushes particles out but gives them no
 velocity). Colliders are applied one after another, planes then spheres; a particle a sphere
 moved is tested again against the later spheres and the planes (one round: a particle wedged
 between colliders may stay inside the sphere it was pushed back into until the next step).
 
-The search is vectorised in cache-sized blocks with reused work arrays: one float32 dot per
-plane and one squared distance per sphere per particle, against a bound on the block's path
-lengths (then each particle's own for the few near a sphere), pick the candidates (with a
-slack, so rounding never hides one), which are then resolved together, vectorised, in float32. A hit particle is put a
+The search (``_search``) reads each particle's x0 and x1 once, in float64: a candidate of the
+planes ends the step within a slack of a plane's inside, one of the spheres has a path whose
+nearest point to a centre is within the radius plus a slack (a conservative test: the slack
+covers the float32 rounding of the exact resolution, so no particle it moves is left out).
+The candidates are then resolved together, vectorised, in float32. A hit particle is put a
 rounding margin (4e-6 of the coordinates' size: 4 um at 1 m) outside the surface, so its
-float32 position is never inside. Cost: see benchmarks/collisions.py.
+float32 position is never inside. The kernel is compiled on first use (cached in
+__pycache__, about 1 s the first time, a few tens of ms to load after). Cost: see
+benchmarks/collisions.py.
 """
 
 from __future__ import annotations
 
+import time
+
+import numba
 import numpy as np
 
 from ecs_anim import App, Plugin, Stage, System
@@ -50,38 +58,163 @@ from ecs_anim.components.transform import Transform
 from ecs_anim.systems.dynamics import CHUNK, DynamicsSystem, add_block_hook
 
 SLACK = 1e-4
-"""Metres: a candidate test in float32 accepts particles this far outside a surface, so float32
-rounding (about 2e-7 of the coordinates) never hides a particle that is just inside."""
+"""Metres: the search accepts particles this far (times 1 + the collider's size) outside a
+surface, so the float32 rounding of the resolution (about 2e-7 of the coordinates) never
+makes a particle the search left out a hit."""
+
+ROUNDING = 1e-6
+"""Relative: the search's extra slack per metre of the particle's own coordinates (and, for
+a sphere, per metre of |x0 - c|^2 / r: the rounding of the float32 quadratic's discriminant)."""
+
+NEAR_PLANE, NEAR_SPHERE = 1, 2
+"""Bits of a candidate's kind: near some plane, near some sphere."""
 
 _EYE = np.eye(4)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+def _plane_pass(a, n, nx, ny, nz, limit, mask) -> None:
+    """mask[i] |= NEAR_PLANE where x1 (row i of the flat (3n,) ``a``) is within the slack of
+    the plane's inside (one vectorised loop: flat indices let the compiler see the rows)."""
+    for i in range(n):
+        ax, ay, az = np.float64(a[3 * i]), np.float64(a[3 * i + 1]), np.float64(a[3 * i + 2])
+        near = ax * nx + ay * ny + az * nz < limit + ROUNDING * (abs(ax) + abs(ay) + abs(az))
+        mask[i] |= np.uint8(near)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+def _sphere_pass(a, b, n, cx, cy, cz, radius, slack, inverse, mask) -> None:
+    """mask[i] |= NEAR_SPHERE where the path x0 -> x1 (rows i of the flat ``b``, ``a``) comes
+    within the slack of the ball: its nearest point to the centre is x0 + s d, d = x1 - x0,
+    s = clamp(-(x0 - c).d / d.d, 0, 1); compared multiplied by d.d (no division, no branch)."""
+    for i in range(n):
+        ax, ay, az = np.float64(a[3 * i]), np.float64(a[3 * i + 1]), np.float64(a[3 * i + 2])
+        bx, by, bz = np.float64(b[3 * i]), np.float64(b[3 * i + 1]), np.float64(b[3 * i + 2])
+        dx, dy, dz = ax - bx, ay - by, az - bz
+        dd = dx * dx + dy * dy + dz * dz
+        qx, qy, qz = bx - cx, by - cy, bz - cz
+        qq = qx * qx + qy * qy + qz * qz
+        scale = abs(ax) + abs(ay) + abs(az) + abs(bx) + abs(by) + abs(bz)
+        reach = radius + slack + ROUNDING * (scale + (qq + dd) * inverse)
+        reach *= reach
+        qd = qx * dx + qy * dy + qz * dz
+        t = -qd  # s d.d
+        t = t if t > 0.0 else 0.0
+        t = t if t < dd else dd
+        # d.d |x0 + s d - c|^2 = qq d.d + 2 s d.d q.d + (s d.d)^2; an empty path: qq alone
+        near = (qq * dd + 2.0 * qd * t + t * t < reach * dd) | (qq < reach)
+        mask[i] |= np.uint8(near) << 1
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+def _search(x1, x0, planes, spheres, start, index, kind, rows, count, mask):
+    """Append the candidates among rows of ``x1``/``x0`` ((n, 3) float32, after/before the
+    step) to ``index`` (start + row), ``kind`` (NEAR_* bits) and, when ``rows`` has rows, its
+    x0 row; returns the new count (the buffers hold at least count + n more). ``mask``: (>= n,)
+    uint8 scratch. One vectorised pass per collider over the block (in cache), then one
+    compaction pass."""
+    n = x1.shape[0]
+    a, b = x1.reshape(3 * n), x0.reshape(3 * n)
+    mask[:n] = 0
+    for j in range(planes.shape[0]):
+        _plane_pass(a, n, planes[j, 0], planes[j, 1], planes[j, 2], planes[j, 3], mask)
+    for j in range(spheres.shape[0]):
+        _sphere_pass(a, b, n, spheres[j, 0], spheres[j, 1], spheres[j, 2], spheres[j, 3], spheres[j, 4],
+                     spheres[j, 5], mask)
+    keep = rows.shape[0] > 0
+    for i in range(n):
+        if mask[i]:
+            index[count] = start + i
+            kind[count] = mask[i]
+            if keep:
+                rows[count, 0], rows[count, 1], rows[count, 2] = x0[i, 0], x0[i, 1], x0[i, 2]
+            count += 1
+    return count
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+def _near_spheres(position, previous, idx, spheres):
+    """The entries of ``idx`` whose path previous -> position comes near some sphere (for the
+    particles a plane moved: the spheres see their moved positions); the test of ``_search``."""
+    k = len(idx)
+    a, b = np.empty(3 * k, dtype=np.float32), np.empty(3 * k, dtype=np.float32)
+    for i in range(k):
+        for axis in range(3):
+            a[3 * i + axis] = position[idx[i], axis]
+            b[3 * i + axis] = previous[idx[i], axis]
+    mask = np.zeros(k, dtype=np.uint8)
+    for j in range(spheres.shape[0]):
+        _sphere_pass(a, b, k, spheres[j, 0], spheres[j, 1], spheres[j, 2], spheres[j, 3], spheres[j, 4],
+                     spheres[j, 5], mask)
+    return idx[mask != 0]
+
+
+def warm_up() -> float:
+    """Compile (or load from __pycache__) the search kernels on a tiny input; returns seconds."""
+    start = time.perf_counter()
+    x = np.zeros((1, 3), dtype=np.float32)
+    planes, spheres = np.zeros((1, 4)), np.zeros((1, 6))
+    _search(x, x, planes, spheres, 0, np.empty(1, dtype=np.intp), np.empty(1, dtype=np.uint8), x.copy(), 0,
+            np.empty(1, dtype=np.uint8))
+    _near_spheres(x, x, np.zeros(1, dtype=np.intp), spheres)
+    return time.perf_counter() - start
+
+
+class Candidates:
+    """Growable buffers of one pool's candidates this step: index (intp), kind (uint8 NEAR_*
+    bits), rows (x0 rows, (capacity, 3) float32, only when kept); ``count`` are filled."""
+
+    def __init__(self, capacity: int, rows: bool) -> None:
+        self.index = np.empty(capacity, dtype=np.intp)
+        self.kind = np.empty(capacity, dtype=np.uint8)
+        self.rows = np.empty((capacity if rows else 0, 3), dtype=np.float32)
+        self.count = 0
+        self.mask = np.empty(CHUNK, dtype=np.uint8)
+
+    def search(self, x1: np.ndarray, x0: np.ndarray, start: int, packed: tuple) -> None:
+        """Append the candidates of the block x0 -> x1 (global rows start + i)."""
+        need = self.count + len(x1)
+        if need > len(self.index):
+            size = max(need, 2 * len(self.index))
+            self.index = np.resize(self.index, size)
+            self.kind = np.resize(self.kind, size)
+            if len(self.rows):
+                self.rows = np.resize(self.rows, (size, 3))
+        if len(x1) > len(self.mask):
+            self.mask = np.empty(len(x1), dtype=np.uint8)
+        self.count = _search(x1, x0, packed[0], packed[1], start, self.index, self.kind, self.rows, self.count,
+                             self.mask)
 
 
 class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
     colliders : the placed Collider components (planes and spheres), this step
+    packed    : (planes (P, 4) float64: normal, limit; spheres (S, 6) float64: centre, radius,
+                slack, 1 / (radius + SLACK)), the search kernel's view of the placed colliders
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then picks
                 each block's candidates (x1 and x0 rows in cache) and CollisionSystem resolves
                 only those; False when another system runs between them (it must see the
                 integrated, unresolved positions, and may move particles): the hook then only
                 copies each block's start-of-step positions into ``previous`` and
                 CollisionSystem makes the full-pool pass
-    found     : id(pool) -> list of (global indices (k,) intp, x0 rows (k, 3) float32)
+    found     : id(pool) -> Candidates (reused between steps)
     done      : ids of the pools the hook saw this step (integrated by DynamicsSystem)
     previous  : id(pool) -> (N, 3) float32 start-of-step positions (fused = False only)
     """
 
     def __init__(self) -> None:
         self.colliders: list[Collider] = []
-        self.prepared = None
+        self.packed = None
         self.fused = True
-        self.found: dict[int, list] = {}
+        self.found: dict[int, Candidates] = {}
         self.done: set[int] = set()
         self.previous: dict[int, np.ndarray] = {}
 
     def clear(self) -> None:
-        self.colliders, self.prepared = [], None
-        self.found.clear()
+        self.colliders, self.packed = [], None
+        for candidates in self.found.values():
+            candidates.count = 0
         self.done.clear()
 
     def wants(self, pool: Particles) -> bool:
@@ -97,9 +230,10 @@ class CollisionStep:
                 buffer = self.previous[key] = np.empty_like(pool.position)
             buffer[start:stop] = old
             return
-        idx = search_block(pool.position[start:stop], old, self.prepared)
-        if idx is not None:
-            self.found.setdefault(key, []).append((idx + start, np.take(old, idx, axis=0)))
+        candidates = self.found.get(key)
+        if candidates is None:
+            candidates = self.found[key] = Candidates(max(CHUNK, pool.count // 8), rows=True)
+        candidates.search(pool.position[start:stop], old, start, self.packed)
 
 
 class ColliderPlacement(System):
@@ -117,6 +251,7 @@ class ColliderPlacement(System):
 
     def reset(self) -> None:
         self.step.clear()
+        self.step.found.clear()
         self.step.previous.clear()
 
     def process(self, dt: float) -> None:
@@ -128,7 +263,7 @@ class ColliderPlacement(System):
             step.colliders.append(collider)
         if not step.colliders:
             return
-        step.prepared = _prepare(step.colliders)
+        step.packed = pack(step.colliders)
         systems = self.app.systems
         kinds = [type(s) for s in systems]
         step.fused = (DynamicsSystem in kinds and CollisionSystem in kinds
@@ -171,164 +306,103 @@ class CollisionSystem(System):
                 self.contacts += collide(pool.position, pool.velocity, step.previous[key], step.colliders)
 
 
-def search_block(position: np.ndarray, previous: np.ndarray, prepared) -> np.ndarray | None:
-    """Sorted local indices of the rows of one block (at most CHUNK rows) that collide() could
-    move, or None: those ending within SLACK of a plane's inside (before any is resolved), and
-    those within radius + their path length (+ slack) of a sphere's centre. A superset: a row
-    left out is moved by no collider, so resolving only these gives collide()'s result."""
-    planes, spheres, columns, limits, base, tols = prepared
-    k = len(position)
-    products, squares, steps, norms, mask = _scratch(CHUNK)
-    p, m = products[:k], mask[:k]
-    parts = []
-    for j in range(len(planes)):
-        np.dot(position, columns[j], out=p)
-        np.less(p, limits[j], out=m)
-        if m.any():
-            parts.append(np.flatnonzero(m))
-    if spheres:
-        flat_position = position.reshape(-1)
-        sq, step = squares[: 3 * k], steps[: 3 * k]
-        np.subtract(flat_position, previous.reshape(-1), out=step)
-        travel = 1.7320513 * (1.0 + 1e-6) * max(float(step.max()), -float(step.min()))
-        np.multiply(flat_position, flat_position, out=sq)
-        q = norms[:k]
-        np.dot(sq.reshape(k, 3), _ONES, out=q)
-        for j in range(len(spheres)):
-            np.dot(position, columns[len(planes) + j], out=p)
-            np.subtract(q, p, out=p)
-            np.less(p, np.float32((base[j] + travel) ** 2 + tols[j]), out=m)
-            if m.any():
-                idx = np.flatnonzero(m)
-                if travel > 0:
-                    d = np.take(step.reshape(k, 3), idx, axis=0)
-                    reach = np.sqrt(_rowdot(d, d))
-                    reach += np.float32(base[j])
-                    reach *= reach
-                    reach += np.float32(tols[j])
-                    idx = idx[np.take(p, idx) < reach]
-                if len(idx):
-                    parts.append(idx)
-    return _union(parts) if parts else None
+def pack(colliders) -> tuple:
+    """The search kernel's view of placed colliders: (planes (P, 4): normal, the largest
+    n.x1 counted as inside, offset + slack; spheres (S, 6): centre, radius, slack,
+    1 / (radius + SLACK)), float64."""
+    planes = np.zeros((0, 4))
+    spheres = np.zeros((0, 6))
+    for c in colliders:
+        if c.shape == "plane":
+            offset = float(c.world_normal @ c.world_point)
+            planes = np.vstack([planes, [*c.world_normal, offset + SLACK * (1.0 + abs(offset))]])
+        else:
+            r, center = c.world_radius, c.world_center
+            slack = SLACK * (1.0 + r + np.abs(center).sum())
+            spheres = np.vstack([spheres, [*center, r, slack, 1.0 / (r + SLACK)]])
+    return planes, spheres
 
 
-def resolve_found(pool: Particles, found, colliders) -> int:
-    """collide() on the hook's candidates only: gathered, resolved as a small pool, put back."""
-    if not found:
+def resolve_found(pool: Particles, found: Candidates | None, colliders) -> int:
+    """resolve() on the hook's candidates only: gathered, resolved as a small pool, put back."""
+    if found is None or found.count == 0:
         return 0
-    if len(found) == 1:
-        idx, x0 = found[0]
-    else:
-        idx = np.concatenate([i for i, _ in found])
-        x0 = np.concatenate([x for _, x in found])
+    k = found.count
+    idx = found.index[:k]
+    x0 = found.rows[:k]
     x1 = np.take(pool.position, idx, axis=0)
     v = np.take(pool.velocity, idx, axis=0)
-    hits = collide(x1, v, x0, colliders)
+    hits = resolve(x1, v, x0, np.arange(k), found.kind[:k], colliders)
     if hits:
         _put(pool.position, idx, x1)
         _put(pool.velocity, idx, v)
     return hits
 
 
-def _prepare(colliders) -> tuple:
-    """Per-step search constants: (planes, spheres, columns, limits, base, tols); columns are
-    (3,) float32: a plane's normal, a sphere's 2 c."""
-    planes = [c for c in colliders if c.shape == "plane"]
-    spheres = [c for c in colliders if c.shape == "sphere"]
-    columns = []
-    limits = []
-    for c in planes:
-        columns.append(c.world_normal.astype(np.float32))
-        offset = float(c.world_normal @ c.world_point)
-        limits.append(np.float32(offset + SLACK * (1.0 + abs(offset))))
-    base, tols = [], []
-    for c in spheres:
-        columns.append((2.0 * c.world_center).astype(np.float32))
-        r, center = c.world_radius, c.world_center
-        # float32 rounding of |x|^2 - 2 x.c is a few 1e-7 of (|c| + r)^2: widen by 1e-6 of it
-        tols.append(SLACK * (1.0 + r) + 1e-6 * (1.0 + np.abs(center).sum() + r) ** 2 - center @ center)
-        base.append(r + SLACK)
-    return planes, spheres, columns, limits, base, tols
+_WHOLE = Candidates(CHUNK, rows=False)
 
 
 def collide(position: np.ndarray, velocity: np.ndarray, previous: np.ndarray, colliders, chunk: int = CHUNK) -> int:
     """Resolve the paths ``previous`` -> ``position`` ((N, 3) float32) against placed colliders.
 
     Writes ``position`` and ``velocity`` of the particles that hit; returns how many hits.
-    Colliders are taken one after another, planes first, each with a pass over the pool in
-    cache-sized blocks that picks its candidates in float32 (one dot per particle per plane:
-    those that end the step inside; for the spheres one |x|^2 per particle and one x.(2c) per
-    sphere: those that end within radius + L of the centre, L bounding the block's path
-    lengths by its largest coordinate step times sqrt(3), then the few left each with its own
-    path length: a path that meets the ball ends within radius + its length of the centre).
-    Only the candidates are then resolved, vectorised in float32 (a hit is put a rounding
-    margin outside the surface). Particles a sphere moved are tested again against the later
-    spheres and then the planes, so touching colliders (a ball resting on the ground) do not
-    leave a particle inside one of them. Work arrays are reused between calls.
-    """
+    The compiled search (``_search``) picks the candidates in cache-sized blocks, then
+    ``resolve`` resolves them in place."""
     n = len(position)
     if n == 0:
         return 0
-    planes, spheres, columns, limits, base, tols = _prepare(colliders)
-    scratch = _scratch(chunk)  # one size: a small pool does not add an entry
-    products, squares, steps, norms, mask = scratch
-    flat_position, flat_previous = position.reshape(-1), previous.reshape(-1)
-    found = [[] for _ in colliders]
-    same = previous is position
-    hits = 0
-    for j, (c, limit) in enumerate(zip(planes, limits)):
-        for s in range(0, n, chunk):
-            e = min(s + chunk, n)
-            p, m = products[: e - s], mask[: e - s]
-            np.dot(position[s:e], columns[j], out=p)  # x.n; inside where below n.point
-            np.less(p, limit, out=m)
-            if m.any():
-                found[j].append(np.flatnonzero(m) + s)
-        if found[j]:
-            hits += len(_resolve_plane(c, position, velocity, previous, np.concatenate(found[j])))
-    # the spheres are searched after the planes moved their hits, so they see the moved positions
-    for s in range(0, n if spheres else 0, chunk):
+    packed = pack(colliders)
+    found = _WHOLE
+    found.count = 0
+    for s in range(0, n, chunk):
         e = min(s + chunk, n)
-        k = e - s
-        x, p, m = position[s:e], products[:k], mask[:k]
-        sq, step = squares[: 3 * k], steps[: 3 * k]
-        if same:
-            travel = 0.0
-        else:  # a bound on every path length of the block: its largest coordinate step, times sqrt(3)
-            np.subtract(flat_position[3 * s:3 * e], flat_previous[3 * s:3 * e], out=step)
-            travel = 1.7320513 * (1.0 + 1e-6) * max(float(step.max()), -float(step.min()))
-        np.multiply(flat_position[3 * s:3 * e], flat_position[3 * s:3 * e], out=sq)
-        q = norms[:k]
-        np.dot(sq.reshape(k, 3), _ONES, out=q)  # |x|^2
-        for j in range(len(spheres)):
-            # |x - c|^2 = |x|^2 - x.(2c) + |c|^2 < (r + L)^2
-            column = len(planes) + j
-            np.dot(x, columns[column], out=p)
-            np.subtract(q, p, out=p)
-            np.less(p, np.float32((base[j] + travel) ** 2 + tols[j]), out=m)
-            if m.any():
-                idx = np.flatnonzero(m)
-                if travel > 0:  # then each with its own path length L: |x - c|^2 < (r + L)^2
-                    d = np.take(step.reshape(k, 3), idx, axis=0)
-                    reach = np.sqrt(_rowdot(d, d))
-                    reach += np.float32(base[j])
-                    reach *= reach
-                    reach += np.float32(tols[j])
-                    idx = idx[np.take(p, idx) < reach]
-                found[column].append(idx + s)
+        found.search(position[s:e], previous[s:e], s, packed)
+    if found.count == 0:
+        return 0
+    k = found.count
+    return resolve(position, velocity, previous, found.index[:k], found.kind[:k], colliders, packed)
+
+
+def resolve(position, velocity, previous, idx: np.ndarray, kind: np.ndarray, colliders, packed=None) -> int:
+    """Resolve the candidates ``idx`` (sorted rows of ``position``, with their NEAR_* ``kind``
+    bits) against the colliders, in place; returns how many hits.
+
+    Planes first, each on every candidate near a plane (the exact test of ``_resolve_plane``
+    keeps the particles inside it); then each sphere on the candidates near a sphere, those a
+    plane moved whose moved path comes near a sphere, and those an earlier sphere moved; the
+    particles a sphere moved are then tested again against the planes, so touching colliders
+    (a ball resting on the ground) do not leave a particle inside one of them."""
+    planes = [c for c in colliders if c.shape == "plane"]
+    spheres = [c for c in colliders if c.shape == "sphere"]
+    hits = 0
+    pushed = []
+    near = idx[(kind & NEAR_PLANE) != 0] if planes else idx[:0]
+    if len(near):
+        for c in planes:
+            moved = _resolve_plane(c, position, velocity, previous, near)
+            hits += len(moved)
+            if len(moved):
+                pushed.append(moved)
+    if not spheres:
+        return hits
+    if packed is None:
+        packed = pack(colliders)
     moved = []
-    for c, idx in zip(spheres, found[len(planes):]):
-        extra = [a for a in moved if len(a)]
-        if idx or extra:
-            # the search's blocks come in order (sorted, distinct); the re-tested ones do not
-            candidates = np.concatenate(idx) if idx else np.zeros(0, dtype=np.intp)
-            fixed = _resolve_sphere(c, position, velocity, previous, _union([candidates] + extra))
+    candidates = [idx[(kind & NEAR_SPHERE) != 0]]
+    if pushed:  # the spheres see the positions the planes moved
+        candidates.append(_near_spheres(position, previous, _union(pushed), packed[1]))
+    candidates = _union(candidates)
+    for c in spheres:
+        parts = [candidates] + [a for a in moved if len(a)]
+        if any(len(a) for a in parts):
+            fixed = _resolve_sphere(c, position, velocity, previous, _union(parts))
             hits += len(fixed)
             moved.append(fixed)
     if moved and planes:
         again = _union(moved)
-        for c in planes:
-            hits += len(_resolve_plane(c, position, velocity, previous, again, along_path=False))
+        if len(again):
+            for c in planes:
+                hits += len(_resolve_plane(c, position, velocity, previous, again, along_path=False))
     return hits
 
 
@@ -344,19 +418,6 @@ def _union(parts: list[np.ndarray]) -> np.ndarray:
         np.not_equal(merged[1:], merged[:-1], out=keep[1:])
         merged = merged[keep]
     return merged
-
-
-_SCRATCH: dict[int, tuple] = {}
-
-
-def _scratch(size: int) -> tuple:
-    """Block work arrays (products, squares, steps, |x|^2, mask), reused by every step."""
-    arrays = _SCRATCH.get(size)
-    if arrays is None:
-        arrays = _SCRATCH[size] = (
-            np.empty(size, dtype=np.float32), np.empty(3 * size, dtype=np.float32), np.empty(3 * size, dtype=np.float32),
-            np.empty(size, dtype=np.float32), np.empty(size, dtype=bool))
-    return arrays
 
 
 _ROW = np.dtype((np.void, 12))
