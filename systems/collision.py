@@ -40,7 +40,7 @@ covers the float32 rounding of the exact resolution, so no particle it moves is 
 The candidates are then resolved together, vectorised, in float32. A hit particle is put a
 rounding margin (4e-6 of the coordinates' size: 4 um at 1 m) outside the surface, so its
 float32 position is never inside. The kernel is compiled on first use (cached in
-__pycache__, about 1 s the first time, a few tens of ms to load after). Cost: see
+__pycache__: about 1.3 s the first time on this machine, about 0.2 s to load after). Cost: see
 benchmarks/collisions.py.
 """
 
