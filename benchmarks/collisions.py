@@ -7,15 +7,16 @@ the scene is stepped and every system timed (App.profile). Two cases: "in flight
 most particles are in the air, a few percent hit per step) and "resting" (long lives: many
 particles lie on the ground and touch it every step, the heaviest load for collisions).
 
-The candidate search runs inside DynamicsSystem (its block hook), so DynamicsSystem's time
-holds part of the collision cost. Before each timed step the same pool state is integrated
-once more without hooks, on a copy ("dynamics": the bare dynamics step, same state, same
-run). "in dynamics" = DynamicsSystem with the hook minus the bare step (the block copy, the
-search, the per-block newborn restore); "collision" = that + ColliderPlacement +
-CollisionSystem (the resolution of the candidates). Target: collision / dynamics <= 1.
+Collisions are found and resolved inside DynamicsSystem (its block hook), so DynamicsSystem's
+time holds most of the collision cost. Before each timed step the same pool state is
+integrated once more without hooks, on a copy ("dynamics": the bare dynamics step, same
+state, same run). "in dynamics" = DynamicsSystem with the hook minus the bare step (the block
+copy of x0, the kernel, the per-block newborn restore); "systems" = ColliderPlacement +
+CollisionSystem; "collision" = in dynamics + systems. Target: collision / dynamics <= 1.
+"hits/step": CollisionSystem.contacts (a particle moved by two colliders counts twice).
 
-The search is a numba kernel: it is compiled (or loaded from __pycache__) once, by
-``warm_up()`` before anything is timed; that first-call time is printed first.
+The kernel is numba: it is compiled (or loaded from __pycache__) once, by ``warm_up()``
+before anything is timed; that first-call time is printed first.
 """
 
 from __future__ import annotations
@@ -81,7 +82,7 @@ def run(count: int, steps: int, age: str, warmup: int = 80) -> dict:
     hooked = ms["DynamicsSystem"] - dynamics
     collision = hooked + ms["ColliderPlacement"] + ms["CollisionSystem"]
     return {"count": count, "dynamics": dynamics, "with hook": ms["DynamicsSystem"], "hooked": hooked,
-            "place": ms["ColliderPlacement"], "resolve": ms["CollisionSystem"], "collision": collision,
+            "systems": ms["ColliderPlacement"] + ms["CollisionSystem"], "collision": collision,
             "ratio": collision / dynamics, "contacts": statistics.median(contacts), "entity": entity}
 
 
@@ -90,14 +91,14 @@ def main() -> None:
     parser.add_argument("--count", type=int, nargs="+", default=[100_000, 1_000_000])
     parser.add_argument("--steps", type=int, default=40)
     args = parser.parse_args()
-    print(f"search kernel first call (compile, or load from __pycache__): {warm_up():.2f} s")
+    print(f"collision kernel first call (compile, or load from __pycache__): {warm_up():.2f} s")
     print(f"{'case':>10} {'particles':>10} {'dynamics ms':>12} {'with hook ms':>13} {'in dynamics ms':>15} "
-          f"{'place ms':>9} {'resolve ms':>11} {'collision ms':>13} {'ratio':>6} {'hits/step':>10}")
+          f"{'systems ms':>11} {'collision ms':>13} {'ratio':>6} {'hits/step':>10}")
     for case, age in CASES.items():
         for count in args.count:
             r = run(count, args.steps, age)
             print(f"{case:>10} {r['count']:>10} {r['dynamics']:>12.2f} {r['with hook']:>13.2f} {r['hooked']:>15.2f} "
-                  f"{r['place']:>9.2f} {r['resolve']:>11.2f} {r['collision']:>13.2f} {r['ratio']:>6.2f} "
+                  f"{r['systems']:>11.2f} {r['collision']:>13.2f} {r['ratio']:>6.2f} "
                   f"{r['contacts']:>10.0f}")
 
 
