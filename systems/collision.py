@@ -58,7 +58,7 @@ size) outside the surface, so its float32 position (rounded by 2^-24 per coordin
 inside."""
 
 ROUND32 = 2.0 ** -18
-"""Relative slack of the float32 sphere pass, times |x0 - c|^2 + |x1 - x0|^2 (``_sphere_pass``)."""
+"""Relative slack of the float32 sphere mark, times |x0 - c|^2 + |x1 - x0|^2 (``_mark``)."""
 
 _EYE = np.eye(4)
 
@@ -79,18 +79,49 @@ def _f32(x):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _mark(a, b, n, planes, spheres, mask) -> None:
-    """mask[i] = 1 where row i may hit a collider (one vectorised pass per collider over the
-    flat (3n,) x1 ``a`` and x0 ``b``: flat indices let the compiler see the rows)."""
+def _mark(a, b, n, marks, mask) -> None:
+    """mask[i] = 1 where row i of the flat (3n,) float32 x1 ``a`` and x0 ``b`` may hit a
+    collider: one branch-free float32 pass per row of ``marks`` (``pack``), each testing one
+    plane and one sphere together (x0 and x1 read once; flat indices let the compiler see the
+    rows, float32 has twice the lanes of float64).
+
+    Plane (nx, ny, nz, reach, slack): x1.n < reach + slack (|x| + |y| + |z|). n and the offset are
+    rounded to float32 (u = 2^-24 each), the dot product rounded three times (3 u sum |x_i|):
+    ``pack`` raises the offset by 2^-20 of its size and slack = 2^-20 covers the rest, so no x1
+    inside in exact arithmetic is left out.
+
+    Sphere (cx, cy, cz, reach2, round32): the path's nearest point to the centre is x0 + s d,
+    d = x1 - x0, s = clamp(-q.d / d.d, 0, 1), q = x0 - c; the test d.d |q + s d|^2 < reach d.d
+    is made multiplied by d.d (no division, no branch). The centre is rounded to float32
+    (covered in reach2, ``_reach``). Each of d, q, the three dot products and the three terms
+    qq dd, 2 q.d t, t^2 (t = s dd <= dd) is rounded a few times, each rounding at most u of
+    |q|^2 |d|^2, 2 |q| |d|^3, |d|^4: fewer than 32 roundings of at most u (|q| + |d|)^2 dd <=
+    2 u (qq + dd) dd. So comparing with reach2 + round32 (qq + dd), round32 = 2^-18 = 64 u,
+    never leaves out a path that meets the ball in exact arithmetic.
+
+    A pass with only one of the two gets an inert one (``pack``): it marks nothing."""
     mask[:n] = 0
-    for j in range(planes.shape[0]):
-        nx, ny, nz, offset = planes[j, 0], planes[j, 1], planes[j, 2], planes[j, 3]
+    for k in range(marks.shape[0]):
+        nx, ny, nz = np.float32(marks[k, 0]), np.float32(marks[k, 1]), np.float32(marks[k, 2])
+        reach, slack = np.float32(marks[k, 3]), np.float32(marks[k, 4])
+        cx, cy, cz = np.float32(marks[k, 5]), np.float32(marks[k, 6]), np.float32(marks[k, 7])
+        reach2, round32 = np.float32(marks[k, 8]), np.float32(marks[k, 9])
         for i in range(n):
-            d = np.float64(a[3 * i]) * nx + np.float64(a[3 * i + 1]) * ny + np.float64(a[3 * i + 2]) * nz
-            mask[i] |= np.uint8(d < offset)
-    for j in range(spheres.shape[0]):
-        _sphere_pass(a, b, n, np.float32(spheres[j, 0]), np.float32(spheres[j, 1]), np.float32(spheres[j, 2]),
-                     np.float32(_reach(spheres[j])), np.float32(ROUND32), mask)
+            ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]
+            bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
+            below = ax * nx + ay * ny + az * nz < reach + slack * (abs(ax) + abs(ay) + abs(az))
+            dx, dy, dz = ax - bx, ay - by, az - bz
+            dd = dx * dx + dy * dy + dz * dz
+            qx, qy, qz = bx - cx, by - cy, bz - cz
+            qq = qx * qx + qy * qy + qz * qz
+            r2 = reach2 + round32 * (qq + dd)
+            qd = qx * dx + qy * dy + qz * dz
+            t = -qd  # s d.d
+            t = t if t > 0 else np.float32(0)
+            t = t if t < dd else dd
+            # d.d |q + s d|^2 = qq d.d + 2 s d.d q.d + (s d.d)^2; an empty path: qq alone
+            near = (qq * dd + (qd + qd) * t + t * t < r2 * dd) | (qq < r2)
+            mask[i] |= np.uint8(below | near)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -102,123 +133,126 @@ def _reach(sphere):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _sphere_pass(a, b, n, cx, cy, cz, reach2, round32, mask) -> None:
-    """mask[i] |= 1 where the path x0 -> x1 (rows i of the flat float32 ``b``, ``a``) may meet the
-    ball: its nearest point to the centre is x0 + s d, d = x1 - x0, s = clamp(-q.d / d.d, 0, 1),
-    q = x0 - c; the test d.d |q + s d|^2 < reach d.d is made multiplied by d.d (no division, no
-    branch), in float32 (twice the lanes of float64).
-
-    Slack: the inputs are float32 (exact), c is rounded to float32 (covered in ``reach2``). Each
-    of d, q, the three dot products and the three terms qq dd, 2 q.d t, t^2 (t = s dd <= dd) is
-    rounded a few times, each rounding at most u = 2^-24 of |q|^2 |d|^2, 2 |q| |d|^3, |d|^4:
-    fewer than 32 roundings of at most u (|q| + |d|)^2 dd <= 2 u (qq + dd) dd. So comparing
-    with reach + round32 (qq + dd), round32 = 2^-18 = 64 u, never leaves out a path that meets
-    the ball in exact arithmetic, and the exact float64 test (``_resolve``) has rounding of
-    about 1e-16 of the same sizes."""
-    for i in range(n):
-        ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]
-        bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
-        dx, dy, dz = ax - bx, ay - by, az - bz
-        dd = dx * dx + dy * dy + dz * dz
-        qx, qy, qz = bx - cx, by - cy, bz - cz
-        qq = qx * qx + qy * qy + qz * qz
-        reach = reach2 + round32 * (qq + dd)
-        qd = qx * dx + qy * dy + qz * dz
-        t = -qd  # s d.d
-        t = t if t > 0 else np.float32(0)
-        t = t if t < dd else dd
-        # d.d |q + s d|^2 = qq d.d + 2 s d.d q.d + (s d.d)^2; an empty path: qq alone
-        near = (qq * dd + (qd + qd) * t + t * t < reach * dd) | (qq < reach)
-        mask[i] |= np.uint8(near)
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _resolve(x1, v, x0, i, planes, spheres) -> int:
-    """Resolve row i of the paths x0 -> x1 against every collider in place; returns its hits."""
-    px, py, pz = np.float64(x0[i, 0]), np.float64(x0[i, 1]), np.float64(x0[i, 2])
-    x, y, z = np.float64(x1[i, 0]), np.float64(x1[i, 1]), np.float64(x1[i, 2])
-    vx, vy, vz = np.float64(v[i, 0]), np.float64(v[i, 1]), np.float64(v[i, 2])
+def _plane(h, m, plane, first) -> int:
+    """One plane over the m gathered candidates ``h`` (float64 rows px py pz x y z vx vy vz
+    moved), branch-free; returns the hits. ``first``: the path test (x1 inside: put on the
+    plane at the crossing if x0 was outside, else pushed out from x1); otherwise the re-test
+    after the spheres: push-out only, of the candidates a sphere moved (h[9] = 1)."""
+    nx, ny, nz, offset, restitution, friction = plane[0], plane[1], plane[2], plane[3], plane[4], plane[5]
+    base = MARGIN * (1.0 + abs(offset))
     hits = 0
-    for j in range(planes.shape[0]):
-        nx, ny, nz, offset = planes[j, 0], planes[j, 1], planes[j, 2], planes[j, 3]
+    for k in range(m):
+        px, py, pz, x, y, z = h[0, k], h[1, k], h[2, k], h[3, k], h[4, k], h[5, k]
         d1 = x * nx + y * ny + z * nz - offset
-        if d1 < 0.0:
-            d0 = px * nx + py * ny + pz * nz - offset
-            if d0 >= 0.0:  # crossed: the path's point at distance 0, s = d0 / (d0 - d1) in [0, 1]
-                s = d0 / (d0 - d1)
-                x, y, z = px + s * (x - px), py + s * (y - py), pz + s * (z - pz)
-            # else started inside: x1, moved to its nearest surface point
-            margin = MARGIN * (1.0 + abs(offset) + max(abs(x), abs(y), abs(z)))
-            depth = x * nx + y * ny + z * nz - offset - margin
-            x, y, z = _f32(x - depth * nx), _f32(y - depth * ny), _f32(z - depth * nz)
-            vx, vy, vz = _bounce(vx, vy, vz, nx, ny, nz, planes[j, 4], planes[j, 5])
-            hits += 1
-    sphere_moved = False
-    for j in range(spheres.shape[0]):
-        cx, cy, cz, r = spheres[j, 0], spheres[j, 1], spheres[j, 2], spheres[j, 3]
-        q0x, q0y, q0z = px - cx, py - cy, pz - cz
-        sx, sy, sz = x - px, y - py, z - pz
-        q1x, q1y, q1z = q0x + sx, q0y + sy, q0z + sz
-        c1 = q1x * q1x + q1y * q1y + q1z * q1z - r * r
-        c0 = q0x * q0x + q0y * q0y + q0z * q0z - r * r
-        a = sx * sx + sy * sy + sz * sz
-        b = q0x * sx + q0y * sy + q0z * sz
-        crossed = False
-        root = 0.0
-        if c0 >= 0.0 and a > 0.0:  # first root of a s^2 + 2 b s + c0 = 0, for paths starting outside
-            disc = b * b - a * c0
-            if disc >= 0.0:
-                root = (-b - np.sqrt(disc)) / a
-                crossed = 0.0 <= root <= 1.0
-        if not (crossed or c1 < 0.0):
-            continue
-        if crossed:  # the hit seen from the centre (or, for a particle found inside, its end point)
-            rx, ry, rz = q0x + root * sx, q0y + root * sy, q0z + root * sz
-        else:
-            rx, ry, rz = q1x, q1y, q1z
-        length = np.sqrt(rx * rx + ry * ry + rz * rz)
-        if length == 0.0:  # exactly at the centre: leave upwards
-            rx, ry, rz, length = 0.0, 1.0, 0.0, 1.0
-        nx, ny, nz = rx / length, ry / length, rz / length
-        out = r + MARGIN * (1.0 + max(abs(cx), abs(cy), abs(cz)) + r)
-        x, y, z = _f32(cx + nx * out), _f32(cy + ny * out), _f32(cz + nz * out)
-        vx, vy, vz = _bounce(vx, vy, vz, nx, ny, nz, spheres[j, 4], spheres[j, 5])
-        hits += 1
-        sphere_moved = True
-    if sphere_moved:  # a particle a sphere moved may now be inside a plane: push it out
-        for j in range(planes.shape[0]):
-            nx, ny, nz, offset = planes[j, 0], planes[j, 1], planes[j, 2], planes[j, 3]
-            d1 = x * nx + y * ny + z * nz - offset
-            if d1 < 0.0:
-                margin = MARGIN * (1.0 + abs(offset) + max(abs(x), abs(y), abs(z)))
-                depth = d1 - margin
-                x, y, z = _f32(x - depth * nx), _f32(y - depth * ny), _f32(z - depth * nz)
-                vx, vy, vz = _bounce(vx, vy, vz, nx, ny, nz, planes[j, 4], planes[j, 5])
-                hits += 1
-    if hits:
-        x1[i, 0], x1[i, 1], x1[i, 2] = x, y, z
-        v[i, 0], v[i, 1], v[i, 2] = vx, vy, vz
+        hit = (d1 < 0.0) & (first | (h[9, k] != 0.0))
+        d0 = px * nx + py * ny + pz * nz - offset
+        cross = first & (d0 >= 0.0) & hit  # the path's point at distance 0, s = d0 / (d0 - d1)
+        s = d0 / (d0 - d1 if cross else 1.0)
+        x = px + s * (x - px) if cross else x
+        y = py + s * (y - py) if cross else y
+        z = pz + s * (z - pz) if cross else z
+        depth = x * nx + y * ny + z * nz - offset - (base + MARGIN * max(abs(x), abs(y), abs(z)))
+        vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
+        # selects, not branches: every value is computed
+        h[3, k] = _f32(x - depth * nx) if hit else h[3, k]
+        h[4, k] = _f32(y - depth * ny) if hit else h[4, k]
+        h[5, k] = _f32(z - depth * nz) if hit else h[5, k]
+        h[6, k], h[7, k], h[8, k] = (vx, vy, vz) if hit else (h[6, k], h[7, k], h[8, k])
+        hits += hit
     return hits
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _collide(x1, v, x0, planes, spheres, mask) -> int:
-    """Resolve the paths x0 -> x1 ((n, 3) float32, rows of x1 and v written in place) against
-    the packed colliders, in blocks of len(mask) (uint8 scratch); returns the number of hits
-    (a particle hit by two colliders counts twice)."""
+def _sphere(h, m, sphere) -> int:
+    """One sphere over the m gathered candidates (``_plane``), branch-free; returns the hits and
+    sets h[9] = 1 on them. A path starting outside that meets the ball (the first root of
+    |x0 + s (x1 - x0) - c| = r in [0, 1]) is put on the surface there; a particle ending inside
+    without crossing is pushed out from x1; either leaves along the radius through that point."""
+    cx, cy, cz, r, restitution, friction = sphere[0], sphere[1], sphere[2], sphere[3], sphere[4], sphere[5]
+    out = r + MARGIN * (1.0 + max(abs(cx), abs(cy), abs(cz)) + r)
+    r2 = r * r
+    hits = 0
+    for k in range(m):
+        q0x, q0y, q0z = h[0, k] - cx, h[1, k] - cy, h[2, k] - cz
+        sx, sy, sz = h[3, k] - h[0, k], h[4, k] - h[1, k], h[5, k] - h[2, k]
+        q1x, q1y, q1z = q0x + sx, q0y + sy, q0z + sz
+        c1 = q1x * q1x + q1y * q1y + q1z * q1z - r2
+        c0 = q0x * q0x + q0y * q0y + q0z * q0z - r2
+        a = sx * sx + sy * sy + sz * sz
+        b = q0x * sx + q0y * sy + q0z * sz
+        disc = b * b - a * c0  # first root of a s^2 + 2 b s + c0 = 0, for paths starting outside
+        root = (-b - np.sqrt(disc if disc > 0.0 else 0.0)) / (a if a > 0.0 else 1.0)
+        crossed = (c0 >= 0.0) & (a > 0.0) & (disc >= 0.0) & (root >= 0.0) & (root <= 1.0)
+        hit = crossed | (c1 < 0.0)
+        # the hit seen from the centre (or, for a particle found inside, its end point)
+        rx = q0x + root * sx if crossed else q1x
+        ry = q0y + root * sy if crossed else q1y
+        rz = q0z + root * sz if crossed else q1z
+        length = np.sqrt(rx * rx + ry * ry + rz * rz)
+        centre = length == 0.0  # exactly at the centre: leave upwards
+        inverse = 1.0 / (1.0 if centre else length)
+        nx, ny, nz = (0.0 if centre else rx * inverse), (1.0 if centre else ry * inverse), (0.0 if centre else rz * inverse)
+        vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
+        # selects, not branches: every value is computed
+        h[3, k] = _f32(cx + nx * out) if hit else h[3, k]
+        h[4, k] = _f32(cy + ny * out) if hit else h[4, k]
+        h[5, k] = _f32(cz + nz * out) if hit else h[5, k]
+        h[6, k], h[7, k], h[8, k] = (vx, vy, vz) if hit else (h[6, k], h[7, k], h[8, k])
+        h[9, k] = 1.0 if hit else h[9, k]
+        hits += hit
+    return hits
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _block(x1, v, x0, planes, spheres, marks, mask, index, h) -> int:
+    """Resolve one block's paths x0 -> x1 ((n, 3) float32, n <= len(mask); x1 and v written in
+    place): mark (``_mark``), compact the marked rows, gather them as float64 columns ``h``,
+    run each collider over them (planes, spheres, planes again for those a sphere moved),
+    write them back as float32 (a row no collider moved goes back unchanged, exactly)."""
     n = x1.shape[0]
-    a, b = x1.reshape(3 * n), x0.reshape(3 * n)
-    block = mask.shape[0]  # a multiple of 8
+    _mark(x1.reshape(3 * n), x0.reshape(3 * n), n, marks, mask)
+    m = 0
+    words = mask.view(np.uint64)
+    for w in range((n + 7) // 8):  # 8 marks at a time: most words are 0
+        if words[w]:
+            for i in range(8 * w, min(8 * w + 8, n)):
+                index[m] = i
+                m += mask[i] != 0
+    if m == 0:
+        return 0
+    for k in range(m):
+        i = index[k]
+        h[0, k], h[1, k], h[2, k] = x0[i, 0], x0[i, 1], x0[i, 2]
+        h[3, k], h[4, k], h[5, k] = x1[i, 0], x1[i, 1], x1[i, 2]
+        h[6, k], h[7, k], h[8, k] = v[i, 0], v[i, 1], v[i, 2]
+        h[9, k] = 0.0
+    hits = 0
+    for j in range(planes.shape[0]):
+        hits += _plane(h, m, planes[j], True)
+    for j in range(spheres.shape[0]):
+        hits += _sphere(h, m, spheres[j])
+    if spheres.shape[0]:
+        for j in range(planes.shape[0]):
+            hits += _plane(h, m, planes[j], False)
+    for k in range(m):
+        i = index[k]
+        x1[i, 0], x1[i, 1], x1[i, 2] = h[3, k], h[4, k], h[5, k]
+        v[i, 0], v[i, 1], v[i, 2] = h[6, k], h[7, k], h[8, k]
+    return hits
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _collide(x1, v, x0, planes, spheres, marks, mask, index, h) -> int:
+    """Resolve the paths x0 -> x1 ((n, 3) float32, rows of x1 and v written in place) against
+    the packed colliders (``pack``), in blocks of len(mask) (scratch: mask (B,) uint8, a
+    multiple of 8, index (B,) int64, h (10, B) float64); returns the number of hits (a particle
+    hit by two colliders counts twice)."""
+    n = x1.shape[0]
+    block = mask.shape[0]
     hits = 0
     for s in range(0, n, block):
         e = min(s + block, n)
-        _mark(a[3 * s:3 * e], b[3 * s:3 * e], e - s, planes, spheres, mask)
-        words = mask.view(np.uint64)
-        for w in range((e - s + 7) // 8):  # 8 marks at a time: most words are 0
-            if words[w]:
-                for i in range(8 * w, min(8 * w + 8, e - s)):
-                    if mask[i]:
-                        hits += _resolve(x1, v, x0, s + i, planes, spheres)
+        hits += _block(x1[s:e], v[s:e], x0[s:e], planes, spheres, marks, mask, index, h)
     return hits
 
 
@@ -228,7 +262,7 @@ def warm_up() -> float:
     x = np.zeros((1, 3), dtype=np.float32)
     planes = np.array([[0.0, 1.0, 0.0, 1.0, 0.5, 0.0]])
     spheres = np.array([[0.0, 0.0, 0.0, 2.0, 0.5, 0.0]])
-    _collide(x, x.copy(), x.copy(), planes, spheres, np.empty(8, dtype=np.uint8))
+    _collide(x, x.copy(), x.copy(), planes, spheres, marks(planes, spheres), *scratch(8))
     return time.perf_counter() - start
 
 
@@ -241,11 +275,31 @@ def pack(colliders) -> tuple[np.ndarray, np.ndarray]:
     return np.array(planes, dtype=np.float64).reshape(-1, 6), np.array(spheres, dtype=np.float64).reshape(-1, 6)
 
 
+def marks(planes: np.ndarray, spheres: np.ndarray) -> np.ndarray:
+    """The mark passes (``_mark``), (max(P, S), 10) float64 (rounded to float32 there): plane k
+    (normal, offset raised by 2^-20 of its size, slack 2^-20) and sphere k (centre, ``_reach``,
+    ROUND32); the shorter list padded with inert entries (a plane whose inside is empty; a
+    sphere of squared radius -1 without slack: nothing is nearer)."""
+    rows = np.zeros((max(len(planes), len(spheres)), 10))
+    rows[:, 3], rows[:, 8] = -1e30, -1.0
+    for k, (nx, ny, nz, offset, _, _) in enumerate(planes):
+        rows[k, :5] = nx, ny, nz, offset + 2.0 ** -20 * abs(offset), 2.0 ** -20
+    for k, sphere in enumerate(spheres):
+        rows[k, 5:] = *sphere[:3], _reach(sphere), ROUND32
+    return rows
+
+
+def scratch(block: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernel's scratch for blocks of ``block`` rows: mask, index, gathered candidates."""
+    return np.empty(block, dtype=np.uint8), np.empty(block, dtype=np.int64), np.empty((10, block))
+
+
 class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
     colliders : the placed Collider components (planes and spheres), this step
-    packed    : (planes (P, 6), spheres (S, 6)) float64, the kernel's view of them (``pack``)
+    packed    : (planes (P, 6), spheres (S, 6), marks (K, 10)) float64, the kernel's view of
+                them (``pack``, ``marks``)
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
                 resolves each block; False when another system runs between them (it must see
                 the integrated, unresolved positions, and may move particles): the hook then
@@ -254,7 +308,7 @@ class CollisionStep:
     hits      : hits the hook resolved this step
     done      : ids of the pools the hook saw this step (integrated by DynamicsSystem)
     previous  : id(pool) -> (N, 3) float32 start-of-step positions (fused = False only)
-    mask      : (CHUNK,) uint8 kernel scratch
+    scratch   : the kernel's scratch for CHUNK rows (``scratch``)
     """
 
     def __init__(self) -> None:
@@ -264,7 +318,7 @@ class CollisionStep:
         self.hits = 0
         self.done: set[int] = set()
         self.previous: dict[int, np.ndarray] = {}
-        self.mask = np.empty(CHUNK, dtype=np.uint8)
+        self.scratch = scratch(CHUNK)
 
     def clear(self) -> None:
         self.colliders, self.packed, self.hits = [], None, 0
@@ -277,9 +331,8 @@ class CollisionStep:
         """The dynamics block hook: rows [start, stop) resolved, or their x0 kept."""
         self.done.add(id(pool))
         if self.fused:
-            planes, spheres = self.packed
-            self.hits += _collide(pool.position[start:stop], pool.velocity[start:stop], old, planes, spheres,
-                                  self.mask)
+            self.hits += _block(pool.position[start:stop], pool.velocity[start:stop], old, *self.packed,
+                                *self.scratch)
             return
         buffer = self.previous.get(id(pool))
         if buffer is None or buffer.shape != pool.position.shape:
@@ -313,7 +366,8 @@ class ColliderPlacement(System):
             step.colliders.append(collider)
         if not step.colliders:
             return
-        step.packed = pack(step.colliders)
+        planes, spheres = pack(step.colliders)
+        step.packed = planes, spheres, marks(planes, spheres)
         kinds = [type(s) for s in self.app.systems]
         step.fused = (DynamicsSystem in kinds and CollisionSystem in kinds
                       and kinds.index(CollisionSystem) == kinds.index(DynamicsSystem) + 1)
@@ -344,7 +398,6 @@ class CollisionSystem(System):
         if not step.colliders:
             return
         self.contacts = step.hits
-        planes, spheres = step.packed
         for entity, pool in self.query(Particles):
             if not pool.emitted:
                 continue
@@ -355,7 +408,7 @@ class CollisionSystem(System):
                 continue
             else:
                 previous = step.previous[key]
-            self.contacts += _collide(pool.position, pool.velocity, previous, planes, spheres, step.mask)
+            self.contacts += _collide(pool.position, pool.velocity, previous, *step.packed, *step.scratch)
 
 
 class CollisionPlugin(Plugin):
