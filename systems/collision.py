@@ -78,7 +78,7 @@ def _f32(x):
     return np.float64(np.float32(x))
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _mark(a, b, n, marks, mask) -> None:
     """mask[i] = 1 where row i of the flat (3n,) float32 x1 ``a`` and x0 ``b`` may hit a
     collider: one branch-free float32 pass per row of ``marks`` (``pack``), each testing one
@@ -132,7 +132,7 @@ def _reach(sphere):
     return r * r * (1.0 + 2.0 ** -20)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _plane(h, m, plane, first) -> int:
     """One plane over the m gathered candidates ``h`` (float64 rows px py pz x y z vx vy vz
     moved), branch-free; returns the hits. ``first``: the path test (x1 inside: put on the
@@ -162,7 +162,7 @@ def _plane(h, m, plane, first) -> int:
     return hits
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _sphere(h, m, sphere) -> int:
     """One sphere over the m gathered candidates (``_plane``), branch-free; returns the hits and
     sets h[9] = 1 on them. A path starting outside that meets the ball (the first root of
