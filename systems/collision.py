@@ -30,13 +30,16 @@ x0 into a whole-pool buffer and CollisionSystem runs the same kernel over the wh
 
 Colliders are static during a step (a moving collider pushes particles out but gives them no
 velocity). The kernel reads float32 positions and velocities, works in float64 and writes
-float32: a first branch-free pass per collider marks the particles that may hit (plane: x1
-inside, the exact test; sphere: the path's nearest point to the centre within the radius and
-a float64 rounding slack), then each marked particle is resolved. A moved particle is put a
-margin (MARGIN of the coordinates' size: 4 um at 1 m, far above the float32 rounding of its
-position, 6e-8 per coordinate) outside the surface, and the tests after it see its float32
-position. The kernel is compiled on first use (cached in __pycache__). Cost: see
-benchmarks/collisions.py.
+float32. Per block: one branch-free float32 pass marks the particles that may hit (a plane and
+a sphere tested together, x0 and x1 read once; conservative: plane x1 inside, sphere the
+path's nearest point to the centre within the radius, each with a derived rounding slack);
+the marked rows are compacted and gathered as float64 columns, and each collider runs one
+branch-free pass (selects, no branches) over them, exact in float64; they are written back.
+A moved particle is put a margin (MARGIN of the coordinates' size: 4 um at 1 m, far above
+the float32 rounding of its position, 6e-8 per coordinate) outside the surface, and the tests
+after it see its float32 position. Sequential (no threads): results do not depend on
+scheduling. fastmath only allows FMA contraction (fewer roundings: the slacks still hold).
+The kernel is compiled on first use (cached in __pycache__). Cost: see benchmarks/collisions.py.
 """
 
 from __future__ import annotations
