@@ -3,7 +3,7 @@
 seed: 1
 timestep_ms: 10
 duration: 10
-camera: {eye: [0, 2, 12], target: [0, 0, 0], fov: 45}
+camera: {eye: [0, 1.2, 6], target: [0, -0.3, 0], fov: 45}
 entities:
   - name: fountain
     transform: {translation: [0, 0, 0]}
@@ -17,3 +17,4 @@ entities:
       mass: 1
     forces:
       - constant: [0, -10, 0]
+    particle_style: {shape: spheres, size: 0.12}   # 100 particles: drawn as small lit balls to be seen

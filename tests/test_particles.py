@@ -383,7 +383,7 @@ def test_unknown_force_kind_is_a_located_error(write_scene):
 def test_shipped_fountain_scene(write_scene):
     from pathlib import Path
 
-    app = make_app().load(Path(__file__).resolve().parent.parent / "scenes" / "fountain.yaml")
+    app = App().load(Path(__file__).resolve().parent.parent / "scenes" / "fountain.yaml")  # shipped: all built-ins
     pool = pool_of(app)
     assert pool.count == 100
     assert np.all((pool.color >= 0.5) & (pool.color <= 1.5))
