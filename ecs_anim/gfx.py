@@ -143,20 +143,6 @@ def pack_lights(camera: Camera, lights: list[dict]) -> tuple[_np.ndarray, _np.nd
 
 
 # ---- geometry helpers -----------------------------------------------------------------------
-def sphere_geometry(rings: int = 6, segments: int = 10) -> tuple[_np.ndarray, _np.ndarray]:
-    """A unit UV sphere for instanced particles: vertices (V,3) float32 (also its normals),
-    triangles (F,3) uint32."""
-    theta = _np.linspace(0, _np.pi, rings + 1)
-    phi = _np.linspace(0, 2 * _np.pi, segments + 1)
-    t, p = _np.meshgrid(theta, phi, indexing="ij")
-    v = _np.stack([_np.sin(t) * _np.cos(p), _np.cos(t), _np.sin(t) * _np.sin(p)], -1).reshape(-1, 3)
-    i, j = _np.meshgrid(_np.arange(rings), _np.arange(segments), indexing="ij")
-    a = (i * (segments + 1) + j).ravel()
-    b, c, d = a + segments + 1, a + 1, a + segments + 2
-    tris = _np.concatenate([_np.stack([a, b, c], 1), _np.stack([c, b, d], 1)])
-    return v.astype("f4"), tris.astype("u4")
-
-
 BOX_VERTICES = _np.array(
     [[x, y, z] for x in (-1, 1) for y in (0, 1) for z in (-1, 1)], dtype="f4"
 )
@@ -168,24 +154,12 @@ BOX_EDGES = _np.array(
 
 
 def box_geometry() -> tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
-    """The bone box as 24 vertices with flat normals: vertices, normals, triangles."""
-    verts, normals, tris = [], [], []
-    for axis in range(3):
-        for sign in (-1, 1):
-            middle = 0.5 if axis == 1 else 0.0
-            face = [i for i in range(8) if (BOX_VERTICES[i, axis] > middle) == (sign > 0)]
-            quad = BOX_VERTICES[face]
-            # order the 4 corners around the face
-            u, w = [k for k in range(3) if k != axis]
-            center = quad.mean(0)
-            order = _np.argsort(_np.arctan2(quad[:, w] - center[w], quad[:, u] - center[u]))
-            base = len(verts)
-            verts.extend(quad[order])
-            n = _np.zeros(3)
-            n[axis] = sign
-            normals.extend([n] * 4)
-            tris.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]])
-    return _np.array(verts, "f4"), _np.array(normals, "f4"), _np.array(tris, "u4")
+    """The bone box (-1,0,-1) x (1,1,1) with flat normals: vertices, normals, triangles
+    (the Mesh box primitive, moved up so the box starts at the joint)."""
+    from .components.mesh import box
+
+    mesh = box((2.0, 1.0, 2.0))
+    return mesh.vertices + _np.float32([0, 0.5, 0]), mesh.normals, mesh.triangles
 
 
 def grid_lines(half_size: int = 10, spacing: float = 1.0) -> tuple[_np.ndarray, _np.ndarray]:
@@ -399,10 +373,12 @@ class Renderer:
         self._mgl = moderngl
         self.lit = ctx.program(vertex_shader=shader_source("lit.vert"), fragment_shader=shader_source("lit.frag"))
         self.flat = ctx.program(vertex_shader=shader_source("flat.vert"), fragment_shader=shader_source("flat.frag"))
-        sv, st = sphere_geometry()
-        self.sphere_vbo = ctx.buffer(sv.tobytes())
-        self.sphere_ibo = ctx.buffer(st.tobytes())
-        self.sphere_count = st.size
+        from .components.mesh import sphere
+
+        unit = sphere(1.0, segments=10, rings=6)  # instanced particles: its vertices are its normals
+        self.sphere_vbo = ctx.buffer(unit.vertices.astype("f4").tobytes())
+        self.sphere_ibo = ctx.buffer(unit.triangles.astype("u4").tobytes())
+        self.sphere_count = unit.triangles.size
         gv, gc = grid_lines()
         self._grid = _GpuPoints(self, "grid", gv, gc)
         bv, bn, bt = box_geometry()
