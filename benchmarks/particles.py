@@ -10,6 +10,10 @@ measured in this run as (bytes read + bytes written) / time of np.copyto (best o
 - "ratio same": the copy's source + destination hold as many bytes as the pool arrays the step
   streams (N * FOOTPRINT), so a pool that stays in the last-level cache is compared with a copy
   that does too (cache effects in numerator and denominator).
+- "stream ms": the machine's own figure for an ideal step: one in-place pass (np.add) over a
+  buffer of N * FOOTPRINT bytes, so it reads and writes N * BYTES_PER_PARTICLE bytes once, warm
+  like the step (repeated back to back); its 4M / 1M ratio is what linearity this memory
+  hierarchy allows a step that streams its pool once.
 Every size is warmed the same way (150 steps, then one untimed batch) and timed as the best of
 7 batches; the median is printed too.
 Then the 4M / 1M cost ratio (linear: 4), and the same fountain written the naive ECS way (one
@@ -65,6 +69,15 @@ def copy_bandwidth(nbytes: int = 256 * 2**20, repeats: int = 7) -> float:
     inner = max(1, int(4e6 // src.nbytes))
     best = min(_timed(lambda: [np.copyto(dst, src) for _ in range(inner)]) for _ in range(repeats)) / inner
     return 2 * src.nbytes / best
+
+
+def stream_ms(count: int, repeats: int = 7) -> float:
+    """Best ms of one in-place ``np.add`` pass over N * FOOTPRINT bytes (read and written once:
+    N * BYTES_PER_PARTICLE bytes moved), repeated back to back so it is as warm as the step."""
+    buffer = np.ones(count * FOOTPRINT // 4, dtype=np.float32)
+    np.add(buffer, 1.0, out=buffer)
+    inner = max(1, int(2e8 // buffer.nbytes))
+    return min(_timed(lambda: [np.add(buffer, 1.0, out=buffer) for _ in range(inner)]) for _ in range(repeats)) / inner * 1e3
 
 
 def _timed(fn) -> float:
@@ -174,19 +187,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"numpy copy bandwidth 256 MB: {bandwidth / 1e9:.1f} GB/s (read + write); {BYTES_PER_PARTICLE} bytes/particle/step; "
           f"same-size copies hold {FOOTPRINT} bytes/particle")
     print(f"{'particles':>10s} {'ms/step':>9s} {'median':>8s} {'bound ms':>9s} {'ratio 256MB':>12s} "
-          f"{'same GB/s':>10s} {'ratio same':>11s} {'ns/particle':>12s}")
-    results = {}
+          f"{'same GB/s':>10s} {'ratio same':>11s} {'stream ms':>10s} {'x stream':>9s} {'ns/particle':>12s}")
+    results, streams = {}, {}
     with tempfile.TemporaryDirectory() as directory:
         for count in sizes:
             ms, median = pool_step_ms(count, Path(directory))
             bound = count * BYTES_PER_PARTICLE / bandwidth * 1e3
             same = copy_bandwidth(count * FOOTPRINT // 2)
             same_bound = count * BYTES_PER_PARTICLE / same * 1e3
-            results[count] = ms
+            results[count], streams[count] = ms, stream_ms(count)
             print(f"{count:10d} {ms:9.3f} {median:8.3f} {bound:9.3f} {ms / bound:12.2f} "
-                  f"{same / 1e9:10.1f} {ms / same_bound:11.2f} {ms * 1e6 / count:12.2f}")
+                  f"{same / 1e9:10.1f} {ms / same_bound:11.2f} {streams[count]:10.3f} {ms / streams[count]:9.2f} "
+                  f"{ms * 1e6 / count:12.2f}")
     if 1_000_000 in results and 4_000_000 in results:
-        print(f"linearity: 4M / 1M = {results[4_000_000] / results[1_000_000]:.2f} (ideal 4)")
+        print(f"linearity: 4M / 1M = {results[4_000_000] / results[1_000_000]:.2f} (ideal 4); one in-place stream over "
+              f"the same bytes: 4M / 1M = {streams[4_000_000] / streams[1_000_000]:.2f}")
         with tempfile.TemporaryDirectory() as directory:  # the same 4M working set, as 4 pools of 1M
             four = pool_step_ms(1_000_000, Path(directory), pools=4)[0]
         print(f"4 pools of 1M (the 4M working set): {four:.3f} ms/step; 4M / (4 x 1M) = {results[4_000_000] / four:.2f}; "
