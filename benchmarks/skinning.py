@@ -2,6 +2,7 @@
 
     python benchmarks/skinning.py            # full table (10k, 100k, 1M vertices x 2, 16, 64 bones)
     python benchmarks/skinning.py --quick    # 10k and 100k only
+    python benchmarks/skinning.py --smoke    # 2k vertices, one round: a quick check that it runs
 
 Layouts, all measured in the same run on the same data:
   dense-3V  : the shipped one: (12, B) @ (B, V) blended matrices (rigid bones: the normals
@@ -114,7 +115,8 @@ def timed(run, repeats: int, rounds: int = 7) -> float:
 
 
 def main(argv: list[str]) -> None:
-    sizes = (10_000, 100_000) if "--quick" in argv else (10_000, 100_000, 1_000_000)
+    smoke = "--smoke" in argv
+    sizes = (2_000,) if smoke else (10_000, 100_000) if "--quick" in argv else (10_000, 100_000, 1_000_000)
     layouts = {"dense-3V": dense_3v, "general": general_3v, "rows-V3": rows_v3, "topk-3V": topk_3v}
     print(f"{'vertices':>9} {'bones':>5} " + " ".join(f"{name + ' ms':>12}" for name in layouts)
           + f" {'dense Mvert/s':>13} {'rows/dense':>10} {'topk/dense':>10}")
@@ -122,20 +124,20 @@ def main(argv: list[str]) -> None:
         for bones in (2, 16, 64):
             data = setup(vertices, bones)
             expected = reference(*data)
-            repeats = max(2, int(1_000_000 / vertices))
+            repeats = 1 if smoke else max(2, int(1_000_000 / vertices))
             ms = {}
             for name, make in layouts.items():
                 run = make(*data)
                 p, n = run()
                 assert np.allclose(p, expected[0], atol=1e-4) and np.allclose(n, expected[1], atol=1e-4), name
-                ms[name] = timed(run, repeats)
+                ms[name] = timed(run, repeats, rounds=1 if smoke else 7)
             rate = vertices / (ms["dense-3V"] * 1e-3) / 1e6
             print(f"{vertices:>9} {bones:>5} " + " ".join(f"{ms[name]:>12.3f}" for name in layouts)
                   + f" {rate:>13.1f} {ms['rows-V3'] / ms['dense-3V']:>10.2f} {ms['topk-3V'] / ms['dense-3V']:>10.2f}")
-    engine_step()
+    engine_step(20 if smoke else 400)
 
 
-def engine_step() -> None:
+def engine_step(steps: int = 400) -> None:
     """Per-step cost of the two systems on the shipped mocap scene (17 bones, 8 skins, 2.9k vertices)."""
     from pathlib import Path
 
@@ -144,7 +146,7 @@ def engine_step() -> None:
     app = App().load(Path(__file__).resolve().parent.parent / "scenes" / "mocap.yaml")
     app.step(20)
     app.profile = {}
-    app.step(400)
+    app.step(steps)
     print()
     print(f"{'mocap.yaml system':24} {'mean ms per step':>16}")
     for name in ("BoneSystem", "SkinningSystem", "KeyframingSystem", "TransformPropagationSystem"):

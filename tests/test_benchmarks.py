@@ -1,0 +1,35 @@
+"""Every benchmark in benchmarks/ runs on a clean checkout and prints the figures its README cites.
+
+Tiny sizes: these check that a user can run each script and read its ratios, not the speed
+(speed is never asserted in tests; the figures live in benchmarks/README.md).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+RUNS = [
+    # script and tiny arguments, then text each run must print
+    (["particles.py", "--sizes", "10000", "--esper", "2000"],
+     ["copy bandwidth", "ratio 256MB", "x stream", "one esper entity per particle at 2000"]),
+    (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
+    (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
+    (["skinning.py", "--smoke"], ["dense-3V ms", "topk/dense", "SkinningSystem"]),
+    (["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"]),
+    (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive"]),
+]
+
+
+@pytest.mark.parametrize("args, expected", RUNS, ids=[run[0][0] for run in RUNS])
+def test_benchmark_runs_and_prints_its_figures(args, expected):
+    result = subprocess.run([sys.executable, str(ROOT / "benchmarks" / args[0]), *args[1:]],
+                            capture_output=True, text=True, timeout=180, cwd=ROOT)
+    assert result.returncode == 0, result.stderr[-2000:]
+    for text in expected:
+        assert text in result.stdout, f"{args[0]} did not print {text!r}:\n{result.stdout}"
+    assert "nan" not in result.stdout.lower().split(), result.stdout
