@@ -20,12 +20,14 @@ RUNS = [
     (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
     (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
     (["skinning.py", "--smoke"], ["dense-3V ms", "topk/dense", "SkinningSystem"]),
-    (["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"]),
+    pytest.param(["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"],
+                 marks=pytest.mark.gl, id="render.py"),  # headless EGL
     (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive"]),
 ]
 
 
-@pytest.mark.parametrize("args, expected", RUNS, ids=[run[0][0] for run in RUNS])
+@pytest.mark.parametrize("args, expected", RUNS,
+                         ids=[run.id if hasattr(run, "id") else run[0][0] for run in RUNS])
 def test_benchmark_runs_and_prints_its_figures(args, expected):
     result = subprocess.run([sys.executable, str(ROOT / "benchmarks" / args[0]), *args[1:]],
                             capture_output=True, text=True, timeout=180, cwd=ROOT)
