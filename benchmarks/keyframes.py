@@ -3,7 +3,10 @@
 Run: python benchmarks/keyframes.py
 Prints microseconds per pose step (keyframing + world propagation of a 64-joint chain with
 translation, rotation and scale splines) and nanoseconds per evaluation over 1M times,
-against a naive Python Bernstein loop measured in the same run.
+against a naive Python Bernstein loop measured in the same run. Then world propagation alone
+on the 64-joint chain and on a wide hierarchy (WIDE entities: 10 roots with their children),
+TransformPropagationSystem against the naive way (one compose and one 4x4 product per entity,
+parents first), after checking that both give the same matrices.
 """
 
 from __future__ import annotations
@@ -14,11 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ecs_anim import App
+from ecs_anim import App, math3d
+from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import KeyframeBezierSpline
+from ecs_anim.systems.transform_propagation import TransformPropagationSystem
 
 BONES = 64
 SEGMENTS = 8
+WIDE = 1000
 
 
 def _spline_yaml(rng, scale=1.0, offset=0.0) -> str:
@@ -43,6 +49,47 @@ def pose_scene(path: Path) -> Path:
             indent += "    "
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def wide_scene(path: Path) -> Path:
+    """WIDE static entities: 10 roots, each with WIDE / 10 - 1 children (random T, R, S)."""
+    rng = np.random.default_rng(2)
+    lines = ["entities:"]
+
+    def transform() -> str:
+        t, r, s = rng.normal(size=3).round(3), rng.uniform(-90, 90, 3).round(1), rng.uniform(0.5, 2, 3).round(2)
+        return f"transform: {{translation: {t.tolist()}, rotation: {r.tolist()}, scale: {s.tolist()}}}"
+
+    for root in range(10):
+        lines += [f"  - name: root{root}", f"    {transform()}", "    children:"]
+        lines += [f"      - {{name: r{root}c{child}, {transform()}}}" for child in range(WIDE // 10 - 1)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def naive_propagation(order, parent_of) -> None:
+    """The per-entity way: compose each local matrix, multiply by the parent's world."""
+    for transform in order:
+        local = math3d.compose(transform.translation, transform.rotation, transform.scale)
+        parent = parent_of(transform)
+        transform.world = local if parent is None else parent.world @ local
+
+
+def propagation_us(app: App) -> tuple[float, float]:
+    """(system, naive) microseconds per propagation of every Transform of ``app``."""
+    system = app.get_system(TransformPropagationSystem)
+    order = sorted(filter(None, (app.try_component(e, Transform) for e in app.name_of)), key=lambda t: t.depth)
+
+    def parent_of(t):
+        return None if t.parent is None else app.try_component(t.parent, Transform)
+
+    system.process(0.01)
+    batched = [t.world for t in order]
+    naive_propagation(order, parent_of)
+    assert all(np.allclose(a, t.world, atol=1e-12) for a, t in zip(batched, order)), "system and naive disagree"
+    repeats = max(10, 20_000 // len(order))
+    return (best_of(lambda: [system.process(0.01) for _ in range(repeats)]) / repeats * 1e6,
+            best_of(lambda: [naive_propagation(order, parent_of) for _ in range(repeats)]) / repeats * 1e6)
 
 
 def best_of(fn, repeats=5) -> float:
@@ -77,6 +124,8 @@ def main() -> None:
         app.profile = {}
         app.step(steps)
         per_system = {k: 1e6 * np.mean(v) for k, v in app.profile.items()}
+        chain = propagation_us(app)
+        wide = propagation_us(App().load(wide_scene(Path(tmp) / "wide.yaml")))
 
     rng = np.random.default_rng(1)
     spline = KeyframeBezierSpline(np.arange(SEGMENTS + 1.0), rng.normal(size=(4 * SEGMENTS, 3)))
@@ -93,6 +142,9 @@ def main() -> None:
     print(f"scalar evaluate (one call per time):    {scalar * 1e9:8.1f} ns per evaluation")
     print(f"naive Python Bernstein loop:            {naive * 1e9:8.1f} ns per evaluation")
     print(f"vectorised speed-up over naive:         {naive / vectorised:8.1f} x")
+    for name, (system, per_entity) in ((f"{BONES}-joint chain", chain), (f"{WIDE} entities, 2 levels", wide)):
+        print(f"propagation, {name:22s} system {system:8.1f} us, naive per entity {per_entity:8.1f} us "
+              f"({per_entity / system:.1f}x)")
 
 
 if __name__ == "__main__":

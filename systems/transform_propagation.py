@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from ecs_anim import Stage, System
+import numpy as np
+
+from ecs_anim import Stage, System, math3d
 from ecs_anim.components.transform import Transform
 
 
@@ -11,17 +13,48 @@ class TransformPropagationSystem(System):
 
     Stage KEYFRAMING, after KeyframingSystem; anything that reads world matrices in that
     stage (e.g. a collider that follows an animated entity) orders itself after this.
+
+    Batched: every local matrix in one closed-form ``math3d.compose`` over the stacked
+    translations, rotations and scales, then one stacked product per depth of the hierarchy
+    (all entities of a depth at once). Each step's worlds are one new (E, 4, 4) array and
+    Transform.world is a view of its row, so a world matrix read in an earlier step keeps its
+    value.
     """
 
     stage = Stage.KEYFRAMING
 
     def reset(self) -> None:
         # the hierarchy only changes when the world is rebuilt, so sort it once here
-        by_depth = sorted((t for _, t in self.query(Transform)), key=lambda t: t.depth)
-        parent_of = self.app.try_component
-        self._order = [(t, None if t.parent is None else parent_of(t.parent, Transform)) for t in by_depth]
+        self._order = sorted((t for _, t in self.query(Transform)), key=lambda t: t.depth)
+        row = {id(t): i for i, t in enumerate(self._order)}
+        parents = [self.app.try_component(t.parent, Transform) if t.parent is not None else None
+                   for t in self._order]
+        parent_row = np.array([-1 if p is None else row[id(p)] for p in parents], dtype=np.int64)
+        # rows are sorted by depth, so each depth is one contiguous range [start, stop)
+        depths = np.array([t.depth for t in self._order], dtype=np.int64)
+        bounds = np.flatnonzero(np.diff(depths)) + 1
+        self._levels = []
+        for start, stop in zip(np.r_[0, bounds], np.r_[bounds, len(depths)]):
+            rows = parent_row[start:stop]
+            roots = rows < 0  # an entity whose parent has no Transform is a root at any depth
+            self._levels.append((int(start), int(stop), rows, None if not roots.any() else roots))
 
     def process(self, dt: float) -> None:
-        for transform, parent in self._order:
-            local = transform.local()
-            transform.world = local if parent is None else parent.world @ local
+        order = self._order
+        if not order:
+            return
+        worlds = math3d.compose(np.array([t.translation for t in order]), np.array([t.rotation for t in order]),
+                                np.array([t.scale for t in order]))
+        for start, stop, parents, roots in self._levels:
+            if parents[0] < 0 and roots is not None and roots.all():
+                continue  # roots: world = local
+            if stop - start == 1:  # a chain: one 4x4 product is cheaper than a stacked one
+                worlds[start] = worlds[parents[0]] @ worlds[start]
+                continue
+            if roots is None:
+                worlds[start:stop] = worlds[parents] @ worlds[start:stop]
+            else:
+                children = np.flatnonzero(~roots) + start
+                worlds[children] = worlds[parents[~roots]] @ worlds[children]
+        for transform, world in zip(order, worlds):
+            transform.world = world

@@ -119,3 +119,64 @@ def test_apps_do_not_share_worlds(write_scene):
     assert set(a.names) == {"mover", "child"} and set(b.names) == {"root", "arm", "hand"}
     assert np.allclose(b.component("arm", Transform).world @ [0, 0, 0, 1], [1, 2, 0, 1])
     assert a.clock.steps == 10 and b.clock.steps == 0
+
+
+def _random_tree_yaml(rng, count: int) -> tuple[str, dict[str, str | None]]:
+    """A scene of ``count`` entities in a random forest (several roots, wide and deep levels),
+    each with a random translation, rotation and scale; also returns name -> parent name."""
+    parent_of: dict[str, str | None] = {}
+    children: dict[str | None, list[str]] = {None: []}
+    for i in range(count):
+        name = f"e{i}"
+        parent = None if i < 3 else f"e{rng.integers(0, i)}"  # any earlier entity: depths vary
+        parent_of[name] = parent
+        children.setdefault(parent, []).append(name)
+        children[name] = []
+
+    def entity(name: str, indent: str) -> list[str]:
+        t, r, s = rng.normal(size=3).round(3), rng.uniform(-180, 180, 3).round(2), rng.uniform(0.3, 2, 3).round(2)
+        lines = [f"{indent}- name: {name}",
+                 f"{indent}  transform: {{translation: {t.tolist()}, rotation: {r.tolist()}, scale: {s.tolist()}}}"]
+        if children[name]:
+            lines.append(f"{indent}  children:")
+            for child in children[name]:
+                lines += entity(child, indent + "    ")
+        return lines
+
+    lines = ["entities:"]
+    for root in children[None]:
+        lines += entity(root, "  ")
+    return "\n".join(lines) + "\n", parent_of
+
+
+def test_world_matrices_of_a_random_forest_match_the_product_along_each_path(write_scene):
+    # reference: each local matrix from the elementary factors T @ Rx @ Ry @ Rz @ S (not the
+    # closed form the system uses), multiplied from the root down, entity by entity
+    rng = np.random.default_rng(11)
+    text, parent_of = _random_tree_yaml(rng, 60)
+    app = App().load(write_scene(text))
+    transforms = {name: app.component(name, Transform) for name in parent_of}
+    depths = {t.depth for t in transforms.values()}
+    assert len(depths) >= 4 and max(sum(t.depth == d for t in transforms.values()) for d in depths) >= 5, \
+        "the forest must be both deep and wide to test the per-depth batching"
+
+    def reference(name: str) -> np.ndarray:
+        t = transforms[name]
+        r = t.rotation
+        local = (math3d.translation(t.translation) @ math3d.rotation_x(r[0]) @ math3d.rotation_y(r[1])
+                 @ math3d.rotation_z(r[2]) @ math3d.scaling(t.scale))
+        parent = parent_of[name]
+        return local if parent is None else reference(parent) @ local
+
+    for name, t in transforms.items():
+        assert np.allclose(t.world, reference(name), atol=1e-12), f"{name} (depth {t.depth}): wrong world matrix"
+
+
+def test_a_world_matrix_read_earlier_keeps_its_value(write_scene):
+    app = App().load(write_scene(ANIMATED))
+    app.advance_to(0.2)
+    held = app.component("child", Transform).world
+    snapshot = held.copy()
+    app.advance_to(0.6)
+    assert np.array_equal(held, snapshot), "the next step must not overwrite a matrix someone kept"
+    assert not np.allclose(app.component("child", Transform).world, snapshot), "the child moved meanwhile"
