@@ -3,7 +3,9 @@
 Run: python benchmarks/keyframes.py
 Prints microseconds per pose step (keyframing + world propagation of a 64-joint chain with
 translation, rotation and scale splines) and nanoseconds per evaluation over 1M times,
-against a naive Python Bernstein loop measured in the same run. Then world propagation alone
+against a naive Python Bernstein loop measured in the same run. Then keyframing alone, the
+system against one evaluate per spline, with the 192 splines on shared keyframe times and
+each on its own times (the system groups splines by times). Then world propagation alone
 on the 64-joint chain and on a wide hierarchy (WIDE entities: 10 roots with their children),
 TransformPropagationSystem against the naive way (one compose and one 4x4 product per entity,
 parents first), after checking that both give the same matrices.
@@ -19,7 +21,8 @@ import numpy as np
 
 from ecs_anim import App, math3d
 from ecs_anim.components.transform import Transform
-from ecs_anim.components.variation import KeyframeBezierSpline
+from ecs_anim.components.variation import KeyframeBezierSpline, Variation
+from ecs_anim.systems.keyframing import KeyframingSystem
 from ecs_anim.systems.transform_propagation import TransformPropagationSystem
 
 BONES = 64
@@ -27,13 +30,15 @@ SEGMENTS = 8
 WIDE = 1000
 
 
-def _spline_yaml(rng, scale=1.0, offset=0.0) -> str:
+def _spline_yaml(rng, scale=1.0, offset=0.0, distinct=False) -> str:
     times = list(range(SEGMENTS + 1))
+    if distinct:  # every spline on its own keyframe times (still increasing: gaps stay >= 0.4)
+        times = [0.0] + (np.arange(1, SEGMENTS + 1) + rng.uniform(-0.3, 0.3, SEGMENTS)).round(3).tolist()
     points = (offset + scale * rng.normal(size=(4 * SEGMENTS, 3))).round(3).tolist()
     return f"{{times: {times}, points: {points}}}"
 
 
-def pose_scene(path: Path) -> Path:
+def pose_scene(path: Path, distinct: bool = False) -> Path:
     rng = np.random.default_rng(0)
     lines = ["timestep_ms: 10", "entities:"]
     indent = "  "
@@ -41,9 +46,9 @@ def pose_scene(path: Path) -> Path:
         lines.append(f"{indent}- name: bone{i}")
         lines.append(f"{indent}  transform: {{translation: [0, 1, 0]}}")
         lines.append(f"{indent}  variation:")
-        lines.append(f"{indent}    translation: {_spline_yaml(rng, 0.1)}")
-        lines.append(f"{indent}    rotation: {_spline_yaml(rng, 30.0)}")
-        lines.append(f"{indent}    scale: {_spline_yaml(rng, 0.05, 1.0)}")
+        lines.append(f"{indent}    translation: {_spline_yaml(rng, 0.1, distinct=distinct)}")
+        lines.append(f"{indent}    rotation: {_spline_yaml(rng, 30.0, distinct=distinct)}")
+        lines.append(f"{indent}    scale: {_spline_yaml(rng, 0.05, 1.0, distinct=distinct)}")
         if i < BONES - 1:
             lines.append(f"{indent}  children:")
             indent += "    "
@@ -92,6 +97,28 @@ def propagation_us(app: App) -> tuple[float, float]:
             best_of(lambda: [naive_propagation(order, parent_of) for _ in range(repeats)]) / repeats * 1e6)
 
 
+def keyframing_us(app: App, t: float = 3.7) -> tuple[float, float]:
+    """(system, naive) microseconds per keyframing of every spline of ``app`` at time t: the
+    system against one ``evaluate`` per spline (what it did before 2026-12-13)."""
+    app.advance_to(t)
+    system = app.get_system(KeyframingSystem)
+    pairs = [(app.try_component(e, Transform), app.try_component(e, Variation)) for e in app.name_of]
+    pairs = [(transform, variation) for transform, variation in pairs if variation is not None]
+
+    def naive() -> None:
+        for transform, variation in pairs:
+            for name, spline in variation.splines.items():
+                setattr(transform, name, spline.evaluate(t))
+
+    system.process(0.0)
+    batched = [getattr(transform, name).copy() for transform, v in pairs for name in v.splines]
+    naive()
+    assert all(np.array_equal(a, getattr(transform, name)) for a, (transform, name) in
+               zip(batched, [(transform, name) for transform, v in pairs for name in v.splines])), "paths disagree"
+    return (best_of(lambda: [system.process(0.0) for _ in range(100)]) / 100 * 1e6,
+            best_of(lambda: [naive() for _ in range(100)]) / 100 * 1e6)
+
+
 def best_of(fn, repeats=5) -> float:
     best = float("inf")
     for _ in range(repeats):
@@ -125,6 +152,8 @@ def main() -> None:
         app.step(steps)
         per_system = {k: 1e6 * np.mean(v) for k, v in app.profile.items()}
         chain = propagation_us(app)
+        shared_keys = keyframing_us(app)
+        distinct_keys = keyframing_us(App().load(pose_scene(Path(tmp) / "distinct.yaml", distinct=True)))
         wide = propagation_us(App().load(wide_scene(Path(tmp) / "wide.yaml")))
 
     rng = np.random.default_rng(1)
@@ -142,6 +171,9 @@ def main() -> None:
     print(f"scalar evaluate (one call per time):    {scalar * 1e9:8.1f} ns per evaluation")
     print(f"naive Python Bernstein loop:            {naive * 1e9:8.1f} ns per evaluation")
     print(f"vectorised speed-up over naive:         {naive / vectorised:8.1f} x")
+    for name, (system, per_spline) in (("shared keyframe times", shared_keys), ("each its own times", distinct_keys)):
+        print(f"keyframing, {3 * BONES} splines, {name:21s} system {system:8.1f} us, one evaluate per spline "
+              f"{per_spline:8.1f} us ({per_spline / system:.1f}x)")
     for name, (system, per_entity) in ((f"{BONES}-joint chain", chain), (f"{WIDE} entities, 2 levels", wide)):
         print(f"propagation, {name:22s} system {system:8.1f} us, naive per entity {per_entity:8.1f} us "
               f"({per_entity / system:.1f}x)")

@@ -74,6 +74,46 @@ class KeyframeBezierSpline:
         return f"KeyframeBezierSpline({self.segments} segments over [{self.times[0]:g}, {self.times[-1]:g}] s)"
 
 
+class SplineGroup:
+    """Splines that share one ``times`` array and one value size, evaluated together: one
+    segment search for the group and one array expression for all of them, with the same
+    arithmetic as ``KeyframeBezierSpline.evaluate`` at a scalar time (bit-identical values).
+
+    times  : (K+1,) float64, seconds, the shared keyframe times
+    coeffs : (G, K, 4, D) float64, each spline's power-basis coefficients per segment
+    first, last : (G, D) float64, the values before t_0 and from t_K on
+    """
+
+    __slots__ = ("times", "coeffs", "first", "last", "_times_list")
+
+    def __init__(self, splines: list[KeyframeBezierSpline]):
+        self.times = splines[0].times
+        self.coeffs = np.stack([spline._coeffs for spline in splines])
+        self.first = np.stack([spline.points[0] for spline in splines])
+        self.last = np.stack([spline.points[-1] for spline in splines])
+        self._times_list = self.times.tolist()
+
+    @staticmethod
+    def of(splines: list[KeyframeBezierSpline]) -> list[tuple["SplineGroup", list[int]]]:
+        """The groups covering ``splines``, each with the positions in ``splines`` it holds."""
+        by_key: dict[tuple, list[int]] = {}
+        for i, spline in enumerate(splines):
+            by_key.setdefault((spline.times.tobytes(), spline.points.shape[1]), []).append(i)
+        return [(SplineGroup([splines[i] for i in members]), members) for members in by_key.values()]
+
+    def evaluate(self, t: float) -> np.ndarray:
+        """(G, D) values at time t (a float)."""
+        times = self._times_list
+        if t < times[0]:
+            return self.first.copy()
+        if t >= times[-1]:
+            return self.last.copy()
+        k = bisect.bisect_right(times, t) - 1
+        s = (t - times[k]) / (times[k + 1] - times[k])
+        c = self.coeffs[:, k]
+        return c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * c[:, 3]))
+
+
 def _check_spline(value, nodes, node, where):
     times, points = value["times"], value["points"]
     for i in range(1, len(times)):

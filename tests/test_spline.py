@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ecs_anim.components.variation import KeyframeBezierSpline
+from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup
 
 TIMES = [0.0, 1.0, 3.0]
 POINTS = np.array(
@@ -66,3 +66,19 @@ def test_rejects_bad_input():
         KeyframeBezierSpline([0, 0], POINTS[:4])
     with pytest.raises(ValueError, match="control points"):
         KeyframeBezierSpline([0, 1], POINTS[:3])
+
+
+def test_spline_groups_give_each_spline_its_own_values_bit_for_bit():
+    # three splines on shared times, one on its own times, one with another value size
+    rng = np.random.default_rng(5)
+    shared = [0.0, 0.5, 1.25, 2.0]
+    splines = [KeyframeBezierSpline(shared, rng.normal(size=(12, 3))) for _ in range(3)]
+    splines.insert(1, KeyframeBezierSpline([0.0, 1.0, 3.0], rng.normal(size=(8, 3))))
+    splines.append(KeyframeBezierSpline(shared, rng.normal(size=(12, 2))))
+    groups = SplineGroup.of(splines)
+    assert sorted(len(members) for _, members in groups) == [1, 1, 3], "grouped by times and value size"
+    for t in [-1.0, 0.0, 0.3, 0.5, 1.0, 1.25, 1.9999, 2.0, 2.5, 3.0, 7.0, *rng.uniform(-0.5, 3.5, 30)]:
+        for group, members in groups:
+            values = group.evaluate(float(t))
+            for row, i in zip(values, members):
+                assert np.array_equal(row, splines[i].evaluate(float(t))), f"spline {i} at t={t}"

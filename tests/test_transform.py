@@ -5,6 +5,7 @@ from scipy.spatial.transform import Rotation
 
 from ecs_anim import App, math3d
 from ecs_anim.components.transform import Transform
+from ecs_anim.components.variation import KeyframeBezierSpline
 
 
 def test_rotation_about_each_axis_by_hand():
@@ -180,3 +181,24 @@ def test_a_world_matrix_read_earlier_keeps_its_value(write_scene):
     app.advance_to(0.6)
     assert np.array_equal(held, snapshot), "the next step must not overwrite a matrix someone kept"
     assert not np.allclose(app.component("child", Transform).world, snapshot), "the child moved meanwhile"
+
+
+def test_every_property_follows_its_own_spline_when_splines_share_times(write_scene):
+    # keyframing evaluates splines with the same times together: each must still land on
+    # its own entity and property
+    rng = np.random.default_rng(8)
+    shared, other = [0, 1, 2], [0, 0.7]
+    lines, expected = ["entities:"], {}
+    for i in range(6):
+        lines += [f"  - name: m{i}", "    variation:"]
+        for prop in ("translation", "rotation", "scale")[: 1 + i % 3]:
+            times = shared if (i + len(prop)) % 2 else other
+            points = rng.normal(size=(4 * (len(times) - 1), 3)).round(3)
+            lines.append(f"      {prop}: {{times: {times}, points: {points.tolist()}}}")
+            expected[(f"m{i}", prop)] = KeyframeBezierSpline(times, points)
+    app = App().load(write_scene("\n".join(lines) + "\n"))
+    for t in (0.0, 0.35, 1.0, 1.5, 2.5):
+        app.advance_to(t)
+        for (name, prop), spline in expected.items():
+            value = getattr(app.component(name, Transform), prop)
+            assert np.array_equal(value, spline.evaluate(app.clock.time)), f"{name}.{prop} at t={t}"
