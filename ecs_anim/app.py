@@ -159,7 +159,10 @@ class App:
                 plugin = plugin()
             except Exception as exc:  # noqa: BLE001 - user code: say which plugin failed
                 raise PluginError(f"plugin {label}: could not be created: {type(exc).__name__}: {exc}") from exc
-        name = plugin.name or type(plugin).__name__
+        if not callable(getattr(plugin, "build", None)):
+            raise PluginError(f"plugin {label}: {type(plugin).__name__} is not a plugin "
+                              f"(expected a Plugin subclass with a name and build(app))")
+        name = getattr(plugin, "name", None) or type(plugin).__name__
         if name in self.plugins:
             return self.plugins[name]
         self.plugins[name] = plugin
@@ -333,11 +336,15 @@ class App:
             self._run_stages(self.clock.timestep)
 
     def advance_to(self, t: float) -> None:
-        """From time 0, take round(t / timestep) fixed steps (DESIGN §6)."""
-        target = int(round(t / self.clock.timestep))
-        if target < self.clock.steps:
+        """Reach time t in fixed steps of the current timestep: from time 0 that is
+        round(t / timestep) steps (DESIGN §6); after a timestep change, the steps since the
+        change are counted from the time it happened. An earlier t restarts from time 0."""
+        c = self.clock
+        target = c.origin_steps + int(round((t - c.origin_time) / c.timestep))
+        if target < c.steps:
             self.restart()
-        self.step(target - self.clock.steps)
+            target = int(round(t / c.timestep))
+        self.step(target - c.steps)
 
     def render(self) -> None:
         """Run the RENDER stage once (a drawn frame)."""

@@ -90,3 +90,14 @@ def test_timestep_cycle_and_exact_time():
     app.set_timestep(10)
     app.step(100)
     assert app.clock.time == 1.0, "time is counted, not summed, so it is exact"
+
+
+def test_advance_to_after_a_timestep_change_lands_on_the_time_asked():
+    app = App(plugins=[])
+    app.restart()
+    app.advance_to(1.0)  # 100 steps of 10 ms
+    app.set_timestep(100)
+    app.advance_to(12.0)  # then 110 steps of 100 ms from t = 1
+    assert (app.clock.time, app.clock.steps) == (12.0, 210)
+    app.advance_to(0.5)  # earlier: from time 0 again, at the current timestep
+    assert (app.clock.time, app.clock.steps) == (0.5, 5)

@@ -157,6 +157,8 @@ def broken_modules(tmp_path, monkeypatch):
     ("exploding_plugin:ExplodingPlugin", "plugin 'exploding' failed to build: RuntimeError: the weather station is offline"),
     ("missing_dep_plugin:Weather", "cannot import module 'missing_dep_plugin': ModuleNotFoundError"),
     ("no_such_module_xyz:Weather", "plugin 'no_such_module_xyz:Weather': cannot import module"),
+    ("json:JSONDecoder", "plugin json:JSONDecoder: JSONDecoder is not a plugin"),  # a class, but no build(app)
+    ("os:getcwd", "plugin os:getcwd: builtin_function_or_method is not a plugin"),
 ])
 def test_scene_plugin_failing_to_import_or_build_is_named(write_scene, broken_modules, cli, plugin, phrase):
     path = write_scene(f"seed: 1\nplugins: [{plugin}]\nentities: []\n")
