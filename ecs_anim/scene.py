@@ -11,6 +11,7 @@ from pathlib import Path as _Path
 from typing import Any as _Any
 
 import esper as _esper
+import numpy as _np
 import yaml as _yaml
 
 from .errors import Problems as _Problems, SceneError as _SceneError
@@ -28,6 +29,13 @@ from .schema import (
 
 MAX_ENTITIES = 100_000
 
+def _check_camera(value, nodes, node, where):
+    if _np.array_equal(value["eye"], value["target"]):
+        return where.child("target").fail(nodes.get("target", node), "the camera's target must differ from its eye "
+                                          f"(both are {[float(x) for x in value['eye']]})")
+    return value
+
+
 CAMERA = _Record(
     {
         "eye": _Vec(3, default=(0, 2, 8)),
@@ -35,6 +43,7 @@ CAMERA = _Record(
         "fov": _Float(default=45.0, min=1.0, max=179.0),
     },
     default=None,
+    validate=_check_camera,
 )
 
 SETTINGS = {
@@ -75,16 +84,35 @@ class Scene:
 
 def compose(path: _Path, problems: _Problems):
     """The YAML node tree of ``path``, or None with the problem recorded."""
+    if path.is_dir():
+        problems.add(None, f"{path} is a folder; expected a scene file (.yaml)")
+        return None
+    if path.exists() and not path.is_file():  # a FIFO or device would block or never end
+        problems.add(None, f"{path} is not a regular file; expected a scene file (.yaml)")
+        return None
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except FileNotFoundError:
         problems.add(None, f"scene file not found: {path}")
         return None
-    except (OSError, UnicodeDecodeError) as exc:
-        problems.add(None, f"cannot read scene file: {exc}")
+    except OSError as exc:
+        problems.add(None, f"cannot read scene file: {exc.strerror or exc}")
+        return None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start)
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1)
+        problems.add(_yaml.Mark(str(path), exc.start, line, column, None, None),
+                     f"the scene file is not UTF-8 text: byte 0x{data[exc.start]:02x} cannot be decoded "
+                     f"(save the file as UTF-8)")
         return None
     try:
         node = _yaml.compose(text, Loader=_yaml.SafeLoader)
+    except RecursionError:
+        mark, depth = _deepest(text)
+        problems.add(mark, f"the YAML nests {depth} lists and mappings deep here, more than the loader can follow")
+        return None
     except _yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}")
@@ -101,6 +129,35 @@ def compose(path: _Path, problems: _Problems):
     return node
 
 
+def _deepest(text: str):
+    """Start of the first node at the deepest nesting of ``text`` (the parser keeps an explicit
+    stack, so it reaches depths where the recursive composer gives up)."""
+    depth, best, mark = 0, -1, None
+    try:
+        for event in _yaml.parse(text, Loader=_yaml.SafeLoader):
+            if isinstance(event, (_yaml.MappingStartEvent, _yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > best:
+                    best, mark = depth, event.start_mark
+            elif isinstance(event, (_yaml.MappingEndEvent, _yaml.SequenceEndEvent)):
+                depth -= 1
+    except _yaml.YAMLError:
+        pass
+    return mark, best
+
+
+def _scalar_keys(node, problems: _Problems, entity: str | None = None) -> list:
+    """The (key node, value node) pairs of a mapping whose keys are plain scalars; others are
+    recorded as problems (``{[a]: 1}`` or ``? {x: 1}`` keys cannot name anything)."""
+    pairs = []
+    for key_node, value_node in node.value:
+        if isinstance(key_node, _yaml.ScalarNode):
+            pairs.append((key_node, value_node))
+        else:
+            problems.add(key_node, "a key must be a plain name, not a list or mapping", entity=entity)
+    return pairs
+
+
 def parse_scene(app, path: _Path) -> Scene:
     """Read, validate and return the scene at ``path``; plugins it names are added to ``app``."""
     from .app import PluginError
@@ -108,7 +165,8 @@ def parse_scene(app, path: _Path) -> Scene:
     problems = _Problems(str(path))
     root = compose(path, problems)
     problems.raise_if_any()
-    top = {k.value: (k, v) for k, v in root.value}
+    root_pairs = _scalar_keys(root, problems)
+    top = {k.value: (k, v) for k, v in root_pairs}
 
     plugin_paths: list[str] = []
     if "plugins" in top:
@@ -126,7 +184,7 @@ def parse_scene(app, path: _Path) -> Scene:
     known = set(settings_schema) | {"entities", "plugins"}
     settings: dict[str, _Any] = {}
     seen: set[str] = set()
-    for key_node, value_node in root.value:
+    for key_node, value_node in root_pairs:
         key = key_node.value
         if key in seen:
             problems.add(key_node, "key given twice", key=key)
@@ -172,7 +230,8 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
     if not isinstance(node, _yaml.MappingNode):
         problems.add(node, "expected an entity: a mapping with at least 'name'", key="entities")
         return
-    keys = {k.value: (k, v) for k, v in node.value}
+    pairs = _scalar_keys(node, problems, entity=f"<at line {node.start_mark.line + 1}>")
+    keys = {k.value: (k, v) for k, v in pairs}
     name = None
     if "name" not in keys:
         problems.add(node, "entity without 'name' (every entity needs a unique name)")
@@ -180,6 +239,9 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
         name_node = keys["name"][1]
         name = _Str().check(name_node, _Where(problems, key="name"))
         if name is _INVALID:
+            name = None
+        elif not name.strip():
+            problems.add(name_node, "an entity name must not be empty", key="name")
             name = None
         elif name in names:
             first = names[name].start_mark.line + 1
@@ -191,7 +253,7 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
     before = len(problems.items)
     allowed = set(app.components) | {"name", "children"}
     seen: set[str] = set()
-    for key_node, value_node in node.value:
+    for key_node, value_node in pairs:
         key = key_node.value
         if key in seen:
             problems.add(key_node, "key given twice", entity=label, key=key)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import difflib as _difflib
 import math as _math
+import re as _re
 from dataclasses import dataclass as _dataclass
 from typing import Any as _Any, Callable as _Callable
 
@@ -80,21 +81,33 @@ class Schema:
         return self.default is _REQUIRED
 
 
+_EXPONENT_FLOAT = _re.compile(r"[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+")
+"""``1e9``, ``2E-3``: numbers in YAML 1.2 that PyYAML (YAML 1.1, which wants a dot) reads as strings."""
+
+
 def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False):
-    if not isinstance(node, _yaml.ScalarNode) or node.tag not in (
+    plain_exponent = (isinstance(node, _yaml.ScalarNode) and node.tag == "tag:yaml.org,2002:str"
+                      and node.style is None and _EXPONENT_FLOAT.fullmatch(node.value) is not None)
+    if not isinstance(node, _yaml.ScalarNode) or not plain_exponent and node.tag not in (
         "tag:yaml.org,2002:int",
         "tag:yaml.org,2002:float",
     ):
         return where.fail(node, f"expected {expected}, got {describe(node)}")
-    value = python_value(node)
     if integer:
         if node.tag != "tag:yaml.org,2002:int":
             return where.fail(node, f"expected {expected}, got {describe(node)}")
-        return int(value)
-    value = float(value)
+        return int(python_value(node))
+    try:
+        value = float(node.value.replace("_", "")) if plain_exponent else float(python_value(node))
+    except (OverflowError, ValueError):  # an integer with hundreds of digits
+        value = _math.inf
     if not _math.isfinite(value):
-        return where.fail(node, f"expected a finite number, got {node.value}")
+        return where.fail(node, f"expected a finite number, got {_short(node.value)}")
     return value
+
+
+def _short(text: str) -> str:
+    return text if len(text) <= 40 else f"{text[:20]}...{text[-8:]} ({len(text)} characters)"
 
 
 class Float(Schema):
@@ -283,6 +296,10 @@ class Record(Schema):
         ok = True
         for key_node, value_node in node.value:
             key = key_node.value
+            if not isinstance(key_node, _yaml.ScalarNode):
+                where.fail(key_node, f"a key must be a plain name, got {describe(key_node)}; expected one of {', '.join(self.fields)}")
+                ok = False
+                continue
             if key not in self.fields:
                 where.child(key).fail(key_node, f"unknown key{_did_you_mean(key, self.fields)}; expected one of {', '.join(self.fields)}")
                 ok = False
@@ -330,6 +347,8 @@ class OneKey(Schema):
             return where.fail(node, f"expected a mapping with exactly one {self.what} ({', '.join(options)}), got {describe(node)}")
         key_node, value_node = node.value[0]
         key = key_node.value
+        if not isinstance(key_node, _yaml.ScalarNode):
+            return where.fail(key_node, f"a {self.what} must be a plain name, got {describe(key_node)}; expected one of {', '.join(options)}")
         if key not in options:
             return where.fail(key_node, f"unknown {self.what} {key!r}{_did_you_mean(key, options)}; expected one of {', '.join(options)}")
         value = options[key].check(value_node, where.child(key))

@@ -35,6 +35,17 @@ CASES = {
     "key_of_another_shape": ("entities:\n  - name: e\n    emitter: {count: 10, size: [1, 1, 1]}\n", 3, "applies only to shape box"),
     "absurd_particle_count": ("entities:\n  - name: e\n    emitter: {count: 1000000000000}\n", 3, "must be at most"),
     "seed_float": ("seed: 1.5\nentities: []\n", 1, "seed: expected a whole number"),
+    # found by the bad-input audit: each was a traceback, a hang or a misleading message
+    "list_as_entity_key": ("entities:\n  - name: a\n    [x]: 1\n", 3, "a key must be a plain name"),
+    "list_as_top_key": ("[x]: 1\nentities: []\n", 1, "a key must be a plain name"),
+    "mapping_as_nested_key": ("entities:\n  - name: a\n    transform: {{x: 1}: 2}\n", 3, "a key must be a plain name"),
+    "nesting_deeper_than_the_loader": ("entities: " + "[" * 600 + "]" * 600 + "\n", 1, "nests 601 lists and mappings deep"),
+    "integer_too_large_for_a_float": (
+        "entities:\n  - name: a\n    transform: {translation: [" + "9" * 400 + ", 0, 0]}\n", 3, "finite number"),
+    "exponent_without_a_dot_is_a_number": ("timestep_ms: 1e9\nentities: []\n", 1, "must be at most 60000, got 1e+09"),
+    "empty_name": ("entities:\n  - name: ''\n", 2, "name must not be empty"),
+    "camera_target_at_eye": ("camera: {eye: [1, 2, 3], target: [1, 2, 3]}\nentities: []\n", 1,
+                             "target must differ from its eye"),
 }
 
 
@@ -127,3 +138,25 @@ def test_render_into_a_missing_folder_is_a_clear_error(write_scene, cli, tmp_pat
     path = write_scene("entities:\n  - name: a\n")
     result = cli("render", path, "--time", "0", "-o", tmp_path / "no_such_dir" / "f.png")
     assert result.returncode == 2 and "does not exist" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_scene_not_utf8_names_line_and_column(tmp_path, cli):
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes(b"entities:\n  - name: caf\xe9\n")
+    result = cli("validate", path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "latin1.yaml:2:14:" in result.stderr and "not UTF-8" in result.stderr and "0xe9" in result.stderr, result.stderr
+
+
+def test_scene_path_that_is_a_folder(tmp_path, cli):
+    result = cli("validate", tmp_path)
+    assert result.returncode == 2 and "is a folder" in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs named pipes")
+def test_scene_path_that_is_a_pipe_is_refused_not_waited_on(tmp_path, cli):
+    import os
+
+    os.mkfifo(tmp_path / "pipe.yaml")
+    result = cli("validate", tmp_path / "pipe.yaml", timeout=20)
+    assert result.returncode == 2 and "not a regular file" in result.stderr
