@@ -68,7 +68,7 @@ class Mesh:
             args = [_or(value[k], default) for k, default in PRIMITIVES[kind].items()]
             count = _predict_vertices(*_PRIMITIVE_COUNTS[kind](*args), levels)  # refuse before building
         elif value["file"] is not None:
-            loaded = _load_file(ctx.scene_dir / value["file"])
+            loaded = _load_file(ctx.scene_dir / value["file"]) if value["file"].strip() else "the file path is empty"
             if isinstance(loaded, str):
                 ctx.error(loaded, child_node(ctx.node, "file"), key=f"{ctx.key}.file")
                 return None
@@ -356,18 +356,46 @@ _PRIMITIVE_COUNTS = {
 
 def _load_file(path: _Path):
     """(vertices, triangles) of a mesh file, or a message saying why it can't be read."""
+    if path.is_dir():
+        return f"{path} is a folder; give the path of an OBJ, PLY, glTF or GLB file"
     if not path.is_file():
         return f"mesh file not found: {path}"
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        return f"cannot read mesh file {path}: unsupported extension {suffix or '(none)'!r}; expected {', '.join(MESH_SUFFIXES)}"
+    if suffix in (".obj", ".gltf") or suffix == ".ply" and path.read_bytes()[:200].find(b"format ascii") >= 0:
+        data = path.read_bytes()
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            line = data.count(b"\n", 0, exc.start) + 1
+            return (f"cannot read mesh file {path}: line {line} is not UTF-8 text (byte 0x{data[exc.start]:02x}); "
+                    f"{'an ASCII PLY' if suffix == '.ply' else 'an ' + suffix[1:].upper()} file is plain text")
+        if suffix == ".gltf":
+            import json as _json
+
+            try:
+                _json.loads(data)
+            except ValueError as exc:
+                return f"cannot read mesh file {path}:{getattr(exc, 'lineno', 1)}: not valid glTF JSON ({getattr(exc, 'msg', exc)})"
     try:
         import trimesh as _trimesh
 
         loaded = _trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:  # noqa: BLE001 - any reader failure is the user's file
-        return f"cannot read mesh file {path}: {type(exc).__name__}: {exc}"
+        return f"cannot read mesh file {path}: it is not a valid {suffix[1:].upper()} file ({type(exc).__name__}: {exc})"
     faces = getattr(loaded, "faces", None)
     if faces is None or len(faces) == 0:
         return f"mesh file {path} has no triangles (expected an OBJ, PLY, glTF or GLB mesh)"
-    return _np.asarray(loaded.vertices, dtype=_np.float64), _np.asarray(faces, dtype=_np.int64)
+    vertices = _np.asarray(loaded.vertices, dtype=_np.float64)
+    if not _np.isfinite(vertices).all():
+        bad = int(_np.argwhere(~_np.isfinite(vertices).all(axis=1))[0, 0])
+        return f"mesh file {path}: vertex {bad + 1} has a coordinate that is not finite ({vertices[bad].tolist()})"
+    return vertices, _np.asarray(faces, dtype=_np.int64)
+
+
+MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
+"""Mesh file formats read through trimesh."""
 
 
 # --- YAML -----------------------------------------------------------------------------

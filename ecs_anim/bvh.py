@@ -208,8 +208,14 @@ def _is_number(word: str) -> bool:
         return False
 
 
-def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], parent: int) -> None:
+MAX_DEPTH = 200
+"""Deepest joint nesting read (a human skeleton is about 10; deeper would exhaust the stack)."""
+
+
+def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], parent: int, depth: int = 1) -> None:
     name, line = tokens.next("a joint name")
+    if depth > MAX_DEPTH:
+        raise tokens.error(f"joints nest more than {MAX_DEPTH} levels deep at {name!r}", line)
     if name == "{":
         raise tokens.error("expected a joint name before '{'", line)
     if name in names:
@@ -243,7 +249,7 @@ def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], pa
         word = tokens.peek()
         if word == "JOINT":
             tokens.next("JOINT")
-            _parse_joint(tokens, joints, names, index)
+            _parse_joint(tokens, joints, names, index, depth + 1)
         elif word == "End":
             tokens.next("End")
             tokens.expect("Site")
@@ -263,7 +269,16 @@ def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], pa
 def read_bvh(path) -> Motion:
     """Read a BVH file (raises BvhError with file:line, or OSError)."""
     path = Path(path)
-    return parse_bvh(path.read_text(encoding="utf-8"), str(path))
+    if path.is_dir():
+        raise BvhError(f"{path} is a folder, not a BVH file")
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise BvhError(f"{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02x} cannot be decoded); "
+                       f"a BVH file is plain text") from None
+    return parse_bvh(text, str(path))
 
 
 # ---- writing ------------------------------------------------------------------------------

@@ -48,6 +48,29 @@ CASES = {
                              "target must differ from its eye"),
 }
 
+WALK = ("HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n"
+        " End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n")
+DEEP_BVH = ("HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\n" + "".join(f"JOINT j{i}\n{{\nOFFSET 0 1 0\n" for i in range(1, 301))
+            + "}\n" * 301 + "MOTION\nFrames: 1\nFrame Time: 0.1\n\n")
+TRIANGLE = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+
+FILE_CASES = {  # scene text, side files (None: a folder), scene line, phrase
+    "obj_with_nan": ("entities:\n  - name: m\n    mesh: {file: t.obj}\n", {"t.obj": TRIANGLE.replace(b"v 1 0 0", b"v 1 nan 0")},
+                     3, "vertex 2 has a coordinate that is not finite"),
+    "obj_not_utf8": ("entities:\n  - name: m\n    mesh: {file: t.obj}\n", {"t.obj": TRIANGLE + b"# caf\xe9\n"},
+                     3, "line 5 is not UTF-8 text"),
+    "gltf_not_json": ("entities:\n  - name: m\n    mesh: {file: t.gltf}\n", {"t.gltf": b"{not json"}, 3, "not valid glTF JSON"),
+    "mesh_unknown_extension": ("entities:\n  - name: m\n    mesh: {file: t.stp}\n", {"t.stp": TRIANGLE}, 3,
+                               "unsupported extension '.stp'"),
+    "mesh_file_is_a_folder": ("entities:\n  - name: m\n    mesh: {file: models}\n", {"models": None}, 3, "models is a folder"),
+    "mesh_file_empty_path": ("entities:\n  - name: m\n    mesh: {file: ''}\n", {}, 3, "the file path is empty"),
+    "bvh_not_utf8": ("entities:\n  - name: f\n    skeleton: {bvh: w.bvh}\n", {"w.bvh": WALK.encode().replace(b"hip", b"h\xffp")},
+                     3, "w.bvh:2: not UTF-8 text"),
+    "bvh_too_deep": ("entities:\n  - name: f\n    skeleton: {bvh: w.bvh}\n", {"w.bvh": DEEP_BVH.encode()},
+                     3, "joints nest more than 200 levels deep at 'j200'"),
+    "bvh_is_a_folder": ("entities:\n  - name: f\n    skeleton: {bvh: w.bvh}\n", {"w.bvh": None}, 3, "w.bvh is a folder"),
+}
+
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_bad_input_gives_located_message_and_exit_2(case, write_scene, cli):
@@ -138,6 +161,23 @@ def test_render_into_a_missing_folder_is_a_clear_error(write_scene, cli, tmp_pat
     path = write_scene("entities:\n  - name: a\n")
     result = cli("render", path, "--time", "0", "-o", tmp_path / "no_such_dir" / "f.png")
     assert result.returncode == 2 and "does not exist" in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("case", sorted(FILE_CASES))
+def test_bad_side_file_gives_located_message_and_exit_2(case, write_scene, cli):
+    text, files, line, phrase = FILE_CASES[case]
+    path = write_scene(text, f"{case}.yaml")
+    for name, data in files.items():
+        (path.parent / name).mkdir() if data is None else (path.parent / name).write_bytes(data)
+    before = {p: p.read_bytes() for p in path.parent.iterdir() if p.is_file()}
+    for command in (["validate", path], ["inspect", path, "--json"]):
+        result = cli(*command)
+        assert result.returncode == 2, f"{case}: exit {result.returncode}\n{result.stderr}"
+        assert "Traceback" not in result.stderr, result.stderr
+        assert f"{path.name}:{line}:" in result.stderr, f"{case}: line {line} not named in:\n{result.stderr}"
+        assert phrase in result.stderr, f"{case}: {phrase!r} not in:\n{result.stderr}"
+        assert result.stdout == ""
+    assert {p: p.read_bytes() for p in before} == before, "no file the user wrote is modified"
 
 
 def test_scene_not_utf8_names_line_and_column(tmp_path, cli):
