@@ -14,6 +14,9 @@ state, same run). "in dynamics" = DynamicsSystem with the hook minus the bare st
 copy of x0, the kernel, the per-block newborn restore); "systems" = ColliderPlacement +
 CollisionSystem; "collision" = in dynamics + systems. Target: collision / dynamics <= 1.
 "hits/step": CollisionSystem.contacts (a particle moved by two colliders counts twice).
+"x step": collision against the whole particle step without collisions (EmissionSystem + the
+bare dynamics step + AgingSystem): what collisions add to a particle step, printed for
+users; the target is the ratio to dynamics alone.
 
 The kernel is numba: it is compiled (or loaded from __pycache__) once, by ``warm_up()``
 before anything is timed; that first-call time is printed first.
@@ -81,9 +84,11 @@ def run(count: int, steps: int, age: str, warmup: int = 80) -> dict:
     dynamics = 1e3 * statistics.median(bare)
     hooked = ms["DynamicsSystem"] - dynamics
     collision = hooked + ms["ColliderPlacement"] + ms["CollisionSystem"]
+    particle_step = ms["EmissionSystem"] + dynamics + ms["AgingSystem"]
     return {"count": count, "dynamics": dynamics, "with hook": ms["DynamicsSystem"], "hooked": hooked,
             "systems": ms["ColliderPlacement"] + ms["CollisionSystem"], "collision": collision,
-            "ratio": collision / dynamics, "contacts": statistics.median(contacts), "entity": entity}
+            "ratio": collision / dynamics, "step ratio": collision / particle_step,
+            "contacts": statistics.median(contacts), "entity": entity}
 
 
 def main() -> None:
@@ -93,12 +98,12 @@ def main() -> None:
     args = parser.parse_args()
     print(f"collision kernel first call (compile, or load from __pycache__): {warm_up():.2f} s")
     print(f"{'case':>10} {'particles':>10} {'dynamics ms':>12} {'with hook ms':>13} {'in dynamics ms':>15} "
-          f"{'systems ms':>11} {'collision ms':>13} {'ratio':>6} {'hits/step':>10}")
+          f"{'systems ms':>11} {'collision ms':>13} {'ratio':>6} {'x step':>7} {'hits/step':>10}")
     for case, age in CASES.items():
         for count in args.count:
             r = run(count, args.steps, age)
             print(f"{case:>10} {r['count']:>10} {r['dynamics']:>12.2f} {r['with hook']:>13.2f} {r['hooked']:>15.2f} "
-                  f"{r['systems']:>11.2f} {r['collision']:>13.2f} {r['ratio']:>6.2f} "
+                  f"{r['systems']:>11.2f} {r['collision']:>13.2f} {r['ratio']:>6.2f} {r['step ratio']:>7.2f} "
                   f"{r['contacts']:>10.0f}")
 
 
