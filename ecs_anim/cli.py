@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+from pathlib import Path
 
 from .app import PluginError
 from .errors import SceneError
@@ -15,10 +17,24 @@ from .schedule import ScheduleError
 
 EXIT_BAD_INPUT = 2
 
+MAX_STEPS = 1_000_000
+"""Most fixed steps one command may simulate (10,000 s at 10 ms); a larger --time is refused at
+once instead of running for hours (an empty scene takes about 30 us a step)."""
+
+
+def check_steps(command: str, option: str, t: float, timestep: float) -> str | None:
+    """Why reaching time ``t`` from 0 is refused, or None when it is within MAX_STEPS."""
+    steps = round(t / timestep)
+    if steps <= MAX_STEPS:
+        return None
+    count = f"{steps:,}" if steps < 10**15 else f"{steps:.3g}"
+    return (f"{command}: {option} {t:g} s takes {count} steps of {timestep * 1000:g} ms; at most {MAX_STEPS:,} "
+            f"steps are allowed ({MAX_STEPS * timestep:g} s at this timestep)")
+
 
 def _size(text: str) -> str:
     w, sep, h = text.lower().partition("x")
-    if not sep or not w.isdigit() or not h.isdigit() or not (16 <= int(w) <= 8192 and 16 <= int(h) <= 8192):
+    if not sep or not (w + h).isascii() or not w.isdigit() or not h.isdigit() or not (16 <= int(w) <= 8192 and 16 <= int(h) <= 8192):
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT between 16 and 8192, e.g. 960x540, got {text!r}")
     return text.lower()
 
@@ -54,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene")
     p.add_argument("-o", "--output", required=True, help="frame.png, clip.mp4 or frames_%%04d.png")
     p.add_argument("--time", type=_nonnegative, default=None, help="time of a single frame in seconds")
-    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time of a range (default 0)")
+    p.add_argument("--start", type=_nonnegative, default=None, help="first frame time of a range (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None, help="last frame time of a range")
     p.add_argument("--fps", type=_positive, default=30.0, help="frames per second of a range (default 30)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
@@ -83,16 +99,58 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def _non_finite(value, path: str = ""):
+    """Dotted path of the first NaN or infinity in a JSON-like value, or None."""
+    if isinstance(value, float):
+        return None if math.isfinite(value) else path
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, (list, tuple)):
+        items = ((f"[{i}]", v) for i, v in enumerate(value))
+    else:
+        return None
+    for key, item in items:
+        sub = f"{path}{key}" if str(key).startswith("[") else (f"{path}.{key}" if path else str(key))
+        found = _non_finite(item, sub)
+        if found is not None:
+            return found
+    return None
+
+
+def _check_state(app, state: dict) -> str | None:
+    """A located message when the simulated state holds NaN or infinity (e.g. a skin whose
+    entity has a zero scale), so no half-printed JSON and no 'nan' in the summary."""
+    for name, fields in state["entities"].items():
+        found = _non_finite(fields)
+        if found is None:
+            continue
+        where = f"{app.scene.path}:" if app.scene is not None else ""
+        spec = next((e for e in (app.scene.entities if app.scene is not None else ()) if e.name == name), None)
+        if spec is not None:
+            where += f"{spec.node.start_mark.line + 1}:{spec.node.start_mark.column + 1}:"
+        return (f"{where} entity '{name}': {found}: the state at t = {state['time']:g} s is not finite (NaN or infinity); "
+                f"a zero scale on a skin or bone, or values too large, can cause this. Nothing was printed.")
+    return None
+
+
 def cmd_inspect(args) -> int:
     from . import inspect
 
     app = _load(args.scene)
+    refused = check_steps("inspect", "--time", args.time, app.clock.timestep)
+    if refused:
+        print(refused, file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.profile:
         app.profile = {}
     app.advance_to(args.time)
+    state = inspect.state(app)
+    problem = _check_state(app, state)
+    if problem:
+        print(problem, file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.json:
-        json.dump(inspect.state(app), sys.stdout, allow_nan=False)
-        sys.stdout.write("\n")
+        sys.stdout.write(json.dumps(state, allow_nan=False) + "\n")
     else:
         print(inspect.summary(app))
     if args.profile:
@@ -106,8 +164,27 @@ def cmd_render(args) -> int:
     return render_command(args)
 
 
+def _check_state_file(args) -> str | None:
+    """Why --state-file cannot be written, checked before any window opens."""
+    if not args.state_file:
+        return None
+    path = Path(args.state_file)
+    if path.is_dir():
+        return f"play: --state-file {args.state_file!r} is a folder; give a file name such as state.json"
+    if not path.parent.is_dir():
+        return f"play: the folder of --state-file {args.state_file!r} does not exist ({path.parent}); create it first"
+    if path.exists() and Path(args.scene).exists() and path.resolve() == Path(args.scene).resolve():
+        return f"play: --state-file {args.state_file!r} is the scene file itself; it would be overwritten"
+    return None
+
+
 def cmd_play(args) -> int:
     from .viewer import play_command
+
+    problem = _check_state_file(args)
+    if problem:
+        print(problem, file=sys.stderr)
+        return EXIT_BAD_INPUT
 
     return play_command(args)
 

@@ -82,27 +82,20 @@ def render_command(args) -> int:
     output = str(args.output)
     size = parse_size(getattr(args, "size", None))
     ranged = getattr(args, "end", None) is not None
-    suffix = _Path(output).suffix.lower()
-    if not ranged and "%" in output:
-        print(f"render: {output!r} is a numbered pattern; give --end (and --start, --fps) for a range", file=_sys.stderr)
-        return 2
-    if ranged and "%" not in output and suffix not in VIDEO_SUFFIXES:
-        print(f"render: a range needs a video ({', '.join(VIDEO_SUFFIXES)}) or a pattern like frames_%04d.png, "
-              f"got {output!r}", file=_sys.stderr)
-        return 2
-    if not ranged and suffix != ".png":
-        print(f"render: one frame is written as PNG, got {output!r} (for a video give --end)", file=_sys.stderr)
-        return 2
-    folder = _Path(output).parent
-    if not folder.is_dir():
-        print(f"render: the folder of {output!r} does not exist ({folder}); create it first", file=_sys.stderr)
+    problem = _check_output(args, output, ranged)
+    if problem:
+        print(f"render: {problem}", file=_sys.stderr)
         return 2
     start = float(getattr(args, "start", 0.0) or 0.0)
-    if ranged and args.end < start:
-        print(f"render: --end ({args.end:g}) is before --start ({start:g})", file=_sys.stderr)
-        return 2
 
     app = App().load(args.scene)
+    from .cli import check_steps
+
+    last = float(args.end) if ranged else float(args.time or 0.0)
+    refused = check_steps("render", "--end" if ranged else "--time", last, app.clock.timestep)
+    if refused:
+        print(refused, file=_sys.stderr)
+        return 2
     try:
         renderer = HeadlessRenderer(app, size, view=getattr(args, "view", "solid") or "solid")
     except _gfx.HeadlessError as exc:
@@ -118,8 +111,61 @@ def render_command(args) -> int:
         times = frame_times(start, float(args.end), fps)
         _render_range(renderer, times, output, fps, size)
         return 0
+    except OSError as exc:  # a read-only folder, a full disk, ...
+        print(f"render: cannot write {exc.filename or output!r}: {exc.strerror or exc}", file=_sys.stderr)
+        return 2
     finally:
         renderer.release()
+
+
+MAX_FRAMES = 1_000_000
+"""Most frames one range may have (over 9 hours at 30 fps)."""
+
+
+def _check_output(args, output: str, ranged: bool) -> str | None:
+    """Why the render arguments cannot work, before the scene is loaded (or None)."""
+    start = getattr(args, "start", None)
+    time = getattr(args, "time", None)
+    suffix = _Path(output).suffix.lower()
+    if ranged and time is not None:
+        return (f"give --time T for one frame or --start/--end for a range, not both "
+                f"(got --time {time:g} and --end {args.end:g})")
+    if not ranged and start:
+        return f"--start {start:g} needs --end (a range); for one frame give --time"
+    if not ranged and "%" in output:
+        return f"{output!r} is a numbered pattern; give --end (and --start, --fps) for a range"
+    if ranged and "%" not in output and suffix not in VIDEO_SUFFIXES:
+        return (f"a range needs a video ({', '.join(VIDEO_SUFFIXES)}) or a pattern like frames_%04d.png, "
+                f"got {output!r}")
+    if not ranged and suffix != ".png":
+        return f"one frame is written as PNG, got {output!r} (for a video give --end)"
+    if ranged and "%" in output:
+        try:
+            first, second = output % 0, output % 1
+        except (TypeError, ValueError) as exc:
+            return f"{output!r} is not a frame pattern ({exc}); use one %d field, e.g. frames_%04d.png (%% for a literal %)"
+        if first == second:
+            return f"{output!r} gives every frame the same name; use one %d field, e.g. frames_%04d.png"
+        if _Path(first).suffix.lower() != ".png":
+            return f"numbered frames are written as PNG, got {output!r} (for a video give e.g. clip.mp4)"
+    if ranged:
+        start_value = float(start or 0.0)
+        if args.end < start_value:
+            return f"--end ({args.end:g}) is before --start ({start_value:g})"
+        count = (args.end - start_value) * float(getattr(args, "fps", 30.0) or 30.0) + 1
+        if count > MAX_FRAMES:
+            return (f"--start {start_value:g} --end {args.end:g} at --fps {getattr(args, 'fps', 30.0) or 30.0:g} is "
+                    f"{count:,.0f} frames; at most {MAX_FRAMES:,} are allowed")
+    names = [output % 0, output % 1] if ranged and "%" in output else [output]
+    for name in names:
+        path = _Path(name)
+        if path.is_dir():
+            return f"the output {name!r} is a folder; give a file name"
+        if not path.parent.is_dir():
+            return f"the folder of {output!r} does not exist ({path.parent}); create it first"
+        if path.exists() and _Path(args.scene).exists() and path.resolve() == _Path(args.scene).resolve():
+            return f"the output {name!r} is the scene file itself; it would be overwritten"
+    return None
 
 
 def _render_range(renderer: HeadlessRenderer, times, output: str, fps: float, size) -> None:

@@ -200,3 +200,61 @@ def test_scene_path_that_is_a_pipe_is_refused_not_waited_on(tmp_path, cli):
     os.mkfifo(tmp_path / "pipe.yaml")
     result = cli("validate", tmp_path / "pipe.yaml", timeout=20)
     assert result.returncode == 2 and "not a regular file" in result.stderr
+
+
+def test_state_that_is_not_finite_is_reported_not_half_printed(write_scene, cli):
+    # a bone scaled to zero makes the skin's bind inverse singular: NaN positions
+    path = write_scene(
+        "entities:\n"
+        "  - name: body\n"
+        "    mesh: {primitive: box}\n"
+        "    skin: {bones: [b]}\n"
+        "    children:\n"
+        "      - {name: b, transform: {scale: [0, 0, 0]}, bone: {size: [0.1, 1, 0.1]}}\n"
+    )
+    for extra in ([], ["--json"]):
+        result = cli("inspect", path, *extra)
+        assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+        assert f"{path.name}:2:" in result.stderr and "entity 'body'" in result.stderr and "skin.positions" in result.stderr
+        assert "not finite" in result.stderr and result.stdout == "", "no half-printed state"
+
+
+def test_time_that_needs_too_many_steps_is_refused_at_once(write_scene, cli):
+    path = write_scene("timestep_ms: 0.001\nentities:\n  - name: a\n")
+    result = cli("inspect", path, "--time", "100", timeout=20)
+    assert result.returncode == 2 and "100,000,000 steps of 0.001 ms" in result.stderr and "at most 1,000,000" in result.stderr
+
+
+@pytest.mark.parametrize("args, phrase", [
+    (["--time", "2", "--end", "1", "-o", "clip.mp4"], "not both"),
+    (["--start", "1", "-o", "frame.png"], "--start 1 needs --end"),
+    (["--end", "1", "-o", "f_%04d_%d.png"], "is not a frame pattern"),
+    (["--end", "1", "-o", "f_100%.png"], "is not a frame pattern"),
+    (["--end", "1", "-o", "f_%%.png"], "is not a frame pattern"),
+    (["--end", "1", "-o", "f_%04d.mp4"], "numbered frames are written as PNG"),
+    (["--end", "1", "--fps", "1e12", "-o", "clip.mp4"], "at most 1,000,000 are allowed"),
+    (["--start", "1e9", "--end", "1e9", "-o", "clip.mp4"], "--end 1e+09 s takes 100,000,000,000 steps"),
+    (["--time", "1e9", "-o", "frame.png"], "at most 1,000,000 steps"),
+    (["--time", "0", "-o", "folder.png"], "is a folder"),
+    (["--time", "0", "-o", "SCENE"], "is the scene file itself"),
+    (["--time", "0", "--size", "\u0661\u0660\u0660x100", "-o", "frame.png"], "expected WIDTHxHEIGHT"),  # Arabic-Indic digits
+])
+def test_render_arguments_are_checked_before_rendering(args, phrase, tmp_path, cli):
+    scene = tmp_path / "scene.png"  # a scene may have any name; rendering over it must be refused
+    scene.write_text("entities:\n  - name: a\n", encoding="utf-8")
+    (tmp_path / "folder.png").mkdir()
+    args = [str(scene) if a == "SCENE" else str(tmp_path / a) if a.endswith((".png", ".mp4")) else a for a in args]
+    result = cli("render", scene, *args, timeout=30)
+    assert result.returncode == 2, result.stderr
+    assert phrase in result.stderr and "Traceback" not in result.stderr, result.stderr
+    assert scene.read_text(encoding="utf-8") == "entities:\n  - name: a\n"
+    assert not list(tmp_path.glob("f_*")) and not (tmp_path / "clip.mp4").exists(), "nothing is written"
+
+
+@pytest.mark.parametrize("state_file, phrase", [
+    ("missing/state.json", "does not exist"), (".", "is a folder"), ("scene.yaml", "is the scene file itself")])
+def test_play_checks_its_state_file_before_opening_a_window(state_file, phrase, write_scene, cli):
+    path = write_scene("entities:\n  - name: a\n")
+    result = cli("play", path, "--state-file", path.parent / state_file, timeout=30)
+    assert result.returncode == 2 and phrase in result.stderr and "Traceback" not in result.stderr, result.stderr
+    assert path.read_text(encoding="utf-8") == "entities:\n  - name: a\n"
