@@ -42,9 +42,15 @@ def describe(node: _yaml.Node) -> str:
     """Short text of what the user wrote, for 'got ...' in messages."""
     try:
         text = repr(python_value(node))
-    except Exception:  # noqa: BLE001 - an odd node still gets a message
-        text = "?"
+    except Exception:  # noqa: BLE001 - an odd node still gets a message: what was written
+        text = _written(node) if isinstance(node, _yaml.ScalarNode) else "?"
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _written(node: _yaml.ScalarNode) -> str:
+    """A tagged scalar as the user wrote it: ``!!int 'abc'``."""
+    tag = node.tag.replace("tag:yaml.org,2002:", "!!")
+    return f"{tag} {node.value!r}"
 
 
 @_dataclass(slots=True)
@@ -93,13 +99,17 @@ def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False
         "tag:yaml.org,2002:float",
     ):
         return where.fail(node, f"expected {expected}, got {describe(node)}")
+    try:  # an explicit tag on text that is no number (!!int abc) fails here
+        value = python_value(node) if not plain_exponent else float(node.value.replace("_", ""))
+    except (ValueError, TypeError):
+        return where.fail(node, f"expected {expected}, got {_written(node)} (not a number)")
     if integer:
         if node.tag != "tag:yaml.org,2002:int":
             return where.fail(node, f"expected {expected}, got {describe(node)}")
-        return int(python_value(node))
+        return int(value)
     try:
-        value = float(node.value.replace("_", "")) if plain_exponent else float(python_value(node))
-    except (OverflowError, ValueError):  # an integer with hundreds of digits
+        value = float(value)
+    except OverflowError:  # an integer with hundreds of digits
         value = _math.inf
     if not _math.isfinite(value):
         return where.fail(node, f"expected a finite number, got {_short(node.value)}")
@@ -173,7 +183,10 @@ class Bool(Schema):
     def check(self, node, where):
         if not isinstance(node, _yaml.ScalarNode) or node.tag != "tag:yaml.org,2002:bool":
             return where.fail(node, f"expected true or false, got {describe(node)}")
-        return bool(python_value(node))
+        try:
+            return bool(python_value(node))
+        except (KeyError, ValueError):  # !!bool maybe
+            return where.fail(node, f"expected true or false, got {node.value!r}")
 
 
 class Enum(Schema):

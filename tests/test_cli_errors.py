@@ -44,6 +44,7 @@ CASES = {
         "entities:\n  - name: a\n    transform: {translation: [" + "9" * 400 + ", 0, 0]}\n", 3, "finite number"),
     "exponent_without_a_dot_is_a_number": ("timestep_ms: 1e9\nentities: []\n", 1, "must be at most 60000, got 1e+09"),
     "empty_name": ("entities:\n  - name: ''\n", 2, "name must not be empty"),
+    "int_tag_on_text": ("seed: !!int abc\nentities: []\n", 1, "seed: expected a whole number, got !!int 'abc' (not a number)"),
     "camera_target_at_eye": ("camera: {eye: [1, 2, 3], target: [1, 2, 3]}\nentities: []\n", 1,
                              "target must differ from its eye"),
 }
