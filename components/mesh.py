@@ -36,6 +36,10 @@ MAX_VERTICES = 20_000_000
 
 MAX_SUBDIVIDE = 6
 
+MAX_COORDINATE = 1e18
+"""Largest |coordinate| of a mesh in metres: float32 holds up to 3.4e38, and normals take products
+of two coordinates, so anything beyond about 1e19 turns into infinity."""
+
 PRIMITIVES = {
     "box": {"size": (1.0, 1.0, 1.0)},
     "sphere": {"radius": 0.5, "segments": 32, "rings": 16},
@@ -85,7 +89,13 @@ class Mesh:
             return None
         if kind is not None:
             vertices, normals, tris, quads = _PRIMITIVES[kind](*args)
-        return _subdivide(_np.asarray(vertices, dtype=_np.float64), normals, tris, quads, levels)
+        vertices = _np.asarray(vertices, dtype=_np.float64)
+        largest = float(_np.abs(vertices).max(initial=0.0))
+        if largest > MAX_COORDINATE:
+            ctx.error(f"the mesh reaches {largest:.3g} m from its origin; at most {MAX_COORDINATE:.0e} m is allowed "
+                      f"(vertices are 32-bit floats)")
+            return None
+        return _subdivide(vertices, normals, tris, quads, levels)
 
 
 def box(size=(1.0, 1.0, 1.0)) -> Mesh:

@@ -45,6 +45,8 @@ CASES = {
     "exponent_without_a_dot_is_a_number": ("timestep_ms: 1e9\nentities: []\n", 1, "must be at most 60000, got 1e+09"),
     "empty_name": ("entities:\n  - name: ''\n", 2, "name must not be empty"),
     "int_tag_on_text": ("seed: !!int abc\nentities: []\n", 1, "seed: expected a whole number, got !!int 'abc' (not a number)"),
+    "mesh_too_large_for_float32": ("entities:\n  - name: a\n    mesh: {primitive: box, size: [1e300, 1, 1]}\n", 3,
+                                   "the mesh reaches 5e+299 m from its origin; at most 1e+18 m"),
     "camera_target_at_eye": ("camera: {eye: [1, 2, 3], target: [1, 2, 3]}\nentities: []\n", 1,
                              "target must differ from its eye"),
 }
