@@ -94,6 +94,8 @@ class Skeleton:
 
         path = (Path(ctx.scene_dir) / value["bvh"]).resolve()
         try:
+            if not value["bvh"].strip():
+                raise ValueError("the bvh path is empty; give the BVH file, relative to the scene file")
             tracks, motion = _cached_tracks(ctx.app, path, value["scale"], bvh_module)
         except (ValueError, OSError):
             # skins naming "<entity>/<joint>" would each report a missing bone: say it once

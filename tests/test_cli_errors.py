@@ -71,6 +71,7 @@ FILE_CASES = {  # scene text, side files (None: a folder), scene line, phrase
                      3, "w.bvh:2: not UTF-8 text"),
     "bvh_too_deep": ("entities:\n  - name: f\n    skeleton: {bvh: w.bvh}\n", {"w.bvh": DEEP_BVH.encode()},
                      3, "joints nest more than 200 levels deep at 'j200'"),
+    "bvh_empty_path": ("entities:\n  - name: f\n    skeleton: {bvh: ''}\n", {}, 3, "the bvh path is empty"),
     "bvh_is_a_folder": ("entities:\n  - name: f\n    skeleton: {bvh: w.bvh}\n", {"w.bvh": None}, 3, "w.bvh is a folder"),
 }
 
