@@ -122,14 +122,33 @@ def _check_state(app, state: dict) -> str | None:
     entity has a zero scale), so no half-printed JSON and no 'nan' in the summary."""
     for name, fields in state["entities"].items():
         found = _non_finite(fields)
-        if found is None:
-            continue
-        where = f"{app.scene.path}:" if app.scene is not None else ""
-        spec = next((e for e in (app.scene.entities if app.scene is not None else ()) if e.name == name), None)
-        if spec is not None:
-            where += f"{spec.node.start_mark.line + 1}:{spec.node.start_mark.column + 1}:"
-        return (f"{where} entity '{name}': {found}: the state at t = {state['time']:g} s is not finite (NaN or infinity); "
-                f"a zero scale on a skin or bone, or values too large, can cause this. Nothing was printed.")
+        if found is not None:
+            return _not_finite(app, name, found, state["time"])
+    return None
+
+
+def _not_finite(app, name: str, field: str, time: float) -> str:
+    where = f"{app.scene.path}:" if app.scene is not None else ""
+    spec = next((e for e in (app.scene.entities if app.scene is not None else ()) if e.name == name), None)
+    if spec is not None:
+        where += f"{spec.node.start_mark.line + 1}:{spec.node.start_mark.column + 1}:"
+    return (f"{where} entity '{name}': {field}: the state at t = {time:g} s is not finite (NaN or infinity); "
+            f"a zero scale on a skin or bone, or values too large, can cause this. Nothing was printed.")
+
+
+def _check_components(app) -> str | None:
+    """_check_state for the summary, without building the JSON: every float array of every
+    component is tested in place (the summary never shows whole arrays, so a NaN would hide)."""
+    import esper
+    import numpy as np
+
+    app._activate()
+    for name, entity in app.names.items():
+        for component in esper.components_for_entity(entity):
+            for field in getattr(type(component), "__slots__", ()):
+                value = getattr(component, field, None)
+                if isinstance(value, np.ndarray) and value.dtype.kind == "f" and not np.isfinite(value).all():
+                    return _not_finite(app, name, f"{type(component).__name__}.{field}", app.clock.time)
     return None
 
 
@@ -144,14 +163,19 @@ def cmd_inspect(args) -> int:
     if args.profile:
         app.profile = {}
     app.advance_to(args.time)
-    state = inspect.state(app)
-    problem = _check_state(app, state)
-    if problem:
-        print(problem, file=sys.stderr)
-        return EXIT_BAD_INPUT
     if args.json:
-        sys.stdout.write(json.dumps(state, allow_nan=False) + "\n")
+        state = inspect.state(app)
+        try:
+            text = json.dumps(state, allow_nan=False)
+        except ValueError:  # NaN or infinity somewhere: say where (the slow walk runs only then)
+            print(_check_state(app, state), file=sys.stderr)
+            return EXIT_BAD_INPUT
+        sys.stdout.write(text + "\n")
     else:
+        problem = _check_components(app)
+        if problem:
+            print(problem, file=sys.stderr)
+            return EXIT_BAD_INPUT
         print(inspect.summary(app))
     if args.profile:
         print(inspect.profile_report(app), file=sys.stderr if args.json else sys.stdout)

@@ -219,7 +219,7 @@ def test_state_that_is_not_finite_is_reported_not_half_printed(write_scene, cli)
     for extra in ([], ["--json"]):
         result = cli("inspect", path, *extra)
         assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
-        assert f"{path.name}:2:" in result.stderr and "entity 'body'" in result.stderr and "skin.positions" in result.stderr
+        assert f"{path.name}:2:" in result.stderr and "entity 'body'" in result.stderr and "positions" in result.stderr
         assert "not finite" in result.stderr and result.stdout == "", "no half-printed state"
 
 
