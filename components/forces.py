@@ -46,6 +46,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ecs_anim.components.particles import Particles
 from ecs_anim.schema import List, OneKey, Schema, Vec
 
 REGISTRY = "forces"
@@ -127,4 +128,11 @@ class Forces:
     @classmethod
     def from_yaml(cls, value: list, ctx) -> "Forces":
         registry = ctx.app.registry(REGISTRY)
+        ctx.defer(lambda: _check_emitter_given(ctx))
         return cls([registry[kind].build(item, ctx) for kind, item in value])
+
+
+def _check_emitter_given(ctx) -> None:
+    """forces: act on the entity's particle pool; without an emitter: they would do nothing."""
+    if ctx.app.try_component(ctx.entity, Particles) is None and not ctx.reported("emitter"):
+        ctx.error("act on the particles of this entity's emitter:, and it has none (add an emitter: or remove forces:)")

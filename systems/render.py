@@ -110,12 +110,22 @@ class ParticleStyle:
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "ParticleStyle":
         style = cls(value["shape"], value["size"], value["streak"], value["align"])
+        ctx.defer(lambda: _check_emitter_given(ctx))
         if style.shape == "geometry":
             ctx.defer(lambda: _check_geometry_given(ctx))
         return style
 
 
+def _check_emitter_given(ctx) -> None:
+    """particle_style: and geometry: draw the entity's particle pool; without an emitter: they
+    would do nothing."""
+    if Particles is not None and ctx.app.try_component(ctx.entity, Particles) is None and not ctx.reported("emitter"):
+        ctx.error(f"draws the particles of this entity's emitter:, and it has none (add an emitter: or remove {ctx.key}:)")
+
+
 def _check_geometry_given(ctx) -> None:
+    if ctx.reported("geometry") or ctx.reported("emitter"):
+        return  # the geometry: (or emitter:) key is there but wrong: that message is enough
     if ParticleGeometry is None or ctx.app.try_component(ctx.entity, ParticleGeometry) is None:
         ctx.error("shape: geometry draws each particle as the entity's geometry:, but this entity has no "
                   "geometry: key (add e.g. geometry: {primitive: box, size: [0.1, 0.1, 0.1]}, or use spheres)",
@@ -142,6 +152,7 @@ if Mesh is not None:
 
         @classmethod
         def from_yaml(cls, value: dict, ctx) -> "ParticleGeometry | None":
+            ctx.defer(lambda: _check_emitter_given(ctx))
             mesh = Mesh.from_yaml(value, ctx)
             if mesh is None:
                 return None

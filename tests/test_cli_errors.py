@@ -49,6 +49,13 @@ CASES = {
                                    "the mesh reaches 5e+299 m from its origin; at most 1e+18 m"),
     "camera_target_at_eye": ("camera: {eye: [1, 2, 3], target: [1, 2, 3]}\nentities: []\n", 1,
                              "target must differ from its eye"),
+    # keys that would silently do nothing on an entity without an emitter
+    "forces_without_emitter": ("entities:\n  - name: a\n    forces: [{constant: [0, -10, 0]}]\n", 3,
+                               "forces: act on the particles of this entity's emitter:, and it has none"),
+    "particle_style_without_emitter": ("entities:\n  - name: a\n    particle_style: {shape: spheres}\n", 3,
+                                       "particle_style: draws the particles of this entity's emitter:, and it has none"),
+    "geometry_without_emitter": ("entities:\n  - name: a\n    geometry: {primitive: box}\n", 3,
+                                 "geometry: draws the particles of this entity's emitter:, and it has none"),
 }
 
 WALK = ("HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n"
@@ -112,6 +119,26 @@ def test_validate_reports_every_problem_at_once(write_scene, cli):
         assert where in result.stderr, f"{where} missing from\n{result.stderr}"
     assert "4 problems found" in result.stderr
     assert "entity 'b'" in result.stderr, "the entity is named"
+
+
+def test_a_broken_key_is_reported_once_not_again_by_the_keys_that_depend_on_it(write_scene, cli):
+    # the geometry: file is missing: that is the problem, not "this entity has no geometry:"; an
+    # invalid emitter: is the problem, not "forces: without an emitter"
+    path = write_scene(
+        "entities:\n"
+        "  - name: spark\n"
+        "    emitter: {count: 10}\n"
+        "    particle_style: {shape: geometry}\n"
+        "    geometry: {file: no_such_mesh.obj}\n"
+        "  - name: rain\n"
+        "    emitter: {count: -5}\n"
+        "    forces: [{constant: [0, -10, 0]}]\n"
+    )
+    result = cli("validate", path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert ":5:" in result.stderr and "no_such_mesh.obj" in result.stderr
+    assert ":7:" in result.stderr and "count" in result.stderr
+    assert "2 problems found" in result.stderr, result.stderr
 
 
 def test_bad_command_line_time(write_scene, cli):
