@@ -95,7 +95,9 @@ class Collider:
         """(point, unit normal), float64 (3,), in world space under the entity matrix ``world``."""
         point = world[:3, :3] @ self.point + world[:3, 3]
         normal = math3d.normal_matrix(world) @ self.normal
-        return point, normal / np.linalg.norm(normal)
+        length = np.linalg.norm(normal)
+        # a plane scaled to nothing along two axes has no direction left: it keeps its own
+        return point, normal / length if length > 0 else self.normal.copy()
 
     def world_sphere(self, world: np.ndarray) -> tuple[np.ndarray, float]:
         """(centre (3,) float64, radius) in world space. A non-uniform scale gives a sphere of the

@@ -124,8 +124,17 @@ def rigid_inverse(m: _np.ndarray) -> _np.ndarray:
 
 
 def normal_matrix(m: _np.ndarray) -> _np.ndarray:
-    """Inverse transpose of the upper 3x3 of m (..., 4, 4), for transforming normals."""
-    return _np.swapaxes(_np.linalg.inv(m[..., :3, :3]), -1, -2)
+    """The matrix that turns normals under m (..., 4, 4), to be renormalised after: the inverse
+    transpose of m's upper 3x3 times |det|, computed as its cofactor matrix times the sign of
+    the determinant (no general inverse). It is defined when m is singular too: under a scale
+    of 0 along one axis every normal with a part along that axis turns along it (the limit of the
+    inverse transpose: a squashed sphere is a lit disc), and under a scale of 0 along two or three
+    axes normals are 0 (there is no surface left to light)."""
+    a = _batch(m)[..., :3, :3]
+    r0, r1, r2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    cofactors = _np.stack([_np.cross(r1, r2), _np.cross(r2, r0), _np.cross(r0, r1)], axis=-2)
+    det = _np.einsum("...i,...i->...", r0, cofactors[..., 0, :])
+    return cofactors * _np.where(det < 0, -1.0, 1.0)[..., None, None]
 
 
 def transform_points(m: _np.ndarray, points) -> _np.ndarray:

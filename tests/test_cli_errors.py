@@ -141,6 +141,19 @@ def test_a_broken_key_is_reported_once_not_again_by_the_keys_that_depend_on_it(w
     assert "2 problems found" in result.stderr, result.stderr
 
 
+def test_entities_scaled_to_zero_are_valid_input(write_scene, cli):
+    # scale 0 is how animators hide things: no traceback from a singular matrix, no error
+    path = write_scene(
+        "entities:\n"
+        "  - {name: flat, mesh: {primitive: sphere}, transform: {scale: [1, 0, 1]}}\n"
+        "  - {name: gone, mesh: {primitive: box}, transform: {scale: [0, 0, 0]}}\n"
+        "  - {name: floor, transform: {scale: [1, 0, 1]}, collider: {plane: {normal: [0, 1, 0]}}}\n"
+    )
+    result = cli("inspect", path, "--json")
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+    assert '"normal": [0.0, 1.0, 0.0]' in result.stdout, "the squashed floor keeps its normal"
+
+
 def test_bad_command_line_time(write_scene, cli):
     path = write_scene("entities: []\n")
     result = cli("inspect", path, "--time", "-1")

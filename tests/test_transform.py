@@ -202,3 +202,23 @@ def test_every_property_follows_its_own_spline_when_splines_share_times(write_sc
         for (name, prop), spline in expected.items():
             value = getattr(app.component(name, Transform), prop)
             assert np.array_equal(value, spline.evaluate(app.clock.time)), f"{name}.{prop} at t={t}"
+
+
+def test_normal_matrix_is_the_inverse_transpose_up_to_a_positive_factor():
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        m = math3d.compose(rng.normal(size=3), rng.uniform(-180, 180, 3), rng.uniform(0.2, 3, 3) * rng.choice([-1, 1], 3))
+        n = math3d.normal_matrix(m)
+        expected = np.linalg.inv(m[:3, :3]).T
+        factor = n[0, 0] / expected[0, 0]
+        assert factor > 0, "a mirroring scale must not flip the normals"
+        assert np.allclose(n, factor * expected, atol=1e-12)
+
+
+def test_normal_matrix_of_a_zero_scale_is_the_limit_not_an_error():
+    # a sphere squashed flat along y: every normal turns along y, as the inverse transpose of
+    # diag(1, e, 1) does when e -> 0; squashed along two axes: no surface, no normals
+    n = math3d.normal_matrix(math3d.compose(rotation=[0, 0, 30], scale=[1, 0, 1]))
+    normal = n @ np.array([0.6, 0.1, 0.8])
+    assert np.allclose(normal / np.linalg.norm(normal), math3d.rotation_z(30)[:3, :3] @ [0, 1, 0])
+    assert np.allclose(math3d.normal_matrix(math3d.compose(scale=[0, 0, 1])), 0)
