@@ -91,6 +91,10 @@ _EXPONENT_FLOAT = _re.compile(r"[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]
 """``1e9``, ``2E-3``: numbers in YAML 1.2 that PyYAML (YAML 1.1, which wants a dot) reads as strings."""
 
 
+_LEADING_ZERO = _re.compile(r"[-+]?0[0-7_]+")
+"""``010``: ten in YAML 1.2, but octal eight in YAML 1.1 (PyYAML); read as ten."""
+
+
 def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False):
     plain_exponent = (isinstance(node, _yaml.ScalarNode) and node.tag == "tag:yaml.org,2002:str"
                       and node.style is None and _EXPONENT_FLOAT.fullmatch(node.value) is not None)
@@ -99,6 +103,13 @@ def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False
         "tag:yaml.org,2002:float",
     ):
         return where.fail(node, f"expected {expected}, got {describe(node)}")
+    if node.style is None and node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") and ":" in node.value:
+        # YAML 1.1 reads 1:30 as 90 (base 60): almost never what a scene author meant
+        return where.fail(node, f"expected {expected}, got {node.value} (YAML 1.1 would read it in base 60 as "
+                                f"{python_value(node):g}; write the number itself)")
+    if node.style is None and node.tag == "tag:yaml.org,2002:int" and _LEADING_ZERO.fullmatch(node.value):
+        value = int(node.value.replace("_", ""), 10)  # 010 is ten (YAML 1.2), not octal eight (YAML 1.1)
+        return value if integer else float(value)
     try:  # an explicit tag on text that is no number (!!int abc) fails here
         value = python_value(node) if not plain_exponent else float(node.value.replace("_", ""))
     except (ValueError, TypeError):

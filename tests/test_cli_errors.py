@@ -43,6 +43,9 @@ CASES = {
     "integer_too_large_for_a_float": (
         "entities:\n  - name: a\n    transform: {translation: [" + "9" * 400 + ", 0, 0]}\n", 3, "finite number"),
     "exponent_without_a_dot_is_a_number": ("timestep_ms: 1e9\nentities: []\n", 1, "must be at most 60000, got 1e+09"),
+    # YAML 1.1 would read 070000 as octal 28672 (under the limit) and 1:30 as 90
+    "leading_zero_is_decimal": ("timestep_ms: 070000\nentities: []\n", 1, "must be at most 60000, got 70000"),
+    "base_60_is_refused": ("timestep_ms: 1:30\nentities: []\n", 1, "got 1:30 (YAML 1.1 would read it in base 60 as 90"),
     "empty_name": ("entities:\n  - name: ''\n", 2, "name must not be empty"),
     "int_tag_on_text": ("seed: !!int abc\nentities: []\n", 1, "seed: expected a whole number, got !!int 'abc' (not a number)"),
     "mesh_too_large_for_float32": ("entities:\n  - name: a\n    mesh: {primitive: box, size: [1e300, 1, 1]}\n", 3,
