@@ -9,7 +9,6 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
 
 from .app import PluginError
 from .errors import SceneError
@@ -190,16 +189,12 @@ def cmd_render(args) -> int:
 
 def _check_state_file(args) -> str | None:
     """Why --state-file cannot be written, checked before any window opens."""
+    from .offscreen import output_problem
+
     if not args.state_file:
         return None
-    path = Path(args.state_file)
-    if path.is_dir():
-        return f"play: --state-file {args.state_file!r} is a folder; give a file name such as state.json"
-    if not path.parent.is_dir():
-        return f"play: the folder of --state-file {args.state_file!r} does not exist ({path.parent}); create it first"
-    if path.exists() and Path(args.scene).exists() and path.resolve() == Path(args.scene).resolve():
-        return f"play: --state-file {args.state_file!r} is the scene file itself; it would be overwritten"
-    return None
+    problem = output_problem(args.state_file, args.scene, "--state-file")
+    return f"play: {problem}" if problem else None
 
 
 def cmd_play(args) -> int:

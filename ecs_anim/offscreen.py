@@ -158,13 +158,23 @@ def _check_output(args, output: str, ranged: bool) -> str | None:
                     f"{count:,.0f} frames; at most {MAX_FRAMES:,} are allowed")
     names = [output % 0, output % 1] if ranged and "%" in output else [output]
     for name in names:
-        path = _Path(name)
-        if path.is_dir():
-            return f"the output {name!r} is a folder; give a file name"
-        if not path.parent.is_dir():
-            return f"the folder of {output!r} does not exist ({path.parent}); create it first"
-        if path.exists() and _Path(args.scene).exists() and path.resolve() == _Path(args.scene).resolve():
-            return f"the output {name!r} is the scene file itself; it would be overwritten"
+        problem = output_problem(name, args.scene, "the output")
+        if problem:
+            return problem
+    return None
+
+
+def output_problem(name: str, scene: str, label: str) -> str | None:
+    """Why the file ``name`` cannot be written (a folder, a missing folder, or the ``scene``
+    file itself, which must never be overwritten), checked before anything is loaded; None
+    when it can. ``label`` names it in the message ("the output", "--state-file")."""
+    path = _Path(name)
+    if path.is_dir():
+        return f"{label} {name!r} is a folder; give a file name"
+    if not path.parent.is_dir():
+        return f"the folder of {label} {name!r} does not exist ({path.parent}); create it first"
+    if path.exists() and _Path(scene).exists() and path.resolve() == _Path(scene).resolve():
+        return f"{label} {name!r} is the scene file itself; it would be overwritten"
     return None
 
 

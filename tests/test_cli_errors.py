@@ -86,11 +86,9 @@ FILE_CASES = {  # scene text, side files (None: a folder), scene line, phrase
 }
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_input_gives_located_message_and_exit_2(case, write_scene, cli):
-    text, line, phrase = CASES[case]
-    path = write_scene(text, f"{case}.yaml")
-    before = path.read_bytes()
+def assert_refused(cli, case: str, path, line: int, phrase: str) -> None:
+    """validate and inspect --json both refuse ``path``: exit 2, no traceback, the line and
+    the phrase named, nothing half-done on stdout."""
     for command in (["validate", path], ["inspect", path, "--json"]):
         result = cli(*command)
         assert result.returncode == 2, f"{case}: exit {result.returncode}\n{result.stderr}"
@@ -98,6 +96,14 @@ def test_bad_input_gives_located_message_and_exit_2(case, write_scene, cli):
         assert f"{path.name}:{line}:" in result.stderr, f"{case}: line {line} not named in:\n{result.stderr}"
         assert phrase in result.stderr, f"{case}: {phrase!r} not in:\n{result.stderr}"
         assert result.stdout == "", "nothing half-done is printed on stdout"
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_input_gives_located_message_and_exit_2(case, write_scene, cli):
+    text, line, phrase = CASES[case]
+    path = write_scene(text, f"{case}.yaml")
+    before = path.read_bytes()
+    assert_refused(cli, case, path, line, phrase)
     assert path.read_bytes() == before, "the user's file must not be modified"
 
 
@@ -217,13 +223,7 @@ def test_bad_side_file_gives_located_message_and_exit_2(case, write_scene, cli):
     for name, data in files.items():
         (path.parent / name).mkdir() if data is None else (path.parent / name).write_bytes(data)
     before = {p: p.read_bytes() for p in path.parent.iterdir() if p.is_file()}
-    for command in (["validate", path], ["inspect", path, "--json"]):
-        result = cli(*command)
-        assert result.returncode == 2, f"{case}: exit {result.returncode}\n{result.stderr}"
-        assert "Traceback" not in result.stderr, result.stderr
-        assert f"{path.name}:{line}:" in result.stderr, f"{case}: line {line} not named in:\n{result.stderr}"
-        assert phrase in result.stderr, f"{case}: {phrase!r} not in:\n{result.stderr}"
-        assert result.stdout == ""
+    assert_refused(cli, case, path, line, phrase)
     assert {p: p.read_bytes() for p in before} == before, "no file the user wrote is modified"
 
 
