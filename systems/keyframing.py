@@ -21,6 +21,8 @@ class KeyframingSystem(System):
     """
 
     stage = Stage.KEYFRAMING
+    _alone: list = []  # until the first reset(): nothing to evaluate
+    _groups: list = []
 
     def reset(self) -> None:
         # splines are immutable and the world only changes on rebuild: group them once here

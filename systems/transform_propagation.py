@@ -22,6 +22,8 @@ class TransformPropagationSystem(System):
     """
 
     stage = Stage.KEYFRAMING
+    _order: list = []  # until the first reset(): nothing to propagate
+    _levels: list = []
 
     def reset(self) -> None:
         # the hierarchy only changes when the world is rebuilt, so sort it once here
