@@ -10,12 +10,6 @@ from ecs_anim import math3d
 from ecs_anim.schema import Float, Record, Vec
 
 
-def _check_plane(value, nodes, node, where):
-    if not np.linalg.norm(value["normal"]) > 0:
-        return where.child("normal").fail(nodes.get("normal", node), "must be a non-zero vector, got [0, 0, 0]")
-    return value
-
-
 def _check_collider(value, nodes, node, where):
     shapes = [k for k in ("plane", "sphere") if k in nodes]
     if len(shapes) != 1:
@@ -27,10 +21,9 @@ def _check_collider(value, nodes, node, where):
 PLANE_SCHEMA = Record(
     {
         "point": Vec(3, default=(0, 0, 0), doc="metres, a point on the plane, in the entity's space"),
-        "normal": Vec(3, default=(0, 1, 0), doc="the side particles stay on (normalised)"),
+        "normal": Vec(3, default=(0, 1, 0), nonzero=True, doc="the side particles stay on (normalised)"),
     },
     default=None,
-    validate=_check_plane,
 )
 
 SPHERE_SCHEMA = Record(

@@ -217,10 +217,11 @@ class Enum(Schema):
 
 
 class Vec(Schema):
-    """A list of ``n`` finite numbers, returned as a float64 array (n,)."""
+    """A list of ``n`` finite numbers, returned as a float64 array (n,); ``nonzero``: not all 0
+    (a direction or a normal)."""
 
-    def __init__(self, n: int, default=_REQUIRED, *, min=None, positive=False, doc=""):
-        self.n, self.min, self.positive, self.doc = n, min, positive, doc
+    def __init__(self, n: int, default=_REQUIRED, *, min=None, positive=False, nonzero=False, doc=""):
+        self.n, self.min, self.positive, self.nonzero, self.doc = n, min, positive, nonzero, doc
         self.default = default if default is _REQUIRED or default is None else tuple(float(x) for x in default)
         self.expected = f"a list of {n} numbers"
 
@@ -232,6 +233,8 @@ class Vec(Schema):
         values = [item.check(v, where) for v in node.value]
         if any(v is INVALID for v in values):
             return INVALID
+        if self.nonzero and not any(values):
+            return where.fail(node, f"must be a non-zero vector, got {[0] * self.n}")
         return _np.array(values, dtype=_np.float64)
 
 

@@ -173,8 +173,6 @@ def _check_light(value, nodes, node, where):
     given = [k for k in ("direction", "position") if value[k] is not None]
     if len(given) != 1:
         return where.fail(node, f"a light needs exactly one of direction or position, got {' and '.join(given) or 'neither'}")
-    if value["direction"] is not None and not np.linalg.norm(value["direction"]) > 0:
-        return where.fail(nodes["direction"], "direction must not be [0, 0, 0]")
     return value
 
 
@@ -196,7 +194,7 @@ class _Lights(List):
 LIGHTS = _Lights(
     Record(
         {
-            "direction": _optional(Vec(3, doc="direction the light travels (a sun), world space")),
+            "direction": _optional(Vec(3, nonzero=True, doc="direction the light travels (a sun), world space")),
             "position": _optional(Vec(3, doc="metres, world space (a point light)")),
             "color": Vec(3, default=(1, 1, 1), min=0.0, doc="linear RGB"),
             "intensity": Float(default=1.0, min=0.0, doc="multiplies color"),

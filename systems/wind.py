@@ -30,15 +30,9 @@ GUST_SLOPE = 3.75
 """Largest |dg/ds| of the gust noise (smootherstep's 1.875 times the largest knot step, 2)."""
 
 
-def _check_wind(value, nodes, node, where):
-    if not np.linalg.norm(value["direction"]) > 0:
-        return where.child("direction").fail(nodes.get("direction", node), "must be a non-zero vector, got [0, 0, 0]")
-    return value
-
-
 SCHEMA = Record(
     {
-        "direction": Vec(3, default=(1, 0, 0), doc="world-space direction the wind blows towards (normalised)"),
+        "direction": Vec(3, default=(1, 0, 0), nonzero=True, doc="world-space direction the wind blows towards (normalised)"),
         "strength": Float(default=1.0, doc="newtons along direction, the mean force"),
         "gust": Record(
             {
@@ -49,7 +43,6 @@ SCHEMA = Record(
             default={"amplitude": 0.0, "period": 1.0, "seed": None},
         ),
     },
-    validate=_check_wind,
 )
 
 

@@ -35,6 +35,8 @@ CASES = {
     "key_of_another_shape": ("entities:\n  - name: e\n    emitter: {count: 10, size: [1, 1, 1]}\n", 3, "applies only to shape box"),
     "absurd_particle_count": ("entities:\n  - name: e\n    emitter: {count: 1000000000000}\n", 3, "must be at most"),
     "seed_float": ("seed: 1.5\nentities: []\n", 1, "seed: expected a whole number"),
+    "light_direction_zero": ("lights: [{direction: [0, 0, 0]}]\nentities: []\n", 1,
+                             "lights[0].direction: must be a non-zero vector, got [0, 0, 0]"),
     # found by the bad-input audit: each was a traceback, a hang or a misleading message
     "list_as_entity_key": ("entities:\n  - name: a\n    [x]: 1\n", 3, "a key must be a plain name"),
     "list_as_top_key": ("[x]: 1\nentities: []\n", 1, "a key must be a plain name"),

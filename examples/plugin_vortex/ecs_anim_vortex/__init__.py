@@ -14,20 +14,13 @@ from ecs_anim.schema import Float, Record, Vec
 __all__ = ["Vortex", "VortexPlugin"]
 
 
-def _check(value, nodes, node, where):
-    if not np.linalg.norm(value["axis"]) > 0:
-        return where.child("axis").fail(nodes.get("axis", node), "must be a non-zero vector, got [0, 0, 0]")
-    return value
-
-
 SCHEMA = Record(
     {
         "center": Vec(3, default=(0, 0, 0), doc="metres, world space, a point on the axis"),
-        "axis": Vec(3, default=(0, 1, 0), doc="direction of the axis (normalised)"),
+        "axis": Vec(3, default=(0, 1, 0), nonzero=True, doc="direction of the axis (normalised)"),
         "strength": Float(default=1.0, doc="newtons per metre of distance from the axis, tangential"),
         "pull": Float(default=0.0, doc="newtons per metre, towards the axis"),
     },
-    validate=_check,
 )
 
 
