@@ -32,14 +32,14 @@ class TransformPropagationSystem(System):
         parents = [self.app.try_component(t.parent, Transform) if t.parent is not None else None
                    for t in self._order]
         parent_row = np.array([-1 if p is None else row[id(p)] for p in parents], dtype=np.int64)
-        # rows are sorted by depth, so each depth is one contiguous range [start, stop)
+        # one (rows, parent rows) pair per depth below the roots; an entity whose parent has no
+        # Transform is a root at any depth
         depths = np.array([t.depth for t in self._order], dtype=np.int64)
-        bounds = np.flatnonzero(np.diff(depths)) + 1
         self._levels = []
-        for start, stop in zip(np.r_[0, bounds], np.r_[bounds, len(depths)]):
-            rows = parent_row[start:stop]
-            roots = rows < 0  # an entity whose parent has no Transform is a root at any depth
-            self._levels.append((int(start), int(stop), rows, None if not roots.any() else roots))
+        for depth in np.unique(depths):
+            rows = np.flatnonzero((depths == depth) & (parent_row >= 0))
+            if len(rows):
+                self._levels.append((rows, parent_row[rows]))
 
     def process(self, dt: float) -> None:
         order = self._order
@@ -47,16 +47,10 @@ class TransformPropagationSystem(System):
             return
         worlds = math3d.compose(np.array([t.translation for t in order]), np.array([t.rotation for t in order]),
                                 np.array([t.scale for t in order]))
-        for start, stop, parents, roots in self._levels:
-            if parents[0] < 0 and roots is not None and roots.all():
-                continue  # roots: world = local
-            if stop - start == 1:  # a chain: one 4x4 product is cheaper than a stacked one
-                worlds[start] = worlds[parents[0]] @ worlds[start]
-                continue
-            if roots is None:
-                worlds[start:stop] = worlds[parents] @ worlds[start:stop]
+        for rows, parents in self._levels:
+            if len(rows) == 1:  # a chain: one 4x4 product is cheaper than a stacked one
+                worlds[rows[0]] = worlds[parents[0]] @ worlds[rows[0]]
             else:
-                children = np.flatnonzero(~roots) + start
-                worlds[children] = worlds[parents[~roots]] @ worlds[children]
+                worlds[rows] = worlds[parents] @ worlds[rows]
         for transform, world in zip(order, worlds):
             transform.world = world
