@@ -332,17 +332,9 @@ def _ray_box_colour(col, row, center, half):
     return np.round(255 * srgb(linear))
 
 
-GEOMETRY_SCENE = """
-seed: 3
-camera: {eye: [1, 2, 6], target: [0, 0.5, 0], fov: 40}
-entities:
-  - name: spark
-    transform: {translation: [0.5, 0.8, -0.5]}
-    emitter: {count: 1, position: [0, 0, 0], speed: [1, 1], color: [0.2, 0.9, 0.4],
-              color_variation: [0, 0, 0], age: [100, 100], mass: 1}
-    geometry: %s
-    particle_style: %s
-"""
+# the particle scene with the style and a geometry: as placeholders
+GEOMETRY_SCENE = PARTICLE_SCENE.replace("    particle_style: {shape: points, size: 0.25}\n",
+                                        "    geometry: %s\n    particle_style: %s\n")
 
 
 @pytest.mark.parametrize("geometry, style, side", [
