@@ -137,13 +137,18 @@ def _not_finite(app, name: str, field: str, time: float) -> str:
 
 def _check_components(app) -> str | None:
     """_check_state for the summary, without building the JSON: every float array of every
-    component is tested in place (the summary never shows whole arrays, so a NaN would hide)."""
+    inspected component is tested in place (the summary never shows whole arrays, so a NaN
+    would hide). Components inspect does not show (a bone's inverse matrices, infinite while
+    its entity is scaled to 0) are not state a user reads."""
     import esper
     import numpy as np
 
     app._activate()
+    shown = tuple(inspector.component for inspector in app.inspectors)
     for name, entity in app.names.items():
         for component in esper.components_for_entity(entity):
+            if not isinstance(component, shown):
+                continue
             for field in getattr(type(component), "__slots__", ()):
                 value = getattr(component, field, None)
                 if isinstance(value, np.ndarray) and value.dtype.kind == "f" and not np.isfinite(value).all():

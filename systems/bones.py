@@ -17,7 +17,14 @@ class BoneSystem(System):
     Stage SKINNING, before SkinningSystem. KEYFRAMING has already applied the bones'
     Variations and propagated world matrices. Inverses come from the inverse factors of
     every transform up the hierarchy, never from a general matrix inverse; they are kept
-    in ``world_inverse`` (entity -> (4, 4)) for bones, skinned entities and their ancestors.
+    in ``world_inverse`` (entity -> (4, 4)) for bones, skinned entities and their ancestors
+    (infinite where a scale is 0).
+
+    ``skin_space`` (skin entity -> bone entity -> (G, G^-1)) holds, for each bone that
+    descends from its skin's entity (DESIGN §5's layout), the bone's box in skin space
+    G = L_1 ... L_b S(size), the product of the local matrices from the skin down to the bone,
+    and its inverse from the inverse factors. It never goes through the skin's world matrix,
+    so it stays finite when the skin (or an ancestor) is scaled to 0, where W_s^-1 M_b is not.
     """
 
     stage = Stage.SKINNING
@@ -39,22 +46,39 @@ class BoneSystem(System):
         self._transforms = [chain[e] for e in order]
         self._parents = [index.get(chain[e].parent, -1) for e in order]
         self._bones = [(index[e], bone, chain[e]) for e, bone in self.query(Bone) if e in index]
+        # per skin: its descendant bones, each with the chain rows from below the skin down to it
+        self._skin_paths: dict[int, list[tuple[int, Bone, list[int]]]] = {}
+        for skin_entity, skin in self.query(Skin):
+            paths = []
+            for b in skin.bones:
+                bone = try_component(b, Bone)
+                path, e = [], b
+                while e is not None and e != skin_entity and e in chain:
+                    path.append(index[e])
+                    e = chain[e].parent
+                if bone is not None and e == skin_entity:
+                    paths.append((b, bone, path[::-1]))
+            if paths:
+                self._skin_paths[skin_entity] = paths
         self.world_inverse: dict[int, np.ndarray] = {}
+        self.skin_space: dict[int, dict[int, tuple[np.ndarray, np.ndarray]]] = {}
         self._pose_pending = True
 
     def process(self, dt: float) -> None:
         if not self._entities:
             return
         transforms = self._transforms
-        local_inverse = math3d.compose_inverse(
-            np.array([t.translation for t in transforms]),
-            np.array([t.rotation for t in transforms]),
-            np.array([t.scale for t in transforms]),
-        )
+        factors = (np.array([t.translation for t in transforms]), np.array([t.rotation for t in transforms]),
+                   np.array([t.scale for t in transforms]))
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero scale: infinite, see skin_space
+            local_inverse = math3d.compose_inverse(*factors)
+        if self._skin_paths:
+            self.skin_space = self._in_skin_space(math3d.compose(*factors), local_inverse)
         world_inverse = local_inverse  # parents come first, so each row is final when read
-        for i, p in enumerate(self._parents):
-            if p >= 0:
-                world_inverse[i] = local_inverse[i] @ world_inverse[p]
+        with np.errstate(invalid="ignore"):
+            for i, p in enumerate(self._parents):
+                if p >= 0:
+                    world_inverse[i] = local_inverse[i] @ world_inverse[p]
         self.world_inverse = dict(zip(self._entities, world_inverse))
         for i, bone, transform in self._bones:
             m = transform.world.copy()
@@ -65,3 +89,22 @@ class BoneSystem(System):
             if self._pose_pending:
                 bone.m0, bone.m0_inv, bone.nm0_inv = m.copy(), m_inv.copy(), m[:3, :3].T.copy()
         self._pose_pending = False
+
+    def _in_skin_space(self, local: np.ndarray, local_inverse: np.ndarray) -> dict:
+        """skin_space for this step: products of the chain's local matrices (and inverses)."""
+        out = {}
+        for skin_entity, paths in self._skin_paths.items():
+            pairs, below = {}, {}  # below: chain row -> its matrix in skin space, and the inverse
+            for b, bone, path in paths:
+                g, g_inv = np.eye(4), np.eye(4)
+                for row in path:  # a row has one path from the skin: computed once per skin
+                    if row not in below:
+                        below[row] = (g @ local[row], local_inverse[row] @ g_inv)
+                    g, g_inv = below[row]
+                g = g.copy()
+                g[:, :3] *= bone.size  # G S(size)
+                g_inv = g_inv.copy()
+                g_inv[:3] /= bone.size[:, None]  # S(1/size) G^-1
+                pairs[b] = (g, g_inv)
+            out[skin_entity] = pairs
+        return out

@@ -133,6 +133,7 @@ class SkinningSystem(System):
     def process(self, dt: float) -> None:
         bone_system = self.app.get_system(BoneSystem)
         world_inverse = bone_system.world_inverse if bone_system is not None else {}
+        skin_space = bone_system.skin_space if bone_system is not None else {}
         try_component = self.app.try_component
         for entity, (skin, transform) in self.query(Skin, Transform):
             if not skin.bones or len(skin.rest_positions) == 0:
@@ -141,13 +142,19 @@ class SkinningSystem(System):
             skin_inverse = world_inverse[entity]
             if not skin.posed:
                 self._pose(skin, bones, transform.world, skin_inverse)
-            # skin-space K_b = W^-1(t) M_b(t) M_b(0)^-1 W(0); normals use the inverse transposes
-            m = np.array([b.m for b in bones])
+            # skin-space K_b = G_b(t) G_b(0)^-1 with G_b = W^-1 M_b, the bone's box in skin space
+            # (from the local matrices below the skin when the bone descends from it: finite
+            # even when the skin is scaled to 0); normals use the inverse transposes
+            local = skin_space.get(entity, {})
+            with np.errstate(invalid="ignore"):  # a bone outside a zero-scaled skin: NaN, as it is
+                g = np.array([local[b][0] if b in local else skin_inverse @ bone.m
+                              for b, bone in zip(skin.bones, bones)])
+                g_normal = np.array([local[b][1][:3, :3].T if b in local else transform.world[:3, :3].T @ bone.nm
+                                     for b, bone in zip(skin.bones, bones)])
             m0_inv = np.array([b.m0_inv for b in bones])
-            nm = np.array([b.nm for b in bones])
             nm0_inv = np.array([b.nm0_inv for b in bones])
-            k = skin_inverse @ m @ m0_inv @ skin.skin_pose
-            nk = transform.world[:3, :3].T @ nm @ nm0_inv @ skin.skin_pose_inv[:3, :3].T
+            k = g @ m0_inv @ skin.skin_pose
+            nk = g_normal @ nm0_inv @ skin.skin_pose_inv[:3, :3].T
             buffers = self._buffers.get(entity)
             if buffers is None:
                 buffers = self._buffers[entity] = BlendBuffers(len(skin.rest_positions))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -230,6 +231,32 @@ def test_skin_on_a_moved_entity_works_in_skin_space(tmp_path):
     np.testing.assert_allclose(a.weights, b.weights, atol=1e-6)
     np.testing.assert_allclose(a.positions, b.positions, atol=1e-5)
     np.testing.assert_allclose(a.normals, b.normals, atol=1e-5)
+
+
+@pytest.mark.parametrize("squash", ["[1, 0, 1]", "[0, 0, 0]"])
+def test_skin_scaled_to_zero_keeps_its_skin_space_shape(tmp_path, cli, squash):
+    # animators hide things by scaling them to 0: the bones are children of the skin, so in
+    # skin space the bend is the same as unscaled (K_b = G_b(t) G_b(0)^-1 never needs W^-1)
+    plain = App().load(SCENES / "skin_box.yaml")
+    text = (SCENES / "skin_box.yaml").read_text().replace(
+        "    skin: {bones: [lower, upper], max_distance: 1}\n",
+        "    skin: {bones: [lower, upper], max_distance: 1}\n"
+        f"    variation: {{scale: {{times: [0, 1], points: [[1, 1, 1], [1, 1, 1], {squash}, {squash}]}}}}\n")
+    squashed = load(tmp_path, text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no divide-by-zero or invalid-value warnings either
+        for app in (plain, squashed):
+            app.advance_to(1.5)
+    a, b = plain.component("body", Skin), squashed.component("body", Skin)
+    assert np.isfinite(b.positions).all() and np.isfinite(b.normals).all()
+    np.testing.assert_allclose(b.positions, a.positions, atol=1e-5)
+    np.testing.assert_allclose(b.normals, a.normals, atol=1e-5)
+    assert np.abs(b.positions - b.rest_positions).max() > 0.2, "still bent by the upper bone"
+    path = tmp_path / "scene.yaml"
+    for extra in ([], ["--json"]):
+        result = cli("inspect", str(path), "--time", "1.5", *extra)
+        assert result.returncode == 0 and result.stderr == "", result.stderr
+    np.testing.assert_allclose(json.loads(result.stdout)["entities"]["body"]["skin"]["positions"], a.positions, atol=1e-5)
 
 
 def test_restart_returns_bones_and_skin_to_pose():
