@@ -82,6 +82,11 @@ class Scene:
     invalid: set = _field(default_factory=set)  #: names of entities that had schema problems
 
 
+_LOADER = getattr(_yaml, "CSafeLoader", _yaml.SafeLoader)
+"""libyaml's parser when PyYAML has it (its wheels do): about 3x faster on big scenes, with the
+same line and column marks; the pure-Python SafeLoader otherwise."""
+
+
 def compose(path: _Path, problems: _Problems):
     """The YAML node tree of ``path``, or None with the problem recorded."""
     if path.is_dir():
@@ -108,14 +113,17 @@ def compose(path: _Path, problems: _Problems):
                      f"(save the file as UTF-8)")
         return None
     try:
-        node = _yaml.compose(text, Loader=_yaml.SafeLoader)
+        node = _yaml.compose(text, Loader=_LOADER)
     except RecursionError:
         mark, depth = _deepest(text)
         problems.add(mark, f"the YAML nests {depth} lists and mappings deep here, more than the loader can follow")
         return None
     except _yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}")
+        if "maximum nesting depth" in str(exc.problem):  # libyaml stops at 1000 levels
+            problems.add(mark, "the YAML nests more than 1000 lists and mappings deep here, more than the loader can follow")
+        else:
+            problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}")
         return None
     except _yaml.YAMLError as exc:
         problems.add(None, f"YAML error: {exc}")

@@ -43,7 +43,8 @@ def describe(node: _yaml.Node) -> str:
     try:
         text = repr(python_value(node))
     except Exception:  # noqa: BLE001 - an odd node still gets a message: what was written
-        text = _written(node) if isinstance(node, _yaml.ScalarNode) else "?"
+        text = (_written(node) if isinstance(node, _yaml.ScalarNode)
+                else f"a deeply nested {'list' if isinstance(node, _yaml.SequenceNode) else 'mapping'}")
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -97,17 +98,17 @@ _LEADING_ZERO = _re.compile(r"[-+]?0[0-7_]+")
 
 def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False):
     plain_exponent = (isinstance(node, _yaml.ScalarNode) and node.tag == "tag:yaml.org,2002:str"
-                      and node.style is None and _EXPONENT_FLOAT.fullmatch(node.value) is not None)
+                      and not node.style and _EXPONENT_FLOAT.fullmatch(node.value) is not None)
     if not isinstance(node, _yaml.ScalarNode) or not plain_exponent and node.tag not in (
         "tag:yaml.org,2002:int",
         "tag:yaml.org,2002:float",
     ):
         return where.fail(node, f"expected {expected}, got {describe(node)}")
-    if node.style is None and node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") and ":" in node.value:
+    if not node.style and node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") and ":" in node.value:
         # YAML 1.1 reads 1:30 as 90 (base 60): almost never what a scene author meant
         return where.fail(node, f"expected {expected}, got {node.value} (YAML 1.1 would read it in base 60 as "
                                 f"{python_value(node):g}; write the number itself)")
-    if node.style is None and node.tag == "tag:yaml.org,2002:int" and _LEADING_ZERO.fullmatch(node.value):
+    if not node.style and node.tag == "tag:yaml.org,2002:int" and _LEADING_ZERO.fullmatch(node.value):
         value = int(node.value.replace("_", ""), 10)  # 010 is ten (YAML 1.2), not octal eight (YAML 1.1)
         return value if integer else float(value)
     try:  # an explicit tag on text that is no number (!!int abc) fails here

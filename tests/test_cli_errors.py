@@ -41,7 +41,9 @@ CASES = {
     "list_as_entity_key": ("entities:\n  - name: a\n    [x]: 1\n", 3, "a key must be a plain name"),
     "list_as_top_key": ("[x]: 1\nentities: []\n", 1, "a key must be a plain name"),
     "mapping_as_nested_key": ("entities:\n  - name: a\n    transform: {{x: 1}: 2}\n", 3, "a key must be a plain name"),
-    "nesting_deeper_than_the_loader": ("entities: " + "[" * 600 + "]" * 600 + "\n", 1, "nests 601 lists and mappings deep"),
+    "nesting_deeper_than_the_loader": ("entities: " + "[" * 1200 + "]" * 1200 + "\n", 1, "lists and mappings deep here"),
+    "deep_but_loadable_nesting": ("entities:\n  - name: a\n    transform: {translation: " + "[" * 200 + "]" * 200 + "}\n",
+                                  3, "expected a list of 3 numbers, got [[[[[[[[[["),
     "integer_too_large_for_a_float": (
         "entities:\n  - name: a\n    transform: {translation: [" + "9" * 400 + ", 0, 0]}\n", 3, "finite number"),
     "exponent_without_a_dot_is_a_number": ("timestep_ms: 1e9\nentities: []\n", 1, "must be at most 60000, got 1e+09"),
@@ -307,3 +309,21 @@ def test_play_checks_its_state_file_before_opening_a_window(state_file, phrase, 
     result = cli("play", path, "--state-file", path.parent / state_file, timeout=30)
     assert result.returncode == 2 and phrase in result.stderr and "Traceback" not in result.stderr, result.stderr
     assert path.read_text(encoding="utf-8") == "entities:\n  - name: a\n"
+
+
+
+@pytest.mark.parametrize("case", ["nesting_deeper_than_the_loader", "base_60_is_refused", "leading_zero_is_decimal",
+                                  "yaml_syntax", "exponent_without_a_dot_is_a_number", "deep_but_loadable_nesting"])
+def test_the_pure_python_yaml_loader_gives_the_same_messages(write_scene, monkeypatch, case):
+    # scenes parse with libyaml when PyYAML has it; without it the pure-Python loader must agree
+    import yaml
+
+    from ecs_anim import App, SceneError, scene
+
+    text, line, phrase = CASES[case]
+    path = write_scene(text)
+    for loader in (scene._LOADER, yaml.SafeLoader):
+        monkeypatch.setattr(scene, "_LOADER", loader)
+        with pytest.raises(SceneError) as info:
+            App().load(path)
+        assert f"{path.name}:{line}:" in str(info.value) and phrase in str(info.value), f"{loader.__name__}: {info.value}"
