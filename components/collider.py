@@ -58,6 +58,9 @@ class Collider:
     friction    : after a hit the tangential velocity is (1 - friction) times what it was
     The collider moves with its entity: ColliderPlacement reads Transform.world every step and
     keeps the result in world_point/world_normal (plane) or world_center/world_radius (sphere).
+    world_motion : (3, 4) float64 or None: the surface's velocity field over the last step,
+               U = (W(t) W(t - dt)^-1 - I)[:3] / dt, so a point x of the surface moves at
+               U [x, 1] m/s; None when the entity did not move (or at time 0)
     """
 
     shape: str
@@ -71,6 +74,7 @@ class Collider:
     world_normal: np.ndarray = None
     world_center: np.ndarray = None
     world_radius: float = 0.0
+    world_motion: np.ndarray | None = None
 
     schema = SCHEMA
 
@@ -99,12 +103,25 @@ class Collider:
         scale = float(np.linalg.norm(world[:3, :3], axis=0).max())
         return center, self.radius * scale
 
-    def place(self, world: np.ndarray) -> None:
-        """Set the world_* fields from the entity matrix ``world``."""
+    def place(self, world: np.ndarray, previous: np.ndarray | None = None, dt: float = 0.0) -> None:
+        """Set the world_* fields from the entity matrix ``world``, and world_motion from the
+        matrix ``previous`` it had dt seconds before (None: it did not move)."""
         if self.shape == "plane":
             self.world_point, self.world_normal = self.world_plane(world)
         else:
             self.world_center, self.world_radius = self.world_sphere(world)
+        self.world_motion = None
+        if previous is not None and dt > 0.0 and not np.array_equal(world, previous):
+            try:  # a general inverse: the motion only needs to be finite, and a flat entity has none
+                step = world @ np.linalg.inv(previous)
+            except np.linalg.LinAlgError:
+                return
+            if np.isfinite(step).all():
+                self.world_motion = (step - np.eye(4))[:3] / dt
+
+    def motion(self) -> np.ndarray:
+        """world_motion, or zeros for a collider that did not move."""
+        return self.world_motion if self.world_motion is not None else np.zeros((3, 4))
 
 
 def to_json(collider: Collider) -> dict:

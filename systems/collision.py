@@ -28,8 +28,12 @@ When another system is scheduled between DynamicsSystem and CollisionSystem (it 
 integrated, unresolved positions, and may move particles), the hook only copies each block's
 x0 into a whole-pool buffer and CollisionSystem runs the same kernel over the whole pool.
 
-Colliders are static during a step (a moving collider pushes particles out but gives them no
-velocity). The kernel reads float32 positions and velocities, works in float64 and writes
+A collider whose entity moved over the last step bounces particles relative to its surface:
+the velocity field U of its motion (``Collider.world_motion``: (W(t) W(t - dt)^-1 - I) / dt)
+gives the surface velocity u at the contact point, and v - u is reflected as above, then u is
+added back (a rising floor bats a resting particle off at (1 + restitution) u; friction drags
+particles along a sliding one). The segment test itself uses the collider's placement at the
+end of the step (a collider is not swept; what it passes over is pushed out). The kernel reads float32 positions and velocities, works in float64 and writes
 float32. Per block: one branch-free float32 pass marks the particles that may hit (a plane and
 a sphere tested together, x0 and x1 read once; conservative: plane x1 inside, sphere the
 path's nearest point to the centre within the radius, each with a derived rounding slack);
@@ -74,6 +78,34 @@ def _bounce(vx, vy, vz, nx, ny, nz, restitution, friction):
     keep = 1.0 - friction
     out = -restitution * vn if vn < 0.0 else vn
     return ((vx - vn * nx) * keep + out * nx, (vy - vn * ny) * keep + out * ny, (vz - vn * nz) * keep + out * nz)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _relative_bounce(vx, vy, vz, x, y, z, nx, ny, nz, restitution, friction, u, moving):
+    """``_bounce`` of the velocity relative to the collider's surface at (x, y, z), which moves
+    at U [x, 1] (``u``: the 12 entries of U, row-major, ``_field``); plain when not ``moving``."""
+    if moving:
+        ux = u[0] * x + u[1] * y + u[2] * z + u[3]
+        uy = u[4] * x + u[5] * y + u[6] * z + u[7]
+        uz = u[8] * x + u[9] * y + u[10] * z + u[11]
+        bx, by, bz = _bounce(vx - ux, vy - uy, vz - uz, nx, ny, nz, restitution, friction)
+        return bx + ux, by + uy, bz + uz
+    return _bounce(vx, vy, vz, nx, ny, nz, restitution, friction)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _field(c):
+    """The packed collider's velocity field U (``pack``) as 12 scalars, loaded before a loop."""
+    return (c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13], c[14], c[15], c[16], c[17])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _moving(c) -> bool:
+    """Whether the packed collider ``c`` moved over the last step (a non-zero velocity field)."""
+    for k in range(6, 18):
+        if c[k] != 0.0:
+            return True
+    return False
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -135,13 +167,15 @@ def _reach(sphere):
     return r * r * (1.0 + 2.0 ** -20)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _plane(h, m, plane, first) -> int:
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def _plane_rows(h, m, plane, first, moving) -> int:
     """One plane over the m gathered candidates ``h`` (float64 rows px py pz x y z vx vy vz
     moved), branch-free; returns the hits. ``first``: the path test (x1 inside: put on the
     plane at the crossing if x0 was outside, else pushed out from x1); otherwise the re-test
-    after the spheres: push-out only, of the candidates a sphere moved (h[9] = 1)."""
+    after the spheres: push-out only, of the candidates a sphere moved (h[9] = 1). ``moving``
+    (a constant where it is inlined): bounce relative to the plane's surface velocity."""
     nx, ny, nz, offset, restitution, friction = plane[0], plane[1], plane[2], plane[3], plane[4], plane[5]
+    u = _field(plane)
     base = MARGIN * (1.0 + abs(offset))
     hits = 0
     for k in range(m):
@@ -155,7 +189,7 @@ def _plane(h, m, plane, first) -> int:
         y = py + s * (y - py) if cross else y
         z = pz + s * (z - pz) if cross else z
         depth = x * nx + y * ny + z * nz - offset - (base + MARGIN * max(abs(x), abs(y), abs(z)))
-        vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
+        vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], x, y, z, nx, ny, nz, restitution, friction, u, moving)
         # selects, not branches: every value is computed
         h[3, k] = _f32(x - depth * nx) if hit else h[3, k]
         h[4, k] = _f32(y - depth * ny) if hit else h[4, k]
@@ -166,12 +200,22 @@ def _plane(h, m, plane, first) -> int:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _sphere(h, m, sphere) -> int:
+def _plane(h, m, plane, first) -> int:
+    """``_plane_rows`` compiled twice: a still collider's loop has no surface-velocity code."""
+    if _moving(plane):
+        return _plane_rows(h, m, plane, first, True)
+    return _plane_rows(h, m, plane, first, False)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def _sphere_rows(h, m, sphere, moving) -> int:
     """One sphere over the m gathered candidates (``_plane``), branch-free; returns the hits and
     sets h[9] = 1 on them. A path starting outside that meets the ball (the first root of
     |x0 + s (x1 - x0) - c| = r in [0, 1]) is put on the surface there; a particle ending inside
-    without crossing is pushed out from x1; either leaves along the radius through that point."""
+    without crossing is pushed out from x1; either leaves along the radius through that point.
+    ``moving`` (a constant where it is inlined): bounce relative to the surface velocity."""
     cx, cy, cz, r, restitution, friction = sphere[0], sphere[1], sphere[2], sphere[3], sphere[4], sphere[5]
+    u = _field(sphere)
     out = r + MARGIN * (1.0 + max(abs(cx), abs(cy), abs(cz)) + r)
     r2 = r * r
     hits = 0
@@ -195,7 +239,8 @@ def _sphere(h, m, sphere) -> int:
         centre = length == 0.0  # exactly at the centre: leave upwards
         inverse = 1.0 / (1.0 if centre else length)
         nx, ny, nz = (0.0 if centre else rx * inverse), (1.0 if centre else ry * inverse), (0.0 if centre else rz * inverse)
-        vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
+        vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], cx + nx * r, cy + ny * r, cz + nz * r,
+                                      nx, ny, nz, restitution, friction, u, moving)
         # selects, not branches: every value is computed
         h[3, k] = _f32(cx + nx * out) if hit else h[3, k]
         h[4, k] = _f32(cy + ny * out) if hit else h[4, k]
@@ -204,6 +249,14 @@ def _sphere(h, m, sphere) -> int:
         h[9, k] = 1.0 if hit else h[9, k]
         hits += hit
     return hits
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _sphere(h, m, sphere) -> int:
+    """``_sphere_rows`` compiled twice: a still collider's loop has no surface-velocity code."""
+    if _moving(sphere):
+        return _sphere_rows(h, m, sphere, True)
+    return _sphere_rows(h, m, sphere, False)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -263,19 +316,23 @@ def warm_up() -> float:
     """Compile (or load from __pycache__) the kernel on a tiny input; returns seconds."""
     start = time.perf_counter()
     x = np.zeros((1, 3), dtype=np.float32)
-    planes = np.array([[0.0, 1.0, 0.0, 1.0, 0.5, 0.0]])
-    spheres = np.array([[0.0, 0.0, 0.0, 2.0, 0.5, 0.0]])
+    planes = np.array([[0.0, 1.0, 0.0, 1.0, 0.5, 0.0] + [0.0] * 12])
+    spheres = np.array([[0.0, 0.0, 0.0, 2.0, 0.5, 0.0] + [0.0] * 12])
     _collide(x, x.copy(), x.copy(), planes, spheres, marks(planes, spheres), *scratch(8))
     return time.perf_counter() - start
 
 
 def pack(colliders) -> tuple[np.ndarray, np.ndarray]:
-    """The kernel's view of placed colliders, float64: planes (P, 6): unit normal, n.point,
-    restitution, friction; spheres (S, 6): centre, radius, restitution, friction; in order."""
-    planes = [[*c.world_normal, float(c.world_normal @ c.world_point), c.restitution, c.friction]
-              for c in colliders if c.shape == "plane"]
-    spheres = [[*c.world_center, c.world_radius, c.restitution, c.friction] for c in colliders if c.shape == "sphere"]
-    return np.array(planes, dtype=np.float64).reshape(-1, 6), np.array(spheres, dtype=np.float64).reshape(-1, 6)
+    """The kernel's view of placed colliders, float64: planes (P, 18): unit normal, n.point,
+    restitution, friction, then the surface's velocity field; spheres (S, 18): centre, radius,
+    restitution, friction, the velocity field; in order. The velocity field is the 3 x 4 matrix
+    U (row-major) of Collider.world_motion: a surface point x moves at U [x, 1] m/s (all zero
+    for a collider that did not move over the last step)."""
+    planes = [[*c.world_normal, float(c.world_normal @ c.world_point), c.restitution, c.friction,
+               *c.motion().ravel()] for c in colliders if c.shape == "plane"]
+    spheres = [[*c.world_center, c.world_radius, c.restitution, c.friction, *c.motion().ravel()]
+               for c in colliders if c.shape == "sphere"]
+    return np.array(planes, dtype=np.float64).reshape(-1, 18), np.array(spheres, dtype=np.float64).reshape(-1, 18)
 
 
 def marks(planes: np.ndarray, spheres: np.ndarray) -> np.ndarray:
@@ -285,7 +342,7 @@ def marks(planes: np.ndarray, spheres: np.ndarray) -> np.ndarray:
     sphere of squared radius -1 without slack: nothing is nearer)."""
     rows = np.zeros((max(len(planes), len(spheres)), 10))
     rows[:, 3], rows[:, 8] = -1e30, -1.0
-    for k, (nx, ny, nz, offset, _, _) in enumerate(planes):
+    for k, (nx, ny, nz, offset) in enumerate(planes[:, :4]):
         rows[k, :5] = nx, ny, nz, offset + 2.0 ** -20 * abs(offset), 2.0 ** -20
     for k, sphere in enumerate(spheres):
         rows[k, 5:] = *sphere[:3], _reach(sphere), ROUND32
@@ -301,7 +358,7 @@ class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
     colliders : the placed Collider components (planes and spheres), this step
-    packed    : (planes (P, 6), spheres (S, 6), marks (K, 10)) float64, the kernel's view of
+    packed    : (planes (P, 18), spheres (S, 18), marks (K, 10)) float64, the kernel's view of
                 them (``pack``, ``marks``)
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
                 resolves each block; False when another system runs between them (it must see
@@ -359,14 +416,19 @@ class ColliderPlacement(System):
     def reset(self) -> None:
         self.step.clear()
         self.step.previous.clear()
+        self._worlds: dict[int, np.ndarray] = {}  # entity -> its world matrix at the last step
 
     def process(self, dt: float) -> None:
         step = self.step
         step.clear()
+        worlds = {}
         for entity, collider in self.query(Collider):
             transform = self.app.try_component(entity, Transform)
-            collider.place(transform.world if transform is not None else _EYE)
+            world = transform.world if transform is not None else _EYE
+            collider.place(world, self._worlds.get(entity), dt)
+            worlds[entity] = world
             step.colliders.append(collider)
+        self._worlds = worlds
         if not step.colliders:
             return
         planes, spheres = pack(step.colliders)

@@ -155,6 +155,62 @@ def test_animated_sphere_pushes_particles_out_of_its_way(write_scene):
     assert moved > 50, "the sphere must have swept particles aside"
 
 
+def moving_collider(write_scene, collider, points, forces="[]"):
+    """A collider whose entity moves at constant speed (collinear, evenly spaced Bezier points)
+    over [0, 10] s, and one particle at rest that it will meet."""
+    return load(write_scene, f"""
+        timestep_ms: 10
+        entities:
+          - name: mover
+            variation: {{translation: {{times: [0, 10], points: {points}}}}}
+            collider: {collider}
+          - name: p
+            emitter: {{count: 1, speed: [0, 0], age: [100, 200]}}
+            forces: {forces}
+        """)
+
+
+def test_a_rising_plane_bats_a_particle_off_at_one_plus_restitution_times_its_speed(write_scene):
+    # the ground rises at u = 2 m/s; a particle at rest at y = 0.5 is met at t = 0.25 s. In the
+    # plane's frame it arrives at -u and leaves at +e u: in the world, v = u + e u = (1 + e) u
+    app = moving_collider(write_scene, "{plane: {normal: [0, 1, 0]}, restitution: 0.5}",
+                          "[[0, 0, 0], [0, 6.6666667, 0], [0, 13.333333, 0], [0, 20, 0]]")
+    pool = set_state(app, "p", [0.0, 0.5, 0.0], [0.0, 0.0, 0.0])
+    for _ in range(24):
+        app.step()
+        assert pool.velocity[0].tolist() == [0.0, 0.0, 0.0], "untouched before the plane arrives"
+    app.step(2)
+    assert pool.velocity[0] == pytest.approx([0.0, 3.0, 0.0], abs=1e-4)
+    for _ in range(50):
+        app.step()
+        plane_y = app.component("mover", Collider).world_point[1]
+        assert pool.position[0, 1] >= plane_y, "never below the moving plane"
+    assert pool.velocity[0] == pytest.approx([0.0, 3.0, 0.0], abs=1e-4), "it flies off faster than the plane"
+
+
+def test_friction_with_a_sliding_plane_drags_a_resting_particle_to_its_speed(write_scene):
+    # a conveyor: the ground slides along x at 1 m/s; each contact keeps (1 - friction) of the
+    # particle's velocity relative to it, so v_x -> 1 + (1 - f)^k (v_x - 1) -> 1
+    app = moving_collider(write_scene, "{plane: {normal: [0, 1, 0]}, restitution: 0, friction: 0.5}",
+                          "[[0, 0, 0], [3.3333333, 0, 0], [6.6666667, 0, 0], [10, 0, 0]]",
+                          forces="[{constant: [0, -10, 0]}]")
+    pool = set_state(app, "p", [0.0, 0.001, 0.0], [0.0, 0.0, 0.0])
+    app.step(200)
+    assert pool.velocity[0, 0] == pytest.approx(1.0, abs=1e-3)
+    assert pool.position[0, 1] >= 0.0 and pool.position[0, 1] < 0.01, "still resting on the belt"
+
+
+def test_a_moving_sphere_hits_a_particle_head_on_with_twice_its_speed_when_elastic(write_scene):
+    # the ball (radius 0.5) moves along +x at 3 m/s from x = -1 and meets the particle at x = 1
+    app = moving_collider(write_scene, "{sphere: {radius: 0.5}, restitution: 1}",
+                          "[[-1, 0, 0], [9, 0, 0], [19, 0, 0], [29, 0, 0]]")
+    pool = set_state(app, "p", [1.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    app.step(100)
+    assert pool.velocity[0] == pytest.approx([6.0, 0.0, 0.0], abs=1e-4), "an elastic wall at u sends it off at 2 u"
+    centre = app.component("mover", Collider).world_center
+    assert np.linalg.norm(pool.position[0].astype(float) - centre) >= 0.5
+
+
 def test_newborns_inside_a_collider_are_pushed_out_at_time_zero(write_scene):
     app = load(write_scene, """
         entities:
