@@ -131,10 +131,15 @@ def normal_matrix(m: _np.ndarray) -> _np.ndarray:
     inverse transpose: a squashed sphere is a lit disc), and under a scale of 0 along two or three
     axes normals are 0 (there is no surface left to light)."""
     a = _batch(m)[..., :3, :3]
-    r0, r1, r2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
-    cofactors = _np.stack([_np.cross(r1, r2), _np.cross(r2, r0), _np.cross(r0, r1)], axis=-2)
-    det = _np.einsum("...i,...i->...", r0, cofactors[..., 0, :])
+    # C[i, j] = a[i+1, j+1] a[i+2, j+2] - a[i+1, j+2] a[i+2, j+1] (indices mod 3): row i is row
+    # i+1 x row i+2, all three crosses in one expression (np.cross costs 25 us a call)
+    below, above = a[..., _NEXT, :], a[..., _PREV, :]
+    cofactors = below[..., _NEXT] * above[..., _PREV] - below[..., _PREV] * above[..., _NEXT]
+    det = _np.einsum("...i,...i->...", a[..., 0, :], cofactors[..., 0, :])
     return cofactors * _np.where(det < 0, -1.0, 1.0)[..., None, None]
+
+
+_NEXT, _PREV = _np.array([1, 2, 0]), _np.array([2, 0, 1])  # index i + 1 and i + 2, mod 3
 
 
 def transform_points(m: _np.ndarray, points) -> _np.ndarray:
