@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ecs_anim import math3d
-from ecs_anim.schema import Float, Record, Vec
+from ecs_anim.schema import Float, List, Record, Str, Vec, did_you_mean
 
 
 def _check_collider(value, nodes, node, where):
@@ -40,6 +40,8 @@ SCHEMA = Record(
         "sphere": SPHERE_SCHEMA,
         "restitution": Float(default=0.5, min=0.0, doc="normal speed kept after a bounce (0 stops, 1 elastic)"),
         "friction": Float(default=0.0, min=0.0, max=1.0, doc="fraction of tangential speed lost per contact"),
+        "emitters": List(Str(), default=None, min_items=1,
+                         doc="names of the entities whose particles it stops; default: every emitter's"),
     },
     validate=_check_collider,
 )
@@ -56,6 +58,7 @@ class Collider:
     radius      : metres, the sphere's radius in the entity's local space
     restitution : after a hit the normal velocity is -restitution times what it was
     friction    : after a hit the tangential velocity is (1 - friction) times what it was
+    emitters    : entity ids of the emitters whose particles it acts on; None: every emitter
     The collider moves with its entity: ColliderPlacement reads Transform.world every step and
     keeps the result in world_point/world_normal (plane) or world_center/world_radius (sphere).
     world_motion : (3, 4) float64 or None: the surface's velocity field over the last step,
@@ -75,6 +78,7 @@ class Collider:
     world_center: np.ndarray = None
     world_radius: float = 0.0
     world_motion: np.ndarray | None = None
+    emitters: list[int] | None = None
 
     schema = SCHEMA
 
@@ -82,11 +86,21 @@ class Collider:
     def from_yaml(cls, value: dict, ctx) -> "Collider":
         if value["plane"] is not None:
             normal = np.array(value["plane"]["normal"], dtype=np.float64)
-            return cls("plane", value["restitution"], value["friction"],
-                       point=np.array(value["plane"]["point"], dtype=np.float64), normal=normal / np.linalg.norm(normal))
-        sphere = value["sphere"]
-        return cls("sphere", value["restitution"], value["friction"],
-                   center=np.array(sphere["center"], dtype=np.float64), radius=float(sphere["radius"]))
+            collider = cls("plane", value["restitution"], value["friction"],
+                           point=np.array(value["plane"]["point"], dtype=np.float64), normal=normal / np.linalg.norm(normal))
+        else:
+            sphere = value["sphere"]
+            collider = cls("sphere", value["restitution"], value["friction"],
+                           center=np.array(sphere["center"], dtype=np.float64), radius=float(sphere["radius"]))
+        if value["emitters"] is not None:
+            names = value["emitters"]
+            nodes = next(v for k, v in ctx.node.value if k.value == "emitters").value
+            ctx.defer(lambda: _resolve_emitters(collider, names, nodes, ctx))
+        return collider
+
+    def acts_on(self, entity: int) -> bool:
+        """Whether the particles of the emitter on ``entity`` bounce off this collider."""
+        return self.emitters is None or entity in self.emitters
 
     def world_plane(self, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(point, unit normal), float64 (3,), in world space under the entity matrix ``world``."""
@@ -122,6 +136,22 @@ class Collider:
     def motion(self) -> np.ndarray:
         """world_motion, or zeros for a collider that did not move."""
         return self.world_motion if self.world_motion is not None else np.zeros((3, 4))
+
+
+def _resolve_emitters(collider: Collider, names: list[str], nodes: list, ctx) -> None:
+    """Once every entity exists: the names of ``emitters:`` to entity ids, each with an Emitter."""
+    from ecs_anim.components.emitter import Emitter
+
+    collider.emitters = []
+    for i, (name, node) in enumerate(zip(names, nodes)):
+        entity = ctx.lookup(name)
+        if entity is None:
+            ctx.error(f"no entity named {name!r}{did_you_mean(name, ctx.app.names)}", node, key=f"collider.emitters[{i}]")
+        elif ctx.app.try_component(entity, Emitter) is None:
+            ctx.error(f"entity {name!r} has no emitter (a collider stops particles of emitters only)", node,
+                      key=f"collider.emitters[{i}]")
+        else:
+            collider.emitters.append(entity)
 
 
 def to_json(collider: Collider) -> dict:

@@ -3,7 +3,8 @@
 Two systems in stage DYNAMICS bracket DynamicsSystem, and the work runs inside it:
 
 - ``ColliderPlacement`` (before DynamicsSystem) places each collider in world space from its
-  entity's Transform.world, once per step, and packs them for the kernel.
+  entity's Transform.world, once per step, and packs them for the kernel: per pool, the
+  colliders that act on it (all, or those whose ``emitters:`` name its entity).
 - The dynamics block hook ``collision`` (systems/dynamics.add_block_hook) runs on each block
   of 16k particles right after DynamicsSystem integrated it, while the block's positions
   before the step (x0, a scratch copy dynamics makes) and after it (x1) are in cache: one
@@ -358,8 +359,9 @@ class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
     colliders : the placed Collider components (planes and spheres), this step
-    packed    : (planes (P, 18), spheres (S, 18), marks (K, 10)) float64, the kernel's view of
-                them (``pack``, ``marks``)
+    packed    : id(pool) -> (planes (P, 18), spheres (S, 18), marks (K, 10)) float64, the
+                kernel's view of the colliders that act on that pool (``pack``, ``marks``;
+                pools that share their colliders share one); a pool absent has none
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
                 resolves each block; False when another system runs between them (it must see
                 the integrated, unresolved positions, and may move particles): the hook then
@@ -373,7 +375,7 @@ class CollisionStep:
 
     def __init__(self) -> None:
         self.colliders: list[Collider] = []
-        self.packed = None
+        self.packed: dict[int, tuple] = {}
         self.fused = True
         self.hits = 0
         self.done: set[int] = set()
@@ -381,17 +383,17 @@ class CollisionStep:
         self.scratch = scratch(CHUNK)
 
     def clear(self) -> None:
-        self.colliders, self.packed, self.hits = [], None, 0
+        self.colliders, self.packed, self.hits = [], {}, 0
         self.done.clear()
 
     def wants(self, pool: Particles) -> bool:
-        return bool(self.colliders) and pool.emitted
+        return pool.emitted and id(pool) in self.packed
 
     def block(self, pool: Particles, start: int, stop: int, old: np.ndarray, dt: float, t: float) -> None:
         """The dynamics block hook: rows [start, stop) resolved, or their x0 kept."""
         self.done.add(id(pool))
         if self.fused:
-            self.hits += _block(pool.position[start:stop], pool.velocity[start:stop], old, *self.packed,
+            self.hits += _block(pool.position[start:stop], pool.velocity[start:stop], old, *self.packed[id(pool)],
                                 *self.scratch)
             return
         buffer = self.previous.get(id(pool))
@@ -431,15 +433,21 @@ class ColliderPlacement(System):
         self._worlds = worlds
         if not step.colliders:
             return
-        planes, spheres = pack(step.colliders)
-        step.packed = planes, spheres, marks(planes, spheres)
+        by_set: dict[tuple, tuple] = {}  # the colliders' indices -> their packing
+        for entity, pool in self.query(Particles):
+            acting = tuple(i for i, c in enumerate(step.colliders) if c.acts_on(entity))
+            if acting and acting not in by_set:
+                planes, spheres = pack([step.colliders[i] for i in acting])
+                by_set[acting] = planes, spheres, marks(planes, spheres)
+            if acting:
+                step.packed[id(pool)] = by_set[acting]
         kinds = [type(s) for s in self.app.systems]
         step.fused = (DynamicsSystem in kinds and CollisionSystem in kinds
                       and kinds.index(CollisionSystem) == kinds.index(DynamicsSystem) + 1)
 
 
 class CollisionSystem(System):
-    """Bounces every pool's particles off every Collider (see the module docstring).
+    """Bounces every pool's particles off the Colliders that act on it (see the module docstring).
 
     Stage DYNAMICS, after DynamicsSystem. Reads the shared CollisionStep (placed colliders,
     the hook's hits, or the start-of-step positions it kept); writes Particles.position/velocity
@@ -464,16 +472,16 @@ class CollisionSystem(System):
             return
         self.contacts = step.hits
         for entity, pool in self.query(Particles):
-            if not pool.emitted:
-                continue
             key = id(pool)
+            if not pool.emitted or key not in step.packed:
+                continue
             if key not in step.done:
                 previous = pool.position  # not moved this step: push-out only
             elif step.fused:
                 continue
             else:
                 previous = step.previous[key]
-            self.contacts += _collide(pool.position, pool.velocity, previous, *step.packed, *step.scratch)
+            self.contacts += _collide(pool.position, pool.velocity, previous, *step.packed[key], *step.scratch)
 
 
 class CollisionPlugin(Plugin):

@@ -211,6 +211,30 @@ def test_a_moving_sphere_hits_a_particle_head_on_with_twice_its_speed_when_elast
     assert np.linalg.norm(pool.position[0].astype(float) - centre) >= 0.5
 
 
+def test_a_collider_with_emitters_stops_only_their_particles(write_scene):
+    # rain and sparks fall onto the same floor; the floor names only the rain
+    app = load(write_scene, """
+        timestep_ms: 10
+        entities:
+          - name: floor
+            collider: {plane: {normal: [0, 1, 0]}, restitution: 0, emitters: [rain]}
+          - name: rain
+            transform: {translation: [0, 1, 0]}
+            emitter: {count: 200, speed: [0, 1], age: [100, 200]}
+            forces: [{constant: [0, -10, 0]}]
+          - name: sparks
+            transform: {translation: [0, 1, 0]}
+            emitter: {count: 200, speed: [0, 1], age: [100, 200]}
+            forces: [{constant: [0, -10, 0]}]
+        """)
+    rain, sparks = app.component("rain", Particles), app.component("sparks", Particles)
+    for _ in range(100):
+        app.step()
+        assert rain.position[:, 1].min() >= 0.0, "the floor stops the rain"
+    assert sparks.position[:, 1].max() < -1.0, "the sparks fall through: the floor does not name them"
+    assert app.component("floor", Collider).emitters == [app.entity("rain")]
+
+
 def test_newborns_inside_a_collider_are_pushed_out_at_time_zero(write_scene):
     app = load(write_scene, """
         entities:
@@ -246,9 +270,13 @@ def test_collider_world_space_shows_in_inspect(write_scene):
     ("{sphere: {radius: -1}}", 3, "must be positive"),
     ("{sphere: {radius: 1}, friction: 2}", 3, "at most 1"),
     ("{sphere: {radius: 1}, restitusion: 2}", 3, "did you mean 'restitution'"),
+    ("{sphere: {radius: 1}, emitters: []}", 3, "at least 1 items"),
+    ("{sphere: {radius: 1}, emitters: rain}", 3, "expected a list of"),
+    ("{sphere: {radius: 1}, emitters: [rian]}", 3, "no entity named 'rian' (did you mean 'rain'?)"),
+    ("{sphere: {radius: 1}, emitters: [rain, c]}", 3, "entity 'c' has no emitter"),
 ])
 def test_bad_collider_gives_a_located_error(write_scene, collider, line, phrase, cli):
-    path = write_scene(f"entities:\n  - name: c\n    collider: {collider}\n")
+    path = write_scene(f"entities:\n  - name: c\n    collider: {collider}\n  - name: rain\n    emitter: {{count: 1}}\n")
     with pytest.raises(SceneError) as info:
         App().load(path)
     text = str(info.value)
