@@ -33,9 +33,11 @@ A collider whose entity moved over the last step bounces particles relative to i
 the velocity field U of its motion (``Collider.world_motion``: (W(t) W(t - dt)^-1 - I) / dt)
 gives the surface velocity u at the contact point, and v - u is reflected as above, then u is
 added back (a rising floor bats a resting particle off at (1 + restitution) u; friction drags
-particles along a sliding one). The segment test itself uses the collider's placement at the
-end of the step (a collider is not swept; what it passes over is pushed out). The kernel reads float32 positions and velocities, works in float64 and writes
-float32. Per block: one branch-free float32 pass marks the particles that may hit (a plane and
+particles along a sliding one). The path is tested as seen from the collider: its start x0
+is moved with the collider over the step (x0 + dt U [x0, 1], where the collider now has x0 if
+the particle had moved with it), so a ball faster than its own size per step still meets
+what lies in its way, at the point where it met it. The kernel reads float32 positions and
+velocities, works in float64 and writes float32. Per block: one branch-free float32 pass marks the particles that may hit (a plane and
 a sphere tested together, x0 and x1 read once; conservative: plane x1 inside, sphere the
 path's nearest point to the centre within the radius, each with a derived rounding slack);
 the marked rows are compacted and gathered as float64 columns, and each collider runs one
@@ -101,6 +103,15 @@ def _field(c):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _swept(px, py, pz, u, dt):
+    """The path's start seen from where the collider is now: x0 moved with the collider over
+    the step, x0 + dt U [x0, 1] (``u``: U's 12 entries, ``_field``)."""
+    return (px + dt * (u[0] * px + u[1] * py + u[2] * pz + u[3]),
+            py + dt * (u[4] * px + u[5] * py + u[6] * pz + u[7]),
+            pz + dt * (u[8] * px + u[9] * py + u[10] * pz + u[11]))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _moving(c) -> bool:
     """Whether the packed collider ``c`` moved over the last step (a non-zero velocity field)."""
     for k in range(6, 18):
@@ -135,29 +146,57 @@ def _mark(a, b, n, marks, mask) -> None:
     2 u (qq + dd) dd. So comparing with reach2 + round32 (qq + dd), round32 = 2^-18 = 64 u,
     never leaves out a path that meets the ball in exact arithmetic.
 
+    A moving sphere (marks[k, 10] = 1) is tested on the path from x0 moved with it over the step
+    (x0 + D [x0, 1], D its displacement field, float32 here, exact in the sphere pass): its
+    reach is raised (``marks``) past the rounding of that start. A path it leaves out can only
+    be one that does not end inside (x1 inside is always marked), so no particle ends inside.
+
     A pass with only one of the two gets an inert one (``pack``): it marks nothing."""
     mask[:n] = 0
     for k in range(marks.shape[0]):
-        nx, ny, nz = np.float32(marks[k, 0]), np.float32(marks[k, 1]), np.float32(marks[k, 2])
-        reach, slack = np.float32(marks[k, 3]), np.float32(marks[k, 4])
-        cx, cy, cz = np.float32(marks[k, 5]), np.float32(marks[k, 6]), np.float32(marks[k, 7])
-        reach2, round32 = np.float32(marks[k, 8]), np.float32(marks[k, 9])
-        for i in range(n):
-            ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]
-            bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
-            below = ax * nx + ay * ny + az * nz < reach + slack * (abs(ax) + abs(ay) + abs(az))
-            dx, dy, dz = ax - bx, ay - by, az - bz
-            dd = dx * dx + dy * dy + dz * dz
-            qx, qy, qz = bx - cx, by - cy, bz - cz
-            qq = qx * qx + qy * qy + qz * qz
-            r2 = reach2 + round32 * (qq + dd)
-            qd = qx * dx + qy * dy + qz * dz
-            t = -qd  # s d.d
-            t = t if t > 0 else np.float32(0)
-            t = t if t < dd else dd
-            # d.d |q + s d|^2 = qq d.d + 2 s d.d q.d + (s d.d)^2; an empty path: qq alone
-            near = (qq * dd + (qd + qd) * t + t * t < r2 * dd) | (qq < r2)
-            mask[i] |= np.uint8(below | near)
+        p = _pass(marks, k)
+        if marks[k, 10] != 0.0:  # its sphere moved: the path from x0 as seen from the sphere now
+            for i in range(n):
+                mask[i] |= np.uint8(_near(a, b, i, p, True))
+        else:
+            for i in range(n):
+                mask[i] |= np.uint8(_near(a, b, i, p, False))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _pass(marks, k):
+    """Mark pass k's parameters as float32 scalars, loaded once before the loop over rows:
+    the plane, the sphere, and the sphere's displacement field over the step (``marks``)."""
+    m = marks[k]
+    f = np.float32
+    return (f(m[0]), f(m[1]), f(m[2]), f(m[3]), f(m[4]), f(m[5]), f(m[6]), f(m[7]), f(m[8]), f(m[9]),
+            f(m[11]), f(m[12]), f(m[13]), f(m[14]), f(m[15]), f(m[16]), f(m[17]), f(m[18]), f(m[19]),
+            f(m[20]), f(m[21]), f(m[22]))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def _near(a, b, i, p, swept):
+    """Row i of ``_mark``'s pass ``p``: x1 below the plane, or the path near the sphere; with
+    ``swept`` (a constant where it is inlined) the path starts at x0 + D [x0, 1]."""
+    nx, ny, nz, reach, slack, cx, cy, cz, reach2, round32 = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9]
+    ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]
+    bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
+    if swept:
+        bx, by, bz = (bx + (p[10] * bx + p[11] * by + p[12] * bz + p[13]),
+                      by + (p[14] * bx + p[15] * by + p[16] * bz + p[17]),
+                      bz + (p[18] * bx + p[19] * by + p[20] * bz + p[21]))
+    below = ax * nx + ay * ny + az * nz < reach + slack * (abs(ax) + abs(ay) + abs(az))
+    dx, dy, dz = ax - bx, ay - by, az - bz
+    dd = dx * dx + dy * dy + dz * dz
+    qx, qy, qz = bx - cx, by - cy, bz - cz
+    qq = qx * qx + qy * qy + qz * qz
+    r2 = reach2 + round32 * (qq + dd)
+    qd = qx * dx + qy * dy + qz * dz
+    t = -qd  # s d.d
+    t = t if t > 0 else np.float32(0)
+    t = t if t < dd else dd
+    # d.d |q + s d|^2 = qq d.d + 2 s d.d q.d + (s d.d)^2; an empty path: qq alone
+    return below | (qq * dd + (qd + qd) * t + t * t < r2 * dd) | (qq < r2)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -174,13 +213,16 @@ def _plane_rows(h, m, plane, first, moving) -> int:
     moved), branch-free; returns the hits. ``first``: the path test (x1 inside: put on the
     plane at the crossing if x0 was outside, else pushed out from x1); otherwise the re-test
     after the spheres: push-out only, of the candidates a sphere moved (h[9] = 1). ``moving``
-    (a constant where it is inlined): bounce relative to the plane's surface velocity."""
+    (a constant where it is inlined): the path starts where x0 is seen from the plane now
+    (``_swept``), and the bounce is relative to the plane's surface velocity."""
     nx, ny, nz, offset, restitution, friction = plane[0], plane[1], plane[2], plane[3], plane[4], plane[5]
-    u = _field(plane)
+    u, dt = _field(plane), plane[18]
     base = MARGIN * (1.0 + abs(offset))
     hits = 0
     for k in range(m):
         px, py, pz, x, y, z = h[0, k], h[1, k], h[2, k], h[3, k], h[4, k], h[5, k]
+        if moving:
+            px, py, pz = _swept(px, py, pz, u, dt)
         d1 = x * nx + y * ny + z * nz - offset
         hit = (d1 < 0.0) & (first | (h[9, k] != 0.0))
         d0 = px * nx + py * ny + pz * nz - offset
@@ -214,15 +256,20 @@ def _sphere_rows(h, m, sphere, moving) -> int:
     sets h[9] = 1 on them. A path starting outside that meets the ball (the first root of
     |x0 + s (x1 - x0) - c| = r in [0, 1]) is put on the surface there; a particle ending inside
     without crossing is pushed out from x1; either leaves along the radius through that point.
-    ``moving`` (a constant where it is inlined): bounce relative to the surface velocity."""
+    ``moving`` (a constant where it is inlined): the path starts where x0 is seen from the
+    sphere now (``_swept``: a fast ball does not pass through what it meets), and the bounce is
+    relative to the surface velocity."""
     cx, cy, cz, r, restitution, friction = sphere[0], sphere[1], sphere[2], sphere[3], sphere[4], sphere[5]
-    u = _field(sphere)
+    u, dt = _field(sphere), sphere[18]
     out = r + MARGIN * (1.0 + max(abs(cx), abs(cy), abs(cz)) + r)
     r2 = r * r
     hits = 0
     for k in range(m):
-        q0x, q0y, q0z = h[0, k] - cx, h[1, k] - cy, h[2, k] - cz
-        sx, sy, sz = h[3, k] - h[0, k], h[4, k] - h[1, k], h[5, k] - h[2, k]
+        px, py, pz = h[0, k], h[1, k], h[2, k]
+        if moving:
+            px, py, pz = _swept(px, py, pz, u, dt)
+        q0x, q0y, q0z = px - cx, py - cy, pz - cz
+        sx, sy, sz = h[3, k] - px, h[4, k] - py, h[5, k] - pz
         q1x, q1y, q1z = q0x + sx, q0y + sy, q0z + sz
         c1 = q1x * q1x + q1y * q1y + q1z * q1z - r2
         c0 = q0x * q0x + q0y * q0y + q0z * q0z - r2
@@ -317,36 +364,45 @@ def warm_up() -> float:
     """Compile (or load from __pycache__) the kernel on a tiny input; returns seconds."""
     start = time.perf_counter()
     x = np.zeros((1, 3), dtype=np.float32)
-    planes = np.array([[0.0, 1.0, 0.0, 1.0, 0.5, 0.0] + [0.0] * 12])
-    spheres = np.array([[0.0, 0.0, 0.0, 2.0, 0.5, 0.0] + [0.0] * 12])
+    planes = np.array([[0.0, 1.0, 0.0, 1.0, 0.5, 0.0] + [0.0] * 13])
+    spheres = np.array([[0.0, 0.0, 0.0, 2.0, 0.5, 0.0] + [0.0] * 13])
     _collide(x, x.copy(), x.copy(), planes, spheres, marks(planes, spheres), *scratch(8))
     return time.perf_counter() - start
 
 
-def pack(colliders) -> tuple[np.ndarray, np.ndarray]:
-    """The kernel's view of placed colliders, float64: planes (P, 18): unit normal, n.point,
-    restitution, friction, then the surface's velocity field; spheres (S, 18): centre, radius,
-    restitution, friction, the velocity field; in order. The velocity field is the 3 x 4 matrix
-    U (row-major) of Collider.world_motion: a surface point x moves at U [x, 1] m/s (all zero
-    for a collider that did not move over the last step)."""
+def pack(colliders, dt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's view of placed colliders, float64: planes (P, 19): unit normal, n.point,
+    restitution, friction, then the surface's velocity field and the step ``dt``; spheres
+    (S, 19): centre, radius, restitution, friction, the velocity field, dt; in order. The
+    velocity field is the 3 x 4 matrix U (row-major) of Collider.world_motion: a surface point x
+    moves at U [x, 1] m/s (all zero for a collider that did not move over the last step)."""
     planes = [[*c.world_normal, float(c.world_normal @ c.world_point), c.restitution, c.friction,
-               *c.motion().ravel()] for c in colliders if c.shape == "plane"]
-    spheres = [[*c.world_center, c.world_radius, c.restitution, c.friction, *c.motion().ravel()]
+               *c.motion().ravel(), dt] for c in colliders if c.shape == "plane"]
+    spheres = [[*c.world_center, c.world_radius, c.restitution, c.friction, *c.motion().ravel(), dt]
                for c in colliders if c.shape == "sphere"]
-    return np.array(planes, dtype=np.float64).reshape(-1, 18), np.array(spheres, dtype=np.float64).reshape(-1, 18)
+    return np.array(planes, dtype=np.float64).reshape(-1, 19), np.array(spheres, dtype=np.float64).reshape(-1, 19)
 
 
 def marks(planes: np.ndarray, spheres: np.ndarray) -> np.ndarray:
-    """The mark passes (``_mark``), (max(P, S), 10) float64 (rounded to float32 there): plane k
+    """The mark passes (``_mark``), (max(P, S), 23) float64 (rounded to float32 there): plane k
     (normal, offset raised by 2^-20 of its size, slack 2^-20) and sphere k (centre, ``_reach``,
-    ROUND32); the shorter list padded with inert entries (a plane whose inside is empty; a
-    sphere of squared radius -1 without slack: nothing is nearer)."""
-    rows = np.zeros((max(len(planes), len(spheres)), 10))
+    ROUND32, then 1 and its displacement field D = dt U, 3 x 4 row-major, if it moved); the
+    shorter list padded with inert entries (a plane whose inside is empty; a sphere of squared
+    radius -1 without slack: nothing is nearer). A moving sphere's radius is raised by 2^-16 of
+    (1 + |c|_1 + r + |D's translation|_1) (1 + |D's 3 x 3|_1), far past the float32 rounding of
+    the moved start x0 + D [x0, 1] (a few 2^-24 of the same sizes)."""
+    rows = np.zeros((max(len(planes), len(spheres)), 23))
     rows[:, 3], rows[:, 8] = -1e30, -1.0
     for k, (nx, ny, nz, offset) in enumerate(planes[:, :4]):
         rows[k, :5] = nx, ny, nz, offset + 2.0 ** -20 * abs(offset), 2.0 ** -20
     for k, sphere in enumerate(spheres):
-        rows[k, 5:] = *sphere[:3], _reach(sphere), ROUND32
+        rows[k, 5:10] = *sphere[:3], _reach(sphere), ROUND32
+        d = (sphere[6:18] * sphere[18]).reshape(3, 4)
+        if d.any():
+            extra = 2.0 ** -16 * (1.0 + np.abs(sphere[:3]).sum() + sphere[3] + np.abs(d[:, 3]).sum()) \
+                * (1.0 + np.abs(d[:, :3]).sum())
+            rows[k, 8] = (np.sqrt(rows[k, 8]) + extra) ** 2
+            rows[k, 10], rows[k, 11:] = 1.0, d.ravel()
     return rows
 
 
@@ -359,7 +415,7 @@ class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
     colliders : the placed Collider components (planes and spheres), this step
-    packed    : id(pool) -> (planes (P, 18), spheres (S, 18), marks (K, 10)) float64, the
+    packed    : id(pool) -> (planes (P, 19), spheres (S, 19), marks (K, 23)) float64, the
                 kernel's view of the colliders that act on that pool (``pack``, ``marks``;
                 pools that share their colliders share one); a pool absent has none
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
@@ -437,7 +493,7 @@ class ColliderPlacement(System):
         for entity, pool in self.query(Particles):
             acting = tuple(i for i, c in enumerate(step.colliders) if c.acts_on(entity))
             if acting and acting not in by_set:
-                planes, spheres = pack([step.colliders[i] for i in acting])
+                planes, spheres = pack([step.colliders[i] for i in acting], dt)
                 by_set[acting] = planes, spheres, marks(planes, spheres)
             if acting:
                 step.packed[id(pool)] = by_set[acting]

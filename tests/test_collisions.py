@@ -211,6 +211,24 @@ def test_a_moving_sphere_hits_a_particle_head_on_with_twice_its_speed_when_elast
     assert np.linalg.norm(pool.position[0].astype(float) - centre) >= 0.5
 
 
+def test_a_ball_faster_than_its_size_per_step_does_not_pass_through_what_it_meets(write_scene):
+    # radius 0.1 at 60 m/s: 0.6 m per step, so its centre jumps from x = -0.35 to 0.25 over a
+    # particle at rest at 0 that neither placement covers. Seen from the ball, the particle moved
+    # from 0.6 to 0 and entered it at x = c + r: it is put there and leaves at 2 u (elastic)
+    app = moving_collider(write_scene, "{sphere: {radius: 0.1}, restitution: 1}",
+                          "[[-3.35, 0, 0], [196.65, 0, 0], [396.65, 0, 0], [596.65, 0, 0]]")
+    pool = set_state(app, "p", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    app.step(5)
+    assert pool.velocity[0].tolist() == [0.0, 0.0, 0.0] and app.component("mover", Collider).world_center[0] < -0.3
+    app.step()
+    centre = app.component("mover", Collider).world_center
+    assert centre[0] == pytest.approx(0.25, abs=1e-6)
+    assert pool.position[0] == pytest.approx([0.35, 0.0, 0.0], abs=1e-5), "on the ball's front, where it was met"
+    assert pool.velocity[0] == pytest.approx([120.0, 0.0, 0.0], rel=1e-5)
+    app.step(3)
+    assert np.linalg.norm(pool.position[0].astype(float) - app.component("mover", Collider).world_center) > 0.1
+
+
 def test_a_collider_with_emitters_stops_only_their_particles(write_scene):
     # rain and sparks fall onto the same floor; the floor names only the rain
     app = load(write_scene, """
