@@ -348,3 +348,21 @@ def test_ball_resting_on_the_ground_leaves_nobody_inside_either(write_scene):
         worst_plane = min(worst_plane, x[:, 1].min())
         worst_sphere = min(worst_sphere, outside_ball.min())
     assert worst_plane >= 0.0 and worst_sphere >= 0.0, (worst_plane, worst_sphere)
+
+
+def test_the_shipped_bat_scene_bats_sand_without_letting_a_grain_through():
+    # scenes/bat.yaml: a ball of radius 0.5 swings at up to 7.5 m/s through falling sand
+    from pathlib import Path
+
+    app = App().load(Path(__file__).resolve().parent.parent / "scenes" / "bat.yaml")
+    pool = app.component("hopper", Particles)
+    fastest = 0.0
+    for _ in range(400):
+        app.step()
+        centre = app.component("bat", Collider).world_center
+        d = np.linalg.norm(pool.position.astype(np.float64) - centre, axis=1)
+        assert d.min() >= 0.5, f"a grain is inside the ball at t={app.clock.time:.2f}"
+        fastest = max(fastest, float(np.abs(pool.velocity[:, 0]).max()))
+    # falling sand has almost no horizontal speed of its own (under 0.2 m/s): the ball gives it that, and a
+    # bounce relative to the moving ball (restitution 0.3) gives more than the ball's own speed
+    assert 7.5 < fastest < 20.0, fastest
