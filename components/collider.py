@@ -59,6 +59,7 @@ class Collider:
     restitution : after a hit the normal velocity is -restitution times what it was
     friction    : after a hit the tangential velocity is (1 - friction) times what it was
     emitters    : entity ids of the emitters whose particles it acts on; None: every emitter
+    emitter_names : their names, as written (None: every emitter)
     The collider moves with its entity: ColliderPlacement reads Transform.world every step and
     keeps the result in world_point/world_normal (plane) or world_center/world_radius (sphere).
     world_motion : (3, 4) float64 or None: the surface's velocity field over the last step,
@@ -79,6 +80,7 @@ class Collider:
     world_radius: float = 0.0
     world_motion: np.ndarray | None = None
     emitters: list[int] | None = None
+    emitter_names: list[str] | None = None
 
     schema = SCHEMA
 
@@ -93,7 +95,7 @@ class Collider:
             collider = cls("sphere", value["restitution"], value["friction"],
                            center=np.array(sphere["center"], dtype=np.float64), radius=float(sphere["radius"]))
         if value["emitters"] is not None:
-            names = value["emitters"]
+            names = collider.emitter_names = list(value["emitters"])
             nodes = next(v for k, v in ctx.node.value if k.value == "emitters").value
             ctx.defer(lambda: _resolve_emitters(collider, names, nodes, ctx))
         return collider
@@ -157,6 +159,8 @@ def _resolve_emitters(collider: Collider, names: list[str], nodes: list, ctx) ->
 def to_json(collider: Collider) -> dict:
     """The collider in world space as last placed, for ``inspect --json``."""
     out = {"shape": collider.shape, "restitution": collider.restitution, "friction": collider.friction}
+    if collider.emitter_names is not None:
+        out["emitters"] = list(collider.emitter_names)
     if collider.shape == "plane" and collider.world_point is not None:
         out.update(point=collider.world_point.tolist(), normal=collider.world_normal.tolist())
     elif collider.shape == "sphere" and collider.world_center is not None:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ecs_anim import App, SceneError
+from ecs_anim import App, SceneError, inspect
 from ecs_anim.components.collider import Collider
 from ecs_anim.components.particles import Particles
 
@@ -251,6 +251,7 @@ def test_a_collider_with_emitters_stops_only_their_particles(write_scene):
         assert rain.position[:, 1].min() >= 0.0, "the floor stops the rain"
     assert sparks.position[:, 1].max() < -1.0, "the sparks fall through: the floor does not name them"
     assert app.component("floor", Collider).emitters == [app.entity("rain")]
+    assert inspect.state(app)["entities"]["floor"]["collider"]["emitters"] == ["rain"]
 
 
 def test_newborns_inside_a_collider_are_pushed_out_at_time_zero(write_scene):
