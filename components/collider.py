@@ -150,6 +150,8 @@ def _resolve_emitters(collider: Collider, names: list[str], nodes: list, ctx) ->
         if entity is None:
             ctx.error(f"no entity named {name!r}{did_you_mean(name, ctx.app.names)}", node, key=f"collider.emitters[{i}]")
         elif ctx.app.try_component(entity, Emitter) is None:
+            if ctx.reported("emitter", entity=name):  # a broken emitter: key has its own message
+                continue
             ctx.error(f"entity {name!r} has no emitter (a collider stops particles of emitters only)", node,
                       key=f"collider.emitters[{i}]")
         else:

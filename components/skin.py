@@ -120,7 +120,8 @@ def _resolve(skin: Skin, ctx, bones_node, weights_node) -> None:
             ctx.error(f"no entity named {name!r}{did_you_mean(name, app.names)}", item, key=f"skin.bones[{i}]")
             ok = False
         elif app.try_component(entity, Bone) is None:
-            ctx.error(f"entity {name!r} has no bone (give it a 'bone:' key)", item, key=f"skin.bones[{i}]")
+            if not ctx.reported("bone", entity=name):  # a broken bone: key has its own message
+                ctx.error(f"entity {name!r} has no bone (give it a 'bone:' key)", item, key=f"skin.bones[{i}]")
             ok = False
         else:
             skin.bones.append(entity)

@@ -73,12 +73,13 @@ class BuildContext:
         """Report a problem located at ``node`` (default: this key's node) and keep going."""
         self.problems.add(node if node is not None else self.node, message, entity=self.name, key=key or self.key)
 
-    def reported(self, key: str) -> bool:
+    def reported(self, key: str, entity: str | None = None) -> bool:
         """Whether a problem was already reported for this entity's ``key`` (or a key inside
-        it), so a check that depends on that key can stay quiet instead of adding a second,
-        misleading message."""
-        return any(p.entity == self.name and p.key is not None and (p.key == key or p.key.startswith(key + "."))
-                   for p in self.problems.items)
+        it; ``entity``: the entity of that name instead), so a check that depends on that key
+        can stay quiet instead of adding a second, misleading message."""
+        name = self.name if entity is None else entity
+        return any(p.entity == name and p.key is not None and (p.key == key or p.key.startswith(key + "."))
+                   for p in (*self.problems.earlier, *self.problems.items))
 
     def cached(self, tag: str, compute: _Callable[[], _Any]) -> _Any:
         """``compute()`` once per scene load; restarts reuse the value (for costly, immutable

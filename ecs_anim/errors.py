@@ -34,9 +34,10 @@ class SceneError(Exception):
 class Problems:
     """Collects problems during loading so that validation reports all of them at once."""
 
-    def __init__(self, file: str):
+    def __init__(self, file: str, earlier=()):
         self.file = file
         self.items: list[Problem] = []
+        self.earlier: list[Problem] = list(earlier)  #: found by an earlier pass: consulted, not raised
 
     def add(self, node, message: str, *, entity: str | None = None, key: str | None = None) -> None:
         """Record a problem at a YAML node (or mark); ``node`` may be None for whole-file issues."""

@@ -294,7 +294,7 @@ def build_world(app, scene: Scene) -> None:
     app.seed = scene.seed
     app.settings = dict(scene.settings)
     app.settings["camera"] = scene.camera
-    problems = _Problems(str(scene.path))
+    problems = _Problems(str(scene.path), earlier=scene.problems)  # the schema's, for ctx.reported
     deferred: list = []
     for spec in scene.entities:
         if spec.name in app.names:  # a duplicate name (already reported): build the first only

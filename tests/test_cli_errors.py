@@ -154,6 +154,28 @@ def test_a_broken_key_is_reported_once_not_again_by_the_keys_that_depend_on_it(w
     assert "2 problems found" in result.stderr, result.stderr
 
 
+def test_a_broken_entity_named_elsewhere_is_reported_once(write_scene, cli):
+    # a skin's bone and a collider's emitter whose own keys are broken: those keys are the
+    # problems, not "entity 'b' has no bone" or "entity 'rain' has no emitter"
+    path = write_scene(
+        "entities:\n"
+        "  - name: body\n"
+        "    mesh: {primitive: box}\n"
+        "    skin: {bones: [b]}\n"
+        "    children:\n"
+        "      - {name: b, bone: {size: [0, 1, 1]}}\n"
+        "  - name: floor\n"
+        "    collider: {plane: {normal: [0, 1, 0]}, emitters: [rain]}\n"
+        "  - name: rain\n"
+        "    emitter: {count: -5}\n"
+    )
+    result = cli("validate", path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert ":6:" in result.stderr and "bone.size" in result.stderr
+    assert ":10:" in result.stderr and "emitter.count" in result.stderr
+    assert "has no" not in result.stderr and "2 problems found" in result.stderr, result.stderr
+
+
 def test_entities_scaled_to_zero_are_valid_input(write_scene, cli):
     # scale 0 is how animators hide things: no traceback from a singular matrix, no error
     path = write_scene(
