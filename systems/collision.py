@@ -7,8 +7,10 @@ Two systems in stage DYNAMICS bracket DynamicsSystem, and the work runs inside i
   colliders that act on it (all, or those whose ``emitters:`` name its entity).
 - The dynamics block hook ``collision`` (systems/dynamics.add_block_hook) runs on each block
   of 16k particles right after DynamicsSystem integrated it, while the block's positions
-  before the step (x0, a scratch copy dynamics makes) and after it (x1) are in cache: one
-  compiled pass (numba, ``_collide``) finds and resolves the block's collisions in place.
+  after the step (x1) and its displacement (v dt, the scratch dynamics added: x0 = x1 - v dt,
+  exact in float64 up to the float32 rounding of that addition, so dynamics copies no old
+  positions) are in cache: one compiled pass (numba, ``_block``) finds and resolves the
+  block's collisions in place.
 - ``CollisionSystem`` (after DynamicsSystem) handles what the hook did not see: a pool not
   integrated this step (time 0, every particle born this step) has not moved, so only
   push-out; and the fallback below. It also sums the hits of the step (``contacts``).
@@ -126,7 +128,7 @@ def _f32(x):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _mark(a, b, n, marks, mask) -> None:
+def _mark(a, b, n, marks, mask, displaced) -> None:
     """mask[i] = 1 where row i of the flat (3n,) float32 x1 ``a`` and x0 ``b`` may hit a
     collider: one branch-free float32 pass per row of ``marks`` (``pack``), each testing one
     plane and one sphere together (x0 and x1 read once; flat indices let the compiler see the
@@ -155,12 +157,23 @@ def _mark(a, b, n, marks, mask) -> None:
     mask[:n] = 0
     for k in range(marks.shape[0]):
         p = _pass(marks, k)
-        if marks[k, 10] != 0.0:  # its sphere moved: the path from x0 as seen from the sphere now
-            for i in range(n):
-                mask[i] |= np.uint8(_near(a, b, i, p, True))
+        swept = marks[k, 10] != 0.0  # its sphere moved: the path from x0 as seen from the sphere now
+        if displaced:
+            _mark_pass(a, b, n, p, mask, True, swept)
         else:
-            for i in range(n):
-                mask[i] |= np.uint8(_near(a, b, i, p, False))
+            _mark_pass(a, b, n, p, mask, False, swept)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _mark_pass(a, b, n, p, mask, displaced, swept) -> None:
+    """One pass of ``_mark``; ``displaced`` (a constant where it is inlined): ``b`` holds the
+    displacement x1 - x0, not x0; ``swept``: compiled both ways here, chosen per pass."""
+    if swept:
+        for i in range(n):
+            mask[i] |= np.uint8(_near(a, b, i, p, displaced, True))
+    else:
+        for i in range(n):
+            mask[i] |= np.uint8(_near(a, b, i, p, displaced, False))
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -175,12 +188,15 @@ def _pass(marks, k):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
-def _near(a, b, i, p, swept):
+def _near(a, b, i, p, displaced, swept):
     """Row i of ``_mark``'s pass ``p``: x1 below the plane, or the path near the sphere; with
-    ``swept`` (a constant where it is inlined) the path starts at x0 + D [x0, 1]."""
+    ``displaced`` (constants where it is inlined) ``b`` holds x1 - x0; with ``swept`` the path
+    starts at x0 + D [x0, 1]."""
     nx, ny, nz, reach, slack, cx, cy, cz, reach2, round32 = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9]
     ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]
     bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
+    if displaced:
+        bx, by, bz = ax - bx, ay - by, az - bz
     if swept:
         bx, by, bz = (bx + (p[10] * bx + p[11] * by + p[12] * bz + p[13]),
                       by + (p[14] * bx + p[15] * by + p[16] * bz + p[17]),
@@ -202,8 +218,10 @@ def _near(a, b, i, p, swept):
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _reach(sphere):
     """The squared radius the float32 pass tests, rounded up past the float32 centre's rounding
-    (at most 2^-24 of each coordinate, counted twice) and the rounding of the square."""
-    r = sphere[3] + 2.0 ** -23 * (abs(sphere[0]) + abs(sphere[1]) + abs(sphere[2]))
+    (at most 2^-24 of each coordinate, counted twice), the rounding of a start rebuilt from the
+    displacement (x1 - d: two roundings of at most 2^-24 of |c| + r near the ball) and the
+    rounding of the square."""
+    r = sphere[3] + 2.0 ** -21 * (abs(sphere[0]) + abs(sphere[1]) + abs(sphere[2]) + sphere[3])
     return r * r * (1.0 + 2.0 ** -20)
 
 
@@ -308,13 +326,13 @@ def _sphere(h, m, sphere) -> int:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _block(x1, v, x0, planes, spheres, marks, mask, index, h) -> int:
+def _block(x1, v, x0, planes, spheres, marks, mask, index, h, displaced=False) -> int:
     """Resolve one block's paths x0 -> x1 ((n, 3) float32, n <= len(mask); x1 and v written in
     place): mark (``_mark``), compact the marked rows, gather them as float64 columns ``h``,
     run each collider over them (planes, spheres, planes again for those a sphere moved),
     write them back as float32 (a row no collider moved goes back unchanged, exactly)."""
     n = x1.shape[0]
-    _mark(x1.reshape(3 * n), x0.reshape(3 * n), n, marks, mask)
+    _mark(x1.reshape(3 * n), x0.reshape(3 * n), n, marks, mask, displaced)
     m = 0
     words = mask.view(np.uint64)
     for w in range((n + 7) // 8):  # 8 marks at a time: most words are 0
@@ -326,8 +344,11 @@ def _block(x1, v, x0, planes, spheres, marks, mask, index, h) -> int:
         return 0
     for k in range(m):
         i = index[k]
-        h[0, k], h[1, k], h[2, k] = x0[i, 0], x0[i, 1], x0[i, 2]
         h[3, k], h[4, k], h[5, k] = x1[i, 0], x1[i, 1], x1[i, 2]
+        if displaced:  # x1 - (x1 - x0), exact in float64: x0 up to the float32 rounding of x0 + v dt
+            h[0, k], h[1, k], h[2, k] = h[3, k] - x0[i, 0], h[4, k] - x0[i, 1], h[5, k] - x0[i, 2]
+        else:
+            h[0, k], h[1, k], h[2, k] = x0[i, 0], x0[i, 1], x0[i, 2]
         h[6, k], h[7, k], h[8, k] = v[i, 0], v[i, 1], v[i, 2]
         h[9, k] = 0.0
     hits = 0
@@ -445,17 +466,18 @@ class CollisionStep:
     def wants(self, pool: Particles) -> bool:
         return pool.emitted and id(pool) in self.packed
 
-    def block(self, pool: Particles, start: int, stop: int, old: np.ndarray, dt: float, t: float) -> None:
-        """The dynamics block hook: rows [start, stop) resolved, or their x0 kept."""
+    def block(self, pool: Particles, start: int, stop: int, moved: np.ndarray, dt: float, t: float) -> None:
+        """The dynamics block hook (it takes the displacement ``moved`` = x1 - x0): rows
+        [start, stop) resolved, or their x0 kept."""
         self.done.add(id(pool))
         if self.fused:
-            self.hits += _block(pool.position[start:stop], pool.velocity[start:stop], old, *self.packed[id(pool)],
-                                *self.scratch)
+            self.hits += _block(pool.position[start:stop], pool.velocity[start:stop], moved, *self.packed[id(pool)],
+                                *self.scratch, True)
             return
         buffer = self.previous.get(id(pool))
         if buffer is None or buffer.shape != pool.position.shape:
             buffer = self.previous[id(pool)] = np.empty_like(pool.position)
-        buffer[start:stop] = old
+        np.subtract(pool.position[start:stop], moved, out=buffer[start:stop])
 
 
 class ColliderPlacement(System):
@@ -551,5 +573,5 @@ class CollisionPlugin(Plugin):
         step = CollisionStep()
         app.add_system(ColliderPlacement(step), before=DynamicsSystem)
         app.add_system(CollisionSystem(step), after=DynamicsSystem)
-        add_block_hook(app, "collision", step.block, step.wants)
+        add_block_hook(app, "collision", step.block, step.wants, displacement=True)
         app.add_inspector(Collider, "collider", to_json, summary)

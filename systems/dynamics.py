@@ -40,16 +40,24 @@ class BlockHook:
             rows of the block [start, stop) of the pool.
     wants : ``wants(pool) -> bool``, asked once per pool per step; when no hook wants a pool, it is
             integrated without the copy or the calls. None: every pool.
+    displacement : the hook takes the block's displacement over the step instead of its old
+            positions: ``call(pool, start, stop, displacement, dt, t)`` with the (stop - start, 3)
+            float32 ``x1 - x0`` as the integration added it (v dt; 0 for newborns), so
+            x0 = x1 - displacement up to the float32 rounding of that addition. When every hook
+            of a pool takes it, the block's old positions are not copied (about 0.4 ms per 1M
+            particles). A hook may write the displacement array.
     Hooks are not called at dt = 0, nor for a pool whose every particle was born this step.
     """
 
     call: Callable
     wants: Callable | None = None
+    displacement: bool = False
 
 
-def add_block_hook(app, name: str, call: Callable, wants: Callable | None = None) -> None:
+def add_block_hook(app, name: str, call: Callable, wants: Callable | None = None, *,
+                   displacement: bool = False) -> None:
     """Register ``call`` (see BlockHook) under ``name`` (replacing one of that name)."""
-    app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants)
+    app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants, displacement)
 
 
 class DynamicsSystem(System):
@@ -79,7 +87,7 @@ class DynamicsSystem(System):
         hooks = tuple(self.app.registries.get(BLOCK_HOOKS, {}).values())
         for entity, (emitter, pool) in self.query(Emitter, Particles):
             forces = self.app.try_component(entity, Forces)
-            wanted = tuple(h.call for h in hooks if h.wants is None or h.wants(pool))
+            wanted = tuple(h for h in hooks if h.wants is None or h.wants(pool))
             integrate(pool, forces.forces if forces is not None else (), t, dt,
                       semi_implicit=emitter.integrator == "semi_implicit", blocks=self._blocks, hooks=wanted)
 
@@ -88,7 +96,8 @@ class Blocks:
     """Cache-sized work arrays reused by every step (no per-step allocation of big temporaries)."""
 
     def __init__(self) -> None:
-        self.work = np.zeros((CHUNK, 3), dtype=np.float32)
+        self.work = np.zeros((CHUNK, 3), dtype=np.float32)  # a block's v dt (its displacement)
+        self.kick_work = np.zeros((CHUNK, 3), dtype=np.float32)  # the field kick's temporary
         self.kick = np.zeros((CHUNK, 3), dtype=np.float32)  # a dt repeated: (n, 3) + (3,) broadcasts slowly
         self.inverse_mass = np.zeros(CHUNK, dtype=np.float32)
         self.old = np.zeros((CHUNK, 3), dtype=np.float32)  # a block's positions before the step, for hooks
@@ -97,7 +106,8 @@ class Blocks:
 def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bool = False,
               blocks: Blocks | None = None, hooks=()) -> None:
     """Advance ``pool`` by ``dt`` seconds under ``forces`` evaluated at time ``t``; newborns stay.
-    ``hooks``: BlockHook.call functions, called on each block after it is integrated."""
+    ``hooks``: BlockHooks (or plain calls, which take old positions), called on each block after
+    it is integrated."""
     blocks = blocks or Blocks()
     n = pool.count
     born = pool.born
@@ -131,31 +141,38 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
     x, v, m = pool.position, pool.velocity, pool.mass
     force = pool.force if mode.startswith("field") else None
     work = blocks.work
+    hooks = tuple(h if isinstance(h, BlockHook) else BlockHook(h) for h in hooks)
+    copy_old = any(not h.displacement for h in hooks)  # else the hooks work from v dt alone
     for s in range(0, n, CHUNK):
         e = min(s + CHUNK, n)
-        xs, vs, tmp = x[s:e], v[s:e], work[: e - s]
-        if hooks:
-            old = blocks.old[: e - s]
+        xs, vs, moved = x[s:e], v[s:e], work[: e - s]
+        old = blocks.old[: e - s]
+        if copy_old:
             np.copyto(old, xs)
         if semi_implicit:
-            _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
-        np.multiply(vs, dt32, out=tmp)
-        np.add(xs, tmp, out=xs)
+            _kick(mode, vs, blocks, force, m, s, e, scale)
+        np.multiply(vs, dt32, out=moved)
+        np.add(xs, moved, out=xs)
         if not semi_implicit:
-            _kick(mode, vs, tmp, blocks, force, m, s, e, scale)
+            _kick(mode, vs, blocks, force, m, s, e, scale)
         if keep and (e % group_size == 0 or e == n):  # put the group's newborns back while it is in cache
             group = (e - 1) // group_size
             lo, hi = bounds[group], bounds[group + 1]
             if lo < hi:
                 np.put(rows(x), born[lo:hi], born_position[lo:hi])
                 np.put(rows(v), born[lo:hi], born_velocity[lo:hi])
+                if hooks:
+                    np.put(rows(moved), born[lo:hi] - s, _ZERO_ROW)  # a newborn did not move
         for hook in hooks:
-            hook(pool, s, e, old, dt, t)
+            hook.call(pool, s, e, moved if hook.displacement else old, dt, t)
 
 
-def _kick(mode, vs, tmp, blocks, force, m, s, e, scale) -> None:
+_ZERO_ROW = rows(np.zeros((1, 3), dtype=np.float32))
+
+
+def _kick(mode, vs, blocks, force, m, s, e, scale) -> None:
     """v += F / m dt on one block [s, e); ``scale`` is dt / m with one mass, else dt."""
-    kick = blocks.kick[: e - s]
+    kick, tmp = blocks.kick[: e - s], blocks.kick_work[: e - s]
     if mode == "uniform":
         np.add(vs, kick, out=vs)
     elif mode == "field":
