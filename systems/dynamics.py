@@ -70,7 +70,8 @@ class DynamicsSystem(System):
     semi_implicit:  v += a dt, then x += v dt.
     Particles born this step (Particles.born) are not integrated. Block hooks
     (``add_block_hook``, registry ``dynamics.block_hooks``) run on each block right after it is
-    integrated, with the block's start-of-step positions (the collision search runs there).
+    integrated, with the block's start-of-step positions or its displacement (the collision
+    search runs there).
     Other velocity fixes run ``after=DynamicsSystem``. Reads Emitter, Forces; writes
     Particles.position/velocity.
     """
