@@ -132,7 +132,8 @@ def _mark(a, b, n, marks, mask, displaced) -> None:
     """mask[i] = 1 where row i of the flat (3n,) float32 x1 ``a`` and x0 ``b`` may hit a
     collider: one branch-free float32 pass per row of ``marks`` (``pack``), each testing one
     plane and one sphere together (x0 and x1 read once; flat indices let the compiler see the
-    rows, float32 has twice the lanes of float64).
+    rows, float32 has twice the lanes of float64). With ``displaced`` ``b`` holds the displacement
+    x1 - x0 instead and x0 is rebuilt as x1 - b (two more roundings, covered in ``_reach``).
 
     Plane (nx, ny, nz, reach, slack): x1.n < reach + slack (|x| + |y| + |z|). n and the offset are
     rounded to float32 (u = 2^-24 each), the dot product rounded three times (3 u sum |x_i|):
