@@ -44,6 +44,7 @@ SCHEMA = Record(
                          doc="names of the entities whose particles it stops; default: every emitter's"),
     },
     validate=_check_collider,
+    one_of=("plane", "sphere"),
 )
 
 

@@ -106,7 +106,8 @@ def forces_schema(app) -> List:
     """Schema of ``forces:`` for ``app``: kinds are read from its registry at check time, so kinds
     that plugins register after this call are accepted."""
     options = lambda: {kind: fk.schema for kind, fk in app.registry(REGISTRY).items()}  # noqa: E731
-    return List(OneKey(options, what="force kind"), default=[])
+    docs = lambda: {kind: fk.doc for kind, fk in app.registry(REGISTRY).items()}  # noqa: E731
+    return List(OneKey(options, what="force kind", docs=docs), default=[])
 
 
 CONSTANT_SCHEMA = Vec(3, doc="newtons, world space, e.g. [0, -10, 0] for gravity on 1 kg")

@@ -25,6 +25,7 @@ from ecs_anim.schema import child_node
 from ecs_anim.schema import AnyValue as _AnyValue
 from ecs_anim.schema import Array as _Array
 from ecs_anim.schema import Enum as _Enum
+from ecs_anim.schema import Either as _Either
 from ecs_anim.schema import Float as _Float
 from ecs_anim.schema import Int as _Int
 from ecs_anim.schema import Record as _Record
@@ -471,7 +472,7 @@ def _validate_inline(value, nodes, node, where):
 Mesh.schema = _Record(
     {
         "primitive": _Enum(PRIMITIVES, default=None, doc="box, sphere, cylinder or plane"),
-        "size": _AnyValue(default=None, doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
+        "size": _AnyValue(default=None, like=_Either(_Vec(3, positive=True), _Vec(2, positive=True)), doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
         "radius": _Float(default=None, positive=True, doc="sphere, cylinder: metres (default 0.5)"),
         "height": _Float(default=None, positive=True, doc="cylinder: metres along y (default 1)"),
         "segments": _Int(default=None, min=3, max=4096, doc="sphere, cylinder: divisions around y (default 32)"),
@@ -483,4 +484,5 @@ Mesh.schema = _Record(
         "subdivide": _Int(default=0, min=0, max=MAX_SUBDIVIDE, doc="levels of midpoint subdivision"),
     },
     validate=_validate,
+    one_of=("primitive", "vertices", "file"),
 )

@@ -38,7 +38,7 @@ SKIN_SCHEMA = Record(
     {
         "bones": List(Str(), min_items=1, doc="names of bone entities, in weight-column order"),
         "max_distance": Float(default=1.0, positive=True, doc="metres; a bone farther than this gets weight 0"),
-        "weights": AnyValue(default=None, doc="explicit (V, B) weights, one row per vertex; rows are normalised"),
+        "weights": AnyValue(default=None, like=List(List(Float(min=0.0))), doc="explicit (V, B) weights, one row per vertex; rows are normalised"),
         "max_influences": Int(default=None, min=1, doc="keep the k largest weights per vertex, renormalised"),
     },
     validate=_check_skin,

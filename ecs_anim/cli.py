@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate (DESIGN §6).
+"""ecs-anim command line: play, render, inspect, validate, schema (DESIGN §6).
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -83,6 +83,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="check a scene and report every problem")
     p.add_argument("scene")
+
+    p = sub.add_parser("schema", help="print or write the JSON Schema of scenes, for completion in editors")
+    p.add_argument("-o", "--output", help="file to write, e.g. scene.schema.json (default: print it)")
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
+                   help="describe this plugin's keys too (repeat for more); installed plugins are always in")
     return parser
 
 
@@ -186,6 +191,43 @@ def cmd_inspect(args) -> int:
     return 0
 
 
+def cmd_schema(args) -> int:
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from .app import App
+    from .scene_schema import scene_schema
+
+    output = Path(args.output) if args.output else None
+    if output is not None and (output.is_dir() or not output.parent.is_dir()):
+        why = "is a folder; give a file name" if output.is_dir() else f"is in a folder that does not exist ({output.parent})"
+        print(f"schema: the output {args.output!r} {why}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    app = App()
+    for plugin in args.plugin:
+        try:
+            app.add_plugin(plugin)
+        except PluginError as exc:
+            print(f"schema: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    text = json.dumps(scene_schema(app), indent=2, ensure_ascii=False) + "\n"
+    if output is None:
+        sys.stdout.write(text)
+        return 0
+    # a temporary file beside the output, renamed over it: an interrupted write leaves no half file
+    fd, temporary = tempfile.mkstemp(prefix=f".{output.name}.", dir=output.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            file.write(text)
+        os.replace(temporary, output)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    print(f"wrote {args.output} ({len(app.components)} entity keys)")
+    return 0
+
+
 def cmd_render(args) -> int:
     from .offscreen import render_command
 
@@ -213,7 +255,8 @@ def cmd_play(args) -> int:
     return play_command(args)
 
 
-COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play}
+COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
+            "schema": cmd_schema}
 
 
 def main(argv: list[str] | None = None) -> int:

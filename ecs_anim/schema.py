@@ -10,7 +10,11 @@ tree against them, so every problem is reported at its own line and column, all 
     })
 
 ``Schema.check(node, where)`` returns the Python value (defaults filled in, numbers as
-floats, arrays as numpy) or ``INVALID`` after recording a problem.
+floats, arrays as numpy) or ``INVALID`` after recording a problem. ``Schema.json_schema()``
+describes the same rules as JSON Schema (draft 2020-12) for editors: type, bounds, lengths,
+enums, default and the ``doc`` text as its ``description``; what JSON Schema cannot say (min <=
+max, references to entities, a ``validate`` function's checks) stays in ``check`` and is said
+in the description.
 """
 
 from __future__ import annotations
@@ -79,6 +83,8 @@ class Schema:
 
     default: _Any = _REQUIRED
     expected: str = "a value"
+    doc: str = ""  #: one line for people: units and meaning (docs tables, editor hover)
+    beyond: str = ""  #: what check() enforces that JSON Schema cannot say (added to the description)
 
     def check(self, node: _yaml.Node, where: Where) -> _Any:
         raise TypeError(f"{type(self).__name__} must implement check(node, where)")
@@ -86,6 +92,43 @@ class Schema:
     @property
     def required(self) -> bool:
         return self.default is _REQUIRED
+
+    def json_schema(self) -> dict:
+        """This schema as a JSON Schema (draft 2020-12) object: ``json_type()`` plus the
+        description (``doc``, then ``beyond``) and the default when there is one."""
+        out = self.json_type()
+        text = "; ".join(t for t in (self.doc, self.beyond) if t)
+        if text:
+            out["description"] = text
+        if self.default is not _REQUIRED and self.default is not None:
+            out["default"] = json_value(self.default)
+        return out
+
+    def json_type(self) -> dict:
+        """The JSON Schema keywords of the value's type and bounds (no description, no default)."""
+        return {}
+
+
+def json_value(value: _Any) -> _Any:
+    """A default as plain JSON: tuples and arrays become lists."""
+    if isinstance(value, dict):
+        return {key: json_value(item) for key, item in value.items()}
+    if isinstance(value, (tuple, list, _np.ndarray)):
+        return [json_value(v) for v in value]
+    if isinstance(value, _np.generic):
+        return value.item()
+    return value
+
+
+def _number_json(kind: str, min=None, max=None, positive=False) -> dict:
+    out: dict[str, _Any] = {"type": kind}
+    if min is not None:
+        out["minimum"] = min
+    if positive and (min is None or min <= 0):
+        out["exclusiveMinimum"] = 0
+    if max is not None:
+        out["maximum"] = max
+    return out
 
 
 _EXPONENT_FLOAT = _re.compile(r"[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+")
@@ -145,6 +188,9 @@ class Float(Schema):
             return value
         return _bounded(node, where, value, self)
 
+    def json_type(self):
+        return _number_json("number", self.min, self.max, self.positive)
+
 
 class Int(Schema):
     """A whole number, optionally bounded."""
@@ -158,6 +204,9 @@ class Int(Schema):
         if value is INVALID:
             return value
         return _bounded(node, where, value, self)
+
+    def json_type(self):
+        return _number_json("integer", self.min, self.max)
 
 
 def _bounded(node, where, value, schema):
@@ -183,6 +232,9 @@ class Str(Schema):
             return where.fail(node, f"expected a string, got {describe(node)}")
         return node.value
 
+    def json_type(self):
+        return {"type": "string"}
+
 
 class Bool(Schema):
     """true or false."""
@@ -200,6 +252,9 @@ class Bool(Schema):
         except (KeyError, ValueError):  # !!bool maybe
             return where.fail(node, f"expected true or false, got {node.value!r}")
 
+    def json_type(self):
+        return {"type": "boolean"}
+
 
 class Enum(Schema):
     """One string out of a fixed set."""
@@ -215,6 +270,9 @@ class Enum(Schema):
         if value not in self.options:
             return where.fail(node, f"expected {self.expected}, got {value!r}{_did_you_mean(value, self.options)}")
         return value
+
+    def json_type(self):
+        return {"type": "string", "enum": list(self.options)}
 
 
 class Vec(Schema):
@@ -238,9 +296,21 @@ class Vec(Schema):
             return where.fail(node, f"must be a non-zero vector, got {[0] * self.n}")
         return _np.array(values, dtype=_np.float64)
 
+    def json_type(self):
+        out = _fixed_list(_number_json("number", self.min, positive=self.positive), self.n)
+        if self.nonzero:
+            out["not"] = {"items": {"const": 0}}  # not all zero
+        return out
+
+
+def _fixed_list(item: dict, n: int) -> dict:
+    return {"type": "array", "items": item, "minItems": n, "maxItems": n}
+
 
 class Range(Schema):
     """``[min, max]`` with min <= max, returned as a tuple of floats."""
+
+    beyond = "[min, max] with min <= max"
 
     def __init__(self, default=_REQUIRED, *, min=None, doc=""):
         self.min, self.doc = min, doc
@@ -254,6 +324,9 @@ class Range(Schema):
         if value[0] > value[1]:
             return where.fail(node, f"must be {self.expected}, got [{value[0]:g}, {value[1]:g}]")
         return float(value[0]), float(value[1])
+
+    def json_type(self):
+        return _fixed_list(_number_json("number", self.min), 2)
 
 
 class Array(Schema):
@@ -288,6 +361,18 @@ class Array(Schema):
         dtype = _np.int64 if self.integer else _np.float64
         return _np.array(rows, dtype=dtype).reshape(len(rows), self.columns[0])
 
+    def json_type(self):
+        number = {"type": "integer" if self.integer else "number"}
+        widths = sorted(set(self.columns))
+        if widths == list(range(widths[0], widths[-1] + 1)):
+            row = {"type": "array", "items": number, "minItems": widths[0], "maxItems": widths[-1]}
+        else:
+            row = {"anyOf": [_fixed_list(number, n) for n in widths]}
+        out = {"type": "array", "items": row, "maxItems": self.max_rows}
+        if self.min_rows:
+            out["minItems"] = self.min_rows
+        return out
+
 
 class List(Schema):
     """A list whose every item matches ``item``."""
@@ -304,16 +389,26 @@ class List(Schema):
         values = [self.item.check(v, where.child(i)) for i, v in enumerate(node.value)]
         return INVALID if any(v is INVALID for v in values) else values
 
+    def json_type(self):
+        out = {"type": "array", "items": self.item.json_schema()}
+        if self.min_items:
+            out["minItems"] = self.min_items
+        return out
+
 
 class Record(Schema):
     """A mapping with known keys; unknown keys get a 'did you mean'.
 
     ``validate(value, node, where)`` may add cross-field checks and return INVALID.
+    ``one_of``: keys of which exactly one must be given (a plane or a sphere); ``validate``
+    checks that with its own message, the JSON Schema says it as ``oneOf``.
     Returns a dict with every field present (defaults filled in) and ``"__node__"`` absent.
     """
 
-    def __init__(self, fields: dict[str, Schema], default=_REQUIRED, *, validate: _Callable | None = None, doc=""):
+    def __init__(self, fields: dict[str, Schema], default=_REQUIRED, *, validate: _Callable | None = None,
+                 one_of: tuple[str, ...] = (), doc=""):
         self.fields, self.default, self.validate, self.doc = fields, default, validate, doc
+        self.one_of = tuple(one_of)
         self.expected = "a mapping"
 
     def check(self, node, where):
@@ -353,21 +448,39 @@ class Record(Schema):
             return self.validate(out, nodes, node, where)
         return out
 
+    def json_type(self):
+        out = {"type": "object", "properties": {key: schema.json_schema() for key, schema in self.fields.items()},
+               "additionalProperties": False}
+        required = [key for key, schema in self.fields.items() if schema.required]
+        if required:
+            out["required"] = required
+        if self.one_of:
+            out["oneOf"] = [{"required": [key]} for key in self.one_of]
+        return out
+
 
 class OneKey(Schema):
     """A mapping with exactly one key chosen from ``options`` (e.g. ``{constant: [0, -10, 0]}``).
 
     Returns ``(key, value)``. ``options`` may be a dict or a callable returning one, so a
-    registry that plugins extend later is read at check time.
+    registry that plugins extend later is read at check time (and at describe time);
+    ``docs`` (the same) gives an option's one-line description when its schema has no doc.
     """
 
-    def __init__(self, options, default=_REQUIRED, *, what="kind", doc=""):
+    def __init__(self, options, default=_REQUIRED, *, what="kind", docs=None, doc=""):
         self._options, self.default, self.what, self.doc = options, default, what, doc
+        self._docs = docs
         self.expected = f"a mapping with one {what}"
 
     @property
     def options(self) -> dict[str, Schema]:
         return self._options() if callable(self._options) else self._options
+
+    @property
+    def docs(self) -> dict[str, str]:
+        """Option -> its one-line description (from ``docs``, else its schema's doc)."""
+        given = (self._docs() if callable(self._docs) else self._docs) or {}
+        return {key: schema.doc or given.get(key, "") for key, schema in self.options.items()}
 
     def check(self, node, where):
         options = self.options
@@ -381,6 +494,15 @@ class OneKey(Schema):
             return where.fail(key_node, f"unknown {self.what} {key!r}{_did_you_mean(key, options)}; expected one of {', '.join(options)}")
         value = options[key].check(value_node, where.child(key))
         return INVALID if value is INVALID else (key, value)
+
+    def json_type(self):
+        docs, properties = self.docs, {}
+        for key, schema in self.options.items():
+            properties[key] = schema.json_schema()
+            if docs[key]:
+                properties[key]["description"] = docs[key]
+        return {"type": "object", "properties": properties, "additionalProperties": False,
+                "minProperties": 1, "maxProperties": 1}
 
 
 class Either(Schema):
@@ -398,17 +520,24 @@ class Either(Schema):
                 return choice.check(node, where)
         return where.fail(node, f"expected {self.expected}, got {describe(node)}")
 
+    def json_type(self):
+        return {"anyOf": [choice.json_schema() for choice in self.choices]}
+
 
 class AnyValue(Schema):
-    """Anything; the builder checks it."""
+    """Anything; the builder checks it. ``like``: a schema that describes what the builder
+    accepts (for the JSON Schema and the docs), when one can."""
 
     expected = "a value"
 
-    def __init__(self, default=_REQUIRED, *, doc=""):
-        self.default, self.doc = default, doc
+    def __init__(self, default=_REQUIRED, *, like: Schema | None = None, doc=""):
+        self.default, self.like, self.doc = default, like, doc
 
     def check(self, node, where):
         return node
+
+    def json_type(self):
+        return self.like.json_type() if self.like is not None else {}
 
 
 def child_node(node, key: str):

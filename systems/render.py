@@ -190,6 +190,9 @@ class _Lights(List):
             return where.fail(node, f"at most {gfx.MAX_LIGHTS - 1} lights, got {len(value)}")
         return value
 
+    def json_type(self):
+        return {**super().json_type(), "maxItems": gfx.MAX_LIGHTS - 1}
+
 
 LIGHTS = _Lights(
     Record(
@@ -200,6 +203,7 @@ LIGHTS = _Lights(
             "intensity": Float(default=1.0, min=0.0, doc="multiplies color"),
         },
         validate=_check_light,
+        one_of=("direction", "position"),
     ),
     default=[],
     doc="scene lights besides the headlight",
