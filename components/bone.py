@@ -15,9 +15,10 @@ from ecs_anim.schema import Float, Record, Str, Vec
 BONE_SCHEMA = Record(
     {
         "size": Vec(3, default=(0.1, 1.0, 0.1), positive=True,
-                    doc="metres; the box (-1,0,-1)x(1,1,1) scaled by size: half-widths in x and z, length in y"),
-        "color": Vec(3, default=(0.9, 0.75, 0.2), min=0.0, doc="linear RGB, how the viewer draws the bone"),
-    }
+                    doc="metres: half-width in x, length in y, half-width in z"),
+        "color": Vec(3, default=(0.9, 0.75, 0.2), min=0.0, doc="linear RGB of the bone when the viewer shows bones (B)"),
+    },
+    doc="this entity is a bone: a box from its joint along local +y, size[1] metres long, that skins follow",
 )
 
 
@@ -56,11 +57,13 @@ class Bone:
 
 SKELETON_SCHEMA = Record(
     {
-        "bvh": Str(doc="path of a BVH file, relative to the scene file"),
-        "scale": Float(default=1.0, positive=True, doc="factor from BVH units to metres (0.01 for centimetres)"),
-        "bone_size": Float(default=0.03, positive=True, doc="metres: half-width (x and z size) of each bone box"),
-        "color": Vec(3, default=(0.9, 0.75, 0.2), min=0.0, doc="colour of the bones"),
-    }
+        "bvh": Str(doc="path of the BVH file, relative to the scene file"),
+        "scale": Float(default=1.0, positive=True,
+                       doc="BVH units to metres (0.01 for centimetres); scales offsets and positions"),
+        "bone_size": Float(default=0.03, positive=True, doc="metres: half-width (x and z size) of every bone box"),
+        "color": Vec(3, default=(0.9, 0.75, 0.2), min=0.0, doc="linear RGB of the bones"),
+    },
+    doc="reads a BVH file and creates one bone entity per joint, named ENTITY/JOINT, keyframed from its frames",
 )
 
 

@@ -11,7 +11,9 @@ random direction times a speed uniform in ``speed`` [min, max], the point source
 from ecs_anim.schema import Vec
 
 FIELDS = {
-    "size": Vec(3, default=(1, 1, 1), min=0.0, doc="metres, box extent along the entity's x, y, z (shape box)"),
-    "velocity": Vec(3, default=(0, 0, 0), doc="m/s, world space, every newborn's mean velocity (shape box)"),
+    "size": Vec(3, default=(1, 1, 1), min=0.0, doc="shape box only: metres, the box's extent along the entity's "
+                "axes, centred on position (entity space); a zero side gives a rectangle"),
+    "velocity": Vec(3, default=(0, 0, 0), doc="shape box only: m/s, world space, every newborn's mean velocity; "
+                    "speed then draws the spread, a random direction times a speed in [min, max] added to it"),
 }
 """Keys that ``shape: box`` adds to ``emitter:``; on an emitter of another shape they are an error."""

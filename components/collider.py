@@ -20,31 +20,38 @@ def _check_collider(value, nodes, node, where):
 
 PLANE_SCHEMA = Record(
     {
-        "point": Vec(3, default=(0, 0, 0), doc="metres, a point on the plane, in the entity's space"),
-        "normal": Vec(3, default=(0, 1, 0), nonzero=True, doc="the side particles stay on (normalised)"),
+        "point": Vec(3, default=(0, 0, 0), doc="metres, a point of the plane (entity space)"),
+        "normal": Vec(3, default=(0, 1, 0), nonzero=True,
+                      doc="the outside: particles stay where (x - point) . normal >= 0; normalised, non-zero"),
     },
     default=None,
+    doc="an infinite plane",
 )
 
 SPHERE_SCHEMA = Record(
     {
-        "center": Vec(3, default=(0, 0, 0), doc="metres, in the entity's space"),
+        "center": Vec(3, default=(0, 0, 0), doc="metres (entity space)"),
         "radius": Float(default=1.0, positive=True, doc="metres, times the entity's largest axis scale"),
     },
     default=None,
+    doc="a solid sphere",
 )
 
 SCHEMA = Record(
     {
         "plane": PLANE_SCHEMA,
         "sphere": SPHERE_SCHEMA,
-        "restitution": Float(default=0.5, min=0.0, doc="normal speed kept after a bounce (0 stops, 1 elastic)"),
-        "friction": Float(default=0.0, min=0.0, max=1.0, doc="fraction of tangential speed lost per contact"),
+        "restitution": Float(default=0.5, min=0.0, doc="after a hit the normal velocity is -restitution times "
+                             "what it was (0 stops, 1 elastic)"),
+        "friction": Float(default=0.0, min=0.0, max=1.0,
+                          doc="after a hit the tangential velocity is (1 - friction) times what it was"),
         "emitters": List(Str(), default=None, min_items=1,
-                         doc="names of the entities whose particles it stops; default: every emitter's"),
+                         doc="the entities whose particles it stops (default: every emitter); an unknown name or an "
+                             "entity without emitter: is an error"),
     },
     validate=_check_collider,
     one_of=("plane", "sphere"),
+    doc="a surface particles bounce off, exactly one of plane or sphere, moving with the entity",
 )
 
 

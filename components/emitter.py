@@ -18,19 +18,28 @@ SHAPES = ("point",)
 
 INTEGRATORS = ("explicit_euler", "semi_implicit")
 
+SHAPE_DOC = "source shape: where births happen (plugins add shapes, with keys of their own)"
+
 SCHEMA = Record(
     {
-        "count": Int(default=100, min=1, max=MAX_COUNT, doc="particles in the pool, all alive from time 0"),
-        "shape": Enum(SHAPES, default="point", doc="source shape"),
-        "position": Vec(3, default=(0, 0, 0), doc="metres, source point in the entity's space"),
-        "speed": Range(default=(0.0, 1.0), min=0.0, doc="m/s, [min, max] uniform at birth"),
+        "count": Int(default=100, min=1, max=MAX_COUNT,
+                     doc="particles in the pool; all are born at time 0 and the pool stays full"),
+        "shape": Enum(SHAPES, default="point", doc=SHAPE_DOC),
+        "position": Vec(3, default=(0, 0, 0), doc="metres, source point in the entity's own space; births happen "
+                        "there through the entity's world matrix at the time of birth, so a moving emitter leaves a trail"),
+        "speed": Range(default=(0.0, 1.0), min=0.0, doc="m/s, speed at birth uniform in [min, max]; the direction is "
+                       "uniform on the unit sphere in world space (the entity's rotation does not turn it)"),
         "color": Vec(3, default=(1, 1, 1), doc="linear RGB at birth, plus u * color_variation"),
-        "color_variation": Vec(3, default=(0, 0, 0), doc="per channel, u uniform in [0, 1)"),
-        "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule"),
-        "mass": Float(default=1.0, positive=True, doc="kilograms per particle"),
-        "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler or semi_implicit"),
+        "color_variation": Vec(3, default=(0, 0, 0), doc="added to color times u, u uniform in [0, 1) per channel"),
+        "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule drawn every "
+                     "step: younger than age_min never dies, age_max or older always dies, between dies when "
+                     "(age - age_min) / (age_max - age_min) > u, u uniform in [0, 1)"),
+        "mass": Float(default=1.0, positive=True, doc="kilograms per particle (the force is divided by it)"),
+        "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler: x += v dt, then v += F/m dt "
+                           "(old v); semi_implicit: v first, then x with the new v"),
     },
     validate=lambda value, nodes, node, where: _check_shape_keys(value, nodes, where),
+    doc="the entity's pool of count particles: where they are born, how fast, in what colour, how long they live",
 )
 
 SHAPE_KEYS: dict[str, set[str]] = {"point": set()}
@@ -55,7 +64,7 @@ def register_shape(name: str, fields: dict | None = None) -> None:
     global SHAPES
     if name not in SHAPES:
         SHAPES = SHAPES + (name,)
-        SCHEMA.fields["shape"] = Enum(SHAPES, default="point", doc="source shape")
+        SCHEMA.fields["shape"] = Enum(SHAPES, default="point", doc=SHAPE_DOC)
     for key, schema in (fields or {}).items():
         SCHEMA.fields.setdefault(key, schema)
     SHAPE_KEYS.setdefault(name, set()).update(fields or {})

@@ -107,10 +107,12 @@ def forces_schema(app) -> List:
     that plugins register after this call are accepted."""
     options = lambda: {kind: fk.schema for kind, fk in app.registry(REGISTRY).items()}  # noqa: E731
     docs = lambda: {kind: fk.doc for kind, fk in app.registry(REGISTRY).items()}  # noqa: E731
-    return List(OneKey(options, what="force kind", docs=docs), default=[])
+    return List(OneKey(options, what="force kind", docs=docs), default=[],
+                doc="forces on the particles of this entity's emitter, added up; each item is one {kind: value}")
 
 
-CONSTANT_SCHEMA = Vec(3, doc="newtons, world space, e.g. [0, -10, 0] for gravity on 1 kg")
+CONSTANT_SCHEMA = Vec(3, doc="newtons, world space: the same force on every particle at every time; gravity on "
+                      "1 kg is [0, -10, 0]")
 
 
 @dataclass(slots=True)

@@ -22,9 +22,10 @@ class Material:
 
     schema = Record(
         {
-            "color": Vec(3, default=(0.8, 0.8, 0.8), min=0.0, doc="linear RGB in [0, 1]"),
+            "color": Vec(3, default=(0.8, 0.8, 0.8), min=0.0, doc="linear RGB, each >= 0"),
             "shininess": Float(default=32.0, min=0.0, doc="Blinn-Phong exponent; 0 for Lambert"),
-        }
+        },
+        doc="how the entity's mesh looks (grey when left out)",
     )
 
     @classmethod

@@ -471,18 +471,27 @@ def _validate_inline(value, nodes, node, where):
 
 Mesh.schema = _Record(
     {
-        "primitive": _Enum(PRIMITIVES, default=None, doc="box, sphere, cylinder or plane"),
-        "size": _AnyValue(default=None, like=_Either(_Vec(3, positive=True), _Vec(2, positive=True)), doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
+        "primitive": _Enum(PRIMITIVES, default=None, doc="which built-in shape; each default one fits in the unit "
+                           "cube centred at the origin"),
+        "size": _AnyValue(default=None, like=_Either(_Vec(3, positive=True), _Vec(2, positive=True)),
+                          doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1]); full extents in "
+                              "metres, centred at the origin"),
         "radius": _Float(default=None, positive=True, doc="sphere, cylinder: metres (default 0.5)"),
-        "height": _Float(default=None, positive=True, doc="cylinder: metres along y (default 1)"),
-        "segments": _Int(default=None, min=3, max=4096, doc="sphere, cylinder: divisions around y (default 32)"),
-        "rings": _Int(default=None, min=2, max=4096, doc="sphere: divisions pole to pole (default 16)"),
-        "vertices": _Array(3, default=None, min_rows=1, doc="inline: (V, 3) positions, metres"),
-        "normals": _Array(3, default=None, doc="inline: (V, 3) normals (default: computed)"),
-        "faces": _Array((3, 4), default=None, integer=True, min_rows=1, doc="inline: rows of 3 or 4 vertex indices, counter-clockwise = front"),
-        "file": _Str(default=None, doc="OBJ, PLY, glTF or GLB, relative to the scene file's folder"),
-        "subdivide": _Int(default=0, min=0, max=MAX_SUBDIVIDE, doc="levels of midpoint subdivision"),
+        "height": _Float(default=None, positive=True, doc="cylinder: metres along y, centred (default 1)"),
+        "segments": _Int(default=None, min=3, max=4096, doc="sphere, cylinder: divisions around the y axis (default 32)"),
+        "rings": _Int(default=None, min=2, max=4096, doc="sphere: divisions from pole to pole (default 16)"),
+        "vertices": _Array(3, default=None, min_rows=1, doc="inline: positions in metres"),
+        "normals": _Array(3, default=None, doc="inline: one per vertex, non-zero, normalised on load (default: "
+                          "computed, area-weighted)"),
+        "faces": _Array((3, 4), default=None, integer=True, min_rows=1,
+                        doc="inline: rows of 3 or 4 vertex indices (they may mix), counter-clockwise seen from the "
+                            "front; quads are split into 2 triangles"),
+        "file": _Str(default=None, doc="file: an .obj, .ply, .gltf or .glb path, relative to the scene "
+                      "file's folder (other extensions are refused); coordinates beyond 1e18 m and NaN vertices are errors"),
+        "subdivide": _Int(default=0, min=0, max=MAX_SUBDIVIDE, doc="any form: levels of midpoint subdivision"),
     },
     validate=_validate,
     one_of=("primitive", "vertices", "file"),
+    doc="the entity's geometry, in its local space (metres): exactly one of a primitive, inline vertices + faces, "
+        "or a file, plus subdivide",
 )

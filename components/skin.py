@@ -36,12 +36,18 @@ def _check_skin(value, nodes, node, where):
 
 SKIN_SCHEMA = Record(
     {
-        "bones": List(Str(), min_items=1, doc="names of bone entities, in weight-column order"),
-        "max_distance": Float(default=1.0, positive=True, doc="metres; a bone farther than this gets weight 0"),
-        "weights": AnyValue(default=None, like=List(List(Float(min=0.0))), doc="explicit (V, B) weights, one row per vertex; rows are normalised"),
-        "max_influences": Int(default=None, min=1, doc="keep the k largest weights per vertex, renormalised"),
+        "bones": List(Str(), min_items=1, doc="bone entities, in the order of the weight columns; an unknown "
+                      "name, an entity without bone: or a name listed twice is an error"),
+        "max_distance": Float(default=1.0, positive=True,
+                              doc="metres: a bone farther than this from a vertex gets no weight (automatic weights)"),
+        "weights": AnyValue(default=None, like=List(List(Float(min=0.0))),
+                            doc="explicit weights: one row of B numbers per mesh vertex (after subdivide), in bones "
+                                "order; each row needs a positive sum; rows are normalised (default: automatic)"),
+        "max_influences": Int(default=None, min=1, doc="keep the k largest weights of each vertex (ties: the "
+                              "earlier bone) and renormalise; more than B means B"),
     },
     validate=_check_skin,
+    doc="deforms the mesh: of the same entity by linear blend skinning of the bones it names",
 )
 
 

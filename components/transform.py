@@ -11,11 +11,13 @@ from ecs_anim.schema import Record, Vec
 
 SCHEMA = Record(
     {
-        "translation": Vec(3, default=(0, 0, 0), doc="metres, in the parent's space"),
-        "rotation": Vec(3, default=(0, 0, 0), doc="degrees about x, y, z; M = T Rx Ry Rz S"),
-        "scale": Vec(3, default=(1, 1, 1), doc="per-axis scale factors"),
+        "translation": Vec(3, default=(0, 0, 0), doc="metres in the parent's space"),
+        "rotation": Vec(3, default=(0, 0, 0),
+                        doc="degrees about x, y, z; the local matrix is T Rx Ry Rz S (column vectors)"),
+        "scale": Vec(3, default=(1, 1, 1), doc="per-axis factors"),
     },
     default={"translation": (0, 0, 0), "rotation": (0, 0, 0), "scale": (1, 1, 1)},
+    doc="where the entity is in its parent's space; every entity has one (identity when left out)",
 )
 
 

@@ -135,11 +135,12 @@ def spline_schema(dimensions: int = 3) -> Record:
     """Schema of one keyframed spline: ``{times: [...], points: [[...], ...]}``."""
     return Record(
         {
-            "times": List(Float(), min_items=2, doc="seconds, strictly increasing, K+1 of them"),
-            "points": Array(dimensions, doc="4K control points, four per segment"),
+            "times": List(Float(), min_items=2, doc="seconds: K+1 strictly increasing times for K segments"),
+            "points": Array(dimensions, doc="exactly 4K control points, four per segment, in the property's unit"),
         },
         default=None,
         validate=_check_spline,
+        doc="a keyframed cubic Bezier spline, evaluated at the absolute simulation time",
     )
 
 
@@ -156,7 +157,8 @@ class Variation:
 
     splines: dict[str, KeyframeBezierSpline] = field(default_factory=dict)
 
-    schema = Record({name: spline_schema(3) for name in PROPERTIES})
+    schema = Record({name: spline_schema(3) for name in PROPERTIES},
+                    doc="keyframed splines driving transform properties; one left out keeps its transform value")
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Variation":

@@ -38,18 +38,23 @@ def _check_camera(value, nodes, node, where):
 
 CAMERA = _Record(
     {
-        "eye": _Vec(3, default=(0, 2, 8)),
-        "target": _Vec(3, default=(0, 0, 0)),
-        "fov": _Float(default=45.0, min=1.0, max=179.0),
+        "eye": _Vec(3, default=(0, 2, 8), doc="metres, world space: where the camera is"),
+        "target": _Vec(3, default=(0, 0, 0), doc="metres, world space: the point it looks at; must differ from eye"),
+        "fov": _Float(default=45.0, min=1.0, max=179.0, doc="vertical field of view, degrees"),
     },
     default=None,
     validate=_check_camera,
+    doc="the view of play and render; when left out, a camera that frames the whole scene as it is at "
+        "time 0; keys left out of a given camera take their defaults",
 )
 
 SETTINGS = {
-    "seed": _Int(default=0, min=0, max=2**63 - 1),
-    "timestep_ms": _Float(default=10.0, positive=True, max=60_000),
-    "duration": _Float(default=None, positive=True),
+    "seed": _Int(default=0, min=0, max=2**63 - 1, doc="seeds every random generator (each derives its own stream "
+                 "from the seed and its entity name); the same seed, scene and timestep give bit-identical state"),
+    "timestep_ms": _Float(default=10.0, positive=True, max=60_000,
+                          doc="fixed simulation step in milliseconds, whatever the frame rate"),
+    "duration": _Float(default=None, positive=True, doc="seconds; play loops back to 0 here; render and inspect "
+                       "do not use it (a render range needs --end)"),
     "camera": CAMERA,
 }
 

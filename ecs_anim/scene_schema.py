@@ -35,25 +35,28 @@ key that is not here gets its description without a link."""
 
 PLUGINS = _List(_Str(), default=[], doc="plugins to import and build before the entities are checked, as "
                 "\"module:ClassName\"; installed plugins (entry-point group ecs_anim.plugins) load without being named")
-NAME = _Str(doc="the entity's name: not empty, unique in the scene; inspect, skins and messages use it")
+NAME = _Str(doc="not empty; unique in the scene (a second use is an error naming the first line); used by inspect, "
+                "skins and error messages")
 CHILDREN_DOC = "entities in this entity's space: child world = parent world x child local"
 ENTITIES_DOC = "the scene's root entities; at most 100 000 entities in all, children included"
 
 
-def scene_schema(app) -> dict:
-    """The whole scene format of ``app`` as one JSON Schema document (a dict ready for json.dump)."""
+def scene_schema(app, *, links: bool = True) -> dict:
+    """The whole scene format of ``app`` as one JSON Schema document (a dict ready for json.dump);
+    ``links=False`` leaves the docs links out of the descriptions (for the docs themselves)."""
     from .scene import SETTINGS
 
     entity_ref = {"$ref": "#/$defs/entity"}
+    link = _linked if links else (lambda fragment, key: fragment)
     settings = {**SETTINGS, **app.settings_schema}
-    top = {key: _linked(schema.json_schema(), key) for key, schema in settings.items()}
-    top["plugins"] = _linked(PLUGINS.json_schema(), "plugins")
-    top["entities"] = _linked({"type": "array", "items": entity_ref, "description": ENTITIES_DOC}, "entities")
-    keys = {"name": _linked({**NAME.json_schema(), "minLength": 1}, "name"),
-            "children": _linked({"type": "array", "items": entity_ref, "description": CHILDREN_DOC,
+    top = {key: link(schema.json_schema(), key) for key, schema in settings.items()}
+    top["plugins"] = link(PLUGINS.json_schema(), "plugins")
+    top["entities"] = link({"type": "array", "items": entity_ref, "description": ENTITIES_DOC}, "entities")
+    keys = {"name": link({**NAME.json_schema(), "minLength": 1}, "name"),
+            "children": link({"type": "array", "items": entity_ref, "description": CHILDREN_DOC,
                                  "default": []}, "children")}
     for key, kind in app.components.items():
-        keys[key] = _linked(_component(kind), key)
+        keys[key] = link(_component(kind), key)
     entity = {"type": "object", "description": "an entity: a name, its components by key, and its children",
               "properties": keys, "required": ["name"], "additionalProperties": False}
     return {

@@ -19,6 +19,7 @@ in the description.
 
 from __future__ import annotations
 
+import copy as _copy
 import difflib as _difflib
 import math as _math
 import re as _re
@@ -92,6 +93,12 @@ class Schema:
     @property
     def required(self) -> bool:
         return self.default is _REQUIRED
+
+    def with_doc(self, doc: str) -> "Schema":
+        """The same schema with another description (a key that reuses another's schema)."""
+        other = _copy.copy(self)
+        other.doc = doc
+        return other
 
     def json_schema(self) -> dict:
         """This schema as a JSON Schema (draft 2020-12) object: ``json_type()`` plus the
@@ -310,7 +317,7 @@ def _fixed_list(item: dict, n: int) -> dict:
 class Range(Schema):
     """``[min, max]`` with min <= max, returned as a tuple of floats."""
 
-    beyond = "[min, max] with min <= max"
+    beyond = "min <= max"
 
     def __init__(self, default=_REQUIRED, *, min=None, doc=""):
         self.min, self.doc = min, doc

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # A moving collider: a ball swings back and forth through a falling curtain of sand and bats
 # it away. A collider bounces particles relative to its own motion, so grains leave the ball
 # faster than it moves (it peaks at 7.5 m/s mid-swing, the fastest grains reach about 11), and

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # The first test scene: a sphere bounced by four keyframed Bezier segments over 4 s.
 # Segments ease out going up and ease in coming down, so the ball slows at the top
 # and is fastest at the ground, like a thrown ball.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # A fountain sprays upwards onto a ball hanging above it; drops bounce off the ball and land
 # on a ground plane, where they skid (friction) and settle (restitution 0.3). The ball bobs
 # up and down on a keyframed path: colliders move with their entity's transform.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # The course's particle test: 100 particles from a point, ages 0.1 to 10 s, speeds 0 to 3 m/s,
 # colour 0.5 plus up to 1 per channel, gravity 10 m/s^2 down (1 kg particles, 10 N).
 seed: 1

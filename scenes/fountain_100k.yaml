@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # A large fountain: 200k particles from an emitter that circles the origin, so the stream of
 # newborns leaves a spiral trail; gravity 10 m/s^2 down. Render it as points.
 seed: 3

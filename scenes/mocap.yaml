@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # A figure driven by motion capture: scenes/walk.bvh (made by examples/make_walk_bvh.py)
 # becomes one bone entity per joint, named "figure/<joint>", keyframed from the frames.
 # Each body part is a box skinned by automatic weights to the bones of its limb, so knees,

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # Rain: drops born in a wide box above the scene, falling fast and slightly slanted by the
 # wind, drawn as streaks (a line back along the velocity, the length of 25 ms of travel).
 # They splash off the ground with little bounce and soon die.

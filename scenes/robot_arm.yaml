@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # A three-level hierarchy: base -> upper arm -> forearm (-> gripper). Each joint is an
 # entity whose rotation is keyframed; children inherit their parent's world matrix.
 seed: 0

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # Every feature at once: a keyframed hierarchy (a robot arm whose gripper carries a
 # particle emitter, so the sparks trail behind its motion), a fountain under gravity and
 # wind that splashes on a ball and the ground (colliders), and a figure skinned to the

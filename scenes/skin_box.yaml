@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # The course's fourth skinning test: a 1 x 4 x 1 box tessellated three times, bent by two
 # bones of size 0.1 x 2 x 0.1 (at y = -2 and y = 0). The upper bone swings about z up to
 # 1 radian (57.2958 degrees) and back over 4 s; automatic weights with max distance 1.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # The course's third skinning test: a 2 x 2 x 2 box tessellated three times, moved by one
 # translating bone. Every vertex has weight 1 on the only bone, so the box slides rigidly.
 seed: 0

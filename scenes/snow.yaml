@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # Snow: flakes born anywhere in a tall box above the ground (the pool is full from time 0, so
 # the air is full of snow at once), falling slowly. Drag makes
 # them drift at terminal speed (weight / k = 0.5 m/s), a gentle gusting wind pushes them

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/scene.schema.json
 # The fountain in a gusting wind: the jet leans downwind and sways as gusts come and go;
 # drag keeps the drops from flying off (terminal speed in the wind's direction is F / k).
 seed: 41

@@ -17,7 +17,7 @@ from ecs_anim.schema import Either, Float, Record
 SCHEMA = Either(
     Float(min=0.0, doc="k, kg/s"),
     Record({"k": Float(min=0.0, doc="kg/s")}),
-    doc="k in kg/s: a number or {k: number}",
+    doc="k in kg/s, a number or {k: number}: F = -k v on each particle; with gravity m g the terminal speed is m g / k",
 )
 
 

@@ -95,11 +95,18 @@ class ParticleStyle:
 
     schema = Record(
         {
-            "shape": Enum(PARTICLE_SHAPES, default="points", doc="points, spheres, streaks or geometry"),
-            "size": Float(default=None, positive=True, max=100.0, doc="metres across"),
-            "streak": Float(default=0.03, positive=True, max=100.0, doc="seconds of velocity per streak"),
-            "align": Enum(PARTICLE_ALIGN, default="none", doc="geometry: none, or velocity (+y along the velocity)"),
-        }
+            "shape": Enum(PARTICLE_SHAPES, default="points", doc="points: distance-attenuated round GL points; "
+                          "spheres: lit instanced spheres; streaks: a line from each particle back along its velocity "
+                          "(rain, sparks); geometry: the entity's geometry: mesh, lit and instanced"),
+            "size": Float(default=None, positive=True, max=100.0, doc="metres across: point disc or sphere diameter "
+                          "(default 0.04); geometry: when given, the mesh is scaled uniformly so that the longest side "
+                          "of its bounding box is size (default: its authored size)"),
+            "streak": Float(default=0.03, positive=True, max=100.0,
+                            doc="seconds of velocity a streak covers: its length is speed x streak"),
+            "align": Enum(PARTICLE_ALIGN, default="none", doc="geometry: velocity turns each particle's mesh so its +y "
+                          "axis runs along that particle's velocity (the shortest turn); none keeps the world's axes"),
+        },
+        doc="how the pool of this entity's emitter is drawn",
     )
 
     @property
@@ -148,7 +155,8 @@ if Mesh is not None:
         mesh: Mesh
         extent: float
 
-        schema = Mesh.schema
+        schema = Mesh.schema.with_doc("the mesh each particle of this entity's emitter is drawn as (shape: geometry), "
+                                      "in the particle's own space: the forms and keys of mesh:")
 
         @classmethod
         def from_yaml(cls, value: dict, ctx) -> "ParticleGeometry | None":
@@ -197,16 +205,17 @@ class _Lights(List):
 LIGHTS = _Lights(
     Record(
         {
-            "direction": _optional(Vec(3, nonzero=True, doc="direction the light travels (a sun), world space")),
-            "position": _optional(Vec(3, doc="metres, world space (a point light)")),
-            "color": Vec(3, default=(1, 1, 1), min=0.0, doc="linear RGB"),
+            "direction": _optional(Vec(3, nonzero=True, doc="a sun: the direction its light travels, world space; "
+                                       "give direction or position, not both")),
+            "position": _optional(Vec(3, doc="a point light at this position (metres, world space), no falloff")),
+            "color": Vec(3, default=(1, 1, 1), min=0.0, doc="linear RGB, each >= 0"),
             "intensity": Float(default=1.0, min=0.0, doc="multiplies color"),
         },
         validate=_check_light,
         one_of=("direction", "position"),
     ),
     default=[],
-    doc="scene lights besides the headlight",
+    doc="lights added to the headlight (a white light from just above the camera, always on)",
 )
 
 

@@ -32,13 +32,17 @@ GUST_SLOPE = 3.75
 
 SCHEMA = Record(
     {
-        "direction": Vec(3, default=(1, 0, 0), nonzero=True, doc="world-space direction the wind blows towards (normalised)"),
-        "strength": Float(default=1.0, doc="newtons along direction, the mean force"),
+        "direction": Vec(3, default=(1, 0, 0), nonzero=True,
+                         doc="world-space direction the wind pushes towards; normalised; must be non-zero"),
+        "strength": Float(default=1.0, doc="newtons along direction: the mean force on every particle"),
         "gust": Record(
             {
-                "amplitude": Float(default=0.0, min=0.0, doc="newtons, largest deviation from strength"),
-                "period": Float(default=1.0, positive=True, doc="seconds between independent gust values"),
-                "seed": Int(default=None, doc="share gusts between winds that name the same seed"),
+                "amplitude": Float(default=0.0, min=0.0, doc="newtons: the force is strength + amplitude * "
+                                   "g(t / period), g smooth noise in [-1, 1]"),
+                "period": Float(default=1.0, positive=True, doc="seconds between independent gust values (g is "
+                                "C1: |dF/dt| <= 3.75 amplitude / period)"),
+                "seed": Int(default=None, doc="winds naming the same seed gust alike (several emitters in one "
+                            "storm); default: a stream from the scene seed, the entity and the wind's values"),
             },
             default={"amplitude": 0.0, "period": 1.0, "seed": None},
         ),

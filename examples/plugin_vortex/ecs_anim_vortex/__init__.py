@@ -18,7 +18,7 @@ SCHEMA = Record(
     {
         "center": Vec(3, default=(0, 0, 0), doc="metres, world space, a point on the axis"),
         "axis": Vec(3, default=(0, 1, 0), nonzero=True, doc="direction of the axis (normalised)"),
-        "strength": Float(default=1.0, doc="newtons per metre of distance from the axis, tangential"),
+        "strength": Float(default=1.0, doc="F = strength * (axis x (x - center)): newtons per metre from the axis, tangential"),
         "pull": Float(default=0.0, doc="newtons per metre, towards the axis"),
     },
 )
