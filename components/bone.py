@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import numpy as np
 
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import KeyframeBezierSpline, Variation
+from ecs_anim.files import file_problem
 from ecs_anim.schema import Float, Record, Str, Vec
 
 BONE_SCHEMA = Record(
@@ -92,7 +94,7 @@ class Skeleton:
         # that skins (deferred) can look them up by name and the propagation sorts them.
         from ecs_anim import bvh as bvh_module
 
-        path = (Path(ctx.scene_dir) / value["bvh"]).resolve()
+        path = Path(os.path.abspath(Path(ctx.scene_dir) / value["bvh"]))  # resolve() raises on a symlink loop
         try:
             if not value["bvh"].strip():
                 raise ValueError("the bvh path is empty; give the BVH file, relative to the scene file")
@@ -164,6 +166,8 @@ def _cached_tracks(app, path: Path, scale: float, bvh_module):
         stamp = path.stat().st_mtime_ns
     except FileNotFoundError:
         raise ValueError(f"BVH file not found: {path.name} (looked for {path})") from None
+    except OSError:  # a symlink loop, a folder without permission
+        raise ValueError(file_problem(path, "BVH")) from None
     key = (str(path), stamp, scale)
     if key not in cache:
         motion = bvh_module.read_bvh(path)

@@ -20,6 +20,7 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
+from ecs_anim.files import file_problem as _file_problem
 from ecs_anim.schema import INVALID as _INVALID
 from ecs_anim.schema import child_node
 from ecs_anim.schema import AnyValue as _AnyValue
@@ -366,10 +367,9 @@ _PRIMITIVE_COUNTS = {
 
 def _load_file(path: _Path):
     """(vertices, triangles) of a mesh file, or a message saying why it can't be read."""
-    if path.is_dir():
-        return f"{path} is a folder; give the path of an OBJ, PLY, glTF or GLB file"
-    if not path.is_file():
-        return f"mesh file not found: {path}"
+    problem = _file_problem(path, "mesh")
+    if problem:
+        return problem
     suffix = path.suffix.lower()
     if suffix not in MESH_SUFFIXES:
         return f"cannot read mesh file {path}: unsupported extension {suffix or '(none)'!r}; expected {', '.join(MESH_SUFFIXES)}"

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import math3d
+from .files import file_problem
 
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _CANONICAL = {c.lower(): c for c in CHANNELS}
@@ -269,8 +270,9 @@ def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], pa
 def read_bvh(path) -> Motion:
     """Read a BVH file (raises BvhError with file:line, or OSError)."""
     path = Path(path)
-    if path.is_dir():
-        raise BvhError(f"{path} is a folder, not a BVH file")
+    problem = file_problem(path, "BVH")  # a FIFO would block, /dev/zero never ends
+    if problem:
+        raise BvhError(problem)
     data = path.read_bytes()
     try:
         text = data.decode("utf-8")

@@ -15,6 +15,7 @@ import numpy as _np
 import yaml as _yaml
 
 from .errors import Problems as _Problems, SceneError as _SceneError
+from .files import file_problem as _file_problem
 from .schema import (
     INVALID as _INVALID,
     Float as _Float,
@@ -89,17 +90,12 @@ same line and column marks; the pure-Python SafeLoader otherwise."""
 
 def compose(path: _Path, problems: _Problems):
     """The YAML node tree of ``path``, or None with the problem recorded."""
-    if path.is_dir():
-        problems.add(None, f"{path} is a folder; expected a scene file (.yaml)")
-        return None
-    if path.exists() and not path.is_file():  # a FIFO or device would block or never end
-        problems.add(None, f"{path} is not a regular file; expected a scene file (.yaml)")
+    problem = _file_problem(path, "scene")  # a folder, a FIFO or device would block or never end
+    if problem:
+        problems.add(None, problem)
         return None
     try:
         data = path.read_bytes()
-    except FileNotFoundError:
-        problems.add(None, f"scene file not found: {path}")
-        return None
     except OSError as exc:
         problems.add(None, f"cannot read scene file: {exc.strerror or exc}")
         return None
@@ -123,7 +119,7 @@ def compose(path: _Path, problems: _Problems):
         if "maximum nesting depth" in str(exc.problem):  # libyaml stops at 1000 levels
             problems.add(mark, "the YAML nests more than 1000 lists and mappings deep here, more than the loader can follow")
         else:
-            problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}")
+            problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}{_syntax_hint(text, mark, str(exc.problem))}")
         return None
     except _yaml.YAMLError as exc:
         problems.add(None, f"YAML error: {exc}")
@@ -134,7 +130,82 @@ def compose(path: _Path, problems: _Problems):
     if not isinstance(node, _yaml.MappingNode):
         problems.add(node, "the top level of a scene must be a mapping (seed, timestep_ms, entities, ...)")
         return None
+    bad_alias = _alias_problem(node)
+    if bad_alias:
+        problems.add(*bad_alias)
+        return None
     return node
+
+
+EXPANSION_LIMIT = 1000
+"""How many times its own node count a file may grow to when its aliases are expanded. Real
+scenes reuse an anchor a few times (well under 10x); an alias bomb (9 levels of 9 aliases,
+a few hundred bytes) expands to 387 million nodes."""
+
+
+def _alias_problem(root) -> tuple | None:
+    """(node, message) for a recursive alias or an alias explosion, found before anything walks
+    the tree: the composer shares an aliased node, so the tree is a graph; its expanded size is
+    counted once per distinct node, and a node reached again while its own walk is open is a cycle."""
+    size: dict[int, int] = {}  # id -> nodes in the expanded subtree
+    open_ids: set[int] = set()
+    stack = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        children = _children(node)
+        if done:
+            open_ids.discard(key)
+            size[key] = 1 + sum(size[id(c)] for c in children)
+            continue
+        if key in size:
+            continue
+        open_ids.add(key)
+        stack.append((node, True))
+        for child in children:
+            if id(child) in open_ids:
+                return child, ("a YAML alias here refers to the anchored node that contains it (a recursive alias), "
+                               "which has no finite value; copy the part you meant instead")
+            if id(child) not in size:
+                stack.append((child, False))
+    limit = EXPANSION_LIMIT * len(size) + 10_000
+    if size[id(root)] <= limit:
+        return None
+    node = root  # the innermost node whose expansion alone passes the limit: where the bomb is
+    while True:
+        bigger = next((c for c in _children(node) if size[id(c)] > limit), None)
+        if bigger is None:
+            break
+        node = bigger
+    kind = "list" if isinstance(node, _yaml.SequenceNode) else "mapping"
+    return node, (f"the YAML aliases expand this file to {size[id(root)]:,} nodes from {len(size):,} written "
+                  f"(at most {EXPANSION_LIMIT}x is allowed); this {kind} alone expands to {size[id(node)]:,}. "
+                  f"An alias bomb? Nothing was built")
+
+
+def _children(node) -> list:
+    if isinstance(node, _yaml.SequenceNode):
+        return node.value
+    if isinstance(node, _yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
+
+
+def _syntax_hint(text: str, mark, problem: str) -> str:
+    """A hint for the two syntax errors a hand-edited scene hits most: a tab, a bad indent."""
+    lines = text.splitlines()
+    line = lines[mark.line] if mark is not None and mark.line < len(lines) else ""
+    if "\t" in line[: mark.column + 1 if mark is not None else 0] or "cannot start any token" in problem and "\t" in text:
+        return " (tabs are not allowed in YAML indentation: indent with spaces)"
+    if any(p in problem for p in _INDENT_PROBLEMS):
+        return (" (check the indentation of this line and the line above: the keys of one mapping line up, "
+                "and a value that holds ': ' needs quotes)")
+    return ""
+
+
+_INDENT_PROBLEMS = ("mapping values are not allowed", "expected <block end>", "did not find expected key",
+                    "could not find expected ':'", "did not find expected '-' indicator")
+"""PyYAML's and libyaml's words for a line indented deeper or shallower than its mapping."""
 
 
 def _deepest(text: str):

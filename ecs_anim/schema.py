@@ -30,12 +30,13 @@ INVALID = object()
 """Returned by a check that failed; the problem is already recorded."""
 
 _REQUIRED = object()
-_constructor = _yaml.constructor.SafeConstructor()
 
 
 def python_value(node: _yaml.Node) -> _Any:
-    """Plain Python value of a YAML node (safe tags only)."""
-    return _constructor.construct_object(node, deep=True)
+    """Plain Python value of a YAML node (safe tags only). A constructor per call: one keeps
+    every node and value it ever built (``constructed_objects``), which grew without bound
+    over live reloads."""
+    return _yaml.constructor.SafeConstructor().construct_object(node, deep=True)
 
 
 def describe(node: _yaml.Node) -> str:

@@ -1,0 +1,31 @@
+"""Checks on the files a scene names (scenes, meshes, BVH), before anything reads them.
+
+A path may be a folder, a device that never ends (``/dev/zero``), a FIFO that blocks until a
+writer comes, or a symlink loop; reading any of them would hang, exhaust memory or raise an
+error no user can act on. Every reader asks ``file_problem`` first.
+"""
+
+from __future__ import annotations
+
+import errno as _errno
+import stat as _stat
+from pathlib import Path as _Path
+
+
+def file_problem(path, kind: str) -> str | None:
+    """Why ``path`` cannot be read as a ``kind`` file ("scene", "mesh", "BVH"), or None when it
+    is a regular file. Never opens the file (opening a FIFO would block)."""
+    path = _Path(path)
+    try:
+        mode = path.stat().st_mode  # follows symlinks; a loop raises ELOOP
+    except FileNotFoundError:
+        return f"{kind} file not found: {path}"
+    except OSError as exc:
+        reason = "it is a symlink loop" if exc.errno == _errno.ELOOP else (exc.strerror or str(exc))
+        return f"cannot read {kind} file {path}: {reason}"
+    if _stat.S_ISDIR(mode):
+        return f"{path} is a folder; expected a {kind} file"
+    if not _stat.S_ISREG(mode):
+        what = "a FIFO (named pipe)" if _stat.S_ISFIFO(mode) else "a device" if _stat.S_ISCHR(mode) or _stat.S_ISBLK(mode) else "not a regular file"
+        return f"{path} is {what}, not a regular file; expected a {kind} file"
+    return None

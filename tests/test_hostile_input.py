@@ -1,0 +1,118 @@
+"""Hostile scene files and side files: refused at once, located, exit 2, memory flat (issue 12)."""
+
+import os
+import sys
+import time
+
+import pytest
+
+from ecs_anim.app import App
+from ecs_anim.errors import SceneError
+
+
+def assert_refused(result, line: int, phrase: str, path) -> None:
+    assert result.returncode == 2, f"exit {result.returncode}, stderr:\n{result.stderr}"
+    assert "Traceback" not in result.stderr, result.stderr
+    assert f"{path}:{line}:" in result.stderr, f"expected a problem at line {line}:\n{result.stderr}"
+    assert phrase in result.stderr, f"expected {phrase!r} in:\n{result.stderr}"
+
+
+def test_a_recursive_alias_in_children_is_refused_at_its_anchor(write_scene, cli):
+    path = write_scene("seed: 1\nentities: &e [{name: x, children: *e}]\n")
+    assert_refused(cli("validate", path, timeout=30), 2, "recursive alias", path)
+
+
+def alias_bomb(levels: int = 9, width: int = 9) -> str:
+    lines = [f"a0: &a0 [{', '.join(['lol'] * width)}]"]
+    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * width)}]" for i in range(1, levels)]
+    return "\n".join(lines) + f"\nentities:\n  - name: x\n    transform: {{translation: *a{levels - 1}}}\n"
+
+
+def test_an_alias_bomb_is_refused_early_with_its_size(write_scene, cli):
+    path = write_scene(alias_bomb())
+    start = time.perf_counter()
+    result = cli("validate", path, timeout=60)
+    elapsed = time.perf_counter() - start
+    # 9^9 leaves: the refusal must come from counting, not from expanding (83 s and 2.9 GB before)
+    assert elapsed < 30, f"the refusal took {elapsed:.1f} s: the aliases were expanded"
+    assert result.returncode == 2 and "Traceback" not in result.stderr and "alias bomb" in result.stderr, result.stderr
+    line = int(result.stderr.split(f"{path}:")[1].split(":")[0])
+    assert 1 <= line <= 9, f"the refusal must point at one of the anchored lists (lines 1-9), not line {line}"
+    total = int(result.stderr.split("expand this file to ")[1].split(" nodes")[0].replace(",", ""))
+    assert total > 9**9, f"the count of expanded nodes must include every leaf: {total:,}"
+
+
+def test_reused_anchors_of_an_ordinary_scene_still_load(write_scene, cli):
+    path = write_scene("""
+        entities:
+          - {name: a, transform: {translation: &p [1, 2, 3]}}
+          - {name: b, transform: {translation: *p}}
+    """)
+    result = cli("inspect", path, "--json")
+    assert result.returncode == 0, result.stderr
+    assert '"translation": [1.0, 2.0, 3.0]' in result.stdout.replace("\n", "") or "[1.0, 2.0, 3.0]" in result.stdout
+
+
+@pytest.mark.parametrize("text, line, phrase", [
+    ("entities:\n  - name: a\n\ttransform: {}\n", 3, "tabs are not allowed in YAML indentation"),
+    ("entities:\n  - name: a\n    transform: {}\n     mesh: {primitive: box}\n", 4, "check the indentation of this line"),
+    ("entities:\n  - name: a\n    mesh: primitive: box\n", 3, "check the indentation of this line"),
+], ids=["tab", "deeper_key", "colon_in_value"])
+def test_yaml_indentation_and_tab_mistakes_get_a_hint(text, line, phrase, write_scene, cli):
+    path = write_scene(text)
+    assert_refused(cli("validate", path), line, phrase, path)
+
+
+def test_a_syntax_error_that_is_not_about_indentation_gets_no_indentation_hint(write_scene, cli):
+    path = write_scene("entities:\n  - name: a\n    transform: {translation: [1, 2, 3}\n")
+    result = cli("validate", path)
+    assert_refused(result, 3, "YAML syntax error", path)
+    assert "indentation" not in result.stderr and "tabs" not in result.stderr
+
+
+def _hostile_paths(tmp_path):
+    fifo = tmp_path / "pipe.bvh"
+    os.mkfifo(fifo)
+    (tmp_path / "loop_a").symlink_to(tmp_path / "loop_b")
+    (tmp_path / "loop_b").symlink_to(tmp_path / "loop_a")
+    return {"/dev/zero": "is a device", "/dev/urandom": "is a device", str(fifo): "is a FIFO",
+            str(tmp_path / "loop_a"): "symlink loop"}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs /dev/zero, FIFOs and symlinks")
+@pytest.mark.parametrize("key", ["skeleton: {bvh: PATH}", "mesh: {file: PATH}"], ids=["bvh", "mesh"])
+def test_side_files_that_never_end_block_or_loop_are_refused(key, write_scene, cli, tmp_path):
+    for target, phrase in _hostile_paths(tmp_path).items():
+        path = write_scene(f"entities:\n  - name: s\n    {key.replace('PATH', target)}\n")
+        assert_refused(cli("validate", path, timeout=30), 3, phrase, path)
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="reads RSS from /proc")
+@pytest.mark.parametrize("scene", ["good", "bad_value"])
+def test_500_loads_keep_memory_flat(scene, write_scene):
+    """What play's live reload does: before the fix a 2,000-item bad value kept 0.7 MB per load."""
+    if scene == "good":
+        path = write_scene("entities:\n  - {name: a, transform: {translation: [1, 2, 3]}}\n"
+                           "  - {name: e, emitter: {count: 100}}\n")
+    else:
+        path = write_scene("entities:\n  - name: a\n    transform: {translation: [" + ", ".join(["1"] * 2000) + "]}\n")
+    app = App()
+
+    def load():
+        try:
+            app.load(path)
+        except SceneError:
+            assert scene == "bad_value"
+
+    for _ in range(20):  # warm up caches and allocator pools
+        load()
+    before = _rss_mb()
+    for _ in range(500):
+        load()
+    growth = _rss_mb() - before
+    assert growth < 10, f"RSS grew {growth:.1f} MB over 500 loads"
