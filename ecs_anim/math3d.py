@@ -188,3 +188,74 @@ def euler_xyz(m: _np.ndarray) -> _np.ndarray:
     a = _np.where(locked, _np.arctan2(r[..., 2, 1], r[..., 1, 1]), a)
     c = _np.where(locked, 0.0, c)
     return _np.degrees(_np.stack([a, b, c], axis=-1))
+
+
+# Quaternions are (..., 4) float64 arrays [x, y, z, w] (glTF, three.js and scipy order); a
+# unit quaternion q and -q are the same rotation.
+
+
+def quaternion_matrix(q) -> _np.ndarray:
+    """Rotation matrices (..., 3, 3) of unit quaternions q (..., 4) [x, y, z, w]."""
+    q = _batch(q)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    m = _np.empty((*q.shape[:-1], 3, 3))
+    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    return m
+
+
+def quaternion_product(a, b) -> _np.ndarray:
+    """a b (..., 4): the rotation b, then a (as matrices, R(a b) = R(a) @ R(b))."""
+    a, b = _batch(a), _batch(b)
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return _np.stack([aw * bx + ax * bw + ay * bz - az * by,
+                      aw * by - ax * bz + ay * bw + az * bx,
+                      aw * bz + ax * by - ay * bx + az * bw,
+                      aw * bw - ax * bx - ay * by - az * bz], axis=-1)
+
+
+def quaternion_from_euler(degrees) -> _np.ndarray:
+    """Unit quaternions (..., 4) of the Euler rotations Rx(rx) @ Ry(ry) @ Rz(rz), degrees (..., 3)."""
+    half = _np.radians(_batch(degrees)) / 2
+    c, s = _np.cos(half), _np.sin(half)
+    zero = _np.zeros_like(c[..., 0])
+    qx = _np.stack([s[..., 0], zero, zero, c[..., 0]], axis=-1)
+    qy = _np.stack([zero, s[..., 1], zero, c[..., 1]], axis=-1)
+    qz = _np.stack([zero, zero, s[..., 2], c[..., 2]], axis=-1)
+    return quaternion_product(quaternion_product(qx, qy), qz)
+
+
+def euler_from_quaternion(q) -> _np.ndarray:
+    """Euler angles (..., 3) in degrees of unit quaternions (..., 4), as :func:`euler_xyz`."""
+    return euler_xyz(quaternion_matrix(q))
+
+
+def slerp(q0, q1, s) -> _np.ndarray:
+    """Spherical linear interpolation (..., 4) from q0 to q1 at fractions s (...), the short way
+    (q1 is negated where q0 . q1 < 0); constant angular speed, exact at s = 0 and 1 up to rounding.
+    Nearly equal quaternions (angle under 1e-6 rad) are interpolated linearly and normalised."""
+    q0, q1, s = _batch(q0), _batch(q1), _batch(s)[..., None]
+    dot = _np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = _np.where(dot < 0, -q1, q1)
+    dot = _np.minimum(_np.abs(dot), 1.0)
+    angle = _np.arccos(dot)
+    small = angle < 1e-6
+    sin = _np.where(small, 1.0, _np.sin(angle))
+    w0 = _np.where(small, 1 - s, _np.sin((1 - s) * angle) / sin)
+    w1 = _np.where(small, s, _np.sin(s * angle) / sin)
+    out = w0 * q0 + w1 * q1
+    return out / _np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def compose_quaternion(translation_, orientation, scale) -> _np.ndarray:
+    """The local matrix T @ R(q) @ S (..., 4, 4) of a quaternion-rotated transform (the
+    counterpart of :func:`compose` for an entity whose rotation is a quaternion)."""
+    t, q, s = _batch(translation_), _batch(orientation), _batch(scale)
+    shape = _np.broadcast_shapes(t.shape[:-1], q.shape[:-1], s.shape[:-1])
+    m = _np.zeros((*shape, 4, 4))
+    m[..., :3, :3] = quaternion_matrix(q) * s[..., None, :]
+    m[..., :3, 3] = t
+    m[..., 3, 3] = 1.0
+    return m
