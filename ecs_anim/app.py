@@ -144,6 +144,9 @@ class App:
         self.clock = Clock()
         self.profile: dict[str, list[float]] | None = None
         self._build_cache: dict = {}
+        from .components.transform_table import TransformTable
+
+        self.transforms = TransformTable()  #: every entity's transform, one row each (the core plugin's columns)
         _esper.switch_world(self.world)
         if plugins is None:
             from .builtins import BUILTIN_PLUGINS
@@ -269,10 +272,11 @@ class App:
         from .errors import SceneError
         from .scene import build_world
 
-        saved = (dict(self.names), dict(self.name_of), self.seed, self.settings, self._build_cache)
+        saved = (dict(self.names), dict(self.name_of), self.seed, self.settings, self._build_cache, self.transforms)
         self.names.clear()
         self.name_of.clear()
         self._build_cache = {}
+        self.transforms = type(self.transforms)()
         real_world, self.world = self.world, self.world + "_trial"
         self._activate()
         try:
@@ -286,7 +290,7 @@ class App:
             scratch, self.world = self.world, real_world
             self._activate()
             _esper.delete_world(scratch)
-            self.names, self.name_of, self.seed, self.settings, self._build_cache = saved
+            self.names, self.name_of, self.seed, self.settings, self._build_cache, self.transforms = saved
         return found
 
     def restart(self) -> None:
@@ -298,6 +302,7 @@ class App:
         _esper.clear_database()
         self.names.clear()
         self.name_of.clear()
+        self.transforms = type(self.transforms)()  # a fresh table: Transforms kept from before keep their values
         c = self.clock
         c.time, c.steps, c.accumulator, c.origin_time, c.origin_steps = 0.0, 0, 0.0, 0.0, 0
         if self.scene is not None:

@@ -67,11 +67,12 @@ def rotation_xyz(degrees) -> _np.ndarray:
     return rotation_x(r[..., 0]) @ rotation_y(r[..., 1]) @ rotation_z(r[..., 2])
 
 
-def compose(translation_=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1)) -> _np.ndarray:
-    """The local matrix T @ Rx @ Ry @ Rz @ S, for one transform or a batch."""
-    if _np.ndim(translation_) == 1 and _np.ndim(rotation) == 1 and _np.ndim(scale) == 1:
+def compose(translation_=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1), out=None) -> _np.ndarray:
+    """The local matrix T @ Rx @ Ry @ Rz @ S, for one transform or a batch; ``out``: a
+    (..., 4, 4) float64 array to write a batch into (the transform table's local column)."""
+    if out is None and _np.ndim(translation_) == 1 and _np.ndim(rotation) == 1 and _np.ndim(scale) == 1:
         return _compose_one(translation_, rotation, scale)
-    return _compose_many(_batch(translation_), _batch(rotation), _batch(scale))
+    return _compose_many(_batch(translation_), _batch(rotation), _batch(scale), out)
 
 
 def _compose_one(t, r, s) -> _np.ndarray:
@@ -89,14 +90,16 @@ def _compose_one(t, r, s) -> _np.ndarray:
     ])
 
 
-def _compose_many(t: _np.ndarray, r: _np.ndarray, s: _np.ndarray) -> _np.ndarray:
+def _compose_many(t: _np.ndarray, r: _np.ndarray, s: _np.ndarray, out=None) -> _np.ndarray:
     # The same closed form over a batch (..., 3), broadcast: about 20 array operations
     # whatever the batch size, where five batched 4x4 products cost several times more.
     c, n = _np.cos(_np.radians(r)), _np.sin(_np.radians(r))
     cx, cy, cz = c[..., 0], c[..., 1], c[..., 2]
     sx, sy, sz = n[..., 0], n[..., 1], n[..., 2]
     shape = _np.broadcast_shapes(t.shape[:-1], r.shape[:-1], s.shape[:-1])
-    m = _np.zeros((*shape, 4, 4))
+    m = _np.zeros((*shape, 4, 4)) if out is None else out
+    if out is not None:
+        m[..., 3, :3] = 0.0
     m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = cy * cz, -cy * sz, sy
     m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = sx * sy * cz + cx * sz, cx * cz - sx * sy * sz, -sx * cy
     m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = sx * sz - cx * sy * cz, cx * sy * sz + sx * cz, cx * cy

@@ -505,7 +505,7 @@ class ColliderPlacement(System):
         worlds = {}
         for entity, collider in self.query(Collider):
             transform = self.app.try_component(entity, Transform)
-            world = transform.world if transform is not None else _EYE
+            world = transform.world.copy() if transform is not None else _EYE  # the table's row changes next step
             collider.place(world, self._worlds.get(entity), dt)
             worlds[entity] = world
             step.colliders.append(collider)

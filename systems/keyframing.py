@@ -2,43 +2,74 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ecs_anim import Stage, System
+from ecs_anim.components.spline_bank import SplineBank
 from ecs_anim.components.transform import Transform
-from ecs_anim.components.variation import SplineGroup, Variation
+from ecs_anim.components.transform_table import PROPERTY_INDEX
+from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, Variation
 
 
 class KeyframingSystem(System):
-    """Sets Transform.translation/rotation/scale from Variation splines at absolute time t.
+    """Writes the translation, rotation and scale rows of the App's TransformTable from
+    Variation splines at absolute time t.
 
-    Stage KEYFRAMING, before TransformPropagationSystem. Reads Variation, writes Transform.
-    Properties without a spline keep their authored values.
+    Stage KEYFRAMING, before TransformPropagationSystem. Reads Variation, writes the table's
+    ``trs`` column. Properties without a spline keep their authored values.
 
-    Batched: splines that share their keyframe times (a BVH's channels, or authored keys on
-    the same beats) are evaluated as one SplineGroup, one segment search and one array
-    expression per group; each property gets a row of that step's fresh result array. A
-    spline alone on its times is evaluated by itself (its plain-float path is about 3x cheaper
-    than a group's array expressions).
+    Batched, with no loop over entities or channels on a tick: splines that share their
+    keyframe times (a BVH's channels, or keys on the same beats) are one SplineGroup, the
+    others (each on its own times) are SplineBanks (segments padded, one search per row).
+    Each group or bank is one evaluation and one scatter of its values into their rows of
+    ``trs`` (viewed as (rows * 3, 3): row r's property p is line 3 r + p).
     """
 
     stage = Stage.KEYFRAMING
-    _alone: list = []  # until the first reset(): nothing to evaluate
-    _groups: list = []
+
+    def __init__(self) -> None:
+        self._batches: list[tuple] = []  # (group or bank, entities (m,), properties (m,))
+        self._targets: list[np.ndarray] = []  # per batch: lines of the table's trs, as (rows * 3, 3)
+        self._table = None  # the table (and its version) the targets were computed for
+        self._version = -1
 
     def reset(self) -> None:
-        # splines are immutable and the world only changes on rebuild: group them once here
-        targets, splines = [], []
-        for _, (transform, variation) in self.query(Transform, Variation):
+        # splines are immutable and the world only changes on rebuild: batch them once here
+        entities, properties, splines = [], [], []
+        for entity, (_, variation) in self.query(Transform, Variation):
             for name, spline in variation.splines.items():
-                targets.append((transform, name))
+                entities.append(entity)
+                properties.append(PROPERTY_INDEX[name])
                 splines.append(spline)
-        groups = SplineGroup.of(splines)
-        self._alone = [(*targets[m[0]], splines[m[0]]) for _, m in groups if len(m) == 1]
-        self._groups = [(group, [targets[i] for i in m]) for group, m in groups if len(m) > 1]
+        entities, properties = np.array(entities, dtype=np.int64), np.array(properties, dtype=np.int64)
+        self._batches = []
+        alone: list[int] = []
+        for group, members in SplineGroup.of(splines):
+            if len(members) > 1:
+                self._batches.append((group, entities[members], properties[members]))
+            else:
+                alone.append(members[0])
+        beziers = [i for i in alone if type(splines[i]) is KeyframeBezierSpline]
+        for bank, members in SplineBank.of([splines[i] for i in beziers]):
+            chosen = [beziers[m] for m in members]
+            self._batches.append((bank, entities[chosen], properties[chosen]))
+        for i in alone:  # another kind of spline: evaluated by itself (still no per-tick setattr)
+            if type(splines[i]) is not KeyframeBezierSpline:
+                self._batches.append((splines[i], entities[[i]], properties[[i]]))
+        self._table = None
+
+    def _lines(self) -> np.ndarray:
+        """The trs column as (capacity * 3, 3), with the batches' target lines up to date."""
+        table = self.app.transforms
+        if table is not self._table or table.version != self._version:
+            self._targets = [3 * table.rows(entities) + props for _, entities, props in self._batches]
+            self._table, self._version = table, table.version
+        return table.trs.reshape(-1, 3)
 
     def process(self, dt: float) -> None:
+        if not self._batches:
+            return
         t = self.app.clock.time
-        for transform, name, spline in self._alone:
-            setattr(transform, name, spline.evaluate(t))
-        for group, targets in self._groups:
-            for (transform, name), value in zip(targets, group.evaluate(t)):
-                setattr(transform, name, value)
+        lines = self._lines()
+        for (batch, _, _), targets in zip(self._batches, self._targets):
+            lines[targets] = batch.evaluate(t)

@@ -9,48 +9,45 @@ from ecs_anim.components.transform import Transform
 
 
 class TransformPropagationSystem(System):
-    """Writes Transform.world for every entity, parents before children, every step.
+    """Writes every row's local and world matrix in the App's TransformTable, every step.
 
     Stage KEYFRAMING, after KeyframingSystem; anything that reads world matrices in that
     stage (e.g. a collider that follows an animated entity) orders itself after this.
 
-    Batched: every local matrix in one closed-form ``math3d.compose`` over the stacked
-    translations, rotations and scales, then one stacked product per depth of the hierarchy
-    (all entities of a depth at once). Each step's worlds are one new (E, 4, 4) array and
-    Transform.world is a view of its row, so a world matrix read in an earlier step keeps its
-    value.
+    On the table: every local matrix in one closed-form ``math3d.compose`` over the trs
+    column, written in place; the table keeps its rows sorted by depth, so each depth below
+    the roots is one contiguous block of rows whose worlds are one gather of the parents'
+    worlds and one batched product written in place (``np.matmul(..., out=)``). Nothing is
+    copied in or out per entity; ``Transform.world`` is a view of its row, overwritten each
+    step (copy it to keep a step's value).
     """
 
     stage = Stage.KEYFRAMING
-    _order: list = []  # until the first reset(): nothing to propagate
-    _levels: list = []
+
+    def __init__(self) -> None:
+        self._version = -1  # the table version the plan below was made for
 
     def reset(self) -> None:
-        # the hierarchy only changes when the world is rebuilt, so sort it once here
-        self._order = sorted((t for _, t in self.query(Transform)), key=lambda t: t.depth)
-        row = {id(t): i for i, t in enumerate(self._order)}
-        parents = [self.app.try_component(t.parent, Transform) if t.parent is not None else None
-                   for t in self._order]
-        parent_row = np.array([-1 if p is None else row[id(p)] for p in parents], dtype=np.int64)
-        # one (rows, parent rows) pair per depth below the roots; an entity whose parent has no
-        # Transform is a root at any depth
-        depths = np.array([t.depth for t in self._order], dtype=np.int64)
-        self._levels = []
-        for depth in np.unique(depths):
-            rows = np.flatnonzero((depths == depth) & (parent_row >= 0))
-            if len(rows):
-                self._levels.append((rows, parent_row[rows]))
+        # transforms a plugin added by hand (esper.add_component(e, Transform(...))) get rows,
+        # rows of deleted entities go: done once per build, never on a tick
+        table = self.app.transforms
+        pairs = self.query(Transform)
+        table.sync([e for e, _ in pairs], [t for _, t in pairs])
+        self._version = -1
 
     def process(self, dt: float) -> None:
-        order = self._order
-        if not order:
+        table = self.app.transforms
+        n = table.count
+        if not n:
             return
-        worlds = math3d.compose(np.array([t.translation for t in order]), np.array([t.rotation for t in order]),
-                                np.array([t.scale for t in order]))
-        for rows, parents in self._levels:
-            if len(rows) == 1:  # a chain: one 4x4 product is cheaper than a stacked one
-                worlds[rows[0]] = worlds[parents[0]] @ worlds[rows[0]]
+        root_stop, levels = table.plan()
+        trs, local, world = table.trs, table.local[:n], table.world
+        math3d.compose(trs[:n, 0], trs[:n, 1], trs[:n, 2], out=local)
+        world[:root_stop] = local[:root_stop]
+        for start, stop, parents, orphans in levels:
+            if stop - start == 1:  # a chain: one 4x4 product is cheaper than a stacked one
+                np.matmul(world[parents[0]], local[start], out=world[start])
             else:
-                worlds[rows] = worlds[parents] @ worlds[rows]
-        for transform, world in zip(order, worlds):
-            transform.world = world
+                np.matmul(world[parents], local[start:stop], out=world[start:stop])
+            if orphans is not None:  # entities whose parent has no Transform: roots
+                world[start + orphans] = local[start + orphans]

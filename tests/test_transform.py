@@ -173,14 +173,18 @@ def test_world_matrices_of_a_random_forest_match_the_product_along_each_path(wri
         assert np.allclose(t.world, reference(name), atol=1e-12), f"{name} (depth {t.depth}): wrong world matrix"
 
 
-def test_a_world_matrix_read_earlier_keeps_its_value(write_scene):
+def test_world_is_a_live_view_of_the_table_and_a_copy_keeps_a_step(write_scene):
+    # the world matrix is written in place into the App's table every step (no copies out):
+    # a matrix held across steps follows the entity, a copy keeps the step it was taken at
     app = App().load(write_scene(ANIMATED))
     app.advance_to(0.2)
     held = app.component("child", Transform).world
     snapshot = held.copy()
     app.advance_to(0.6)
-    assert np.array_equal(held, snapshot), "the next step must not overwrite a matrix someone kept"
-    assert not np.allclose(app.component("child", Transform).world, snapshot), "the child moved meanwhile"
+    mover = app.component("mover", Transform)
+    assert np.array_equal(held, mover.world @ math3d.compose([1, 0, 0])), "the held view reads this step's matrix"
+    assert not np.allclose(held, snapshot), "the child moved meanwhile, so the copy from t = 0.2 differs"
+    assert np.shares_memory(held, app.transforms.world), "Transform.world is a view of the table's world column"
 
 
 def test_every_property_follows_its_own_spline_when_splines_share_times(write_scene):
