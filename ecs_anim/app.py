@@ -361,6 +361,22 @@ class App:
             if system.stage == _Stage.RENDER:
                 system.process(0.0)
 
+    def snapshot(self):
+        """The simulated state now, as an immutable :class:`ecs_anim.snapshot.Snapshot` (world,
+        systems, clock); ``restore`` it any number of times, in this App or in another that
+        loaded the same scene file. Stepping after a restore gives, byte for byte, what
+        stepping on from the snapshot's time would have."""
+        from .snapshot import take
+
+        return take(self)
+
+    def restore(self, snapshot) -> None:
+        """Go back (or forward) to the state of ``snapshot`` (see ``snapshot``); a snapshot of
+        another scene file, or taken with other systems, raises ValueError."""
+        from .snapshot import restore
+
+        restore(self, snapshot)
+
     def play(self) -> None:
         self.clock.playing = True
 
