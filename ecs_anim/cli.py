@@ -71,19 +71,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time", type=_nonnegative, default=None, help="time of a single frame in seconds")
     p.add_argument("--start", type=_nonnegative, default=None, help="first frame time of a range (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None, help="last frame time of a range")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second of a range (default 30)")
+    p.add_argument("--fps", type=_positive, default=None, help="frames per second of a range (default 30, or the cache's)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
+    p.add_argument("--cache", help="draw the frames from this baked cache (ecs-anim bake) instead of simulating")
+    p.add_argument("--workers", type=_workers, default=None,
+                   help="render a range in N worker processes through Dask (bakes first unless --cache)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://HOST:8786) to render a range on")
 
     p = sub.add_parser("inspect", help="simulate to a time and print the state")
     p.add_argument("scene")
     p.add_argument("--time", type=_nonnegative, default=0.0, help="seconds; reached by round(t / timestep) steps")
     p.add_argument("--json", action="store_true", help="print the DESIGN §6 JSON object")
     p.add_argument("--profile", action="store_true", help="print the time per step of each system")
+    p.add_argument("--cache", help="read the frame at --time from this baked cache instead of simulating")
+
+    p = sub.add_parser("bake", help="simulate a range once and store every frame's state in a Zarr cache")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True, help="the cache, e.g. cache.zarr (a folder)")
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
+    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
 
     p = sub.add_parser("validate", help="check a scene and report every problem")
     p.add_argument("scene")
     return parser
+
+
+def _workers(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= 256:
+        raise argparse.ArgumentTypeError(f"expected a number of worker processes from 1 to 256, got {text!r}")
+    return int(text)
 
 
 def _load(path: str):
@@ -159,6 +178,10 @@ def _check_components(app) -> str | None:
 def cmd_inspect(args) -> int:
     from . import inspect
 
+    if args.cache:
+        from .bake_cli import inspect_cache
+
+        return inspect_cache(args)
     app = _load(args.scene)
     refused = check_steps("inspect", "--time", args.time, app.clock.timestep)
     if refused:
@@ -213,7 +236,14 @@ def cmd_play(args) -> int:
     return play_command(args)
 
 
-COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play}
+def cmd_bake(args) -> int:
+    from .bake_cli import bake_command
+
+    return bake_command(args)
+
+
+COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
+            "bake": cmd_bake}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -49,10 +49,11 @@ class HeadlessRenderer:
     """
 
     def __init__(self, app, size: tuple[int, int] = (960, 540), *, samples: int = DEFAULT_SAMPLES,
-                 view: str = "solid", ctx=None):
+                 view: str = "solid", ctx=None, seek=None):
         from .systems.render import ensure_camera, view_state
 
         self.app = app
+        self.seek = seek or app.advance_to  #: seek(t) puts the app in its state at time t
         self.ctx = ctx or _gfx.create_headless_context()
         self.target = _gfx.Offscreen(self.ctx, size, samples)
         app.resources["gl"] = self.ctx
@@ -64,7 +65,7 @@ class HeadlessRenderer:
 
     def frame(self, time: float | None = None) -> _np.ndarray:
         if time is not None:
-            self.app.advance_to(time)
+            self.seek(time)
         self.app.render()
         return self.target.read()
 
@@ -79,6 +80,17 @@ def render_command(args) -> int:
     end, fps, view). SceneError propagates to the CLI."""
     from .app import App
 
+    if getattr(args, "workers", None) or getattr(args, "scheduler", None):
+        from .parallel import render_parallel_command
+
+        return render_parallel_command(args)
+    if getattr(args, "cache", None):
+        from .bake_cli import cached_range
+
+        problem = cached_range(args)
+        if problem:
+            print(f"render: {problem}", file=_sys.stderr)
+            return 2
     output = str(args.output)
     size = parse_size(getattr(args, "size", None))
     ranged = getattr(args, "end", None) is not None
@@ -96,8 +108,16 @@ def render_command(args) -> int:
     if refused:
         print(refused, file=_sys.stderr)
         return 2
+    seek = None
+    if getattr(args, "cache", None):
+        from .bake_cli import cache_seek
+
+        seek, problem = cache_seek(app, args.cache)
+        if problem:
+            print(f"render: {problem}", file=_sys.stderr)
+            return 2
     try:
-        renderer = HeadlessRenderer(app, size, view=getattr(args, "view", "solid") or "solid")
+        renderer = HeadlessRenderer(app, size, view=getattr(args, "view", "solid") or "solid", seek=seek)
     except _gfx.HeadlessError as exc:
         print(f"render: {exc}", file=_sys.stderr)
         return 1

@@ -36,3 +36,16 @@ def run_cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
 @pytest.fixture
 def cli():
     return run_cli
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    """A headless EGL OpenGL context shared by a test module's GL tests (skipped without EGL)."""
+    from ecs_anim import gfx
+
+    try:
+        context = gfx.create_headless_context()
+    except gfx.HeadlessError as exc:
+        pytest.skip(str(exc))
+    yield context
+    context.release()

@@ -23,16 +23,6 @@ SIZE = (160, 120)
 pytestmark = pytest.mark.gl
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    try:
-        context = gfx.create_headless_context()
-    except gfx.HeadlessError as exc:
-        pytest.skip(str(exc))
-    yield context
-    context.release()
-
-
 def headless(ctx, path, view="solid", size=SIZE, samples=0):
     app = App().load(path)
     return app, HeadlessRenderer(app, size, samples=samples, view=view, ctx=ctx)

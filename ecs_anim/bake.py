@@ -1,0 +1,323 @@
+"""Simulation caches: ``ecs-anim bake`` runs a scene once and stores what every frame draws, in
+a Zarr store, so frames can be rendered later, in any order, by any number of processes.
+
+Layout of ``cache.zarr`` (one frame per chunk along time, Blosc-zstd compressed):
+
+    time                      (F,)          float64, seconds of each frame
+    world                     (F, E, 4, 4)  float64, every entity's world matrix, entities in
+                                            the order of ``attrs["entities"]`` (scene order)
+    particles/<i>/position    (F, N, 3)     float32, metres, world space (pool order)
+    particles/<i>/velocity    (F, N, 3)     float32, metres per second
+    particles/<i>/color       (F, N, 3)     float32, linear RGB
+    particles/<i>/age         (F, N)        float32, seconds
+    skins/<i>/positions       (F, V, 3)     float32, metres, the skin entity's space
+    skins/<i>/normals         (F, V, 3)     float32, unit
+
+``particles/<i>`` and ``skins/<i>`` carry their entity's name in ``attrs["entity"]``. The root's
+attributes hold the scene file's sha256, seed, timestep, frame times (start, end, fps), the
+ecs-anim version and how many frames are done. A bake writes a checkpoint (an App snapshot
+after a frame) into the store every few seconds; run the same command again after an
+interruption and it restores the snapshot and goes on from the next frame, giving the same
+bytes an uninterrupted bake gives.
+"""
+
+from __future__ import annotations
+
+import os as _os
+import pickle as _pickle
+import shutil as _shutil
+import time as _time
+from dataclasses import dataclass as _dataclass
+from pathlib import Path as _Path
+
+import numpy as _np
+
+from .snapshot import scene_hash as _scene_hash
+
+FORMAT = 1
+"""Version of the cache layout; another is refused."""
+
+CHECKPOINT_FILE = "checkpoint.pickle"
+"""Inside the store: (next frame index, App snapshot), replaced atomically."""
+
+CHECKPOINT_SECONDS = 5.0
+"""Wall-clock seconds between checkpoints of a running bake."""
+
+TIME_TOLERANCE = 1e-6
+"""Seconds within which a requested time is a cached frame's time."""
+
+
+class CacheError(ValueError):
+    """A cache that cannot be used for this scene or request; the message says why."""
+
+
+@_dataclass(slots=True)
+class Frame:
+    """What one frame draws, as stored in the cache.
+
+    time      : seconds
+    world     : (E, 4, 4) float64, world matrices, entities in ``Cache.entities`` order
+    particles : entity name -> {"position", "velocity", "color": (N, 3), "age": (N,)} float32
+    skins     : entity name -> {"positions", "normals": (V, 3)} float32, skin space
+    """
+
+    time: float
+    world: _np.ndarray
+    particles: dict
+    skins: dict
+
+
+def _compressors():
+    from zarr.codecs import BloscCodec
+
+    return (BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"),)
+
+
+def _layout(app) -> tuple[list, list, list]:
+    """(entity names, [(name, Particles)], [(name, Skin)]) of the app, in scene order."""
+    from .components.particles import Particles
+    from .components.skin import Skin
+
+    pools, skins = [], []
+    for name, entity in app.names.items():
+        pool = app.try_component(entity, Particles)
+        if pool is not None:
+            pools.append((name, pool))
+        skin = app.try_component(entity, Skin)
+        if skin is not None and len(skin.rest_positions):
+            skins.append((name, skin))
+    return list(app.names), pools, skins
+
+
+def frame_of(app) -> Frame:
+    """The app's drawn state now."""
+    from .components.transform import Transform
+
+    names, pools, skins = _layout(app)
+    world = _np.empty((len(names), 4, 4))
+    for i, entity in enumerate(app.names.values()):
+        transform = app.try_component(entity, Transform)
+        world[i] = transform.world if transform is not None else _np.eye(4)
+    return Frame(app.clock.time, world,
+                 {name: {"position": p.position, "velocity": p.velocity, "color": p.color, "age": p.age}
+                  for name, p in pools},
+                 {name: {"positions": s.positions, "normals": s.normals} for name, s in skins})
+
+
+def apply(app, frame: Frame) -> None:
+    """Put a cached frame's state into the app's components, for drawing (no simulation):
+    world matrices (and each bone's box matrix, world @ S(size), as BoneSystem makes it),
+    particle pools and deformed skins. The clock shows the frame's time."""
+    from .components.bone import Bone
+    from .components.particles import Particles
+    from .components.skin import Skin
+    from .components.transform import Transform
+
+    for i, entity in enumerate(app.names.values()):
+        transform = app.try_component(entity, Transform)
+        if transform is not None:
+            transform.world = frame.world[i]
+        bone = app.try_component(entity, Bone)
+        if bone is not None:
+            m = frame.world[i].copy()
+            m[:, :3] *= bone.size
+            bone.m = m
+    for name, fields in frame.particles.items():
+        pool = app.component(name, Particles)
+        for field, value in fields.items():
+            getattr(pool, field)[...] = value
+    for name, fields in frame.skins.items():
+        skin = app.component(name, Skin)
+        skin.positions, skin.normals = fields["positions"], fields["normals"]
+    app.clock.time = frame.time
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+class Cache:
+    """A baked cache opened for reading (``Cache(path)``), checked against a scene with
+    ``check(app)``; ``frame(i)`` reads frame i, ``index(t)`` finds the frame of time t."""
+
+    def __init__(self, path):
+        import zarr
+
+        self.path = _Path(path)
+        if not (self.path / "zarr.json").is_file():
+            raise CacheError(f"{path}: not a Zarr store (no zarr.json); make one with `ecs-anim bake`")
+        self.root = zarr.open_group(str(self.path), mode="r")
+        self.attrs = dict(self.root.attrs)
+        if self.attrs.get("ecs_anim_cache") != FORMAT:
+            raise CacheError(f"{path}: not an ecs-anim cache of format {FORMAT} "
+                             f"(found {self.attrs.get('ecs_anim_cache')!r}); bake it again")
+        self.entities: list[str] = list(self.attrs["entities"])
+        self.times = self.root["time"][:]
+        self.groups = {kind: {self.root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}"
+                              for i in range(len(self.attrs[kind]))} for kind in ("particles", "skins")}
+
+    @property
+    def done(self) -> int:
+        """Frames written and complete."""
+        return int(self.attrs["frames_done"])
+
+    def check(self, app) -> None:
+        """Refuse a cache of another scene file (both hashes in the message) or one whose
+        entities differ from the app's; an unfinished cache is refused by ``index``."""
+        here = _scene_hash(app)
+        if self.attrs["scene_hash"] != here:
+            raise CacheError(f"{self.path}: the cache was baked from another version of the scene "
+                             f"(cache scene hash {self.attrs['scene_hash']}, {app.scene.path} now has {here}); "
+                             f"bake it again")
+        if self.entities != list(app.names):
+            raise CacheError(f"{self.path}: the cache's entities differ from the scene's; bake it again")
+
+    def index(self, t: float) -> int:
+        """The frame whose time is ``t`` (within TIME_TOLERANCE), or a CacheError saying which
+        times the cache holds."""
+        i = int(round((t - self.attrs["start"]) * self.attrs["fps"]))
+        if 0 <= i < len(self.times) and abs(self.times[i] - t) <= TIME_TOLERANCE:
+            if i >= self.done:
+                raise CacheError(f"{self.path}: frame {i} (t = {t:g} s) is not baked yet: the bake stopped after "
+                                 f"{self.done} of {len(self.times)} frames; run the same bake again to finish it")
+            return i
+        a = self.attrs
+        raise CacheError(f"{self.path}: no frame at t = {t:g} s; the cache holds {len(self.times)} frames from "
+                         f"{a['start']:g} to {a['end']:g} s at {a['fps']:g} fps")
+
+    def frame(self, i: int) -> Frame:
+        root = self.root
+        return Frame(float(self.times[i]), root["world"][i],
+                     {name: {f: root[f"{g}/{f}"][i] for f in ("position", "velocity", "color", "age")}
+                      for name, g in self.groups["particles"].items()},
+                     {name: {f: root[f"{g}/{f}"][i] for f in ("positions", "normals")}
+                      for name, g in self.groups["skins"].items()})
+
+
+def _create(path: _Path, app, times: _np.ndarray, fps: float):
+    """A new, empty store for ``times`` of ``app``'s scene."""
+    import zarr
+
+    names, pools, skins = _layout(app)
+    frames = len(times)
+    root = zarr.open_group(str(path), mode="w")
+    compressors = _compressors()
+
+    def array(name, shape, dtype):
+        root.create_array(name, shape=(frames, *shape), chunks=(1, *(max(1, s) for s in shape)), dtype=dtype,
+                          compressors=compressors)
+
+    root.create_array("time", shape=(frames,), chunks=(max(1, frames),), dtype="f8")[:] = times
+    array("world", (len(names), 4, 4), "f8")
+    for kind, items, fields in (("particles", pools, {"position": 3, "velocity": 3, "color": 3, "age": 0}),
+                                ("skins", skins, {"positions": 3, "normals": 3})):
+        for i, (name, component) in enumerate(items):
+            root.require_group(f"{kind}/{i}").attrs["entity"] = name
+            count = len(component.position) if kind == "particles" else len(component.rest_positions)
+            for field, width in fields.items():
+                array(f"{kind}/{i}/{field}", (count, width) if width else (count,), "f4")
+    root.attrs.update(_metadata(app, times, fps) | {
+        "entities": names, "particles": [n for n, _ in pools], "skins": [n for n, _ in skins],
+        "frames_done": 0, "complete": False})
+    return root
+
+
+def _metadata(app, times, fps) -> dict:
+    """What identifies a bake: format, scene, its hash, seed, timestep, frames, version."""
+    return {"ecs_anim_cache": FORMAT, "ecs_anim_version": _version(), "scene": str(app.scene.path),
+            "scene_hash": _scene_hash(app), "seed": int(app.seed), "timestep": app.clock.timestep,
+            "fps": float(fps), "start": float(times[0]), "end": float(times[-1]), "frames": len(times)}
+
+
+def _write(root, i: int, frame: Frame, groups: dict) -> None:
+    root["world"][i] = frame.world
+    for kind in ("particles", "skins"):
+        for name, fields in getattr(frame, kind).items():
+            for field, value in fields.items():
+                root[f"{groups[kind][name]}/{field}"][i] = value
+
+
+def _save_checkpoint(path: _Path, next_frame: int, app) -> None:
+    temporary = path / (CHECKPOINT_FILE + ".tmp")
+    with open(temporary, "wb") as file:
+        _pickle.dump((next_frame, app.snapshot()), file, protocol=5)
+    _os.replace(temporary, path / CHECKPOINT_FILE)
+
+
+def existing(path: _Path, app, times, fps) -> str:
+    """What is at ``path`` for a bake of ``times``: "none", "same" (a bake with the same
+    scene hash and frames: resume or done), or a sentence saying how it differs."""
+    if not path.exists():
+        return "none"
+    try:
+        attrs = Cache(path).attrs
+    except CacheError as exc:
+        return str(exc)
+    wanted = _metadata(app, times, fps)
+    different = [k for k in ("scene_hash", "seed", "timestep", "fps", "start", "end", "frames")
+                 if attrs.get(k) != wanted[k]]
+    if not different:
+        return "same"
+    return (f"{path}: a cache of another bake is there ({', '.join(f'{k} {attrs.get(k)!r} instead of {wanted[k]!r}' for k in different)})")
+
+
+@_dataclass(slots=True)
+class BakeResult:
+    """What ``bake`` did: frames in the cache, the frame it started from (0, or where a
+    checkpoint let it resume), and bytes stored."""
+
+    frames: int
+    resumed_from: int
+    nbytes: int
+
+
+def bake(app, path, times: _np.ndarray, fps: float, *, progress=None,
+         checkpoint_seconds: float = CHECKPOINT_SECONDS) -> BakeResult:
+    """Bake ``app`` (a loaded scene) at ``times`` (seconds, increasing: ``offscreen.frame_times``)
+    into the store at ``path``: a new one, or the unfinished one of the same bake, resumed from
+    its checkpoint. ``progress(i)`` is called after frame i is written (it may raise
+    KeyboardInterrupt: the next run resumes). Raises CacheError when ``path`` holds another bake."""
+    import zarr
+
+    path = _Path(path)
+    state = existing(path, app, times, fps)
+    if state not in ("none", "same"):
+        raise CacheError(state)
+    start = 0
+    if state == "same":
+        root = zarr.open_group(str(path), mode="r+")
+        if root.attrs["complete"]:
+            return BakeResult(len(times), len(times), _stored_bytes(path))
+        checkpoint = path / CHECKPOINT_FILE
+        if checkpoint.is_file():
+            with open(checkpoint, "rb") as file:
+                start, snapshot = _pickle.load(file)
+            app.restore(snapshot)
+    else:
+        root = _create(path, app, times, fps)
+    groups = {kind: {root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}" for i in range(len(root.attrs[kind]))}
+              for kind in ("particles", "skins")}
+    last_checkpoint = _time.monotonic()
+    for i in range(start, len(times)):
+        app.advance_to(float(times[i]))
+        _write(root, i, frame_of(app), groups)
+        if i + 1 < len(times) and _time.monotonic() - last_checkpoint >= checkpoint_seconds:
+            _save_checkpoint(path, i + 1, app)
+            root.attrs["frames_done"] = i + 1
+            last_checkpoint = _time.monotonic()
+        if progress is not None:
+            progress(i)
+    root.attrs.update({"frames_done": len(times), "complete": True})
+    (path / CHECKPOINT_FILE).unlink(missing_ok=True)
+    return BakeResult(len(times), start, _stored_bytes(path))
+
+
+def _stored_bytes(path: _Path) -> int:
+    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
+
+
+def remove(path) -> None:
+    """Delete a cache folder (``bake --force``, temporary caches of ``render --workers``)."""
+    _shutil.rmtree(path, ignore_errors=True)
