@@ -10,7 +10,7 @@ import numpy as np
 
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import KeyframeBezierSpline, Variation
-from ecs_anim.schema import Float, Record, Str, Vec
+from ecs_anim.schema import Enum, Float, Record, Str, Vec
 
 BONE_SCHEMA = Record(
     {
@@ -36,6 +36,8 @@ class Bone:
     m0      : (4, 4) float64, m at time 0 (the pose)
     m0_inv  : (4, 4) float64, inverse of the pose, from the inverse factors, never a general inverse
     nm0_inv : (3, 3) float64, inverse of the pose's normal matrix (= upper 3x3 of m0, transposed)
+    rest    : None, or (translation (3,), rotation (3,) degrees): the local values the pose is
+              taken with instead of the Transform's at time 0 (a BVH skeleton's ``rest: offsets``)
     """
 
     size: np.ndarray = field(default_factory=lambda: np.array([0.1, 1.0, 0.1]))
@@ -46,6 +48,7 @@ class Bone:
     m0: np.ndarray = field(default_factory=lambda: np.eye(4))
     m0_inv: np.ndarray = field(default_factory=lambda: np.eye(4))
     nm0_inv: np.ndarray = field(default_factory=lambda: np.eye(3))
+    rest: tuple[np.ndarray, np.ndarray] | None = None
 
     schema = BONE_SCHEMA
 
@@ -60,6 +63,10 @@ SKELETON_SCHEMA = Record(
         "scale": Float(default=1.0, positive=True, doc="factor from BVH units to metres (0.01 for centimetres)"),
         "bone_size": Float(default=0.03, positive=True, doc="metres: half-width (x and z size) of each bone box"),
         "color": Vec(3, default=(0.9, 0.75, 0.2), min=0.0, doc="colour of the bones"),
+        "positions": Enum(("absolute", "additive"), default="absolute",
+                          doc="position channels are the joint's position (Blender) or add to its OFFSET (three.js)"),
+        "rest": Enum(("first_frame", "offsets"), default="first_frame",
+                     doc="the skins' bind pose: the bones at time 0, or the OFFSETs with no rotation"),
     }
 )
 
@@ -72,6 +79,7 @@ class Skeleton:
     joint_names : list[str], their entity names, "<entity>/<joint>"
     frame_time  : seconds between BVH frames
     frames      : number of BVH frames; the motion covers [0, (frames - 1) * frame_time]
+    notes       : what the reader noticed but read anyway (more rows than ``Frames:``)
     """
 
     joints: list[int] = field(default_factory=list)
@@ -79,6 +87,7 @@ class Skeleton:
     frame_time: float = 0.0
     frames: int = 0
     path: str = ""
+    notes: list[str] = field(default_factory=list)
 
     schema = SKELETON_SCHEMA
 
@@ -96,12 +105,12 @@ class Skeleton:
         try:
             if not value["bvh"].strip():
                 raise ValueError("the bvh path is empty; give the BVH file, relative to the scene file")
-            tracks, motion = _cached_tracks(ctx.app, path, value["scale"], bvh_module)
+            tracks, motion = _cached_tracks(ctx.app, path, value["scale"], value["positions"], bvh_module)
         except (ValueError, OSError):
             # skins naming "<entity>/<joint>" would each report a missing bone: say it once
             failed_skeletons(ctx.problems).add(ctx.name)
             raise
-        skeleton = cls(frame_time=motion.frame_time, frames=motion.frames, path=str(path))
+        skeleton = cls(frame_time=motion.frame_time, frames=motion.frames, path=str(path), notes=list(motion.notes))
         parent_transform = ctx.app.try_component(ctx.entity, Transform)
         entities: list[int] = []
         for track in tracks:
@@ -128,6 +137,8 @@ class Skeleton:
                     splines["rotation"] = _linear_spline(times, track.rotation)
             size = np.array([value["bone_size"], track.length, value["bone_size"]])
             bone = Bone(size=size, color=np.array(value["color"], dtype=np.float64))
+            if value["rest"] == "offsets":
+                bone.rest = (track.rest_translation, track.rest_rotation)
             components = [transform, bone] + ([Variation(splines)] if splines else [])
             entity = _esper.create_entity(*components)
             if parent_t is not None:
@@ -157,15 +168,15 @@ def _linear_spline(times: np.ndarray, values: np.ndarray) -> KeyframeBezierSplin
     return KeyframeBezierSpline(times, points)
 
 
-def _cached_tracks(app, path: Path, scale: float, bvh_module):
+def _cached_tracks(app, path: Path, scale: float, positions: str, bvh_module):
     # restart rebuilds the world from the scene; parse and convert each file only once
     cache = app.resources.setdefault("skeleton.bvh_tracks", {})
     try:
         stamp = path.stat().st_mtime_ns
     except FileNotFoundError:
         raise ValueError(f"BVH file not found: {path.name} (looked for {path})") from None
-    key = (str(path), stamp, scale)
+    key = (str(path), stamp, scale, positions)
     if key not in cache:
-        motion = bvh_module.read_bvh(path)
+        motion = bvh_module.read_bvh(path, positions)
         cache[key] = (bvh_module.joint_tracks(motion, scale), motion)
     return cache[key]

@@ -9,8 +9,15 @@ Frame Time, then one row of channel values per frame)::
     motion.local_rotations(0)      # (F, 3, 3): the channel rotations in the listed order
 
 Rotation channels apply in the order listed: ``Zrotation Xrotation Yrotation`` means
-R = Rz(z) @ Rx(x) @ Ry(y) on column vectors. Position channels add to the joint's OFFSET.
-A joint's matrix in its parent's frame is T(offset + position) @ R.
+R = Rz(z) @ Rx(x) @ Ry(y) on column vectors. Position channels are, by default, the joint's
+position in its parent's frame: each one replaces that coordinate of the OFFSET (Blender's
+reading; files with 6 channels on every joint, or a root with both an OFFSET and absolute
+positions, need it). ``positions="additive"`` adds them to the OFFSET instead (three.js's
+reading). A joint's matrix in its parent's frame is T(position) @ R.
+
+Real files Blender reads are read too: a UTF-8 byte order mark, joint names with spaces
+(the words are joined with ``_``), a name after ``End Site``, and more MOTION rows than
+``Frames:`` says (all rows are read; ``Motion.notes`` says so). Fewer rows are an error.
 """
 
 from __future__ import annotations
@@ -21,6 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from . import math3d
+
+POSITIONS = ("absolute", "additive")
+"""Readings of BVH position channels: the joint's position (Blender) or a shift of its OFFSET (three.js)."""
 
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _CANONICAL = {c.lower(): c for c in CHANNELS}
@@ -57,11 +67,15 @@ class Motion:
 
     values     : (F, C) float64, one row per frame, columns in channel order of the file
     frame_time : seconds between frames
+    positions  : how position channels read, one of POSITIONS
+    notes      : what was read that the file did not say (rows beyond ``Frames:``)
     """
 
     joints: list[Joint]
     frame_time: float
     values: np.ndarray
+    positions: str = "absolute"
+    notes: list[str] = field(default_factory=list)
 
     @property
     def frames(self) -> int:
@@ -91,13 +105,16 @@ class Motion:
         return r
 
     def local_translations(self, joint: int) -> np.ndarray:
-        """(F, 3): OFFSET plus the position channels, in file units."""
+        """(F, 3), file units: the joint's position in its parent's frame. Each position channel
+        replaces that coordinate of the OFFSET (``positions == "absolute"``) or adds to it
+        ("additive"); coordinates without a channel are the OFFSET's."""
         t = np.broadcast_to(self.joints[joint].offset, (self.frames, 3)).copy()
         for axis, name in enumerate(("Xposition", "Yposition", "Zposition")):
             values = self.channel(joint, name)
             if values is not None:
-                t[:, axis] += values
+                t[:, axis] = values if self.positions == "absolute" else t[:, axis] + values
         return t
+
 
     def world_matrices(self) -> np.ndarray:
         """(F, J, 4, 4): each joint's frame in the file's world space, by forward kinematics."""
@@ -160,9 +177,12 @@ class _Tokens:
             raise BvhError(f"{self.filename}:{line}: expected {what} (a whole number), got {got!r}") from None
 
 
-def parse_bvh(text: str, filename: str = "<bvh>") -> Motion:
-    """Parse BVH text; a problem raises BvhError naming the line and what was expected."""
-    tokens = _Tokens(text, filename)
+def parse_bvh(text: str, filename: str = "<bvh>", positions: str = "absolute") -> Motion:
+    """Parse BVH text; a problem raises BvhError naming the line and what was expected.
+    ``positions`` says how position channels read (one of POSITIONS)."""
+    if positions not in POSITIONS:
+        raise ValueError(f"positions must be one of {', '.join(POSITIONS)}, got {positions!r}")
+    tokens = _Tokens(text.removeprefix("\ufeff"), filename)
     tokens.expect("HIERARCHY")
     joints: list[Joint] = []
     names: dict[str, int] = {}
@@ -185,6 +205,12 @@ def parse_bvh(text: str, filename: str = "<bvh>") -> Motion:
         raise tokens.error(f"Frame Time must be positive, got {frame_time:g}", tokens.items[tokens.pos - 1][1])
     columns = sum(len(j.channels) for j in joints)
     rest = tokens.items[tokens.pos:]
+    notes = []
+    if columns and len(rest) > frames * columns and len(rest) % columns == 0:
+        # Blender reads every row there is; say so rather than drop or refuse them
+        notes.append(f"{filename}: Frames: says {frames} but the MOTION section has {len(rest) // columns} rows; "
+                     f"all {len(rest) // columns} are read")
+        frames = len(rest) // columns
     if len(rest) != frames * columns:
         line = rest[-1][1] if rest else tokens.line()
         raise BvhError(f"{filename}:{line}: {frames} frames of {columns} channels need {frames * columns} values, "
@@ -197,7 +223,7 @@ def parse_bvh(text: str, filename: str = "<bvh>") -> Motion:
     if not np.all(np.isfinite(values)):
         bad = int(np.argwhere(~np.isfinite(values.reshape(-1)))[0, 0])
         raise BvhError(f"{filename}:{rest[bad][1]}: channel values must be finite, got {rest[bad][0]!r}")
-    return Motion(joints, frame_time, values)
+    return Motion(joints, frame_time, values, positions, notes)
 
 
 def _is_number(word: str) -> bool:
@@ -212,8 +238,21 @@ MAX_DEPTH = 200
 """Deepest joint nesting read (a human skeleton is about 10; deeper would exhaust the stack)."""
 
 
+def _rest_of_line(tokens: _Tokens, line: int) -> list[str]:
+    """The words after the keyword on its ``line``, up to a '{' (a name, or End Site's label)."""
+    words = []
+    while tokens.pos < len(tokens.items) and tokens.items[tokens.pos][1] == line and tokens.peek() != "{":
+        words.append(tokens.next("a name")[0])
+    return words
+
+
 def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], parent: int, depth: int = 1) -> None:
-    name, line = tokens.next("a joint name")
+    keyword_line = tokens.items[tokens.pos - 1][1]
+    words = _rest_of_line(tokens, keyword_line)
+    if words:  # a name with spaces is one name, its words joined by '_' as Blender does
+        name, line = "_".join(words), keyword_line
+    else:
+        name, line = tokens.next("a joint name")
     if depth > MAX_DEPTH:
         raise tokens.error(f"joints nest more than {MAX_DEPTH} levels deep at {name!r}", line)
     if name == "{":
@@ -252,7 +291,7 @@ def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], pa
             _parse_joint(tokens, joints, names, index, depth + 1)
         elif word == "End":
             tokens.next("End")
-            tokens.expect("Site")
+            _rest_of_line(tokens, tokens.expect("Site"))  # some exporters name the end site: ignored
             tokens.expect("{")
             tokens.expect("OFFSET")
             joint.end_sites.append(np.array([tokens.number("an OFFSET coordinate") for _ in range(3)]))
@@ -266,8 +305,8 @@ def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], pa
             raise tokens.error(f"expected 'JOINT', 'End Site' or '}}' in joint {name!r}, got {word!r}")
 
 
-def read_bvh(path) -> Motion:
-    """Read a BVH file (raises BvhError with file:line, or OSError)."""
+def read_bvh(path, positions: str = "absolute") -> Motion:
+    """Read a BVH file (raises BvhError with file:line, or OSError); ``positions`` as parse_bvh."""
     path = Path(path)
     if path.is_dir():
         raise BvhError(f"{path} is a folder, not a BVH file")
@@ -278,7 +317,7 @@ def read_bvh(path) -> Motion:
         line = data.count(b"\n", 0, exc.start) + 1
         raise BvhError(f"{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02x} cannot be decoded); "
                        f"a BVH file is plain text") from None
-    return parse_bvh(text, str(path))
+    return parse_bvh(text, str(path), positions)
 
 
 # ---- writing ------------------------------------------------------------------------------
@@ -323,6 +362,8 @@ class JointTrack:
     translation : (F, 3) float64, metres, in the parent bone's frame
     rotation    : (F, 3) float64, degrees, our Rx Ry Rz Euler angles, continuous over frames
     length      : metres, bone length along its local +y (towards its children)
+    rest_translation : (3,) float64, metres, the OFFSET in the parent bone's frame (the rest pose)
+    rest_rotation    : (3,) float64, degrees, the rest rotation (no channel rotation) as our Euler angles
     """
 
     name: str
@@ -332,6 +373,8 @@ class JointTrack:
     length: float
     animated_translation: bool
     animated_rotation: bool
+    rest_translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rest_rotation: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 def _align_y(direction: np.ndarray) -> np.ndarray:
@@ -401,5 +444,7 @@ def joint_tracks(motion: Motion, scale: float = 1.0) -> list[JointTrack]:
             length=lengths[i] if lengths[i] > 0 else fallback,
             animated_translation=bool(has & {"Xposition", "Yposition", "Zposition"}),
             animated_rotation=bool(has & {"Xrotation", "Yrotation", "Zrotation"}),
+            rest_translation=scale * (joint.offset @ a_parent),
+            rest_rotation=math3d.euler_xyz(a_parent.T @ aligns[i]),
         ))
     return tracks

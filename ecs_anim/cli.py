@@ -95,7 +95,22 @@ def _load(path: str):
 def cmd_validate(args) -> int:
     app = _load(args.scene)
     print(f"{args.scene}: ok ({len(app.names)} entities, timestep {app.clock.timestep * 1000:g} ms)")
+    for note in _notes(app):
+        print(f"note: {note}")
     return 0
+
+
+def _notes(app) -> list[str]:
+    """What components read that their files did not say (a BVH with more rows than ``Frames:``):
+    the ``notes`` list a component may carry."""
+    import esper
+
+    app._activate()
+    notes = []
+    for entity in app.names.values():
+        for component in esper.components_for_entity(entity):
+            notes.extend(getattr(component, "notes", None) or ())
+    return notes
 
 
 def _non_finite(value, path: str = ""):

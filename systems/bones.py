@@ -12,7 +12,9 @@ from ecs_anim.components.transform import Transform
 
 class BoneSystem(System):
     """Writes Bone.m = Transform.world @ S(size), Bone.m_inv and Bone.nm every step, and the
-    pose (m0, m0_inv, nm0_inv) on the first evaluation after each (re)build, at time 0.
+    pose (m0, m0_inv, nm0_inv) on the first evaluation after each (re)build, at time 0; a bone
+    with ``Bone.rest`` takes its rest values instead of its Transform's in that pose (and so do
+    the bones below it, through their parents).
 
     Stage SKINNING, before SkinningSystem. KEYFRAMING has already applied the bones'
     Variations and propagated world matrices. Inverses come from the inverse factors of
@@ -46,6 +48,7 @@ class BoneSystem(System):
         self._transforms = [chain[e] for e in order]
         self._parents = [index.get(chain[e].parent, -1) for e in order]
         self._bones = [(index[e], bone, chain[e]) for e, bone in self.query(Bone) if e in index]
+        self._has_rest = any(bone.rest is not None for _, bone, _ in self._bones)
         # per skin: its descendant bones, each with the chain rows from below the skin down to it
         self._skin_paths: dict[int, list[tuple[int, Bone, list[int]]]] = {}
         for skin_entity, skin in self.query(Skin):
@@ -80,6 +83,7 @@ class BoneSystem(System):
                 if p >= 0:
                     world_inverse[i] = local_inverse[i] @ world_inverse[p]
         self.world_inverse = dict(zip(self._entities, world_inverse))
+        pose = self._rest_pose(factors) if self._pose_pending and self._has_rest else None
         for i, bone, transform in self._bones:
             m = transform.world.copy()
             m[:, :3] *= bone.size  # world @ S(size)
@@ -87,8 +91,29 @@ class BoneSystem(System):
             m_inv[:3] /= bone.size[:, None]  # S(1/size) @ world^-1
             bone.m, bone.m_inv, bone.nm = m, m_inv, m_inv[:3, :3].T.copy()
             if self._pose_pending:
+                if pose is not None:
+                    m, m_inv = pose[0][i].copy(), pose[1][i].copy()
+                    m[:, :3] *= bone.size
+                    m_inv[:3] /= bone.size[:, None]
                 bone.m0, bone.m0_inv, bone.nm0_inv = m.copy(), m_inv.copy(), m[:3, :3].T.copy()
         self._pose_pending = False
+
+    def _rest_pose(self, factors) -> tuple[np.ndarray, np.ndarray]:
+        """World matrices (and inverses) of the chain with every ``Bone.rest`` in place of the
+        Transform's values: the pose of skins bound to a skeleton's rest."""
+        translations, rotations, scales = (f.copy() for f in factors)
+        for i, bone, _ in self._bones:
+            if bone.rest is not None:
+                translations[i], rotations[i] = bone.rest
+                scales[i] = 1.0
+        local = math3d.compose(translations, rotations, scales)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            local_inverse = math3d.compose_inverse(translations, rotations, scales)
+            for i, p in enumerate(self._parents):
+                if p >= 0:
+                    local[i] = local[p] @ local[i]
+                    local_inverse[i] = local_inverse[i] @ local_inverse[p]
+        return local, local_inverse
 
     def _in_skin_space(self, local: np.ndarray, local_inverse: np.ndarray) -> dict:
         """skin_space for this step: products of the chain's local matrices (and inverses)."""

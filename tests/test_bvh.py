@@ -65,8 +65,12 @@ def test_reader_gets_offsets_channels_and_frames():
     assert motion.frames == 3 and motion.frame_time == 0.25 and motion.values.shape == (3, 10)
     np.testing.assert_array_equal(motion.channel(2, "Yrotation"), [0, 45, 90])
     np.testing.assert_array_equal(motion.channel(1, "Xrotation"), [0, 30, 60])
-    # position channels add to the offset
-    np.testing.assert_array_equal(motion.local_translations(0)[2], [1.5 + 2, 2 + 11, -3])
+    # position channels are the joint's position (Blender): they replace the OFFSET's coordinates
+    np.testing.assert_array_equal(motion.local_translations(0)[2], [2, 11, 0])
+    np.testing.assert_array_equal(motion.local_translations(1)[2], [0, -4, 0])
+    # ... or, read the three.js way, add to it
+    additive = parse_bvh(SMALL, "small.bvh", positions="additive")
+    np.testing.assert_array_equal(additive.local_translations(0)[2], [1.5 + 2, 2 + 11, -3])
 
 
 @pytest.mark.parametrize("order", ["".join(p) for p in itertools.permutations("XYZ")])
@@ -89,8 +93,8 @@ def _fk_scipy(motion, frame):
         values = [motion.channel(i, c)[frame] for c in rot_channels]
         r = Rotation.from_euler("".join(c[0] for c in rot_channels), values, degrees=True).as_matrix() \
             if rot_channels else np.eye(3)
-        t = joint.offset + np.array([motion.channel(i, f"{a}position")[frame] if f"{a}position" in joint.channels
-                                     else 0.0 for a in "XYZ"])
+        t = np.array([(motion.channel(i, f"{a}position")[frame] + (o if motion.positions == "additive" else 0.0))
+                      if f"{a}position" in joint.channels else o for a, o in zip("XYZ", joint.offset)])
         if joint.parent < 0:
             worlds.append((t, r))
         else:
@@ -99,21 +103,21 @@ def _fk_scipy(motion, frame):
     return worlds
 
 
-def _skeleton_scene(tmp_path, bvh_text, scale=1.0, extra=""):
+def _skeleton_scene(tmp_path, bvh_text, scale=1.0, extra="", positions="absolute", rest="first_frame"):
     (tmp_path / "small.bvh").write_text(bvh_text)
     (tmp_path / "scene.yaml").write_text(f"""
 entities:
   - name: rig
     transform: {{translation: [0, 0, 0]}}
-    skeleton: {{bvh: small.bvh, scale: {scale}, bone_size: 0.05}}
+    skeleton: {{bvh: small.bvh, scale: {scale}, bone_size: 0.05, positions: {positions}, rest: {rest}}}
 {extra}""")
     return App().load(tmp_path / "scene.yaml")
 
 
-@pytest.mark.parametrize("scale", [1.0, 0.01])
-def test_skeleton_bones_replay_the_frames_exactly(tmp_path, scale):
-    app = _skeleton_scene(tmp_path, SMALL, scale)
-    motion = parse_bvh(SMALL)
+@pytest.mark.parametrize("scale, positions", [(1.0, "absolute"), (0.01, "absolute"), (1.0, "additive")])
+def test_skeleton_bones_replay_the_frames_exactly(tmp_path, scale, positions):
+    app = _skeleton_scene(tmp_path, SMALL, scale, positions=positions)
+    motion = parse_bvh(SMALL, positions=positions)
     skeleton = app.component("rig", Skeleton)
     assert skeleton.joint_names == ["rig/Hips", "rig/Knee", "rig/Tail"] and skeleton.frames == 3
     hips, knee, tail = (app.component(n, Transform) for n in skeleton.joint_names)
@@ -137,9 +141,9 @@ def test_skeleton_bones_replay_the_frames_exactly(tmp_path, scale):
 def test_skeleton_interpolates_linearly_between_frames(tmp_path):
     app = _skeleton_scene(tmp_path, SMALL)
     app.advance_to(0.15)  # 60% of the way from frame 0 to frame 1: root x from 0 to 1
-    np.testing.assert_allclose(app.component("rig/Hips", Transform).world[:3, 3], [1.5 + 0.6, 12, -3], atol=1e-9)
+    np.testing.assert_allclose(app.component("rig/Hips", Transform).world[:3, 3], [0.6, 10, 0], atol=1e-9)
     app.advance_to(0.4)  # 60% from frame 1 to 2: root y from 10 to 11
-    np.testing.assert_allclose(app.component("rig/Hips", Transform).world[:3, 3], [1.5 + 1.6, 12.6, -3], atol=1e-9)
+    np.testing.assert_allclose(app.component("rig/Hips", Transform).world[:3, 3], [1.6, 10.6, 0], atol=1e-9)
 
 
 def test_euler_conversion_is_continuous_through_full_turns(tmp_path):
@@ -224,3 +228,98 @@ def test_mocap_scene_skins_a_figure_to_the_walk():
     # the lowest vertices of the leg stay near the ankle joint (skin space = figure space + offset)
     lowest = leg.positions[np.argsort(leg.rest_positions[:, 1])[:20]] + app.component("left_leg", Transform).translation
     assert np.linalg.norm(lowest.mean(axis=0) - foot) < 0.1
+
+
+# ---- real-world BVH text (what Blender reads) -------------------------------------------------
+ALL_SIX = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 90 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+  JOINT Left Up Leg
+  {
+    OFFSET 10 -5 0
+    CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+    JOINT LeftLeg
+    {
+      OFFSET 0 -40 2
+      CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+      End Site LeftLeg_end
+      {
+        OFFSET 0 -40 0
+      }
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.5
+1 91 3  10 0 0  10 -5 0  0 30 20  0 -40 2  -45 0 0
+2 92 4  0 0 15  10 -5 0  0 0 60  0 -40 2  0 10 0
+"""
+
+
+def test_absolute_channels_on_every_joint_keep_the_offset_lengths(tmp_path):
+    """Bandai-Namco style: 6 channels on every joint, positions equal to the OFFSETs. Read as the
+    joint's position (Blender), every bone is as long as its OFFSET at every frame and the root
+    is where its channels say; the additive reading would double the bones and lift the root."""
+    app = _skeleton_scene(tmp_path, ALL_SIX)
+    names = app.component("rig", Skeleton).joint_names
+    assert names == ["rig/Hips", "rig/Left_Up_Leg", "rig/LeftLeg"], "a name with spaces joins its words with '_'"
+    for frame, root in ((0, [1, 91, 3]), (1, [2, 92, 4])):
+        app.advance_to(frame * 0.5)
+        worlds = [app.component(n, Transform).world[:3, 3] for n in names]
+        np.testing.assert_allclose(worlds[0], root, atol=1e-9)
+        assert np.linalg.norm(worlds[1] - worlds[0]) == pytest.approx(np.linalg.norm([10, -5, 0]), abs=1e-9)
+        assert np.linalg.norm(worlds[2] - worlds[1]) == pytest.approx(np.linalg.norm([0, -40, 2]), abs=1e-9)
+    app = _skeleton_scene(tmp_path, ALL_SIX, positions="additive")
+    worlds = [app.component(n, Transform).world[:3, 3] for n in names]
+    np.testing.assert_allclose(worlds[0], [1, 181, 3], atol=1e-9)
+    assert np.linalg.norm(worlds[1] - worlds[0]) == pytest.approx(2 * np.linalg.norm([10, -5, 0]), abs=1e-9)
+
+
+def test_a_byte_order_mark_and_an_end_site_name_are_read(tmp_path):
+    path = tmp_path / "bom.bvh"
+    path.write_bytes(b"\xef\xbb\xbf" + ALL_SIX.encode())
+    motion = read_bvh(path)
+    assert [j.name for j in motion.joints] == ["Hips", "Left_Up_Leg", "LeftLeg"]
+    np.testing.assert_array_equal(motion.joints[2].end_sites[0], [0, -40, 0])
+    assert motion.frames == 2 and not motion.notes
+
+
+def test_more_rows_than_frames_are_read_and_validate_says_so(tmp_path, capsys):
+    from ecs_anim.cli import main
+
+    extra = ALL_SIX + "3 93 5  0 0 0  10 -5 0  0 0 0  0 -40 2  0 0 0\n"
+    motion = parse_bvh(extra, "extra.bvh")
+    assert motion.frames == 3 and motion.values[2, 1] == 93
+    assert motion.notes == ["extra.bvh: Frames: says 2 but the MOTION section has 3 rows; all 3 are read"]
+    _skeleton_scene(tmp_path, extra)
+    assert main(["validate", str(tmp_path / "scene.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "note: " in out and "Frames: says 2 but the MOTION section has 3 rows" in out, out
+    with pytest.raises(BvhError, match="2 frames of 18 channels need 36 values, got 18"):
+        parse_bvh(ALL_SIX.replace("2 92 4  0 0 15  10 -5 0  0 0 60  0 -40 2  0 10 0\n", ""), "short.bvh")
+
+
+def test_rest_offsets_binds_a_skin_to_the_offsets_not_frame_0(tmp_path):
+    """Frame 0 bends the knee (as Mixamo's frame 0 is not a T-pose); frame 1 is the rest (no
+    rotation, positions at the OFFSETs). With ``rest: offsets`` the skin is undeformed at frame 1
+    and bent at frame 0; with the default (first frame) it is the other way round."""
+    text = ALL_SIX.replace("1 91 3  10 0 0  10 -5 0  0 30 20  0 -40 2  -45 0 0",
+                           "0 90 0  0 0 0  10 -5 0  0 0 0  0 -40 2  0 0 60")
+    text = text.replace("2 92 4  0 0 15  10 -5 0  0 0 60  0 -40 2  0 10 0",
+                        "0 90 0  0 0 0  10 -5 0  0 0 0  0 -40 2  0 0 0")
+    skin = """  - name: leg
+    transform: {translation: [10, 45, 0]}
+    mesh: {primitive: box, size: [4, 80, 4], subdivide: 2}
+    skin: {bones: [rig/Left_Up_Leg, rig/LeftLeg], max_distance: 30}
+"""
+    for rest, straight, bent in (("offsets", 0.5, 0.0), ("first_frame", 0.0, 0.5)):
+        app = _skeleton_scene(tmp_path, text, extra=skin, rest=rest)
+        app.advance_to(straight)
+        leg = app.component("leg", Skin)  # going back to 0 rebuilds the world: fetch it after each move
+        np.testing.assert_allclose(leg.positions, leg.rest_positions, atol=1e-4, err_msg=f"rest: {rest}")
+        app.advance_to(bent)
+        leg = app.component("leg", Skin)
+        assert np.abs(leg.positions - leg.rest_positions).max() > 5, f"rest: {rest}: the knee should bend the skin"
