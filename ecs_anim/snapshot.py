@@ -125,6 +125,7 @@ def take(app) -> Snapshot:
         "clock": app.clock,
         "names": app.names,
         "seed": app.seed,
+        "transforms": app.transforms,  # the world's Transforms are rows of it: pickled together
     }
     buffer = _io.BytesIO()
     try:
@@ -168,3 +169,4 @@ def restore(app, snapshot: Snapshot) -> None:
     app.name_of.clear()
     app.name_of.update({entity: name for name, entity in app.names.items()})
     app.seed = state["seed"]
+    app.transforms = state["transforms"]
