@@ -6,6 +6,8 @@ docs/scene-format.md holds one table per section between the markers
     ...
     <!-- end keys -->
 
+(``<!-- keys: variation depth=1 -->`` stops at the first level of keys; ``variation.rotation``
+names a key inside another)
 and ``tools/generate_docs.py`` rewrites what lies between them from the descriptions the
 schemas carry (``doc=``), the same text an editor shows on hover; so a key cannot be added
 without showing up in the docs, and the docs cannot drift from the code. A plugin author can
@@ -19,50 +21,58 @@ from typing import Any as _Any
 
 from .scene_schema import SECTIONS as _SECTIONS
 
-MARKER = _re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end keys -->)", _re.S)
+MARKER = _re.compile(r"(<!-- keys: (?P<name>[\w.-]+)(?: depth=(?P<depth>\d+))? -->\n)(?P<body>.*?)(<!-- end keys -->)",
+                     _re.S)
 
 _HUGE = 2**53
 """Bounds past this (a seed's 2**63 - 1) are the machine's, not the scene's: tables leave them out."""
 
 
-def table(schema: dict, name: str) -> str:
+def table(schema: dict, name: str, depth: int = 99) -> str:
     """The markdown table of ``name``: ``top-level``, ``entity``, or an entity key (``emitter``)
-    or top-level key (``lights``) of the JSON Schema document ``schema``."""
+    or top-level key (``lights``) of the JSON Schema document ``schema``, or a key inside one
+    (``variation.rotation``); ``depth`` 1 lists only the first level of keys."""
     if name == "top-level":
-        rows = _rows(schema["properties"], schema.get("required", ()), flatten=True)
+        rows = _rows(schema["properties"], schema.get("required", ()), depth)
     elif name == "entity":
         entity = schema["$defs"]["entity"]
         rows = [(f"`{key}`", type_text(f), default_text(f, key in entity["required"]), _with_section(f, key))
                 for key, f in entity["properties"].items()]
     else:
-        fragment = schema["$defs"]["entity"]["properties"].get(name) or schema["properties"].get(name)
+        first, *inner = name.split(".")
+        fragment = schema["$defs"]["entity"]["properties"].get(first) or schema["properties"].get(first)
+        for key in inner:
+            fragment = (fragment or {}).get("properties", {}).get(key)
         if fragment is None:
             raise KeyError(f"no key {name!r} in the schema; known: {', '.join(schema['$defs']['entity']['properties'])}")
         while fragment.get("type") == "array" and isinstance(fragment.get("items"), dict):
             fragment = fragment["items"]  # forces:, lights: document their items' keys
-        rows = _rows(fragment.get("properties", {}), fragment.get("required", ()), flatten=True)
+        rows = _rows(fragment.get("properties", {}), fragment.get("required", ()), depth)
     lines = ["| key | type | default | meaning |", "|---|---|---|---|"]
     lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
 
-def _rows(properties: dict, required, flatten: bool, prefix: str = "") -> list[tuple[str, str, str, str]]:
+def _rows(properties: dict, required, depth: int, prefix: str = "") -> list[tuple[str, str, str, str]]:
     """One row per key; a mapping of known keys (``camera``, ``wind``) gives a row when it has a
-    description of its own, then rows for its keys as ``camera.eye``."""
+    description of its own, then (``depth`` permitting) rows for its keys as ``camera.eye``."""
     rows = []
     for key, fragment in properties.items():
         name = prefix + key
-        nested = fragment.get("properties") if fragment.get("type") == "object" and flatten else None
+        nested = fragment.get("properties") if fragment.get("type") == "object" and depth > 1 else None
         if not nested or "description" in fragment:
             rows.append((f"`{name}`", type_text(fragment), default_text(fragment, key in required),
                          fragment.get("description", "")))
         if nested:
-            rows += _rows(nested, fragment.get("required", ()), flatten, prefix=name + ".")
+            rows += _rows(nested, fragment.get("required", ()), depth - 1, prefix=name + ".")
     return rows
 
 
 def type_text(fragment: dict) -> str:
-    """What a JSON Schema fragment accepts, in a few words: ``3 numbers >= 0``, ``whole number, 1 to 4096``."""
+    """What a JSON Schema fragment accepts, in a few words: ``3 numbers >= 0``, ``whole number, 1 to 4096``
+    (or its ``title``, when the schema gives one)."""
+    if "title" in fragment:
+        return fragment["title"]
     if "anyOf" in fragment:
         return " or ".join(type_text(choice) for choice in fragment["anyOf"])
     if "enum" in fragment:
@@ -170,4 +180,8 @@ def _cell(text: str) -> str:
 
 def rewrite(markdown: str, schema: dict) -> str:
     """``markdown`` with every marked table replaced by the one ``schema`` gives."""
-    return MARKER.sub(lambda m: m.group(1) + table(schema, m.group("name")) + m.group(4), markdown)
+    def table_of(match):
+        depth = int(match.group("depth")) if match.group("depth") else 99
+        return match.group(1) + table(schema, match.group("name"), depth) + match.group(5)
+
+    return MARKER.sub(table_of, markdown)

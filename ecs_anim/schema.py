@@ -35,12 +35,13 @@ INVALID = object()
 """Returned by a check that failed; the problem is already recorded."""
 
 _REQUIRED = object()
-_constructor = _yaml.constructor.SafeConstructor()
 
 
 def python_value(node: _yaml.Node) -> _Any:
-    """Plain Python value of a YAML node (safe tags only)."""
-    return _constructor.construct_object(node, deep=True)
+    """Plain Python value of a YAML node (safe tags only). A constructor per call: one keeps
+    every node and value it ever built (``constructed_objects``), which grew without bound
+    over live reloads."""
+    return _yaml.constructor.SafeConstructor().construct_object(node, deep=True)
 
 
 def describe(node: _yaml.Node) -> str:
@@ -86,6 +87,7 @@ class Schema:
     expected: str = "a value"
     doc: str = ""  #: one line for people: units and meaning (docs tables, editor hover)
     beyond: str = ""  #: what check() enforces that JSON Schema cannot say (added to the description)
+    title: str = ""  #: a short name of the type where its keywords do not read well (``[dt, [dv, ...]]``)
 
     def check(self, node: _yaml.Node, where: Where) -> _Any:
         raise TypeError(f"{type(self).__name__} must implement check(node, where)")
@@ -104,6 +106,8 @@ class Schema:
         """This schema as a JSON Schema (draft 2020-12) object: ``json_type()`` plus the
         description (``doc``, then ``beyond``) and the default when there is one."""
         out = self.json_type()
+        if self.title:
+            out["title"] = self.title
         text = "; ".join(t for t in (self.doc, self.beyond) if t)
         if text:
             out["description"] = text

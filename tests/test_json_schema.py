@@ -79,6 +79,10 @@ MALFORMED = {
     "light_without_direction_or_position": ("lights: [{color: [1, 1, 1]}]\nentities: []\n", ["lights", 0]),
     "too_many_lights": ("lights: [" + ", ".join(["{position: [0, 1, 0]}"] * 8) + "]\nentities: []\n", ["lights"]),
     "mesh_with_two_forms": ("entities:\n  - name: m\n    mesh: {primitive: box, file: a.obj}\n", ["entities", 0, "mesh"]),
+    "one_key_only": ("entities:\n  - name: e\n    variation: {rotation: {keys: [[0, [0, 0, 0]]]}}\n",
+                     ["entities", 0, "variation", "rotation", "keys"]),
+    "key_value_wrong_length": ("entities:\n  - name: e\n    variation: {rotation: {keys: [[0, [0, 0]], [1, [0, 0, 1]]]}}\n",
+                               ["entities", 0, "variation", "rotation", "keys", 0]),
     "skin_without_bones": ("entities:\n  - name: s\n    skin: {bones: []}\n", ["entities", 0, "skin", "bones"]),
 }
 
@@ -111,6 +115,9 @@ def test_the_fixed_scenes_pass_both(validator, tmp_path):
             collider: {plane: {normal: [0, 1, 0]}, friction: 1, emitters: [e]}
           - name: ball
             mesh: {primitive: plane, size: [2, 3]}
+            variation:
+              rotation: {keys: [[0, [0, 0, 0]], {time: 1, value: [0, 0, 90], in: [-0.5, [0, 0, 60]]}], extrapolate: cycle}
+              scale: {times: [0, 1], points: [[1, 1, 1], [1, 1, 1], [2, 2, 2], [2, 2, 2]]}
     """)
     assert error_paths(validator, text) == []
     scene = tmp_path / "scene.yaml"
