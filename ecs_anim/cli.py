@@ -242,13 +242,13 @@ def cmd_schema(args) -> int:
         why = "is a folder; give a file name" if output.is_dir() else f"is in a folder that does not exist ({output.parent})"
         print(f"schema: the output {args.output!r} {why}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    app = App()
-    for plugin in args.plugin:
-        try:
+    try:  # installed (entry-point) plugins, then those named
+        app = App()
+        for plugin in args.plugin:
             app.add_plugin(plugin)
-        except PluginError as exc:
-            print(f"schema: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+    except PluginError as exc:
+        print(f"schema: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     text = json.dumps(scene_schema(app), indent=2, ensure_ascii=False) + "\n"
     if output is None:
         sys.stdout.write(text)
