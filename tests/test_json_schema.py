@@ -213,3 +213,39 @@ def test_cli_bad_arguments_exit_2_with_a_message(tmp_path, args, message):
     assert result.returncode == 2
     assert message in result.stderr and "Traceback" not in result.stderr
     assert kept.read_text() == "mine", "a failed run leaves an existing output as it was"
+
+
+def test_each_schema_class_describes_itself():
+    """Every class of the schema language, against the JSON Schema written out by hand."""
+    from ecs_anim.schema import AnyValue, Array, Bool, Either, Enum, Float, Int, List, OneKey, Range, Record, Str, Vec
+
+    number = {"type": "number"}
+    assert Float(default=2.0, min=0.0, max=5.0, doc="m").json_schema() == \
+        {"type": "number", "minimum": 0.0, "maximum": 5.0, "description": "m", "default": 2.0}
+    assert Float(positive=True).json_schema() == {"type": "number", "exclusiveMinimum": 0}
+    assert Int(min=3, max=4096).json_schema() == {"type": "integer", "minimum": 3, "maximum": 4096}
+    assert Str(default="a").json_schema() == {"type": "string", "default": "a"}
+    assert Bool(default=False).json_schema() == {"type": "boolean", "default": False}
+    assert Enum(("a", "b"), default="a").json_schema() == {"type": "string", "enum": ["a", "b"], "default": "a"}
+    assert Vec(3, nonzero=True).json_schema() == \
+        {"type": "array", "items": number, "minItems": 3, "maxItems": 3, "not": {"items": {"const": 0}}}
+    assert Range(default=(0, 1), min=0.0).json_schema() == \
+        {"type": "array", "items": {"type": "number", "minimum": 0.0}, "minItems": 2, "maxItems": 2,
+         "description": "min <= max", "default": [0.0, 1.0]}
+    assert Array((3, 4), integer=True, min_rows=1, max_rows=10).json_schema() == \
+        {"type": "array", "minItems": 1, "maxItems": 10,
+         "items": {"type": "array", "items": {"type": "integer"}, "minItems": 3, "maxItems": 4}}
+    assert Array((2, 4), max_rows=10).json_schema()["items"] == \
+        {"anyOf": [{"type": "array", "items": number, "minItems": n, "maxItems": n} for n in (2, 4)]}
+    assert List(Str(), min_items=1, default=None).json_schema() == {"type": "array", "items": {"type": "string"}, "minItems": 1}
+    assert Record({"a": Float(), "b": Int(default=1)}, one_of=("a", "b")).json_schema() == \
+        {"type": "object", "properties": {"a": number, "b": {"type": "integer", "default": 1}},
+         "additionalProperties": False, "required": ["a"], "oneOf": [{"required": ["a"]}, {"required": ["b"]}]}
+    assert OneKey(lambda: {"k": Float()}, docs={"k": "a kind"}).json_schema() == \
+        {"type": "object", "properties": {"k": {"type": "number", "description": "a kind"}},
+         "additionalProperties": False, "minProperties": 1, "maxProperties": 1}
+    assert Either(Float(), Record({"k": Float()})).json_schema() == \
+        {"anyOf": [number, {"type": "object", "properties": {"k": number}, "additionalProperties": False, "required": ["k"]}]}
+    assert AnyValue().json_schema() == {}, "a value only its builder checks: the editor accepts anything"
+    assert AnyValue(like=Vec(2)).json_schema() == {"type": "array", "items": number, "minItems": 2, "maxItems": 2}
+    assert Float(doc="old").with_doc("new").doc == "new"
