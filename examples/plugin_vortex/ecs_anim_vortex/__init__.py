@@ -60,4 +60,4 @@ class VortexPlugin(Plugin):
     def build(self, app: App) -> None:
         register_force(app, "vortex", SCHEMA,
                        lambda value, ctx: Vortex(value["center"], value["axis"], value["strength"], value["pull"]),
-                       doc="{center, axis, strength, pull}: swirl about an axis")
+                       doc="{center, axis, strength, pull}: swirl about an axis (the example plugin, examples/plugin_vortex)")
