@@ -45,6 +45,7 @@ SCHEMA = Record(
                             "storm); default: a stream from the scene seed, the entity and the wind's values"),
             },
             default={"amplitude": 0.0, "period": 1.0, "seed": None},
+            doc="smooth random gusts around strength (none by default)",
         ),
     },
 )

@@ -46,6 +46,25 @@ def test_a_new_key_changes_the_tables():
     assert rewritten != committed
 
 
+def test_every_builtin_key_has_a_description():
+    """No key is left for the editor and the tables without a meaning."""
+    schema = scene_schema(App(plugins=list(BUILTIN_PLUGINS), entry_points=False), links=False)
+    missing = []
+
+    def walk(fragment: dict, path: str) -> None:
+        for key, value in fragment.get("properties", {}).items():
+            if not value.get("description"):
+                missing.append(path + key)
+            walk(value, f"{path}{key}.")
+        for choice in (fragment.get("items"), *fragment.get("anyOf", ())):
+            if isinstance(choice, dict):
+                walk(choice, path)
+
+    walk(schema, "")
+    walk(schema["$defs"]["entity"], "entity: ")
+    assert missing == [], f"keys without a doc=: {missing}"
+
+
 def test_table_of_a_plugin_key():
     """Types, bounds, defaults and nested keys, worked out by hand."""
     app = App(plugins=list(BUILTIN_PLUGINS), entry_points=False)
