@@ -235,7 +235,7 @@ def cmd_schema(args) -> int:
     from pathlib import Path
 
     from .app import App
-    from .scene_schema import scene_schema
+    from .scene_schema import schema_text
 
     output = Path(args.output) if args.output else None
     if output is not None and (output.is_dir() or not output.parent.is_dir()):
@@ -249,7 +249,7 @@ def cmd_schema(args) -> int:
     except PluginError as exc:
         print(f"schema: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    text = json.dumps(scene_schema(app), indent=2, ensure_ascii=False) + "\n"
+    text = schema_text(app)
     if output is None:
         sys.stdout.write(text)
         return 0

@@ -11,6 +11,8 @@ built-ins' schema as ``schema/scene.schema.json``.
 
 from __future__ import annotations
 
+import json as _json
+import re as _re
 from typing import Any as _Any
 
 from .schema import List as _List, Schema as _Schema, Str as _Str
@@ -102,3 +104,14 @@ def _linked(fragment: dict, key: str) -> dict:
     walk(fragment)
     return fragment
 
+
+
+_FLAT_LIST = _re.compile(r"\[\s*([^\[\]{}\"]*?)\s*\]")
+"""A list of numbers (or nothing) spread over lines by json.dumps(indent=...)."""
+
+
+def schema_text(app) -> str:
+    """``scene_schema(app)`` as the text of a .json file: indented, lists of numbers on one line
+    (``"default": [0.0, 1.0, 0.0]``), so the file reads and diffs well."""
+    text = _json.dumps(scene_schema(app), indent=2, ensure_ascii=False)
+    return _FLAT_LIST.sub(lambda m: "[" + ", ".join(part.strip() for part in m.group(1).split(",")) + "]", text) + "\n"

@@ -14,7 +14,6 @@ Edit a key's ``doc=`` in its schema, never a generated table.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from ecs_anim import App
 from ecs_anim.app import PluginError
 from ecs_anim.builtins import BUILTIN_PLUGINS
 from ecs_anim.doc_tables import rewrite
-from ecs_anim.scene_schema import scene_schema
+from ecs_anim.scene_schema import scene_schema, schema_text
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA_FILE = ROOT / "schema" / "scene.schema.json"
@@ -38,7 +37,7 @@ def builtin_app(*extra: str) -> App:
 
 def expected() -> dict[Path, str]:
     """Each generated file and the text it should hold."""
-    schema = json.dumps(scene_schema(builtin_app()), indent=2, ensure_ascii=False) + "\n"
+    schema = schema_text(builtin_app())
     tables = rewrite(SCENE_FORMAT.read_text(encoding="utf-8"), scene_schema(builtin_app(*DOCUMENTED_EXAMPLES), links=False))
     return {SCHEMA_FILE: schema, SCENE_FORMAT: tables}
 
