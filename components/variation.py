@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecs_anim.components.curves import BEZIER, INTERPOLATIONS, Keys, compile_keys
-from ecs_anim.schema import INVALID, Array, Enum, Float, List, Record
+from ecs_anim.schema import INVALID, Array, Enum, Float, List, Record, child_node
 
 # Cubic Bernstein basis as a matrix: [B0..B3](s) = [1, s, s^2, s^3] @ _POWER_TO_BERNSTEIN
 _POWER_TO_BERNSTEIN = np.array(
@@ -267,18 +267,76 @@ def spline_schema(dimensions: int = 3) -> Record:
 PROPERTIES = ("translation", "rotation", "scale")
 
 
+def _check_orientation(value, nodes, node, where):
+    """An orientation curve: quaternion keys or raw points, never a zero quaternion."""
+    from ecs_anim.components.orientation import EXTRAPOLATIONS as ROTATION_EXTRAPOLATIONS, OrientationSpline
+
+    if value["extrapolate"] not in ROTATION_EXTRAPOLATIONS:
+        return where.child("extrapolate").fail(
+            nodes["extrapolate"], f"an orientation extrapolates as {' or '.join(ROTATION_EXTRAPOLATIONS)}, "
+                                  f"got {value['extrapolate']!r} (a rotation has no single linear continuation)")
+    checked = _check_spline(value, nodes, node, where)
+    if checked is INVALID:
+        return checked
+    rows = checked.points if isinstance(checked, KeyframeBezierSpline) else [key.value for key in checked]
+    for i, row in enumerate(rows):
+        if np.linalg.norm(row) < 1e-9:
+            form = f"points[{i}]" if isinstance(checked, KeyframeBezierSpline) else f"keys[{i}]"
+            return where.child(form).fail(node, "a quaternion [x, y, z, w] of length 0 is no rotation "
+                                                "(the identity is [0, 0, 0, 1])")
+    if isinstance(checked, KeyframeBezierSpline):
+        return OrientationSpline.from_points(checked.times, checked.points, value["extrapolate"])
+    return OrientationSpline.from_keys(checked, value["interpolation"], value["extrapolate"])
+
+
+def _one_rotation(value, nodes, node, where):
+    if "rotation" in nodes and "orientation" in nodes:
+        return where.child("orientation").fail(
+            nodes["orientation"], "an entity's rotation is Euler degrees (rotation:) or a quaternion "
+                                  "(orientation:), never both")
+    return value
+
+
 @dataclass(slots=True)
 class Variation:
     """Splines that drive an entity's Transform properties; a missing one leaves the authored value.
 
-    splines : property name ("translation", "rotation" or "scale") -> KeyframeBezierSpline
-              whose values are metres, degrees or scale factors.
+    splines : property name -> curve: "translation", "rotation" or "scale" -> KeyframeBezierSpline
+              whose values are metres, degrees or scale factors; "orientation" ->
+              OrientationSpline of unit quaternions [x, y, z, w] (never with "rotation").
     """
 
     splines: dict[str, KeyframeBezierSpline] = field(default_factory=dict)
 
-    schema = Record({name: spline_schema(3) for name in PROPERTIES})
+    schema = Record({**{name: spline_schema(3) for name in PROPERTIES},
+                     "orientation": Record(curve_fields(4), default=None, validate=_check_orientation)},
+                    validate=_one_rotation)
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Variation":
-        return cls({name: spline for name, spline in value.items() if spline is not None})
+        variation = cls({name: spline for name, spline in value.items() if spline is not None})
+        if "orientation" in variation.splines or "rotation" in variation.splines:
+            ctx.defer(lambda: _check_rotation_mode(variation, ctx))
+        return variation
+
+
+def _check_rotation_mode(variation: Variation, ctx) -> None:
+    """The Transform's rotation is of the kind the curves drive: quaternion curves need no Euler
+    rotation in transform: (and turn the Transform to quaternion mode), Euler curves no
+    transform orientation:."""
+    from ecs_anim.components.transform import Transform
+
+    transform = ctx.app.try_component(ctx.entity, Transform)
+    if transform is None or ctx.reported("transform"):
+        return
+    if "orientation" in variation.splines and transform.orientation is None:
+        if np.any(transform.rotation != 0):
+            ctx.error("orientation: keys drive a quaternion, but transform: has an Euler rotation; an "
+                      "entity's rotation is one or the other (give transform: {orientation: [x, y, z, w]})",
+                      child_node(ctx.node, "orientation"), key="variation.orientation")
+            return
+        transform.orientation = np.array([0.0, 0.0, 0.0, 1.0])
+    if "rotation" in variation.splines and transform.orientation is not None:
+        ctx.error("rotation: keys drive Euler degrees, but transform: has an orientation (a quaternion); an "
+                  "entity's rotation is one or the other (use orientation: keys)", child_node(ctx.node, "rotation"),
+                  key="variation.rotation")

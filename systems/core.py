@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import App, Plugin
+from ecs_anim import App, Plugin, math3d
 from ecs_anim.components.material import Material
 from ecs_anim.components.mesh import Mesh
 from ecs_anim.components.transform import Transform
@@ -14,9 +14,14 @@ from ecs_anim.systems.transform_propagation import TransformPropagationSystem
 
 
 def _transform_json(t: Transform) -> dict:
+    # both forms of the rotation, whichever drives the entity (docs/cli.md, inspect)
+    euler = t.rotation if t.orientation is None else math3d.euler_from_quaternion(t.orientation)
+    quaternion = t.orientation if t.orientation is not None else math3d.quaternion_from_euler(t.rotation)
     return {
         "translation": t.translation.tolist(),
-        "rotation": t.rotation.tolist(),
+        "rotation": euler.tolist(),
+        "orientation": quaternion.tolist(),
+        "rotation_mode": "euler" if t.orientation is None else "quaternion",
         "scale": t.scale.tolist(),
         "world": t.world.tolist(),
     }
@@ -24,6 +29,8 @@ def _transform_json(t: Transform) -> dict:
 
 def _transform_summary(t: Transform) -> str:
     x, y, z = t.world[:3, 3]
+    if t.orientation is not None:
+        return f"at ({x:.3f}, {y:.3f}, {z:.3f}), orientation {np.round(t.orientation, 4).tolist()} [x, y, z, w]"
     return f"at ({x:.3f}, {y:.3f}, {z:.3f}), rotation {np.round(t.rotation, 3).tolist()} deg"
 
 

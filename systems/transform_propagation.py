@@ -24,6 +24,7 @@ class TransformPropagationSystem(System):
     stage = Stage.KEYFRAMING
     _order: list = []  # until the first reset(): nothing to propagate
     _levels: list = []
+    _quaternion_rows: list = []
 
     def reset(self) -> None:
         # the hierarchy only changes when the world is rebuilt, so sort it once here
@@ -34,6 +35,8 @@ class TransformPropagationSystem(System):
         parent_row = np.array([-1 if p is None else row[id(p)] for p in parents], dtype=np.int64)
         # one (rows, parent rows) pair per depth below the roots; an entity whose parent has no
         # Transform is a root at any depth
+        # entities whose rotation is a quaternion (orientation) get their rotation block from it
+        self._quaternion_rows = [i for i, t in enumerate(self._order) if t.orientation is not None]
         depths = np.array([t.depth for t in self._order], dtype=np.int64)
         self._levels = []
         for depth in np.unique(depths):
@@ -47,6 +50,10 @@ class TransformPropagationSystem(System):
             return
         worlds = math3d.compose(np.array([t.translation for t in order]), np.array([t.rotation for t in order]),
                                 np.array([t.scale for t in order]))
+        if self._quaternion_rows:
+            rows = self._quaternion_rows
+            worlds[rows] = math3d.compose_quaternion(worlds[rows, :3, 3], np.array([order[i].orientation for i in rows]),
+                                                     np.array([order[i].scale for i in rows]))
         for rows, parents in self._levels:
             if len(rows) == 1:  # a chain: one 4x4 product is cheaper than a stacked one
                 worlds[rows[0]] = worlds[parents[0]] @ worlds[rows[0]]
