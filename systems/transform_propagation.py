@@ -5,59 +5,61 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import Stage, System, math3d
-from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform import ORIENTATION, Transform
 
 
 class TransformPropagationSystem(System):
-    """Writes Transform.world for every entity, parents before children, every step.
+    """Writes every row's local and world matrix in the App's TransformTable, every step.
 
     Stage KEYFRAMING, after KeyframingSystem; anything that reads world matrices in that
     stage (e.g. a collider that follows an animated entity) orders itself after this.
 
-    Batched: every local matrix in one closed-form ``math3d.compose`` over the stacked
-    translations, rotations and scales, then one stacked product per depth of the hierarchy
-    (all entities of a depth at once). Each step's worlds are one new (E, 4, 4) array and
-    Transform.world is a view of its row, so a world matrix read in an earlier step keeps its
-    value.
+    On the table: every local matrix in one closed-form ``math3d.compose`` over the trs
+    column, written in place; the table keeps its rows sorted by depth, so each depth below
+    the roots is one contiguous block of rows whose worlds are one gather of the parents'
+    worlds and one batched product written in place (``np.matmul(..., out=)``). Nothing is
+    copied in or out per entity; ``Transform.world`` is a view of its row, overwritten each
+    step (copy it to keep a step's value).
     """
 
     stage = Stage.KEYFRAMING
-    _order: list = []  # until the first reset(): nothing to propagate
-    _levels: list = []
-    _quaternion_rows: list = []
+
+    def __init__(self) -> None:
+        self._version = -1  # the table version the plan below was made for
+        self._rows, self._rows_version = np.zeros(0, dtype=np.int64), None
 
     def reset(self) -> None:
-        # the hierarchy only changes when the world is rebuilt, so sort it once here
-        self._order = sorted((t for _, t in self.query(Transform)), key=lambda t: t.depth)
-        row = {id(t): i for i, t in enumerate(self._order)}
-        parents = [self.app.try_component(t.parent, Transform) if t.parent is not None else None
-                   for t in self._order]
-        parent_row = np.array([-1 if p is None else row[id(p)] for p in parents], dtype=np.int64)
-        # one (rows, parent rows) pair per depth below the roots; an entity whose parent has no
-        # Transform is a root at any depth
-        # entities whose rotation is a quaternion (orientation) get their rotation block from it
-        self._quaternion_rows = [i for i, t in enumerate(self._order) if t.orientation is not None]
-        depths = np.array([t.depth for t in self._order], dtype=np.int64)
-        self._levels = []
-        for depth in np.unique(depths):
-            rows = np.flatnonzero((depths == depth) & (parent_row >= 0))
-            if len(rows):
-                self._levels.append((rows, parent_row[rows]))
+        # transforms a plugin added by hand (esper.add_component(e, Transform(...))) get rows,
+        # rows of deleted entities go: done once per build, never on a tick
+        table = self.app.transforms
+        pairs = self.query(Transform)
+        table.sync([e for e, _ in pairs], [t for _, t in pairs])
+        self._version = -1
+        self._rows_version = None  # an entity may have become a quaternion one: look again
+
+    def _quaternion_rows(self, table) -> np.ndarray:
+        """Rows whose orientation is set (found again only when the rows changed)."""
+        if self._rows_version != (id(table), table.version):
+            self._rows = np.flatnonzero(~np.isnan(table.column(ORIENTATION)[:table.count, 3]))
+            self._rows_version = (id(table), table.version)
+        return self._rows
 
     def process(self, dt: float) -> None:
-        order = self._order
-        if not order:
+        table = self.app.transforms
+        n = table.count
+        if not n:
             return
-        worlds = math3d.compose(np.array([t.translation for t in order]), np.array([t.rotation for t in order]),
-                                np.array([t.scale for t in order]))
-        if self._quaternion_rows:
-            rows = self._quaternion_rows
-            worlds[rows] = math3d.compose_quaternion(worlds[rows, :3, 3], np.array([order[i].orientation for i in rows]),
-                                                     np.array([order[i].scale for i in rows]))
-        for rows, parents in self._levels:
-            if len(rows) == 1:  # a chain: one 4x4 product is cheaper than a stacked one
-                worlds[rows[0]] = worlds[parents[0]] @ worlds[rows[0]]
+        root_stop, levels = table.plan()
+        trs, local, world = table.trs, table.local[:n], table.world
+        math3d.compose(trs[:n, 0], trs[:n, 1], trs[:n, 2], out=local)
+        if ORIENTATION in table.extra:  # quaternion entities: T R(q) S instead of T Rx Ry Rz S
+            rows = self._quaternion_rows(table)
+            local[rows] = math3d.compose_quaternion(trs[rows, 0], table.column(ORIENTATION)[rows], trs[rows, 2])
+        world[:root_stop] = local[:root_stop]
+        for start, stop, parents, orphans in levels:
+            if stop - start == 1:  # a chain: one 4x4 product is cheaper than a stacked one
+                np.matmul(world[parents[0]], local[start], out=world[start])
             else:
-                worlds[rows] = worlds[parents] @ worlds[rows]
-        for transform, world in zip(order, worlds):
-            transform.world = world
+                np.matmul(world[parents], local[start:stop], out=world[start:stop])
+            if orphans is not None:  # entities whose parent has no Transform: roots
+                world[start + orphans] = local[start + orphans]
