@@ -1,6 +1,6 @@
-# The first test scene: a sphere bounced by four keyframed Bezier segments over 4 s.
-# Segments ease out going up and ease in coming down, so the ball slows at the top
-# and is fastest at the ground, like a thrown ball.
+# The first test scene: a sphere bounced by five keys over 4 s. The tops have automatic
+# (auto-clamped) handles, so the ball slows and turns there; the ground keys have broken
+# handles (in and out), so it leaves the ground as fast as it came, like a thrown ball.
 seed: 0
 timestep_ms: 10
 duration: 4
@@ -15,22 +15,10 @@ entities:
     mesh: {primitive: sphere, radius: 0.5}
     material: {color: [0.9, 0.3, 0.1]}
     variation:
-      translation:
-        times: [0, 1, 2, 3, 4]
-        points:
-          - [-3.0, 0.5, 0]
-          - [-2.5, 2.3, 0]
-          - [-2.0, 2.9, 0]
-          - [-1.5, 2.9, 0]      # top of the first hop at t = 1
-          - [-1.0, 2.9, 0]
-          - [-0.5, 2.9, 0]
-          - [0.0, 2.3, 0]
-          - [0.0, 0.5, 0]         # ground at t = 2
-          - [0.0, 0.5, 0]
-          - [0.5, 1.7, 0]
-          - [1.0, 1.9, 0]
-          - [1.5, 1.9, 0]       # lower second hop at t = 3
-          - [2.0, 1.9, 0]
-          - [2.5, 1.9, 0]
-          - [3.0, 1.7, 0]
-          - [3.0, 0.5, 0]         # ground at t = 4
+      translation:   # where the ball is on each beat; the handles shape the throw and the bounce
+        keys:
+          - {time: 0, value: [-3, 0.5, 0], out: [1, [2, 5.4, 0]]}     # thrown up at 5.4 m/s, 2 m/s along x
+          - [1, [-1, 2.9, 0]]       # top of the first hop: automatic handles, flat at the top
+          - {time: 2, value: [0, 0.5, 0], in: [-1, [-1.5, 5.4, 0]], out: [1, [1.5, 3.6, 0]]}   # the bounce: broken handles
+          - [3, [2, 1.9, 0]]        # lower second hop
+          - {time: 4, value: [3, 0.5, 0], in: [-1, [-1, 3.6, 0]]}     # lands falling at 3.6 m/s

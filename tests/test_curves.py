@@ -170,3 +170,23 @@ def test_a_bad_key_exits_2_without_a_traceback_and_leaves_the_file(write_scene, 
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
     assert f"{path}:4:" in result.stderr and BAD[1][2] in result.stderr, result.stderr
     assert path.read_text() == before, "the scene file is never modified"
+
+
+@pytest.mark.parametrize("scene, same_between", [("bounce", (1,)), ("robot_arm", (0, 1, 2))])
+def test_keyed_scenes_move_as_their_raw_bezier_form(scene, same_between):
+    """At the keys every world matrix is the raw form's; between them the components the raw
+    form moved smoothly are the same curve too (the raw bounce's x jumped 0.5 m at each top,
+    which keys do not copy)."""
+    from conftest import ROOT
+
+    keyed = App().load(ROOT / "scenes" / f"{scene}.yaml")
+    raw = App().load(ROOT / "tests" / "data" / f"{scene}_raw.yaml")
+    assert set(keyed.names) == set(raw.names)
+    for t in [0, 1, 2, 3, 4, 5.0, 0.37, 1.5, 2.26, 3.81]:
+        keyed.advance_to(t)
+        raw.advance_to(t)
+        at_key = float(t).is_integer()
+        for name in raw.names:
+            a, b = keyed.component(name, Transform).world, raw.component(name, Transform).world
+            rows = slice(None) if at_key else list(same_between)
+            assert np.abs(a[rows] - b[rows]).max() < 1e-12, f"{scene}: {name} at t={t}"
