@@ -94,6 +94,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
     p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
 
+    p = sub.add_parser("plot", help="draw entities' animation curves over time to an image (needs matplotlib)")
+    p.add_argument("scene")
+    p.add_argument("--entity", action="append", required=True, help="entity whose curves to draw (repeat for more)")
+    p.add_argument("--channel", action="append", choices=["translation", "rotation", "orientation", "scale"],
+                   help="only these curves (repeat for more; default: all of the entity's)")
+    p.add_argument("--time", type=_nonnegative, default=None, help="mark the values at this time in seconds")
+    p.add_argument("-o", "--output", required=True, help="curves.png (or .svg, .pdf)")
+
     p = sub.add_parser("validate", help="check a scene and report every problem")
     p.add_argument("scene")
 
@@ -230,11 +238,10 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_schema(args) -> int:
-    import os
-    import tempfile
     from pathlib import Path
 
     from .app import App
+    from .files import write_atomically
     from .scene_schema import scene_schema
 
     output = Path(args.output) if args.output else None
@@ -253,15 +260,7 @@ def cmd_schema(args) -> int:
     if output is None:
         sys.stdout.write(text)
         return 0
-    # a temporary file beside the output, renamed over it: an interrupted write leaves no half file
-    fd, temporary = tempfile.mkstemp(prefix=f".{output.name}.", dir=output.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as file:
-            file.write(text)
-        os.replace(temporary, output)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    write_atomically(output, lambda temporary: Path(temporary).write_text(text, encoding="utf-8"))
     print(f"wrote {args.output} ({len(app.components)} entity keys)")
     return 0
 
@@ -293,6 +292,12 @@ def cmd_play(args) -> int:
     return play_command(args)
 
 
+def cmd_plot(args) -> int:
+    from .plot import plot_command
+
+    return plot_command(args)
+
+
 def cmd_bake(args) -> int:
     from .bake_cli import bake_command
 
@@ -300,7 +305,7 @@ def cmd_bake(args) -> int:
 
 
 COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
-            "bake": cmd_bake, "schema": cmd_schema}
+            "bake": cmd_bake, "schema": cmd_schema, "plot": cmd_plot}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,13 +2,16 @@
 
 A path may be a folder, a device that never ends (``/dev/zero``), a FIFO that blocks until a
 writer comes, or a symlink loop; reading any of them would hang, exhaust memory or raise an
-error no user can act on. Every reader asks ``file_problem`` first.
+error no user can act on. Every reader asks ``file_problem`` first. Writers of one file go
+through ``write_atomically``.
 """
 
 from __future__ import annotations
 
 import errno as _errno
+import os as _os
 import stat as _stat
+import tempfile as _tempfile
 from pathlib import Path as _Path
 
 
@@ -29,3 +32,17 @@ def file_problem(path, kind: str) -> str | None:
         what = "a FIFO (named pipe)" if _stat.S_ISFIFO(mode) else "a device" if _stat.S_ISCHR(mode) or _stat.S_ISBLK(mode) else "not a regular file"
         return f"{path} is {what}, not a regular file; expected a {kind} file"
     return None
+
+
+def write_atomically(path, write) -> None:
+    """Call ``write(temporary_path)`` on a temporary file beside ``path`` (same suffix), then
+    rename it over ``path``: an interrupted write leaves no half file."""
+    path = _Path(path)
+    fd, temporary = _tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    _os.close(fd)
+    try:
+        write(temporary)
+        _os.replace(temporary, path)
+    except BaseException:
+        _Path(temporary).unlink(missing_ok=True)
+        raise
