@@ -9,6 +9,11 @@ each on its own times (the system groups splines by times). Then world propagati
 on the 64-joint chain and on a wide hierarchy (WIDE entities: 10 roots with their children),
 TransformPropagationSystem against the naive way (one compose and one 4x4 product per entity,
 parents first), after checking that both give the same matrices.
+
+Last, against scipy's BPoly built from the same control points, in the same run with the
+repeats interleaved (medians): the 192 splines on shared times at one time (SplineGroup's
+evaluation, and the whole KeyframingSystem step that also writes the transform table), and
+one spline at 1M times. Values are checked to agree first.
 """
 
 from __future__ import annotations
@@ -119,6 +124,51 @@ def keyframing_us(app: App, t: float = 3.7) -> tuple[float, float]:
             best_of(lambda: [naive() for _ in range(100)]) / 100 * 1e6)
 
 
+def bpoly_of(splines) -> "BPoly":
+    """scipy's BPoly of splines sharing their times: coefficients (4, K, sum of D) side by side."""
+    from scipy.interpolate import BPoly
+
+    segments = splines[0].segments
+    c = np.concatenate([s.points.reshape(segments, 4, -1).transpose(1, 0, 2) for s in splines], axis=2)
+    return BPoly(c, splines[0].times)
+
+
+def interleaved_medians(fns, repeats: int, number: int) -> list[float]:
+    """Median seconds per call of each of ``fns``, their repeats taken in turn (the machine's
+    load drifts alike for all)."""
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, samples in zip(fns, times):
+            start = time.perf_counter()
+            for _ in range(number):
+                fn()
+            samples.append((time.perf_counter() - start) / number)
+    return [float(np.median(samples)) for samples in times]
+
+
+def against_bpoly(app: App, t: float = 3.7) -> dict:
+    """Microseconds at one time (192 splines on shared times) and milliseconds at 1M times
+    (one spline), ours against BPoly."""
+    from ecs_anim.components.variation import SplineGroup
+
+    app.advance_to(t)
+    splines = [spline for e in app.name_of if (v := app.try_component(e, Variation)) for spline in v.splines.values()]
+    [(group, members)] = SplineGroup.of(splines)
+    bpoly = bpoly_of([splines[i] for i in members])
+    assert np.allclose(group.evaluate(t).reshape(-1), bpoly(t), rtol=0, atol=1e-12), "group and BPoly disagree"
+    system = app.get_system(KeyframingSystem)
+    shared = interleaved_medians([lambda: group.evaluate(t), lambda: system.process(0.0), lambda: bpoly(t)], 151, 20)
+
+    rng = np.random.default_rng(4)
+    spline = KeyframeBezierSpline(np.arange(SEGMENTS + 1.0), rng.normal(size=(4 * SEGMENTS, 3)))
+    many = rng.uniform(0, SEGMENTS, size=1_000_000)
+    one = bpoly_of([spline])
+    assert np.allclose(spline.evaluate(many), one(many), rtol=0, atol=1e-12), "evaluate and BPoly disagree"
+    million = interleaved_medians([lambda: spline.evaluate(many), lambda: one(many)], 11, 1)
+    return {"group": shared[0] * 1e6, "system": shared[1] * 1e6, "bpoly": shared[2] * 1e6,
+            "million": million[0] * 1e3, "million_bpoly": million[1] * 1e3}
+
+
 def best_of(fn, repeats=5) -> float:
     best = float("inf")
     for _ in range(repeats):
@@ -155,6 +205,10 @@ def main() -> None:
         shared_keys = keyframing_us(app)
         distinct_keys = keyframing_us(App().load(pose_scene(Path(tmp) / "distinct.yaml", distinct=True)))
         wide = propagation_us(App().load(wide_scene(Path(tmp) / "wide.yaml")))
+        try:
+            bpoly = against_bpoly(App().load(pose_scene(Path(tmp) / "shared.yaml")))
+        except ImportError:
+            bpoly = None
 
     rng = np.random.default_rng(1)
     spline = KeyframeBezierSpline(np.arange(SEGMENTS + 1.0), rng.normal(size=(4 * SEGMENTS, 3)))
@@ -177,6 +231,15 @@ def main() -> None:
     for name, (system, per_entity) in ((f"{BONES}-joint chain", chain), (f"{WIDE} entities, 2 levels", wide)):
         print(f"propagation, {name:22s} system {system:8.1f} us, naive per entity {per_entity:8.1f} us "
               f"({per_entity / system:.1f}x)")
+    if bpoly is None:
+        print("scipy is not installed: no comparison with BPoly (pip install scipy)")
+        return
+    b = bpoly
+    print(f"vs BPoly, {3 * BONES} splines on shared times at one time: SplineGroup {b['group']:6.1f} us, "
+          f"KeyframingSystem {b['system']:6.1f} us, BPoly {b['bpoly']:6.1f} us "
+          f"(ratio to BPoly {b['group'] / b['bpoly']:.2f}x and {b['system'] / b['bpoly']:.2f}x)")
+    print(f"vs BPoly, one spline at 1M times: evaluate {b['million']:6.1f} ms, BPoly {b['million_bpoly']:6.1f} ms "
+          f"(ratio to BPoly {b['million'] / b['million_bpoly']:.2f}x)")
 
 
 if __name__ == "__main__":

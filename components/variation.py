@@ -23,6 +23,11 @@ hold the end value, go on along the end tangent, repeat, or repeat shifted by (l
 each period (Blender's Cycles modifier without and with offset)."""
 
 
+COMPILED_FROM = 50_000
+"""Times per call from which ``evaluate`` runs the compiled loop (components/spline_kernel.py);
+below, numpy's array expressions (no compile on first use for a plot or a test)."""
+
+
 class KeyframeBezierSpline:
     """A piecewise cubic Bezier curve over keyframe times (docs/scene-format.md, variation).
 
@@ -95,6 +100,11 @@ class KeyframeBezierSpline:
 
     def _evaluate_many(self, t: np.ndarray) -> np.ndarray:
         flat = t.reshape(-1)
+        if flat.size >= COMPILED_FROM:
+            from ecs_anim.components.spline_kernel import evaluate_many
+
+            out = evaluate_many(self.times, self._coeffs, self.points[0], self.last, flat)
+            return out.reshape(*t.shape, self.points.shape[1])
         k = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0, self.segments - 1)
         t0, t1 = self.times[k], self.times[k + 1]
         s = np.clip((flat - t0) / (t1 - t0), 0.0, 1.0)[:, None]
@@ -151,7 +161,9 @@ class SplineGroup:
     (bit-identical values).
 
     times  : (K+1,) float64, seconds, the shared keyframe times
-    coeffs : (G, K, 4, D) float64, each spline's power-basis coefficients per segment
+    coeffs : (K, 4, G * D) float64, power-basis coefficients per segment, the splines' values
+             side by side (spline g's component d in column g D + d), so a segment's four rows
+             are contiguous and the expression runs over G D numbers at once
     first, last : (G, D) float64, the values at t_0 and at t_K
     end_slopes  : two (G, D) float64, values per second at t_0 and t_K (linear extrapolation)
     """
@@ -160,7 +172,7 @@ class SplineGroup:
 
     def __init__(self, splines: list[KeyframeBezierSpline]):
         self.times = splines[0].times
-        self.coeffs = np.stack([spline._coeffs for spline in splines])
+        self.coeffs = np.concatenate([spline._coeffs for spline in splines], axis=2)
         self.first = np.stack([spline.points[0] for spline in splines])
         self.last = np.stack([spline.last for spline in splines])
         self.extrapolate = splines[0].extrapolate
@@ -194,8 +206,14 @@ class SplineGroup:
             return self.last.copy()
         k = bisect.bisect_right(times, t) - 1
         s = (t - times[k]) / (times[k + 1] - times[k])
-        c = self.coeffs[:, k]
-        return c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * c[:, 3]))
+        c = self.coeffs[k]
+        value = c[3] * s  # c0 + s (c1 + s (c2 + s c3)) in place: the same operations, fewer arrays
+        value += c[2]
+        value *= s
+        value += c[1]
+        value *= s
+        value += c[0]
+        return value.reshape(self.first.shape)
 
 
 def _group_key(spline) -> tuple:

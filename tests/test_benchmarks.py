@@ -22,7 +22,7 @@ RUNS = [
     (["skinning.py", "--smoke"], ["dense-3V ms", "topk/dense", "SkinningSystem"]),
     pytest.param(["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
-    (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive"]),
+    (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive", "ratio to BPoly"]),
 ]
 
 

@@ -82,3 +82,17 @@ def test_spline_groups_give_each_spline_its_own_values_bit_for_bit():
             values = group.evaluate(float(t))
             for row, i in zip(values, members):
                 assert np.array_equal(row, splines[i].evaluate(float(t))), f"spline {i} at t={t}"
+
+
+def test_many_times_take_the_compiled_loop_with_the_scalar_arithmetic(spline):
+    from ecs_anim.components.variation import COMPILED_FROM
+
+    rng = np.random.default_rng(8)
+    t = np.concatenate([rng.uniform(-1, 4, COMPILED_FROM), [0.0, 1.0, 3.0, -1e-300, 2.9999999999999996]])
+    many = spline.evaluate(t)
+    assert many.shape == (len(t), 3)
+    sample = np.r_[0:200, len(t) - 5:len(t)]
+    one_by_one = np.array([spline.evaluate(float(x)) for x in t[sample]])
+    assert np.array_equal(many[sample], one_by_one), "bit-identical to evaluate(float(t))"
+    numpy_path = np.concatenate([spline.evaluate(chunk) for chunk in np.array_split(t, 4)])  # each below the threshold
+    assert np.allclose(many, numpy_path, rtol=0, atol=1e-12)
