@@ -262,3 +262,28 @@ def compose_quaternion(translation_, orientation, scale) -> _np.ndarray:
     m[..., :3, 3] = t
     m[..., 3, 3] = 1.0
     return m
+
+
+def compose_inverse_quaternion(translation_, orientation, scale) -> _np.ndarray:
+    """Inverse of :func:`compose_quaternion` from the inverse factors: S(1/s) @ R(q)^T @ T(-t)."""
+    t, q, s = _batch(translation_), _batch(orientation), _batch(scale)
+    shape = _np.broadcast_shapes(t.shape[:-1], q.shape[:-1], s.shape[:-1])
+    m = _np.zeros((*shape, 4, 4))
+    rotation_t = _np.swapaxes(quaternion_matrix(q), -1, -2) / s[..., :, None]
+    m[..., :3, :3] = rotation_t
+    m[..., :3, 3] = -(rotation_t @ t[..., :, None])[..., 0]
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def with_orientations(matrices: _np.ndarray, translation_, orientation, scale, inverse: bool = False) -> _np.ndarray:
+    """``matrices`` (n, 4, 4) from :func:`compose` (or ``compose_inverse``) with the rows whose
+    ``orientation`` (n, 4) is not NaN recomposed from their quaternion: a batch where some
+    entities' rotation is a quaternion. ``orientation`` None: no such rows."""
+    if orientation is None:
+        return matrices
+    rows = _np.flatnonzero(~_np.isnan(orientation[:, 3]))
+    if len(rows):
+        build = compose_inverse_quaternion if inverse else compose_quaternion
+        matrices[rows] = build(_batch(translation_)[rows], orientation[rows], _batch(scale)[rows])
+    return matrices

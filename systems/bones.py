@@ -46,6 +46,8 @@ class BoneSystem(System):
         index = {e: i for i, e in enumerate(order)}
         self._entities = order
         self._transforms = [chain[e] for e in order]
+        # quaternion joints (orientation) are known once the world is built: look once, not per step
+        self._quaternion_joints = any(t.orientation is not None for t in self._transforms)
         self._parents = [index.get(chain[e].parent, -1) for e in order]
         self._bones = [(index[e], bone, chain[e]) for e, bone in self.query(Bone) if e in index]
         self._has_rest = any(bone.rest is not None for _, bone, _ in self._bones)
@@ -73,10 +75,15 @@ class BoneSystem(System):
         transforms = self._transforms
         factors = (np.array([t.translation for t in transforms]), np.array([t.rotation for t in transforms]),
                    np.array([t.scale for t in transforms]))
+        quaternions = None  # bones whose rotation is a quaternion (orientation) compose from it
+        if self._quaternion_joints:
+            quaternions = np.array([np.full(4, np.nan) if t.orientation is None else t.orientation for t in transforms])
+        moved = (factors[0], quaternions, factors[2])
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero scale: infinite, see skin_space
-            local_inverse = math3d.compose_inverse(*factors)
+            local_inverse = math3d.with_orientations(math3d.compose_inverse(*factors), *moved, inverse=True)
         if self._skin_paths:
-            self.skin_space = self._in_skin_space(math3d.compose(*factors), local_inverse)
+            local = math3d.with_orientations(math3d.compose(*factors), *moved)
+            self.skin_space = self._in_skin_space(local, local_inverse)
         world_inverse = local_inverse  # parents come first, so each row is final when read
         with np.errstate(invalid="ignore"):
             for i, p in enumerate(self._parents):

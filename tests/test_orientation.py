@@ -144,3 +144,44 @@ def test_rotation_errors_are_located(write_scene, text, message):
     problems = [str(p) for p in err.value.problems]
     assert len(problems) == 1 and problems[0].startswith(f"{path}:") and message in problems[0], problems
     assert "entity 'arm'" in problems[0], problems
+
+
+SKIN = """
+timestep_ms: 10
+entities:
+  - name: arm
+    mesh: {{primitive: box, size: [0.4, 2, 0.4], subdivide: 2}}
+    skin: {{bones: [root, elbow], max_distance: 1.5}}
+    children:
+      - name: root
+        transform: {{translation: [0, -1, 0]}}
+        bone: {{size: [0.2, 1, 0.2]}}
+        variation: {{{root}}}
+        children:
+          - name: elbow
+            transform: {{translation: [0, 1, 0]}}
+            bone: {{size: [0.2, 1, 0.2]}}
+            variation: {{{elbow}}}
+"""
+
+
+def test_a_skin_bends_the_same_under_quaternion_and_euler_bones(write_scene):
+    times, root, elbow = [0, 1, 2], [[0, 0, 0], [0, 40, 20], [10, 0, 0]], [[0, 0, 0], [0, 0, 70], [30, -20, 45]]
+
+    def channel(name, eulers):
+        if name == "rotation":
+            return f"rotation: {{keys: {[[t, e] for t, e in zip(times, eulers)]}, interpolation: linear}}"
+        q = Rotation.from_euler("XYZ", eulers, degrees=True).as_quat().tolist()
+        return f"orientation: {{keys: {[[t, v] for t, v in zip(times, q)]}, interpolation: linear}}"
+
+    euler = App().load(write_scene(SKIN.format(root=channel("rotation", root), elbow=channel("rotation", elbow)), "e.yaml"))
+    quat = App().load(write_scene(SKIN.format(root=channel("orientation", root), elbow=channel("orientation", elbow)),
+                                  "q.yaml"))
+    from ecs_anim.components.skin import Skin
+
+    for t in times:
+        euler.advance_to(t)
+        quat.advance_to(t)
+        a, b = euler.component("arm", Skin).positions, quat.component("arm", Skin).positions
+        assert np.abs(a - b).max() < 1e-5, f"skinned positions differ at the key t={t} (float32)"
+    assert np.abs(a - euler.component("arm", Skin).rest_positions).max() > 0.3, "the bones did bend the skin"
