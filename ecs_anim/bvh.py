@@ -22,6 +22,7 @@ import numpy as np
 
 from . import math3d
 from .files import file_problem
+from .schema import MAX_MAGNITUDE
 
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _CANONICAL = {c.lower(): c for c in CHANNELS}
@@ -151,6 +152,9 @@ class _Tokens:
             raise BvhError(f"{self.filename}:{line}: expected {what} (a number), got {got!r}") from None
         if not np.isfinite(value):
             raise BvhError(f"{self.filename}:{line}: expected {what} (a finite number), got {got!r}")
+        if abs(value) > MAX_MAGNITUDE:
+            raise BvhError(f"{self.filename}:{line}: {what} must be between -{MAX_MAGNITUDE:g} and {MAX_MAGNITUDE:g} "
+                           f"(the range the simulation computes in), got {got!r}")
         return value
 
     def integer(self, what: str) -> int:
@@ -198,6 +202,10 @@ def parse_bvh(text: str, filename: str = "<bvh>") -> Motion:
     if not np.all(np.isfinite(values)):
         bad = int(np.argwhere(~np.isfinite(values.reshape(-1)))[0, 0])
         raise BvhError(f"{filename}:{rest[bad][1]}: channel values must be finite, got {rest[bad][0]!r}")
+    if np.abs(values).max(initial=0) > MAX_MAGNITUDE:
+        bad = int(np.argmax(np.abs(values).reshape(-1)))
+        raise BvhError(f"{filename}:{rest[bad][1]}: channel values must be between -{MAX_MAGNITUDE:g} and "
+                       f"{MAX_MAGNITUDE:g} (the range the simulation computes in), got {rest[bad][0]!r}")
     return Motion(joints, frame_time, values)
 
 

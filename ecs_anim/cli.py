@@ -8,7 +8,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import threading
 
 from .app import PluginError
 from .errors import SceneError
@@ -23,10 +25,10 @@ once instead of running for hours (an empty scene takes about 30 us a step)."""
 
 def check_steps(command: str, option: str, t: float, timestep: float) -> str | None:
     """Why reaching time ``t`` from 0 is refused, or None when it is within MAX_STEPS."""
-    steps = round(t / timestep)
-    if steps <= MAX_STEPS:
+    steps = t / timestep  # may be inf (--time 1e308): compare before rounding
+    if steps < MAX_STEPS + 0.5:
         return None
-    count = f"{steps:,}" if steps < 10**15 else f"{steps:.3g}"
+    count = f"{round(steps):,}" if steps < 1e15 else f"{steps:.3g}" if math.isfinite(steps) else "over 1e+308"
     return (f"{command}: {option} {t:g} s takes {count} steps of {timestep * 1000:g} ms; at most {MAX_STEPS:,} "
             f"steps are allowed ({MAX_STEPS * timestep:g} s at this timestep)")
 
@@ -48,11 +50,15 @@ def _nonnegative(text: str) -> float:
     return value
 
 
-def _positive(text: str) -> float:
+def _fps(text: str) -> float:
     value = _nonnegative(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("expected a positive number, got 0")
+    if not MIN_FPS <= value <= MAX_FPS:
+        raise argparse.ArgumentTypeError(f"expected frames per second between {MIN_FPS:g} and {MAX_FPS:g}, got {text!r}")
     return value
+
+
+MIN_FPS, MAX_FPS = 0.01, 1000.0
+"""--fps range: ffmpeg stores the rate as a fraction and refuses 0 (what 1e-300 rounds to)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time", type=_nonnegative, default=None, help="time of a single frame in seconds")
     p.add_argument("--start", type=_nonnegative, default=None, help="first frame time of a range (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None, help="last frame time of a range")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second of a range (default 30)")
+    p.add_argument("--fps", type=_fps, default=30.0, help="frames per second of a range (default 30)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
 
@@ -216,10 +222,22 @@ def cmd_play(args) -> int:
 COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play}
 
 
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C or SIGTERM (128 + SIGINT, what shells report)."""
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM unwinds like Ctrl-C: temporary outputs are removed on the way
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         return COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        print(f"{args.command}: interrupted; no partial output was left", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except SceneError as exc:
         for problem in exc.problems:
             print(problem, file=sys.stderr)
@@ -231,6 +249,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `ecs-anim inspect ... | head`
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -10,14 +10,29 @@ order, each reached by fixed steps from time 0 (DESIGN §6), with a tqdm progres
 
 from __future__ import annotations
 
+import os as _os
 import sys as _sys
+import tempfile as _tempfile
 from pathlib import Path as _Path
 
 import numpy as _np
 
 from . import gfx as _gfx
+from . import output as _output
 
-VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi", ".webm", ".gif")
+_H264 = {"codec": "libx264", "pix_fmt_out": "yuv420p", "quality": 8}
+VIDEO_FORMATS = {
+    ".mp4": _H264, ".mkv": _H264, ".mov": _H264, ".avi": _H264,
+    # VP9 at constant quality; "realtime" keeps its encoder about as fast as x264's default
+    ".webm": {"codec": "libvpx-vp9", "pix_fmt_out": "yuv420p", "quality": None,
+              "output_params": ["-crf", "32", "-b:v", "0", "-deadline", "realtime", "-cpu-used", "8"]},
+    # a palette made from the whole clip, then used for every frame: GIF's 256 colours, well chosen
+    ".gif": {"codec": "gif", "pix_fmt_out": "pal8", "quality": None,
+             "output_params": ["-filter_complex", "split[a][b];[a]palettegen=stats_mode=full[p];[b][p]paletteuse"]},
+}
+"""The encoder of each video container written through imageio-ffmpeg's ffmpeg."""
+
+VIDEO_SUFFIXES = tuple(VIDEO_FORMATS)
 """Outputs written through imageio-ffmpeg."""
 
 DEFAULT_SAMPLES = 4
@@ -104,18 +119,28 @@ def render_command(args) -> int:
     try:
         if not ranged:
             time = float(args.time or 0.0)
-            _gfx.save_png(renderer.frame(time), output)
+            pixels = renderer.frame(time)
+            with _output.replaced(output) as temp:
+                _gfx.save_png(pixels, temp)
             print(f"wrote {output} (t = {app.clock.time:g} s, {size[0]}x{size[1]})")
             return 0
         fps = float(getattr(args, "fps", 30.0) or 30.0)
         times = frame_times(start, float(args.end), fps)
         _render_range(renderer, times, output, fps, size)
         return 0
-    except OSError as exc:  # a read-only folder, a full disk, ...
-        print(f"render: cannot write {exc.filename or output!r}: {exc.strerror or exc}", file=_sys.stderr)
+    except OSError as exc:  # a read-only folder, a full disk, ffmpeg refusing, ...
+        print(f"render: cannot write {output!r}: {_os_reason(exc)}; nothing was written", file=_sys.stderr)
         return 2
     finally:
         renderer.release()
+
+
+def _os_reason(exc: OSError) -> str:
+    """One line of why a write failed: the OS's words, or the last line ffmpeg printed."""
+    if exc.strerror:
+        return exc.strerror
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip() and not line.startswith(("  ", "FFMPEG COMMAND"))]
+    return lines[-1] if lines else type(exc).__name__
 
 
 MAX_FRAMES = 1_000_000
@@ -165,43 +190,67 @@ def _check_output(args, output: str, ranged: bool) -> str | None:
 
 
 def output_problem(name: str, scene: str, label: str) -> str | None:
-    """Why the file ``name`` cannot be written (a folder, a missing folder, or the ``scene``
-    file itself, which must never be overwritten), checked before anything is loaded; None
-    when it can. ``label`` names it in the message ("the output", "--state-file")."""
+    """Why the file ``name`` cannot be written (a name the OS refuses, a folder, a device, a
+    missing or unwritable folder, or the ``scene`` file itself under any name, a hard link
+    included: it must never be overwritten), checked before anything is loaded; None when it
+    can. ``label`` names it in the message ("the output", "--state-file")."""
+    if "\0" in name:
+        return f"{label} {name!r} contains a NUL byte, which no file name may hold"
     path = _Path(name)
+    too_long = next((part for part in path.parts if len(_os.fsencode(part)) > _NAME_MAX), None)
+    if too_long is not None:
+        return (f"{label}: the name {too_long[:40]!r}... is {len(_os.fsencode(too_long))} bytes long; "
+                f"file names may have at most {_NAME_MAX}")
     if path.is_dir():
         return f"{label} {name!r} is a folder; give a file name"
     if not path.parent.is_dir():
         return f"the folder of {label} {name!r} does not exist ({path.parent}); create it first"
-    if path.exists() and _Path(scene).exists() and path.resolve() == _Path(scene).resolve():
-        return f"{label} {name!r} is the scene file itself; it would be overwritten"
+    if path.exists() and not path.is_file():
+        return f"{label} {name!r} exists and is not a regular file (a device or a FIFO); give a file name"
+    if path.exists() and _Path(scene).exists() and _os.path.samefile(path, scene):
+        return f"{label} {name!r} is the scene file itself (the same file on disk); it would be overwritten"
+    try:  # root passes every permission check: only a real file tells (/proc, a read-only mount)
+        _tempfile.TemporaryFile(dir=path.parent).close()
+    except OSError as exc:
+        return f"cannot write {label} {name!r}: the folder {str(path.parent)!r} is not writable ({exc.strerror or exc})"
     return None
 
 
+_NAME_MAX = 255
+"""Longest file name (one path component) in bytes on Linux, macOS and Windows file systems."""
+
+
 def _render_range(renderer: HeadlessRenderer, times, output: str, fps: float, size) -> None:
+    """Every frame at ``times`` into a video or numbered PNGs, under temporary names until complete."""
     from tqdm import tqdm
 
-    _Path(output).parent.mkdir(parents=True, exist_ok=True) if _Path(output).parent != _Path("") else None
     bar = tqdm(times, desc="render", unit="frame", file=_sys.stderr)
     if "%" in output:
-        for i, t in enumerate(bar):
-            _gfx.save_png(renderer.frame(float(t)), output % i)
+        with _output.replaced_sequence(output) as pattern:
+            for i, t in enumerate(bar):
+                _gfx.save_png(renderer.frame(float(t)), pattern % i)
         print(f"wrote {len(times)} frames {output % 0} .. {output % (len(times) - 1)}")
         return
+    with _output.replaced(output) as temp:
+        _write_video(renderer, bar, str(temp), _Path(output).suffix.lower(), fps, size)
+    w, h = size
+    print(f"wrote {output} ({len(times)} frames at {fps:g} fps, {w}x{h})")
+
+
+def _write_video(renderer: HeadlessRenderer, times, path: str, suffix: str, fps: float, size) -> None:
     import imageio_ffmpeg
 
     # yuv420p needs even sizes; pad by repeating the last column/row
     w, h = size
     even = (w + w % 2, h + h % 2)
-    writer = imageio_ffmpeg.write_frames(output, even, fps=fps, quality=8, macro_block_size=1,
-                                         pix_fmt_out="yuv420p" if not output.lower().endswith(".gif") else "rgb24")
+    writer = imageio_ffmpeg.write_frames(path, even, fps=fps, macro_block_size=1, ffmpeg_log_level="error",
+                                         **VIDEO_FORMATS[suffix])
     writer.send(None)
     try:
-        for t in bar:
+        for t in times:
             pixels = renderer.frame(float(t))
             if even != (w, h):
                 pixels = _np.pad(pixels, ((0, even[1] - h), (0, even[0] - w), (0, 0)), mode="edge")
             writer.send(_np.ascontiguousarray(pixels))
     finally:
         writer.close()
-    print(f"wrote {output} ({len(times)} frames at {fps:g} fps, {w}x{h})")

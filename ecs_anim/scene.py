@@ -49,7 +49,7 @@ CAMERA = _Record(
 
 SETTINGS = {
     "seed": _Int(default=0, min=0, max=2**63 - 1),
-    "timestep_ms": _Float(default=10.0, positive=True, max=60_000),
+    "timestep_ms": _Float(default=10.0, positive=True, min=0.001, max=60_000),  # 1 us ... 1 min
     "duration": _Float(default=None, positive=True),
     "camera": CAMERA,
 }

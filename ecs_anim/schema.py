@@ -126,7 +126,19 @@ def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False
         value = _math.inf
     if not _math.isfinite(value):
         return where.fail(node, f"expected a finite number, got {_short(node.value)}")
+    if abs(value) > MAX_MAGNITUDE:
+        return where.fail(node, f"must be between -{MAX_MAGNITUDE:g} and {MAX_MAGNITUDE:g} (the range the simulation "
+                                f"computes in), got {_short(node.value)}")
     return value
+
+
+MAX_MAGNITUDE = 1e18
+"""Largest magnitude of any number in a scene: particle and vertex state is float32 (up to
+3.4e38), so two such numbers multiplied (a position by a scale) still fit."""
+
+MIN_POSITIVE = 1e-18
+"""Smallest value of a ``positive`` number (a mass, a period, a timestep): systems divide by
+them, and the quotient must stay within MAX_MAGNITUDE's range (5e-324 validated, then divided by zero)."""
 
 
 def _short(text: str) -> str:
@@ -164,6 +176,8 @@ class Int(Schema):
 def _bounded(node, where, value, schema):
     if schema.positive and value <= 0:
         return where.fail(node, f"must be positive, got {value:g}")
+    if schema.positive and value < MIN_POSITIVE and (schema.min is None or schema.min < MIN_POSITIVE):
+        return where.fail(node, f"must be at least {MIN_POSITIVE:g} (systems divide by it), got {value:g}")
     if schema.min is not None and value < schema.min:
         return where.fail(node, f"must be at least {schema.min:g}, got {value:g}")
     if schema.max is not None and value > schema.max:

@@ -314,8 +314,19 @@ class Viewer:
         window.destroy()
 
     def write_state(self) -> None:
+        """Write ``--state-file`` under a temporary name, moved into place when complete (so a
+        hard link to the scene is never written through); OSError if its folder went away."""
         if self.state_file:
-            _Path(self.state_file).write_text(_json.dumps(self.controls.state(), indent=1), encoding="utf-8")
+            from .output import write_text
+
+            try:
+                write_text(self.state_file, _json.dumps(self.controls.state(), indent=1))
+            except OSError as exc:
+                raise StateFileError(f"play: cannot write --state-file {self.state_file!r}: {exc.strerror or exc}") from exc
+
+
+class StateFileError(Exception):
+    """``--state-file`` could not be written when the window closed; the message says why."""
 
 
 def play_command(args) -> int:
@@ -334,7 +345,11 @@ def play_command(args) -> int:
     except Exception as exc:  # noqa: BLE001 - a window that cannot open gets one line, not a traceback
         print(f"play: cannot open a window: {type(exc).__name__}: {exc}", file=_sys.stderr)
         return 1
-    viewer.run()
+    try:
+        viewer.run()
+    except StateFileError as exc:  # its folder was removed or made read-only during play
+        print(exc, file=_sys.stderr)
+        return 2
     return 0
 
 

@@ -53,7 +53,7 @@ CASES = {
     "empty_name": ("entities:\n  - name: ''\n", 2, "name must not be empty"),
     "int_tag_on_text": ("seed: !!int abc\nentities: []\n", 1, "seed: expected a whole number, got !!int 'abc' (not a number)"),
     "mesh_too_large_for_float32": ("entities:\n  - name: a\n    mesh: {primitive: box, size: [1e300, 1, 1]}\n", 3,
-                                   "the mesh reaches 5e+299 m from its origin; at most 1e+18 m"),
+                                   "mesh.size: must be between -1e+18 and 1e+18 (the range the simulation computes in)"),
     "camera_target_at_eye": ("camera: {eye: [1, 2, 3], target: [1, 2, 3]}\nentities: []\n", 1,
                              "target must differ from its eye"),
     # keys that would silently do nothing on an entity without an emitter
@@ -305,7 +305,8 @@ def test_time_that_needs_too_many_steps_is_refused_at_once(write_scene, cli):
     (["--end", "1", "-o", "f_100%.png"], "is not a frame pattern"),
     (["--end", "1", "-o", "f_%%.png"], "is not a frame pattern"),
     (["--end", "1", "-o", "f_%04d.mp4"], "numbered frames are written as PNG"),
-    (["--end", "1", "--fps", "1e12", "-o", "clip.mp4"], "at most 1,000,000 are allowed"),
+    (["--end", "1e5", "--fps", "1000", "-o", "clip.mp4"], "at most 1,000,000 are allowed"),
+    (["--end", "1", "--fps", "1e-300", "-o", "clip.mp4"], "expected frames per second between 0.01 and 1000"),
     (["--start", "1e9", "--end", "1e9", "-o", "clip.mp4"], "--end 1e+09 s takes 100,000,000,000 steps"),
     (["--time", "1e9", "-o", "frame.png"], "at most 1,000,000 steps"),
     (["--time", "0", "-o", "folder.png"], "is a folder"),

@@ -116,3 +116,39 @@ def test_500_loads_keep_memory_flat(scene, write_scene):
         load()
     growth = _rss_mb() - before
     assert growth < 10, f"RSS grew {growth:.1f} MB over 500 loads"
+
+
+BVH_FAR = ("HIERARCHY\nROOT hip\n{\n OFFSET 1e308 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n"
+           " End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n")
+
+
+@pytest.mark.parametrize("text, args, where, phrase", [
+    ("timestep_ms: 5e-324\nentities: [{name: a}]\n", ("validate",), "scene.yaml:1:14:", "timestep_ms: must be at least 0.001"),
+    ("timestep_ms: 1e-306\nentities: [{name: a}]\n", ("inspect", "--time", "0.5"), "scene.yaml:1:14:", "must be at least 0.001"),
+    ("entities: [{name: a, emitter: {count: 10, mass: 1e-300}}]\n", ("inspect", "--time", "0.1"), "scene.yaml:1:49:",
+     "emitter.mass: must be at least 1e-18 (systems divide by it)"),
+    ("entities:\n  - name: a\n    emitter: {count: 10}\n    forces: [{wind: {strength: 1, gust: {amplitude: 1, period: 5e-324}}}]\n",
+     ("inspect", "--time", "0.1"), "scene.yaml:4:", "gust.period: must be at least 1e-18"),
+    ("entities: [{name: a, transform: {translation: [1e300, 0, 0]}}]\n", ("validate",), "scene.yaml:1:",
+     "must be between -1e+18 and 1e+18"),
+    ("entities: [{name: s, skeleton: {bvh: far.bvh}}]\n", ("inspect",), "far.bvh:4:", "must be between -1e+18 and 1e+18"),
+    ("entities: [{name: s, skeleton: {bvh: far.bvh}}]\n", ("render", "-o", "x.png", "--size", "16x16"), "far.bvh:4:",
+     "must be between -1e+18 and 1e+18"),
+], ids=["timestep_denormal", "timestep_tiny", "mass_tiny", "gust_period_denormal", "translation_huge", "bvh_offset_inspect",
+        "bvh_offset_render"])
+def test_numbers_the_systems_cannot_compute_with_are_refused_where_written(text, args, where, phrase, write_scene, cli, tmp_path):
+    (tmp_path / "far.bvh").write_text(BVH_FAR)
+    path = write_scene(text)
+    command, *rest = args
+    result = cli(command, path, *[str(tmp_path / a) if a == "x.png" else a for a in rest])
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert where in result.stderr and phrase in result.stderr, result.stderr
+
+
+@pytest.mark.parametrize("command", ["inspect", "render"])
+def test_a_time_too_large_to_count_in_steps_is_refused(command, write_scene, cli, tmp_path):
+    path = write_scene("entities: [{name: a}]\n")
+    extra = ("-o", str(tmp_path / "x.png")) if command == "render" else ()
+    result = cli(command, path, "--time", "1e308", *extra)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert "--time 1e+308 s takes over 1e+308 steps" in result.stderr and "at most 1,000,000" in result.stderr

@@ -1,0 +1,235 @@
+"""The project's mutation fuzzer: mutants of the shipped scenes through validate, inspect, render.
+
+Each mutant is a shipped scene with one to three seeded text mutations (a number made hostile,
+a line dropped, doubled or re-indented, a key renamed, a value turned into a list or a mapping,
+the file cut short, a tab or an alias put in). Every mutant runs through one command in this
+process (``ecs_anim.cli.main``) under an alarm. The contract checked for each (docs/cli.md):
+
+- exit status 0 or 2, never a traceback (any exception out of ``main``) or a hang;
+- an exit 2 names ``file:line`` of the mutant;
+- the mutant's bytes are unchanged afterwards.
+
+A signal (a crash in a driver) kills this process; ``tests/test_fuzz.py`` runs it as a child
+and names the mutant that was running. Run by hand::
+
+    python tests/fuzz_scenes.py --count 2000 --seed 7
+
+prints one JSON line per mutant and exits 1 if any broke the contract.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import random
+import re
+import shutil
+import signal
+import sys
+import traceback
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENES = sorted((ROOT / "scenes").glob("*.yaml"))
+SIDE_FILES = sorted(p for p in (ROOT / "scenes").iterdir() if p.suffix != ".yaml")
+
+EXTREME_NUMBERS = ("0", "-1", "-0.0", "1e308", "-1e308", "5e-324", "1e-300", "1e-306", "1e9", "2e30", "-2e30",
+                   "1e-30", "50000000", "4096", "9223372036854775808", "1.5", "1e5", "-1e5", "0.001")
+"""Numbers a scene may hold that the systems may not be able to compute with: most mutants
+should pass the schema and reach the systems."""
+HOSTILE_NUMBERS = EXTREME_NUMBERS * 3 + (".nan", ".inf", "-.inf", "0x10", "1_000", "1:30", "007", "abc", "''",
+                                         "~", "true", "[]", "{}", "[1, 2]", "!!int x")
+HOSTILE_VALUES = ("[]", "{}", "~", "[[1, 2, 3]]", "{a: 1}", "''", "-1", "1e308", "*nope", "!!binary AAAA",
+                  "[1, 2, 3]", "'../../../../etc/passwd'", "/dev/zero")
+NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e-?\d+)?(?![\w.])")
+KEY = re.compile(r"^(\s*-?\s*)([A-Za-z_]\w*):")
+COMMANDS = ("validate", "inspect", "inspect_json", "render")
+MUTANT_TIMEOUT = 30
+"""Seconds one mutant may take before it counts as a hang (the slowest shipped scene renders in ~1 s)."""
+
+
+class Hang(Exception):
+    pass
+
+
+def mutate(text: str, rng: random.Random) -> str:
+    """``text`` with one to three mutations chosen by ``rng``."""
+    for _ in range(rng.choice((1, 1, 1, 2, 3))):
+        text = rng.choice(MUTATIONS)(text, rng)
+    return text
+
+
+def _number(text, rng):
+    spots = list(NUMBER.finditer(text))
+    if not spots:
+        return text
+    m = rng.choice(spots)
+    return text[: m.start()] + rng.choice(HOSTILE_NUMBERS) + text[m.end():]
+
+
+def _lines(text):
+    return text.split("\n")
+
+
+def _drop_line(text, rng):
+    lines = _lines(text)
+    del lines[rng.randrange(len(lines))]
+    return "\n".join(lines)
+
+
+def _double_line(text, rng):
+    lines = _lines(text)
+    i = rng.randrange(len(lines))
+    lines.insert(i, lines[i])
+    return "\n".join(lines)
+
+
+def _indent(text, rng):
+    lines = _lines(text)
+    i = rng.randrange(len(lines))
+    lines[i] = rng.choice(("  ", "\t", " ")) + lines[i] if rng.random() < 0.7 else lines[i][2:]
+    return "\n".join(lines)
+
+
+def _rename_key(text, rng):
+    lines = _lines(text)
+    keyed = [i for i, line in enumerate(lines) if KEY.match(line)]
+    if not keyed:
+        return text
+    i = rng.choice(keyed)
+    m = KEY.match(lines[i])
+    others = [KEY.match(lines[j]).group(2) for j in keyed]
+    new = rng.choice(others + [m.group(2)[:-1], m.group(2) + "s", "children", "entities", "name", "plugins"])
+    lines[i] = m.group(1) + new + lines[i][m.end(2):]
+    return "\n".join(lines)
+
+
+def _replace_value(text, rng):
+    lines = _lines(text)
+    keyed = [i for i, line in enumerate(lines) if KEY.match(line) and ":" in line]
+    if not keyed:
+        return text
+    i = rng.choice(keyed)
+    head = lines[i][: KEY.match(lines[i]).end()]
+    lines[i] = f"{head} {rng.choice(HOSTILE_VALUES)}"
+    return "\n".join(lines)
+
+
+def _truncate(text, rng):
+    return text[: rng.randrange(len(text) + 1)]
+
+
+def _alias(text, rng):
+    lines = _lines(text)
+    keyed = [i for i, line in enumerate(lines) if KEY.match(line)]
+    if len(keyed) < 2:
+        return text
+    a, b = sorted(rng.sample(keyed, 2))
+    head_a = lines[a][: KEY.match(lines[a]).end()]
+    lines[a] = head_a + " &x" + lines[a][len(head_a):]
+    head_b = lines[b][: KEY.match(lines[b]).end()]
+    lines[b] = head_b + " *x"
+    return "\n".join(lines)
+
+
+def _byte(text, rng):
+    i = rng.randrange(len(text) + 1)
+    return text[:i] + rng.choice(("\x00", "\ufeff", "é", "\x85", "{", "[", "]", ":", "#", "&", "*", "!", "%", "@")) + text[i:]
+
+
+MUTATIONS = (_number,) * 12 + (_drop_line, _double_line, _indent, _rename_key, _replace_value,
+             _replace_value, _truncate, _alias, _byte)
+
+
+def arguments(command: str, scene: Path, out: Path, rng: random.Random) -> list[str]:
+    time = rng.choice(("0", "0.05", "0.3", "1"))
+    if command == "validate":
+        return ["validate", str(scene)]
+    if command == "inspect":
+        return ["inspect", str(scene), "--time", time]
+    if command == "inspect_json":
+        return ["inspect", str(scene), "--time", time, "--json"]
+    return ["render", str(scene), "--time", time, "--size", "32x32", "-o", str(out)]
+
+
+def run_one(argv: list[str]) -> dict:
+    """One CLI run in this process: exit status, stderr, and the traceback if one escaped."""
+    from ecs_anim import cli
+
+    err = io.StringIO()
+    result = {"argv": argv}
+    signal.alarm(MUTANT_TIMEOUT)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+            result["status"] = cli.main(argv)
+    except SystemExit as exc:
+        result["status"] = exc.code
+    except Hang:
+        result["status"], result["broke"] = None, f"no result after {MUTANT_TIMEOUT} s"
+    except BaseException:  # noqa: BLE001 - the contract: nothing escapes main
+        result["status"], result["broke"] = None, "traceback:\n" + traceback.format_exc(limit=-6)
+    finally:
+        signal.alarm(0)
+    result["stderr"] = err.getvalue()[-2000:]
+    return result
+
+
+def check(result: dict, scene: Path, before: bytes) -> str | None:
+    """Why ``result`` breaks the contract, or None."""
+    if result.get("broke"):
+        return result["broke"]
+    if result["status"] not in (0, 2):
+        return f"exit status {result['status']}"
+    if result["status"] == 2 and not re.search(re.escape(str(scene)) + r":\d+:", result["stderr"]):
+        return "exit 2 without file:line"
+    if scene.read_bytes() != before:
+        return "the scene file was modified"
+    return None
+
+
+def run(count: int, seed: int, work: Path, commands=COMMANDS, report=print) -> int:
+    """Run ``count`` mutants seeded by ``seed`` in folder ``work``; returns how many broke."""
+    def hang(signum, frame):
+        raise Hang
+
+    signal.signal(signal.SIGALRM, hang)
+    for side in SIDE_FILES:
+        shutil.copy(side, work / side.name)
+    rng = random.Random(seed)
+    broken = 0
+    for i in range(count):
+        source = rng.choice(SCENES)
+        scene = work / f"m{i:05d}_{source.name}"
+        text = mutate(source.read_text(encoding="utf-8"), rng)
+        data = text.encode("utf-8", "surrogatepass")
+        scene.write_bytes(data)
+        command = rng.choice(commands)
+        argv = arguments(command, scene, work / "out.png", rng)
+        report(json.dumps({"mutant": i, "source": source.name, "argv": argv, "started": True}), flush=True)
+        result = run_one(argv)
+        problem = check(result, scene, data)
+        report(json.dumps({"mutant": i, "problem": problem, "status": result["status"],
+                           "stderr": result["stderr"] if problem else ""}), flush=True)
+        if problem:
+            broken += 1
+            (work / f"broken_{i:05d}.yaml").write_bytes(data)
+        else:
+            scene.unlink()
+    return broken
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--count", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--work", type=Path, required=True, help="folder for the mutants (kept when broken)")
+    parser.add_argument("--commands", default=",".join(COMMANDS))
+    args = parser.parse_args()
+    args.work.mkdir(parents=True, exist_ok=True)
+    return 1 if run(args.count, args.seed, args.work, tuple(args.commands.split(","))) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
