@@ -46,8 +46,11 @@ HOSTILE_VALUES = ("[]", "{}", "~", "[[1, 2, 3]]", "{a: 1}", "''", "-1", "1e308",
 NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e-?\d+)?(?![\w.])")
 KEY = re.compile(r"^(\s*-?\s*)([A-Za-z_]\w*):")
 COMMANDS = ("validate", "inspect", "inspect_json", "render")
-MUTANT_TIMEOUT = 30
-"""Seconds one mutant may take before it counts as a hang (the slowest shipped scene renders in ~1 s)."""
+MUTANT_CPU_SECONDS = 20
+"""CPU seconds one mutant may take before it counts as a hang (the slowest shipped scene renders in
+about 1 s); CPU, not wall time, so a machine shared with other work does not fail the run."""
+MUTANT_WALL_SECONDS = 180
+"""Wall seconds before a mutant that uses no CPU (blocked on a read) counts as a hang."""
 
 
 class Hang(Exception):
@@ -62,11 +65,16 @@ def mutate(text: str, rng: random.Random) -> str:
 
 
 def _number(text, rng):
-    spots = list(NUMBER.finditer(text))
-    if not spots:
+    """One number made hostile, on a line chosen uniformly (a keyframe table has hundreds of
+    numbers on a few lines; a timestep has one)."""
+    lines = _lines(text)
+    numbered = [i for i, line in enumerate(lines) if NUMBER.search(line) and not line.lstrip().startswith("#")]
+    if not numbered:
         return text
-    m = rng.choice(spots)
-    return text[: m.start()] + rng.choice(HOSTILE_NUMBERS) + text[m.end():]
+    i = rng.choice(numbered)
+    m = rng.choice(list(NUMBER.finditer(lines[i])))
+    lines[i] = lines[i][: m.start()] + rng.choice(HOSTILE_NUMBERS) + lines[i][m.end():]
+    return "\n".join(lines)
 
 
 def _lines(text):
@@ -160,18 +168,20 @@ def run_one(argv: list[str]) -> dict:
 
     err = io.StringIO()
     result = {"argv": argv}
-    signal.alarm(MUTANT_TIMEOUT)
+    signal.setitimer(signal.ITIMER_PROF, MUTANT_CPU_SECONDS)
+    signal.alarm(MUTANT_WALL_SECONDS)
     try:
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
             result["status"] = cli.main(argv)
     except SystemExit as exc:
         result["status"] = exc.code
     except Hang:
-        result["status"], result["broke"] = None, f"no result after {MUTANT_TIMEOUT} s"
+        result["status"], result["broke"] = None, f"no result after {MUTANT_CPU_SECONDS} s of CPU or {MUTANT_WALL_SECONDS} s"
     except BaseException:  # noqa: BLE001 - the contract: nothing escapes main
         result["status"], result["broke"] = None, "traceback:\n" + traceback.format_exc(limit=-6)
     finally:
         signal.alarm(0)
+        signal.setitimer(signal.ITIMER_PROF, 0)
     result["stderr"] = err.getvalue()[-2000:]
     return result
 
@@ -195,6 +205,7 @@ def run(count: int, seed: int, work: Path, commands=COMMANDS, report=print) -> i
         raise Hang
 
     signal.signal(signal.SIGALRM, hang)
+    signal.signal(signal.SIGPROF, hang)
     for side in SIDE_FILES:
         shutil.copy(side, work / side.name)
     rng = random.Random(seed)
