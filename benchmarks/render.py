@@ -83,7 +83,7 @@ def bench_particles(ctx, tmp: Path, size, frames: int) -> dict:
     import moderngl
 
     program = ctx.program(vertex_shader=gfx.shader_source("flat.vert"), fragment_shader=gfx.shader_source("flat.frag"))
-    camera = app.resources["camera"]
+    camera = app.resource(gfx.Camera)
     view, proj = camera.view(), camera.projection(size[0] / size[1])
     program["u_model"].write(np.eye(4, dtype="f4").tobytes())
     program["u_view"].write(view.T.astype("f4").tobytes())

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import esper as _esper
 import numpy as np
 
 from ecs_anim.components.transform import Transform
@@ -96,13 +95,12 @@ class Skeleton:
         try:
             if not value["bvh"].strip():
                 raise ValueError("the bvh path is empty; give the BVH file, relative to the scene file")
-            tracks, motion = _cached_tracks(ctx.app, path, value["scale"], bvh_module)
+            tracks, motion = _cached_tracks(ctx, path, value["scale"], bvh_module)
         except (ValueError, OSError):
             # skins naming "<entity>/<joint>" would each report a missing bone: say it once
             failed_skeletons(ctx.problems).add(ctx.name)
             raise
         skeleton = cls(frame_time=motion.frame_time, frames=motion.frames, path=str(path))
-        parent_transform = ctx.app.try_component(ctx.entity, Transform)
         entities: list[int] = []
         for track in tracks:
             name = f"{ctx.name}/{track.name}"
@@ -110,15 +108,7 @@ class Skeleton:
                 ctx.error(f"joint {track.name!r} of {value['bvh']} would be named {name!r}, which another entity already has")
                 return skeleton
             parent_entity = ctx.entity if track.parent < 0 else entities[track.parent]
-            parent_t = parent_transform if track.parent < 0 else _esper.component_for_entity(parent_entity, Transform)
-            transform = Transform(
-                translation=track.translation[0].copy(),
-                rotation=track.rotation[0].copy(),
-                parent=parent_entity,
-                depth=(parent_t.depth + 1) if parent_t is not None else 1,
-            )
-            if parent_t is not None:
-                parent_t.children.append(0)  # placeholder, replaced below once the id exists
+            transform = Transform(translation=track.translation[0].copy(), rotation=track.rotation[0].copy())
             splines = {}
             times = np.arange(motion.frames, dtype=np.float64) * motion.frame_time
             if motion.frames >= 2:
@@ -129,12 +119,7 @@ class Skeleton:
             size = np.array([value["bone_size"], track.length, value["bone_size"]])
             bone = Bone(size=size, color=np.array(value["color"], dtype=np.float64))
             components = [transform, bone] + ([Variation(splines)] if splines else [])
-            entity = _esper.create_entity(*components)
-            if parent_t is not None:
-                parent_t.children[-1] = entity
-            ctx.app.names[name] = entity
-            ctx.app.name_of[entity] = name
-            entities.append(entity)
+            entities.append(ctx.spawn(name, components, parent=parent_entity))
             skeleton.joint_names.append(name)
         skeleton.joints = entities
         return skeleton
@@ -157,15 +142,16 @@ def _linear_spline(times: np.ndarray, values: np.ndarray) -> KeyframeBezierSplin
     return KeyframeBezierSpline(times, points)
 
 
-def _cached_tracks(app, path: Path, scale: float, bvh_module):
-    # restart rebuilds the world from the scene; parse and convert each file only once
-    cache = app.resources.setdefault("skeleton.bvh_tracks", {})
+def _cached_tracks(ctx, path: Path, scale: float, bvh_module):
+    """The joint tracks and motion of a BVH file, read once per scene load (restarts reuse
+    them; a file changed on disk is read again at the next load)."""
     try:
         stamp = path.stat().st_mtime_ns
     except FileNotFoundError:
         raise ValueError(f"BVH file not found: {path.name} (looked for {path})") from None
-    key = (str(path), stamp, scale)
-    if key not in cache:
+
+    def read():
         motion = bvh_module.read_bvh(path)
-        cache[key] = (bvh_module.joint_tracks(motion, scale), motion)
-    return cache[key]
+        return bvh_module.joint_tracks(motion, scale), motion
+
+    return ctx.cached(("bvh", str(path), stamp, scale), read)

@@ -1,99 +1,206 @@
-"""Collider: a plane or a sphere that particles bounce off, in its entity's world space."""
+"""Collider: a surface particles bounce off (a plane, a sphere, or a registered shape), in its
+entity's world space."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from ecs_anim import math3d
+from ecs_anim.registries import COLLIDER_SHAPES
 from ecs_anim.schema import Float, List, Record, Str, Vec, did_you_mean
 
 
-def _check_collider(value, nodes, node, where):
-    shapes = [k for k in ("plane", "sphere") if k in nodes]
-    if len(shapes) != 1:
-        got = "both plane and sphere" if shapes else "neither"
-        return where.fail(node, f"expected exactly one shape, plane: {{point, normal}} or sphere: {{center, radius}}; got {got}")
-    return value
+class ColliderShape:
+    """One kind of collider surface: the value of its YAML key, its placement in world space
+    and how particles bounce off it. Subclass, set ``schema`` (a Record, the value of
+    ``collider: {NAME: ...}``) and register it: ``app.register_collider_shape(NAME, cls)``.
+
+    A shape whose ``kernel`` is "plane" or "sphere" is resolved by the compiled collision kernel
+    from ``pack()``; a shape without one (``kernel = None``, a plugin's) implements ``collide``,
+    a vectorised numpy pass over a block of particles, run after the kernel's colliders.
+    """
+
+    schema: ClassVar[Record]
+    kernel: ClassVar[str | None] = None
+
+    def __init__(self, value: dict) -> None:  # pragma: no cover - abstract
+        raise TypeError(f"{type(self).__name__} must implement __init__(value)")
+
+    def place(self, world: np.ndarray) -> None:
+        """Compute the world-space geometry from the entity matrix ``world`` (4, 4) float64."""
+        raise TypeError(f"{type(self).__name__} must implement place(world)")
+
+    def to_json(self) -> dict:
+        """World-space geometry for ``inspect --json`` (empty before the first placement)."""
+        return {}
+
+    def summary(self) -> str:
+        return type(self).__name__.lower()
+
+    def pack(self) -> list[float]:
+        """The kernel's row of this shape's world-space geometry (kernel shapes only)."""
+        raise TypeError(f"{type(self).__name__} has no compiled kernel")
+
+    def collide(self, x1: np.ndarray, v: np.ndarray, x0: np.ndarray, restitution: float, friction: float) -> int:
+        """Bounce the paths x0 -> x1 ((n, 3) float32, this step's start and end) off the surface:
+        write x1 and v of the particles that hit in place; return the number of hits."""
+        raise TypeError(f"{type(self).__name__} must implement collide(x1, v, x0, restitution, friction)")
 
 
-PLANE_SCHEMA = Record(
-    {
-        "point": Vec(3, default=(0, 0, 0), doc="metres, a point on the plane, in the entity's space"),
-        "normal": Vec(3, default=(0, 1, 0), nonzero=True, doc="the side particles stay on (normalised)"),
-    },
-    default=None,
-)
+class Plane(ColliderShape):
+    """An infinite plane (YAML ``plane: {point, normal}``); particles stay on its normal's side.
 
-SPHERE_SCHEMA = Record(
-    {
-        "center": Vec(3, default=(0, 0, 0), doc="metres, in the entity's space"),
-        "radius": Float(default=1.0, positive=True, doc="metres, times the entity's largest axis scale"),
-    },
-    default=None,
-)
+    point  : (3,) float64, metres, a point of the plane, in the entity's local space
+    normal : (3,) float64, unit, the plane's outside (particles stay where (x - point).n >= 0)
+    world_point, world_normal : the same in world space, after ``place``
+    """
 
-SCHEMA = Record(
-    {
-        "plane": PLANE_SCHEMA,
-        "sphere": SPHERE_SCHEMA,
-        "restitution": Float(default=0.5, min=0.0, doc="normal speed kept after a bounce (0 stops, 1 elastic)"),
-        "friction": Float(default=0.0, min=0.0, max=1.0, doc="fraction of tangential speed lost per contact"),
-        "emitters": List(Str(), default=None, min_items=1,
-                         doc="names of the entities whose particles it stops; default: every emitter's"),
-    },
-    validate=_check_collider,
-)
+    kernel = "plane"
+    schema = Record(
+        {
+            "point": Vec(3, default=(0, 0, 0), doc="metres, a point on the plane, in the entity's space"),
+            "normal": Vec(3, default=(0, 1, 0), nonzero=True, doc="the side particles stay on (normalised)"),
+        },
+        default=None,
+    )
+
+    def __init__(self, value: dict) -> None:
+        normal = np.array(value["normal"], dtype=np.float64)
+        self.point, self.normal = np.array(value["point"], dtype=np.float64), normal / np.linalg.norm(normal)
+        self.world_point = self.world_normal = None
+
+    def place(self, world: np.ndarray) -> None:
+        self.world_point = world[:3, :3] @ self.point + world[:3, 3]
+        normal = math3d.normal_matrix(world) @ self.normal
+        length = np.linalg.norm(normal)
+        # a plane scaled to nothing along two axes has no direction left: it keeps its own
+        self.world_normal = normal / length if length > 0 else self.normal.copy()
+
+    def to_json(self) -> dict:
+        if self.world_point is None:
+            return {}
+        return {"point": self.world_point.tolist(), "normal": self.world_normal.tolist()}
+
+    def summary(self) -> str:
+        if self.world_point is None:
+            return "plane"
+        return f"plane through {_fmt(self.world_point)} normal {_fmt(self.world_normal)}"
+
+    def pack(self) -> list[float]:
+        return [*self.world_normal, float(self.world_normal @ self.world_point)]
+
+
+class Sphere(ColliderShape):
+    """A ball (YAML ``sphere: {center, radius}``) that particles stay outside of.
+
+    center : (3,) float64, metres, the sphere's centre in the entity's local space
+    radius : metres, in the entity's local space
+    world_center, world_radius : the same in world space, after ``place``; a non-uniform scale
+             gives a sphere of the largest axis scale (colliders are spheres, not ellipsoids)
+    """
+
+    kernel = "sphere"
+    schema = Record(
+        {
+            "center": Vec(3, default=(0, 0, 0), doc="metres, in the entity's space"),
+            "radius": Float(default=1.0, positive=True, doc="metres, times the entity's largest axis scale"),
+        },
+        default=None,
+    )
+
+    def __init__(self, value: dict) -> None:
+        self.center, self.radius = np.array(value["center"], dtype=np.float64), float(value["radius"])
+        self.world_center, self.world_radius = None, 0.0
+
+    def place(self, world: np.ndarray) -> None:
+        self.world_center = world[:3, :3] @ self.center + world[:3, 3]
+        self.world_radius = self.radius * float(np.linalg.norm(world[:3, :3], axis=0).max())
+
+    def to_json(self) -> dict:
+        if self.world_center is None:
+            return {}
+        return {"center": self.world_center.tolist(), "radius": self.world_radius}
+
+    def summary(self) -> str:
+        if self.world_center is None:
+            return "sphere"
+        return f"sphere at {_fmt(self.world_center)} radius {self.world_radius:.3g}"
+
+    def pack(self) -> list[float]:
+        return [*self.world_center, self.world_radius]
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x:.3g}" for x in v) + ")"
+
+
+FIELDS = {
+    "restitution": Float(default=0.5, min=0.0, doc="normal speed kept after a bounce (0 stops, 1 elastic)"),
+    "friction": Float(default=0.0, min=0.0, max=1.0, doc="fraction of tangential speed lost per contact"),
+    "emitters": List(Str(), default=None, min_items=1,
+                     doc="names of the entities whose particles it stops; default: every emitter's"),
+}
+"""The keys of ``collider:`` besides its shape's."""
+
+
+class ColliderSchema(Record):
+    """The ``collider:`` schema of one App: one key per registered collider shape
+    (``app.register_collider_shape``), exactly one of them given, then FIELDS."""
+
+    def __init__(self, app):
+        self.shapes = app.registry(COLLIDER_SHAPES)
+        super().__init__(FIELDS, validate=self._check_one_shape)
+
+    @property
+    def fields(self) -> dict:
+        return {**{name: shape.schema for name, shape in self.shapes.items()}, **self._fields}
+
+    @fields.setter
+    def fields(self, value: dict) -> None:
+        self._fields = value
+
+    def _check_one_shape(self, value, nodes, node, where):
+        given = [name for name in self.shapes if name in nodes]
+        if len(given) != 1:
+            forms = " or ".join(f"{name}: {{{', '.join(shape.schema.fields)}}}" for name, shape in self.shapes.items())
+            got = ("both " if len(given) == 2 else "") + " and ".join(given) if given else "neither"
+            return where.fail(node, f"expected exactly one shape, {forms}; got {got}")
+        return value
 
 
 @dataclass(slots=True)
 class Collider:
     """A surface that particles of every emitter bounce off (YAML ``collider:``).
 
-    shape       : "plane" or "sphere"
-    point       : (3,) float64, metres, a point of the plane, in the entity's local space
-    normal      : (3,) float64, unit, the plane's outside (particles stay where (x - point).n >= 0)
-    center      : (3,) float64, metres, the sphere's centre in the entity's local space
-    radius      : metres, the sphere's radius in the entity's local space
+    shape       : the registered shape's name ("plane", "sphere", ...)
+    surface     : its ColliderShape, local and (after ``place``) world-space geometry
     restitution : after a hit the normal velocity is -restitution times what it was
     friction    : after a hit the tangential velocity is (1 - friction) times what it was
     emitters    : entity ids of the emitters whose particles it acts on; None: every emitter
     emitter_names : their names, as written (None: every emitter)
     The collider moves with its entity: ColliderPlacement reads Transform.world every step and
-    keeps the result in world_point/world_normal (plane) or world_center/world_radius (sphere).
+    places the surface in world space.
     world_motion : (3, 4) float64 or None: the surface's velocity field over the last step,
                U = (W(t) W(t - dt)^-1 - I)[:3] / dt, so a point x of the surface moves at
                U [x, 1] m/s; None when the entity did not move (or at time 0)
     """
 
     shape: str
+    surface: ColliderShape
     restitution: float
     friction: float
-    point: np.ndarray = None
-    normal: np.ndarray = None
-    center: np.ndarray = None
-    radius: float = 0.0
-    world_point: np.ndarray = None
-    world_normal: np.ndarray = None
-    world_center: np.ndarray = None
-    world_radius: float = 0.0
     world_motion: np.ndarray | None = None
     emitters: list[int] | None = None
     emitter_names: list[str] | None = None
 
-    schema = SCHEMA
-
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Collider":
-        if value["plane"] is not None:
-            normal = np.array(value["plane"]["normal"], dtype=np.float64)
-            collider = cls("plane", value["restitution"], value["friction"],
-                           point=np.array(value["plane"]["point"], dtype=np.float64), normal=normal / np.linalg.norm(normal))
-        else:
-            sphere = value["sphere"]
-            collider = cls("sphere", value["restitution"], value["friction"],
-                           center=np.array(sphere["center"], dtype=np.float64), radius=float(sphere["radius"]))
+        shapes = ctx.app.registry(COLLIDER_SHAPES)
+        shape = next(name for name in shapes if value[name] is not None)
+        collider = cls(shape, shapes[shape](value[shape]), value["restitution"], value["friction"])
         if value["emitters"] is not None:
             names = collider.emitter_names = list(value["emitters"])
             nodes = next(v for k, v in ctx.node.value if k.value == "emitters").value
@@ -104,28 +211,10 @@ class Collider:
         """Whether the particles of the emitter on ``entity`` bounce off this collider."""
         return self.emitters is None or entity in self.emitters
 
-    def world_plane(self, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(point, unit normal), float64 (3,), in world space under the entity matrix ``world``."""
-        point = world[:3, :3] @ self.point + world[:3, 3]
-        normal = math3d.normal_matrix(world) @ self.normal
-        length = np.linalg.norm(normal)
-        # a plane scaled to nothing along two axes has no direction left: it keeps its own
-        return point, normal / length if length > 0 else self.normal.copy()
-
-    def world_sphere(self, world: np.ndarray) -> tuple[np.ndarray, float]:
-        """(centre (3,) float64, radius) in world space. A non-uniform scale gives a sphere of the
-        largest axis scale (colliders are spheres, not ellipsoids)."""
-        center = world[:3, :3] @ self.center + world[:3, 3]
-        scale = float(np.linalg.norm(world[:3, :3], axis=0).max())
-        return center, self.radius * scale
-
     def place(self, world: np.ndarray, previous: np.ndarray | None = None, dt: float = 0.0) -> None:
-        """Set the world_* fields from the entity matrix ``world``, and world_motion from the
+        """Place the surface from the entity matrix ``world``, and set world_motion from the
         matrix ``previous`` it had dt seconds before (None: it did not move)."""
-        if self.shape == "plane":
-            self.world_point, self.world_normal = self.world_plane(world)
-        else:
-            self.world_center, self.world_radius = self.world_sphere(world)
+        self.surface.place(world)
         self.world_motion = None
         if previous is not None and dt > 0.0 and not np.array_equal(world, previous):
             try:  # a general inverse: the motion only needs to be finite, and a flat entity has none
@@ -163,17 +252,9 @@ def to_json(collider: Collider) -> dict:
     out = {"shape": collider.shape, "restitution": collider.restitution, "friction": collider.friction}
     if collider.emitter_names is not None:
         out["emitters"] = list(collider.emitter_names)
-    if collider.shape == "plane" and collider.world_point is not None:
-        out.update(point=collider.world_point.tolist(), normal=collider.world_normal.tolist())
-    elif collider.shape == "sphere" and collider.world_center is not None:
-        out.update(center=collider.world_center.tolist(), radius=collider.world_radius)
+    out.update(collider.surface.to_json())
     return out
 
 
 def summary(collider: Collider) -> str:
-    fmt = lambda v: "(" + ", ".join(f"{x:.3g}" for x in v) + ")"  # noqa: E731
-    if collider.shape == "plane":
-        where = f"plane through {fmt(collider.world_point)} normal {fmt(collider.world_normal)}" if collider.world_point is not None else "plane"
-    else:
-        where = f"sphere at {fmt(collider.world_center)} radius {collider.world_radius:.3g}" if collider.world_center is not None else "sphere"
-    return f"{where}, restitution {collider.restitution:g}, friction {collider.friction:g}"
+    return f"{collider.surface.summary()}, restitution {collider.restitution:g}, friction {collider.friction:g}"

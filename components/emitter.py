@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ecs_anim.registries import EMITTER_SHAPES
 from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec
 
 from .particles import Particles
@@ -13,52 +14,51 @@ from .particles import Particles
 MAX_COUNT = 50_000_000
 """Largest pool one emitter may ask for (about 3 GB of particle state)."""
 
-SHAPES = ("point",)
-"""Source shapes; systems/emission.py has one source function per shape (SOURCES)."""
-
 INTEGRATORS = ("explicit_euler", "semi_implicit")
 
-SCHEMA = Record(
-    {
-        "count": Int(default=100, min=1, max=MAX_COUNT, doc="particles in the pool, all alive from time 0"),
-        "shape": Enum(SHAPES, default="point", doc="source shape"),
-        "position": Vec(3, default=(0, 0, 0), doc="metres, source point in the entity's space"),
-        "speed": Range(default=(0.0, 1.0), min=0.0, doc="m/s, [min, max] uniform at birth"),
-        "color": Vec(3, default=(1, 1, 1), doc="linear RGB at birth, plus u * color_variation"),
-        "color_variation": Vec(3, default=(0, 0, 0), doc="per channel, u uniform in [0, 1)"),
-        "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule"),
-        "mass": Float(default=1.0, positive=True, doc="kilograms per particle"),
-        "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler or semi_implicit"),
-    },
-    validate=lambda value, nodes, node, where: _check_shape_keys(value, nodes, where),
-)
-
-SHAPE_KEYS: dict[str, set[str]] = {"point": set()}
-"""Shape -> the keys only that shape takes (filled by register_shape)."""
+FIELDS = {
+    "count": Int(default=100, min=1, max=MAX_COUNT, doc="particles in the pool, all alive from time 0"),
+    "shape": None,  # the app's registered shapes, filled in by EmitterSchema
+    "position": Vec(3, default=(0, 0, 0), doc="metres, source point in the entity's space"),
+    "speed": Range(default=(0.0, 1.0), min=0.0, doc="m/s, [min, max] uniform at birth"),
+    "color": Vec(3, default=(1, 1, 1), doc="linear RGB at birth, plus u * color_variation"),
+    "color_variation": Vec(3, default=(0, 0, 0), doc="per channel, u uniform in [0, 1)"),
+    "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule"),
+    "mass": Float(default=1.0, positive=True, doc="kilograms per particle"),
+    "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler or semi_implicit"),
+}
+"""The keys every shape takes; a registered shape adds its own after them."""
 
 
-def _check_shape_keys(value, nodes, where):
-    """A key that belongs to another shape is a mistake (e.g. ``size`` without ``shape: box``)."""
-    shape, ok = value["shape"], True
-    for key, key_node in nodes.items():
-        owners = [s for s, keys in SHAPE_KEYS.items() if key in keys]
-        if owners and shape not in owners:
-            where.child(key).fail(key_node, f"applies only to shape {' or '.join(owners)}; this emitter's shape is {shape!r}")
-            ok = False
-    return value if ok else INVALID
+class EmitterSchema(Record):
+    """The ``emitter:`` schema of one App: FIELDS, ``shape`` one of the app's registered
+    emitter shapes (``app.register_emitter_shape``), and every shape's own keys, each an error
+    on an emitter of another shape (e.g. ``size`` without ``shape: box``)."""
 
+    def __init__(self, app):
+        self.shapes = app.registry(EMITTER_SHAPES)
+        super().__init__(FIELDS, validate=self._check_shape_keys)
 
-def register_shape(name: str, fields: dict | None = None) -> None:
-    """Hook for source-shape plugins: accept ``shape: name`` in ``emitter:`` and the shape's own
-    keys ``fields`` (schemas with defaults); their values reach the source function (put it in
-    systems/emission.SOURCES) as ``emitter.params[key]``. Module-wide and idempotent, like SOURCES."""
-    global SHAPES
-    if name not in SHAPES:
-        SHAPES = SHAPES + (name,)
-        SCHEMA.fields["shape"] = Enum(SHAPES, default="point", doc="source shape")
-    for key, schema in (fields or {}).items():
-        SCHEMA.fields.setdefault(key, schema)
-    SHAPE_KEYS.setdefault(name, set()).update(fields or {})
+    @property
+    def fields(self) -> dict:
+        fields = dict(self._fields, shape=Enum(tuple(self.shapes), default="point", doc="source shape"))
+        for shape in self.shapes.values():
+            for key, schema in shape.fields.items():
+                fields.setdefault(key, schema)
+        return fields
+
+    @fields.setter
+    def fields(self, value: dict) -> None:
+        self._fields = value
+
+    def _check_shape_keys(self, value, nodes, node, where):
+        shape, ok = value["shape"], True
+        for key, key_node in nodes.items():
+            owners = [name for name, s in self.shapes.items() if key in s.fields]
+            if owners and shape not in owners:
+                where.child(key).fail(key_node, f"applies only to shape {' or '.join(owners)}; this emitter's shape is {shape!r}")
+                ok = False
+        return value if ok else INVALID
 
 
 @dataclass(slots=True)
@@ -66,7 +66,7 @@ class Emitter:
     """An entity's particle source and the rules its particles follow (YAML ``emitter:``).
 
     count           : particles in the pool
-    shape           : "point" (see SHAPES)
+    shape           : a registered emitter shape ("point", "box", ...: app.registry(EMITTER_SHAPES))
     position        : (3,) float64, metres, source point in the entity's local space
     speed_min/max   : m/s, speed at birth uniform in [speed_min, speed_max]
     color           : (3,) float64, linear RGB; color_variation (3,) float64 added times u in [0, 1)
@@ -87,9 +87,7 @@ class Emitter:
     age_max: float
     mass: float
     integrator: str
-    params: dict = None  #: the whole checked ``emitter:`` value, incl. keys of register_shape
-
-    schema = SCHEMA
+    params: dict = None  #: the whole checked ``emitter:`` value, incl. its shape's own keys
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> tuple["Emitter", Particles]:

@@ -2,7 +2,7 @@
 
 Writing a force kind (what a wind, drag or vortex plugin does)::
 
-    from ecs_anim.components.forces import Force, register_force
+    from ecs_anim.components.forces import Force
     from ecs_anim.schema import Float, Record
 
     class Drag(Force):
@@ -15,8 +15,8 @@ Writing a force kind (what a wind, drag or vortex plugin does)::
     class DragPlugin(Plugin):
         name = "drag"
         def build(self, app):
-            register_force(app, "drag", Record({"k": Float(positive=True)}),
-                           lambda value, ctx: Drag(value["k"]))
+            app.register_force("drag", Record({"k": Float(positive=True)}),
+                               lambda value, ctx: Drag(value["k"]))
 
 and in a scene: ``forces: [{constant: [0, -10, 0]}, {drag: {k: 0.5}}]``.
 
@@ -42,15 +42,16 @@ is no separate accumulation system. Systems that change velocities (collisions) 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
 
 import numpy as np
 
 from ecs_anim.components.particles import Particles
-from ecs_anim.schema import List, OneKey, Schema, Vec
+from ecs_anim.registries import FORCES
+from ecs_anim.schema import List, OneKey, Vec
 
-REGISTRY = "forces"
-"""Name of the app registry of force kinds: ``app.registry(REGISTRY)[kind] = ForceKind(...)``."""
+REGISTRY = FORCES
+"""Name of the app registry of force kinds (``ecs_anim.registries.ForceKind``, added by
+``app.register_force``)."""
 
 
 class Force:
@@ -85,23 +86,6 @@ class ConstantForce(Force):
         return f"ConstantForce({self.vector.tolist()} N)"
 
 
-@dataclass(slots=True)
-class ForceKind:
-    """One YAML force kind: the schema of its value and ``build(value, ctx) -> Force``."""
-
-    schema: Schema
-    build: Callable[[Any, Any], Force]
-    doc: str = ""
-
-
-def register_force(app, kind: str, schema: Schema, build: Callable[[Any, Any], Force], doc: str = "") -> None:
-    """Make ``{kind: value}`` a valid item of ``forces:``; ``build(value, ctx)`` returns a Force."""
-    registry = app.registry(REGISTRY)
-    if kind in registry:
-        raise ValueError(f"force kind {kind!r} is registered twice")
-    registry[kind] = ForceKind(schema, build, doc)
-
-
 def forces_schema(app) -> List:
     """Schema of ``forces:`` for ``app``: kinds are read from its registry at check time, so kinds
     that plugins register after this call are accepted."""
@@ -120,10 +104,6 @@ class Forces:
     """
 
     forces: list[Force] = field(default_factory=list)
-
-    @staticmethod
-    def schema_for(app) -> List:
-        return forces_schema(app)
 
     @classmethod
     def from_yaml(cls, value: list, ctx) -> "Forces":

@@ -20,9 +20,10 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
+from ecs_anim.registries import PRIMITIVES
 from ecs_anim.schema import INVALID as _INVALID
 from ecs_anim.schema import child_node
-from ecs_anim.schema import AnyValue as _AnyValue
+from ecs_anim.schema import Schema as _Schema
 from ecs_anim.schema import Array as _Array
 from ecs_anim.schema import Enum as _Enum
 from ecs_anim.schema import Float as _Float
@@ -40,14 +41,6 @@ MAX_COORDINATE = 1e18
 """Largest |coordinate| of a mesh in metres: float32 holds up to 3.4e38, and normals take products
 of two coordinates, so anything beyond about 1e19 turns into infinity."""
 
-PRIMITIVES = {
-    "box": {"size": (1.0, 1.0, 1.0)},
-    "sphere": {"radius": 0.5, "segments": 32, "rings": 16},
-    "cylinder": {"radius": 0.5, "height": 1.0, "segments": 32},
-    "plane": {"size": (1.0, 1.0)},
-}
-"""Each primitive's keys (besides ``primitive`` and ``subdivide``) with their defaults;
-every default primitive fits the unit cube."""
 
 
 @dataclass(slots=True)
@@ -69,8 +62,13 @@ class Mesh:
     def from_yaml(cls, value: dict, ctx) -> "Mesh | None":
         levels, kind = value["subdivide"], value["primitive"]
         if kind is not None:
-            args = [_or(value[k], default) for k, default in PRIMITIVES[kind].items()]
-            count = _predict_vertices(*_PRIMITIVE_COUNTS[kind](*args), levels)  # refuse before building
+            primitive = ctx.app.registry(PRIMITIVES)[kind]
+            args = {k: value[k] for k in primitive.fields}
+            if primitive.counts is not None:  # refuse before building
+                count = _predict_vertices(*primitive.counts(**args), levels)
+            else:
+                vertices, normals, tris, quads = primitive.build(**args)
+                count = subdivided_vertex_count(len(vertices), tris, quads, levels)
         elif value["file"] is not None:
             loaded = _load_file(ctx.scene_dir / value["file"]) if value["file"].strip() else "the file path is empty"
             if isinstance(loaded, str):
@@ -87,8 +85,8 @@ class Mesh:
                       f"are allowed (use fewer levels or a coarser mesh)", child_node(ctx.node, "subdivide"),
                       key=f"{ctx.key}.subdivide")
             return None
-        if kind is not None:
-            vertices, normals, tris, quads = _PRIMITIVES[kind](*args)
+        if kind is not None and primitive.counts is not None:
+            vertices, normals, tris, quads = primitive.build(**args)
         vertices = _np.asarray(vertices, dtype=_np.float64)
         largest = float(_np.abs(vertices).max(initial=0.0))
         if largest > MAX_COORDINATE:
@@ -100,12 +98,12 @@ class Mesh:
 
 def box(size=(1.0, 1.0, 1.0)) -> Mesh:
     """Box centred at the origin: 6 quads, 24 vertices, flat outward normals."""
-    return _subdivide(*_box_polygons(size), 0)
+    return _subdivide(*box_polygons(size), 0)
 
 
 def plane(size=(1.0, 1.0)) -> Mesh:
     """Rectangle ``size = [x, z]`` in the xz plane, centred, facing +y."""
-    return _subdivide(*_plane_polygons(size), 0)
+    return _subdivide(*plane_polygons(size), 0)
 
 
 def sphere(radius: float = 0.5, segments: int = 32, rings: int = 16) -> Mesh:
@@ -114,12 +112,12 @@ def sphere(radius: float = 0.5, segments: int = 32, rings: int = 16) -> Mesh:
     ``segments`` around y, ``rings`` from pole to pole; one vertex per pole, no seam, so
     the mesh is closed by index: 2 + (rings - 1) * segments vertices.
     """
-    return _subdivide(*_sphere_polygons(radius, segments, rings), 0)
+    return _subdivide(*sphere_polygons(radius, segments, rings), 0)
 
 
 def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 32) -> Mesh:
     """Capped cylinder along y, centred; smooth side normals, flat caps (triangle fans)."""
-    return _subdivide(*_cylinder_polygons(radius, height, segments), 0)
+    return _subdivide(*cylinder_polygons(radius, height, segments), 0)
 
 
 def polygons(vertices, faces, normals=None) -> Mesh:
@@ -173,10 +171,6 @@ def _predict_vertices(v: int, e: int, t: int, q: int, levels: int) -> int:
 
 
 # --- building blocks ------------------------------------------------------------------
-
-
-def _or(value, default):
-    return default if value is None else value
 
 
 _NO_TRIS = _np.zeros((0, 3), dtype=_np.int64)
@@ -288,7 +282,7 @@ def _subdivide(vertices, normals, tris, quads, levels: int) -> Mesh:
     )
 
 
-def _box_polygons(size):
+def box_polygons(size):
     half = _np.asarray(size, dtype=_np.float64) * 0.5
     vertices, normals = [], []
     for axis in range(3):
@@ -305,14 +299,14 @@ def _box_polygons(size):
     return _np.array(vertices), _np.array(normals), _NO_TRIS, quads
 
 
-def _plane_polygons(size):
+def plane_polygons(size):
     x, z = _np.asarray(size, dtype=_np.float64) * 0.5
     vertices = _np.array([[-x, 0, z], [x, 0, z], [x, 0, -z], [-x, 0, -z]])
     normals = _np.tile([0.0, 1.0, 0.0], (4, 1))
     return vertices, normals, _NO_TRIS, _np.array([[0, 1, 2, 3]], dtype=_np.int64)
 
 
-def _sphere_polygons(radius, segments, rings):
+def sphere_polygons(radius, segments, rings):
     theta = _np.linspace(0.0, _np.pi, rings + 1)[1:-1]                    # polar angle from +y
     phi = _np.arange(segments) * (2.0 * _np.pi / segments)               # azimuth about y
     st, ct = _np.sin(theta)[:, None], _np.cos(theta)[:, None]
@@ -332,7 +326,7 @@ def _sphere_polygons(radius, segments, rings):
     return normals * radius, normals, tris, quads
 
 
-def _cylinder_polygons(radius, height, segments):
+def cylinder_polygons(radius, height, segments):
     phi = _np.arange(segments) * (2.0 * _np.pi / segments)
     around = _np.stack([_np.sin(phi), _np.zeros(segments), _np.cos(phi)], axis=1)
     h = height * 0.5
@@ -353,15 +347,26 @@ def _cylinder_polygons(radius, height, segments):
     return _np.concatenate(vertices), _np.concatenate(normals), tris, quads
 
 
-_PRIMITIVES = {"box": _box_polygons, "plane": _plane_polygons, "sphere": _sphere_polygons, "cylinder": _cylinder_polygons}
-
-# (vertices, edges, triangles, quads) of each primitive, so a too-large one is refused unbuilt
-_PRIMITIVE_COUNTS = {
-    "box": lambda size: (24, 24, 0, 6),
-    "plane": lambda size: (4, 4, 0, 1),
-    "sphere": lambda radius, segments, rings: (2 + (rings - 1) * segments, segments * (2 * rings - 1), 2 * segments, (rings - 2) * segments),
-    "cylinder": lambda radius, height, segments: (4 * segments + 2, 7 * segments, 2 * segments, segments),
+BUILT_IN_PRIMITIVES = {
+    "box": (box_polygons, {"size": _Vec(3, default=(1.0, 1.0, 1.0), positive=True, doc="metres, [x, y, z]")},
+            lambda size: (24, 24, 0, 6)),
+    "sphere": (sphere_polygons, {
+        "radius": _Float(default=0.5, positive=True, doc="metres"),
+        "segments": _Int(default=32, min=3, max=4096, doc="divisions around y"),
+        "rings": _Int(default=16, min=2, max=4096, doc="divisions pole to pole"),
+    }, lambda radius, segments, rings: (2 + (rings - 1) * segments, segments * (2 * rings - 1), 2 * segments,
+                                         (rings - 2) * segments)),
+    "cylinder": (cylinder_polygons, {
+        "radius": _Float(default=0.5, positive=True, doc="metres"),
+        "height": _Float(default=1.0, positive=True, doc="metres along y"),
+        "segments": _Int(default=32, min=3, max=4096, doc="divisions around y"),
+    }, lambda radius, height, segments: (4 * segments + 2, 7 * segments, 2 * segments, segments)),
+    "plane": (plane_polygons, {"size": _Vec(2, default=(1.0, 1.0), positive=True, doc="metres, [x, z]")},
+              lambda size: (4, 4, 0, 1)),
 }
+"""The built-in primitives as ``app.register_primitive`` takes them: (build, fields, counts);
+counts is (vertices, edges, triangles, quads), so a too-large one is refused unbuilt. Every
+default primitive fits the unit cube."""
 
 
 def _load_file(path: _Path):
@@ -413,36 +418,67 @@ MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
 
 
 
-def _validate(value: dict, nodes: dict, node, where):
-    forms = [k for k in ("primitive", "vertices", "file") if k in nodes]
-    if "faces" in nodes and "vertices" not in forms:
-        forms.append("vertices")
-    if len(forms) != 1:
-        got = " and ".join(forms) if forms else "none of them"
-        return where.fail(node, f"a mesh needs exactly one of primitive, vertices + faces or file; got {got}")
-    form = forms[0]
-    allowed = {"primitive": ("primitive",) + tuple(PRIMITIVES.get(value["primitive"], ())),
-               "vertices": ("vertices", "normals", "faces"), "file": ("file",)}[form] + ("subdivide",)
-    ok = True
-    for key in nodes:
-        if key not in allowed:
-            what = f"primitive {value['primitive']}" if form == "primitive" else f"a {form} mesh"
-            takes = ", ".join(k for k in allowed if k not in ("primitive",))
-            where.child(key).fail(nodes[key], f"does not apply to {what}; it takes {takes}")
-            ok = False
-    if not ok:
-        return _INVALID
-    if form == "primitive":
-        if "size" in nodes:
-            n = 3 if value["primitive"] == "box" else 2
-            size = _Vec(n, positive=True).check(nodes["size"], where.child("size"))
-            if size is _INVALID:
-                return _INVALID
-            value["size"] = size
-        return value
-    if form == "file":
-        return value
-    return _validate_inline(value, nodes, node, where)
+class _Given(_Schema):
+    """A primitive's key at the record level: its node kept, checked in ``MeshSchema`` by the
+    schema of the primitive it belongs to (box and plane both take ``size``, of 3 and 2 numbers)."""
+
+    def __init__(self, doc=""):
+        self.default, self.doc = None, doc
+
+    def check(self, node, where):
+        return node
+
+
+class MeshSchema(_Record):
+    """The ``mesh:`` (and particle ``geometry:``) schema of one App: exactly one of
+    ``primitive`` (one of the app's registered primitives, ``app.register_primitive``, with
+    its own keys), ``vertices`` + ``faces`` or ``file``; all take ``subdivide``."""
+
+    def __init__(self, app):
+        self.primitives = app.registry(PRIMITIVES)
+        super().__init__(FIELDS, validate=self._validate)
+
+    @property
+    def fields(self) -> dict:
+        fields = {"primitive": _Enum(tuple(self.primitives), default=None, doc="a registered primitive: "
+                                     + ", ".join(self.primitives))}
+        for primitive in self.primitives.values():
+            for key, schema in primitive.fields.items():
+                fields.setdefault(key, _Given(doc=schema.doc))
+        return {**fields, **self._fields}
+
+    @fields.setter
+    def fields(self, value: dict) -> None:
+        self._fields = value
+
+    def _validate(self, value: dict, nodes: dict, node, where):
+        forms = [k for k in ("primitive", "vertices", "file") if k in nodes]
+        if "faces" in nodes and "vertices" not in forms:
+            forms.append("vertices")
+        if len(forms) != 1:
+            got = " and ".join(forms) if forms else "none of them"
+            return where.fail(node, f"a mesh needs exactly one of primitive, vertices + faces or file; got {got}")
+        form = forms[0]
+        primitive = self.primitives.get(value["primitive"]) if form == "primitive" else None
+        allowed = {"primitive": ("primitive",) + tuple(primitive.fields if primitive else ()),
+                   "vertices": ("vertices", "normals", "faces"), "file": ("file",)}[form] + ("subdivide",)
+        ok = True
+        for key in nodes:
+            if key not in allowed:
+                what = f"primitive {value['primitive']}" if form == "primitive" else f"a {form} mesh"
+                takes = ", ".join(k for k in allowed if k not in ("primitive",))
+                where.child(key).fail(nodes[key], f"does not apply to {what}; it takes {takes}")
+                ok = False
+        if not ok:
+            return _INVALID
+        if form == "primitive":
+            for key, schema in primitive.fields.items():
+                value[key] = schema.check(nodes[key], where.child(key)) if key in nodes else schema.default
+                ok &= value[key] is not _INVALID
+            return value if ok else _INVALID
+        if form == "file":
+            return value
+        return _validate_inline(value, nodes, node, where)
 
 
 def _validate_inline(value, nodes, node, where):
@@ -468,19 +504,11 @@ def _validate_inline(value, nodes, node, where):
     return value
 
 
-Mesh.schema = _Record(
-    {
-        "primitive": _Enum(PRIMITIVES, default=None, doc="box, sphere, cylinder or plane"),
-        "size": _AnyValue(default=None, doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
-        "radius": _Float(default=None, positive=True, doc="sphere, cylinder: metres (default 0.5)"),
-        "height": _Float(default=None, positive=True, doc="cylinder: metres along y (default 1)"),
-        "segments": _Int(default=None, min=3, max=4096, doc="sphere, cylinder: divisions around y (default 32)"),
-        "rings": _Int(default=None, min=2, max=4096, doc="sphere: divisions pole to pole (default 16)"),
-        "vertices": _Array(3, default=None, min_rows=1, doc="inline: (V, 3) positions, metres"),
-        "normals": _Array(3, default=None, doc="inline: (V, 3) normals (default: computed)"),
-        "faces": _Array((3, 4), default=None, integer=True, min_rows=1, doc="inline: rows of 3 or 4 vertex indices, counter-clockwise = front"),
-        "file": _Str(default=None, doc="OBJ, PLY, glTF or GLB, relative to the scene file's folder"),
-        "subdivide": _Int(default=0, min=0, max=MAX_SUBDIVIDE, doc="levels of midpoint subdivision"),
-    },
-    validate=_validate,
-)
+FIELDS = {
+    "vertices": _Array(3, default=None, min_rows=1, doc="inline: (V, 3) positions, metres"),
+    "normals": _Array(3, default=None, doc="inline: (V, 3) normals (default: computed)"),
+    "faces": _Array((3, 4), default=None, integer=True, min_rows=1, doc="inline: rows of 3 or 4 vertex indices, counter-clockwise = front"),
+    "file": _Str(default=None, doc="OBJ, PLY, glTF or GLB, relative to the scene file's folder"),
+    "subdivide": _Int(default=0, min=0, max=MAX_SUBDIVIDE, doc="levels of midpoint subdivision"),
+}
+"""The keys of ``mesh:`` besides ``primitive`` and the primitives' own."""

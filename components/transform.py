@@ -27,7 +27,7 @@ class Transform:
     rotation    : (3,) float64, degrees, applied as Rx(rx) Ry(ry) Rz(rz)
     scale       : (3,) float64
     world       : (4, 4) float64, parent world @ local; written by TransformPropagationSystem
-    rest_*      : the authored values, restored on restart
+    parent      : entity id of the parent, None for a root; children: entity ids
     """
 
     translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -48,11 +48,17 @@ class Transform:
             scale=np.array(value["scale"], dtype=np.float64),
             parent=ctx.parent,
         )
-        if ctx.parent is not None:
-            parent = ctx.app.try_component(ctx.parent, Transform)
-            parent.children.append(ctx.entity)
-            t.depth = parent.depth + 1
+        t.on_add(ctx.app, ctx.entity, ctx.parent)
         return t
+
+    def on_add(self, app, entity: int, parent: int | None) -> None:
+        """Link this entity under ``parent`` (None: a root): its parent, depth and the
+        parent's children (``App.spawn`` calls this; a scene's entities link when built)."""
+        self.parent = parent
+        if parent is not None:
+            above = app.try_component(parent, Transform)
+            above.children.append(entity)
+            self.depth = above.depth + 1
 
     def local(self) -> np.ndarray:
         """Local matrix T @ Rx @ Ry @ Rz @ S (4, 4)."""

@@ -9,18 +9,20 @@ import time as _time
 import zlib as _zlib
 from dataclasses import dataclass as _dataclass
 from pathlib import Path as _Path
-from typing import Any as _Any, Callable as _Callable, ClassVar as _ClassVar
+from typing import Any as _Any, Callable as _Callable, ClassVar as _ClassVar, TypeVar as _TypeVar
 
 import esper as _esper
 import numpy as _np
 
 from .schedule import Stage as _Stage, System as _System, sort_systems as _sort_systems, _as_types
 from .schema import AnyValue as _AnyValue, Schema as _Schema
+from . import registries as _registries
 
 TIMESTEPS_MS = (1, 5, 10, 50, 100, 500, 1000)
 """The timesteps that + and - cycle through, in milliseconds (DESIGN §7)."""
 
 _world_ids = _itertools.count()
+_T = _TypeVar("_T")
 
 
 class Plugin:
@@ -94,6 +96,12 @@ class BuildContext:
         """Entity id of the entity called ``name`` (call from a deferred function)."""
         return self.app.names.get(name)
 
+    def spawn(self, name: str, components=(), parent: int | None = None) -> int:
+        """Create a further entity ``name`` (a skeleton's joint, a part of an imported file)
+        with ``components``, under ``parent`` (an entity id; None: a root); returns its id.
+        ``App.spawn`` says how the hierarchy is linked."""
+        return self.app.spawn(name, components, parent)
+
 
 @_dataclass(slots=True)
 class Clock:
@@ -132,7 +140,7 @@ class App:
         self.settings_schema: dict[str, _Schema] = {}
         self.registries: dict[str, dict[str, _Any]] = {}
         self.inspectors: list[Inspector] = []
-        self.resources: dict[str, _Any] = {}
+        self.resources: dict[type, _Any] = {}  #: type -> the one resource of that type
         self.plugins: dict[str, Plugin] = {}
         self._entries: list[tuple[_System, tuple, tuple]] = []
         self._systems: list[_System] | None = None
@@ -221,6 +229,42 @@ class App:
         """A named registry that plugins extend (e.g. ``"forces"``: kind -> ForceKind)."""
         return self.registries.setdefault(name, {})
 
+    def _register(self, registry: str, key, entry, label: str) -> None:
+        entries = self.registry(registry)
+        if key in entries:
+            raise PluginError(f"{label} is registered twice")
+        entries[key] = entry
+
+    def register_force(self, kind: str, schema: _Schema, build: _Callable, doc: str = "") -> None:
+        """Make ``{kind: value}`` an item of ``forces:``; ``build(value, ctx)`` returns a Force
+        (components/forces.py) whose newtons DynamicsSystem sums."""
+        self._register(_registries.FORCES, kind, _registries.ForceKind(schema, build, doc), f"force kind {kind!r}")
+
+    def register_emitter_shape(self, name: str, source: _Callable, fields: dict | None = None, doc: str = "") -> None:
+        """Make ``shape: name`` valid in ``emitter:``, with its own keys ``fields`` (name ->
+        schema with a default); ``source(emitter, world, rng, k)`` gives the birth state of k
+        particles (``ecs_anim.registries.EmitterShape``)."""
+        self._register(_registries.EMITTER_SHAPES, name, _registries.EmitterShape(source, dict(fields or {}), doc),
+                       f"emitter shape {name!r}")
+
+    def register_collider_shape(self, name: str, shape: type) -> None:
+        """Make ``collider: {name: {...}}`` valid; ``shape`` is a ColliderShape subclass
+        (components/collider.py) with its ``schema``, placement and collision."""
+        self._register(_registries.COLLIDER_SHAPES, name, shape, f"collider shape {name!r}")
+
+    def register_primitive(self, name: str, build: _Callable, fields: dict | None = None,
+                           counts: _Callable | None = None, doc: str = "") -> None:
+        """Make ``mesh: {primitive: name, ...}`` valid, with its keys ``fields`` (name -> schema
+        with a default); ``build(**values)`` returns its polygons (``ecs_anim.registries.Primitive``)."""
+        self._register(_registries.PRIMITIVES, name, _registries.Primitive(build, dict(fields or {}), counts, doc),
+                       f"mesh primitive {name!r}")
+
+    def register_drawable(self, component: type, draw: _Callable, bounds: _Callable | None = None) -> None:
+        """Draw every entity that has ``component`` in the RENDER stage: ``draw(frame, entity,
+        component)`` (``ecs_anim.registries.Drawable``)."""
+        self._register(_registries.DRAWABLES, component, _registries.Drawable(component, draw, bounds),
+                       f"a drawable for {component.__name__}")
+
     def add_inspector(self, component: type, key: str | None, to_json: _Callable, summary: _Callable | None = None) -> None:
         """Show ``component`` in ``inspect``: ``to_json(c)`` goes under ``key`` of the entity's
         object (merged into it when key is None); ``summary(c)`` is one line for people."""
@@ -236,9 +280,74 @@ class App:
     def get_system(self, system_type: type) -> _System | None:
         return next((s for s, _, _ in self._entries if type(s) is system_type), None)
 
+    # ---- resources ----------------------------------------------------------------------
+    def insert_resource(self, resource: _T) -> _T:
+        """Make ``resource`` this app's one resource of its type (replacing one); returns it.
+        Resources are how systems, plugins and hosts share state: one class per purpose."""
+        self.resources[type(resource)] = resource
+        return resource
+
+    def get_resource(self, kind: type[_T]) -> _T | None:
+        """The resource of type ``kind``, or None when there is none."""
+        return self.resources.get(kind)
+
+    def resource(self, kind: type[_T]) -> _T:
+        """The resource of type ``kind``; a LookupError says who should have inserted it."""
+        try:
+            return self.resources[kind]
+        except KeyError:
+            raise LookupError(f"this app has no {kind.__name__} resource (a plugin or host inserts it with "
+                              f"app.insert_resource, or app.init_resource({kind.__name__}) makes a default one)") from None
+
+    def init_resource(self, kind: type[_T]) -> _T:
+        """The resource of type ``kind``, made with ``kind()`` and inserted if there is none."""
+        found = self.resources.get(kind)
+        return found if found is not None else self.insert_resource(kind())
+
+    def remove_resource(self, kind: type[_T]) -> _T | None:
+        """Take the resource of type ``kind`` out of the app; returns it (None: there was none)."""
+        return self.resources.pop(kind, None)
+
     # ---- world --------------------------------------------------------------------------
     def _activate(self) -> None:
-        _esper.switch_world(self.world)
+        if _esper.current_world != self.world:
+            _esper.switch_world(self.world)
+
+    def query(self, *component_types: type):
+        """Every entity with all of ``component_types``: ``(entity, component)`` for one type,
+        ``(entity, (a, b, ...))`` for several."""
+        self._activate()
+        if len(component_types) == 1:
+            return _esper.get_component(component_types[0])
+        return _esper.get_components(*component_types)
+
+    def spawn(self, name: str, components=(), parent: int | None = None) -> int:
+        """Create the entity ``name`` with ``components`` and return its id: only while a scene
+        is built (``ctx.spawn``; never per tick). A component that takes part in the hierarchy
+        (Transform) links itself under the entity ``parent`` (None: a root) through its
+        ``on_add(app, entity, parent)``."""
+        if name in self.names:
+            raise ValueError(f"an entity named {name!r} exists already")
+        self._activate()
+        entity = _esper.create_entity(*components)
+        self.names[name] = entity
+        self.name_of[entity] = name
+        for component in components:
+            on_add = getattr(component, "on_add", None)
+            if on_add is not None:
+                on_add(self, entity, parent)
+        return entity
+
+    def insert(self, entity: int, *components) -> None:
+        """Add ``components`` to the existing ``entity`` (while a scene is built)."""
+        self._activate()
+        for component in components:
+            _esper.add_component(entity, component)
+
+    def components_of(self, entity: int) -> tuple:
+        """All components of ``entity``."""
+        self._activate()
+        return _esper.components_for_entity(entity)
 
     def load(self, path) -> "App":
         """Load a scene file (raises SceneError listing every problem)."""

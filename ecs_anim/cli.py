@@ -140,13 +140,11 @@ def _check_components(app) -> str | None:
     inspected component is tested in place (the summary never shows whole arrays, so a NaN
     would hide). Components inspect does not show (a bone's inverse matrices, infinite while
     its entity is scaled to 0) are not state a user reads."""
-    import esper
     import numpy as np
 
-    app._activate()
     shown = tuple(inspector.component for inspector in app.inspectors)
     for name, entity in app.names.items():
-        for component in esper.components_for_entity(entity):
+        for component in app.components_of(entity):
             if not isinstance(component, shown):
                 continue
             for field in getattr(type(component), "__slots__", ()):

@@ -1,18 +1,15 @@
-"""The simulated state of an App as JSON (DESIGN §6) or as a short summary for people."""
+"""The simulated state of an App as JSON (docs/cli.md, ``inspect --json``) or as a short summary for people."""
 
 from __future__ import annotations
-
-import esper as _esper
 
 
 def state(app) -> dict:
     """``{"time": t, "entities": {name: {...}}}`` with each registered inspector's fields."""
-    app._activate()
     entities: dict[str, dict] = {}
     for name, entity in app.names.items():
         out: dict = {}
         for inspector in app.inspectors:
-            component = _esper.try_component(entity, inspector.component)
+            component = app.try_component(entity, inspector.component)
             if component is None:
                 continue
             value = inspector.to_json(component)
@@ -26,13 +23,12 @@ def state(app) -> dict:
 
 def summary(app) -> str:
     """A few lines per entity; never whole arrays."""
-    app._activate()
     c = app.clock
     lines = [f"time {c.time:g} s after {c.steps} steps of {c.timestep * 1000:g} ms; {len(app.names)} entities"]
     for name, entity in app.names.items():
         parts = []
         for inspector in app.inspectors:
-            component = _esper.try_component(entity, inspector.component)
+            component = app.try_component(entity, inspector.component)
             if component is not None and inspector.summary is not None:
                 label = f"{inspector.key}: " if inspector.key else ""
                 parts.append(label + inspector.summary(component))

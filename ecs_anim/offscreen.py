@@ -50,14 +50,13 @@ class HeadlessRenderer:
 
     def __init__(self, app, size: tuple[int, int] = (960, 540), *, samples: int = DEFAULT_SAMPLES,
                  view: str = "solid", ctx=None):
-        from .systems.render import ensure_camera, view_state
+        from .view import RenderTarget, ViewState, ensure_camera
 
         self.app = app
         self.ctx = ctx or _gfx.create_headless_context()
         self.target = _gfx.Offscreen(self.ctx, size, samples)
-        app.resources["gl"] = self.ctx
-        app.resources["target"] = self.target.fbo
-        state = view_state(app)
+        app.insert_resource(RenderTarget(self.ctx, self.target.fbo))
+        state = app.init_resource(ViewState)
         state.bones = view == "bones"
         state.mode = "solid" if view == "bones" else view
         ensure_camera(app)
@@ -69,8 +68,9 @@ class HeadlessRenderer:
         return self.target.read()
 
     def release(self) -> None:
-        self.app.resources.pop("gl", None)
-        self.app.resources.pop("target", None)
+        from .view import RenderTarget
+
+        self.app.remove_resource(RenderTarget)
         self.target.release()
 
 

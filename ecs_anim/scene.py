@@ -10,7 +10,6 @@ from dataclasses import dataclass as _dataclass, field as _field
 from pathlib import Path as _Path
 from typing import Any as _Any
 
-import esper as _esper
 import numpy as _np
 import yaml as _yaml
 
@@ -299,9 +298,7 @@ def build_world(app, scene: Scene) -> None:
     for spec in scene.entities:
         if spec.name in app.names:  # a duplicate name (already reported): build the first only
             continue
-        entity = _esper.create_entity()
-        app.names[spec.name] = entity
-        app.name_of[entity] = spec.name
+        app.spawn(spec.name)
     done: set[str] = set()
     for spec in scene.entities:
         if spec.name in done:
@@ -329,7 +326,7 @@ def build_world(app, scene: Scene) -> None:
                 continue
             for component in built if isinstance(built, tuple) else (built,):
                 if component is not None:
-                    _esper.add_component(entity, component)
+                    app.insert(entity, component)
     for fn in deferred:
         fn()
     problems.raise_if_any()

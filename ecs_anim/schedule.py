@@ -5,8 +5,6 @@ from __future__ import annotations
 from enum import IntEnum
 from typing import TYPE_CHECKING, ClassVar, Iterable
 
-import esper as _esper
-
 if TYPE_CHECKING:  # pragma: no cover
     from .app import App
 
@@ -23,7 +21,7 @@ class Stage(IntEnum):
     RENDER = 5  #: drawing; not part of a simulation step
 
 
-class System(_esper.Processor):
+class System:
     """Behaviour that runs over components once per step of its stage.
 
     Subclasses set ``stage`` and implement ``process(dt)``; ``dt`` is the step in seconds
@@ -42,9 +40,8 @@ class System(_esper.Processor):
         raise TypeError(f"{type(self).__name__} must implement process(dt)")
 
     def query(self, *component_types):
-        if len(component_types) == 1:
-            return _esper.get_component(component_types[0])
-        return _esper.get_components(*component_types)
+        """``self.app.query``: ``(entity, a)`` for one type, ``(entity, (a, b))`` for several."""
+        return self.app.query(*component_types)
 
 
 def _as_types(x) -> tuple[type, ...]:

@@ -67,10 +67,10 @@ class Controls:
     """
 
     def __init__(self, app, *, screenshot=None, quit=None, out=print):
-        from .systems.render import view_state
+        from .view import ViewState
 
         self.app = app
-        self.view = view_state(app)
+        self.view = app.init_resource(ViewState)
         self._screenshot = screenshot
         self._quit = quit
         self.out = out
@@ -108,12 +108,8 @@ class Controls:
 
     def toggle_particles(self) -> None:
         """Flip between points and geometry, from what is drawn now (each emitter's style)."""
-        from .systems.render import ParticleStyle
-
         if self.view.particle_geometry is None:
-            styles = [s for _, s in _query(self.app, ParticleStyle)]
-            now_geometry = bool(styles) and all(s.shape != "points" for s in styles)
-            self.view.particle_geometry = not now_geometry
+            self.view.particle_geometry = not self.view.styles_geometry
         else:
             self.view.particle_geometry = not self.view.particle_geometry
 
@@ -144,13 +140,6 @@ class Controls:
         return {"time": c.time, "steps": c.steps, "timestep_ms": c.timestep * 1000, "playing": c.playing,
                 "view": self.view.mode, "bones": self.view.bones, "particle_geometry": self.view.particle_geometry,
                 "title": self.title()}
-
-
-def _query(app, component):
-    import esper
-
-    app._activate()
-    return esper.get_component(component)
 
 
 def reload_scene(app, path, out=None) -> bool:
@@ -236,10 +225,9 @@ class Viewer:
         window.key_event_func = self._on_key
         window.mouse_drag_event_func = self._on_drag
         window.mouse_scroll_event_func = self._on_scroll
-        app.resources["gl"] = window.ctx
-        app.resources["target"] = window.fbo
-        from .systems.render import ensure_camera
+        from .view import RenderTarget, ensure_camera
 
+        app.insert_resource(RenderTarget(window.ctx, window.fbo))
         ensure_camera(app)
         self._mtime = self._scene_mtime()
         self._want_screenshot = False
@@ -258,12 +246,12 @@ class Viewer:
             self.controls.press(name)
 
     def _on_drag(self, x, y, dx, dy) -> None:
-        from .systems.render import ensure_camera
+        from .view import ensure_camera
 
         ensure_camera(self.app).orbit(-0.4 * dx, 0.4 * dy)
 
     def _on_scroll(self, x_offset, y_offset) -> None:
-        from .systems.render import ensure_camera
+        from .view import ensure_camera
 
         ensure_camera(self.app).zoom(0.9 ** y_offset)
 

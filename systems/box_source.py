@@ -6,8 +6,8 @@ import numpy as np
 
 from ecs_anim import App, Plugin
 from ecs_anim.components.box_source import FIELDS
-from ecs_anim.components.emitter import Emitter, register_shape
-from ecs_anim.systems.emission import SOURCES, unit_directions
+from ecs_anim.components.emitter import Emitter
+from ecs_anim.systems.emission import unit_directions
 
 
 def box_source(emitter: Emitter, world: np.ndarray, rng: np.random.Generator, k: int):
@@ -37,5 +37,4 @@ class BoxSourcePlugin(Plugin):
     name = "box_source"
 
     def build(self, app: App) -> None:
-        register_shape("box", FIELDS)
-        SOURCES["box"] = box_source
+        app.register_emitter_shape("box", box_source, FIELDS)

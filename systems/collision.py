@@ -59,7 +59,7 @@ import numba
 import numpy as np
 
 from ecs_anim import App, Plugin, Stage, System
-from ecs_anim.components.collider import Collider, summary, to_json
+from ecs_anim.components.collider import Collider, ColliderSchema, Plane, Sphere, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.dynamics import CHUNK, DynamicsSystem, add_block_hook
@@ -397,12 +397,12 @@ def pack(colliders, dt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     restitution, friction, then the surface's velocity field and the step ``dt``; spheres
     (S, 19): centre, radius, restitution, friction, the velocity field, dt; in order. The
     velocity field is the 3 x 4 matrix U (row-major) of Collider.world_motion: a surface point x
-    moves at U [x, 1] m/s (all zero for a collider that did not move over the last step)."""
-    planes = [[*c.world_normal, float(c.world_normal @ c.world_point), c.restitution, c.friction,
-               *c.motion().ravel(), dt] for c in colliders if c.shape == "plane"]
-    spheres = [[*c.world_center, c.world_radius, c.restitution, c.friction, *c.motion().ravel(), dt]
-               for c in colliders if c.shape == "sphere"]
-    return np.array(planes, dtype=np.float64).reshape(-1, 19), np.array(spheres, dtype=np.float64).reshape(-1, 19)
+    moves at U [x, 1] m/s (all zero for a collider that did not move over the last step).
+    Colliders of shapes without a kernel are left out (``ColliderShape.collide`` does those)."""
+    rows = {kernel: [[*c.surface.pack(), c.restitution, c.friction, *c.motion().ravel(), dt]
+                     for c in colliders if c.surface.kernel == kernel] for kernel in ("plane", "sphere")}
+    return (np.array(rows["plane"], dtype=np.float64).reshape(-1, 19),
+            np.array(rows["sphere"], dtype=np.float64).reshape(-1, 19))
 
 
 def marks(planes: np.ndarray, spheres: np.ndarray) -> np.ndarray:
@@ -433,6 +433,12 @@ def scratch(block: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.empty(block, dtype=np.uint8), np.empty(block, dtype=np.int64), np.empty((10, block))
 
 
+def collide_others(colliders, x1: np.ndarray, v: np.ndarray, x0: np.ndarray) -> int:
+    """The colliders whose shape has no compiled kernel, in order, on the paths x0 -> x1
+    ((n, 3) float32; x1 and v written in place); returns their hits."""
+    return sum(c.surface.collide(x1, v, x0, c.restitution, c.friction) for c in colliders)
+
+
 class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
@@ -440,6 +446,8 @@ class CollisionStep:
     packed    : id(pool) -> (planes (P, 19), spheres (S, 19), marks (K, 23)) float64, the
                 kernel's view of the colliders that act on that pool (``pack``, ``marks``;
                 pools that share their colliders share one); a pool absent has none
+    others    : id(pool) -> the colliders acting on it whose shape has no kernel (their
+                ``surface.collide`` runs after the kernel)
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
                 resolves each block; False when another system runs between them (it must see
                 the integrated, unresolved positions, and may move particles): the hook then
@@ -454,6 +462,7 @@ class CollisionStep:
     def __init__(self) -> None:
         self.colliders: list[Collider] = []
         self.packed: dict[int, tuple] = {}
+        self.others: dict[int, list[Collider]] = {}
         self.fused = True
         self.hits = 0
         self.done: set[int] = set()
@@ -461,7 +470,7 @@ class CollisionStep:
         self.scratch = scratch(CHUNK)
 
     def clear(self) -> None:
-        self.colliders, self.packed, self.hits = [], {}, 0
+        self.colliders, self.packed, self.others, self.hits = [], {}, {}, 0
         self.done.clear()
 
     def wants(self, pool: Particles) -> bool:
@@ -472,8 +481,12 @@ class CollisionStep:
         [start, stop) resolved, or their x0 kept."""
         self.done.add(id(pool))
         if self.fused:
-            self.hits += _block(pool.position[start:stop], pool.velocity[start:stop], moved, *self.packed[id(pool)],
-                                *self.scratch, True)
+            x1, v = pool.position[start:stop], pool.velocity[start:stop]
+            others = self.others.get(id(pool))
+            x0 = x1 - moved if others else None
+            self.hits += _block(x1, v, moved, *self.packed[id(pool)], *self.scratch, True)
+            if others:
+                self.hits += collide_others(others, x1, v, x0)
             return
         buffer = self.previous.get(id(pool))
         if buffer is None or buffer.shape != pool.position.shape:
@@ -520,6 +533,9 @@ class ColliderPlacement(System):
                 by_set[acting] = planes, spheres, marks(planes, spheres)
             if acting:
                 step.packed[id(pool)] = by_set[acting]
+                others = [step.colliders[i] for i in acting if step.colliders[i].surface.kernel is None]
+                if others:
+                    step.others[id(pool)] = others
         kinds = [type(s) for s in self.app.systems]
         step.fused = (DynamicsSystem in kinds and CollisionSystem in kinds
                       and kinds.index(CollisionSystem) == kinds.index(DynamicsSystem) + 1)
@@ -560,7 +576,11 @@ class CollisionSystem(System):
                 continue
             else:
                 previous = step.previous[key]
+            others = step.others.get(key)
+            x0 = previous.copy() if others else None
             self.contacts += _collide(pool.position, pool.velocity, previous, *step.packed[key], *step.scratch)
+            if others:
+                self.contacts += collide_others(others, pool.position, pool.velocity, x0)
 
 
 class CollisionPlugin(Plugin):
@@ -570,7 +590,9 @@ class CollisionPlugin(Plugin):
     name = "collision"
 
     def build(self, app: App) -> None:
-        app.add_component("collider", Collider)
+        app.register_collider_shape("plane", Plane)
+        app.register_collider_shape("sphere", Sphere)
+        app.add_component("collider", Collider, schema=ColliderSchema(app))
         step = CollisionStep()
         app.add_system(ColliderPlacement(step), before=DynamicsSystem)
         app.add_system(CollisionSystem(step), after=DynamicsSystem)

@@ -6,7 +6,7 @@ import numpy as np
 
 from ecs_anim import App, Plugin
 from ecs_anim.components.material import Material
-from ecs_anim.components.mesh import Mesh
+from ecs_anim.components.mesh import BUILT_IN_PRIMITIVES, Mesh, MeshSchema
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import Variation
 from ecs_anim.systems.keyframing import KeyframingSystem
@@ -34,7 +34,9 @@ class CorePlugin(Plugin):
         app.add_component("transform", Transform, always=True)
         app.add_component("variation", Variation)
         app.add_component("material", Material)
-        app.add_component("mesh", Mesh, cache=True)  # immutable: built once per load
+        for name, (build, fields, counts) in BUILT_IN_PRIMITIVES.items():
+            app.register_primitive(name, build, fields, counts)
+        app.add_component("mesh", Mesh, schema=MeshSchema(app), cache=True)  # immutable: built once per load
         app.add_system(KeyframingSystem(), before=TransformPropagationSystem)
         app.add_system(TransformPropagationSystem())
         app.add_inspector(Transform, None, _transform_json, _transform_summary)

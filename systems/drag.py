@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import App, Plugin
-from ecs_anim.components.forces import Force, register_force
+from ecs_anim.components.forces import Force
 from ecs_anim.schema import Either, Float, Record
 
 SCHEMA = Either(
@@ -50,4 +50,4 @@ class DragPlugin(Plugin):
     name = "drag"
 
     def build(self, app: App) -> None:
-        register_force(app, "drag", SCHEMA, build_drag, doc="k or {k}: F = -k v, k in kg/s")
+        app.register_force("drag", SCHEMA, build_drag, doc="k or {k}: F = -k v, k in kg/s")

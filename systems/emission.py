@@ -11,6 +11,7 @@ from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles, put_rows
 from ecs_anim.components.transform import Transform
+from ecs_anim.registries import EMITTER_SHAPES
 
 _TWO_PI = 2.0 * math.pi
 
@@ -60,17 +61,13 @@ def point_source(emitter: Emitter, world: np.ndarray, rng: np.random.Generator, 
     return position, velocity, color
 
 
-SOURCES: dict[str, Callable] = {"point": point_source}
-"""Emitter shape -> source function ``(emitter, world, rng, k) -> (position, velocity, color)``,
-float32, each (k, 3) or one (3,) row; add a shape here and to components/emitter.SHAPES."""
-
-
-def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.ndarray) -> None:
-    """Give the particles at ``index`` (int array; None: the whole pool) a fresh birth state."""
+def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.ndarray, source: Callable) -> None:
+    """Give the particles at ``index`` (int array; None: the whole pool) a fresh birth state
+    from ``source``, the emitter shape's source function (``ecs_anim.registries.EmitterShape``)."""
     k = pool.count if index is None else len(index)
     if k == 0:
         return
-    position, velocity, color = SOURCES[emitter.shape](emitter, world, pool.rng, k)
+    position, velocity, color = source(emitter, world, pool.rng, k)
     if index is None:
         pool.position[:] = position
         pool.velocity[:] = velocity
@@ -103,13 +100,15 @@ class EmissionSystem(System):
             pool.rng = self.app.rng("emitter:" + self.app.name_of[entity])
 
     def process(self, dt: float) -> None:
+        shapes = self.app.registry(EMITTER_SHAPES)
         for entity, (emitter, pool) in self.query(Emitter, Particles):
             transform = self.app.try_component(entity, Transform)
             world = transform.world if transform is not None else np.eye(4)
+            source = shapes[emitter.shape].source
             if not pool.emitted:
                 pool.born = np.arange(pool.count)
-                emit(emitter, pool, None, world)
+                emit(emitter, pool, None, world, source)
                 pool.emitted = True
             else:
                 pool.born = np.flatnonzero(pool.dying)
-                emit(emitter, pool, pool.born, world)
+                emit(emitter, pool, pool.born, world, source)

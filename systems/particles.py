@@ -3,25 +3,27 @@
 from __future__ import annotations
 
 from ecs_anim import App, Plugin
-from ecs_anim.components.emitter import Emitter
-from ecs_anim.components.forces import CONSTANT_SCHEMA, ConstantForce, Forces, forces_schema, register_force
+from ecs_anim.components.emitter import Emitter, EmitterSchema
+from ecs_anim.components.forces import CONSTANT_SCHEMA, ConstantForce, Forces, forces_schema
 from ecs_anim.components.particles import Particles, summary, to_json
 from ecs_anim.systems.aging import AgingSystem
 from ecs_anim.systems.dynamics import DynamicsSystem
-from ecs_anim.systems.emission import EmissionSystem
+from ecs_anim.systems.emission import EmissionSystem, point_source
 
 
 class ParticlesPlugin(Plugin):
     """YAML ``emitter:`` (an Emitter plus its Particles pool) and ``forces:`` (kinds in the
-    ``"forces"`` registry, ``constant`` built in); systems EmissionSystem (EMISSION),
+    ``"forces"`` registry, ``constant`` built in; shapes in the emitter shapes registry,
+    ``point`` built in); systems EmissionSystem (EMISSION),
     DynamicsSystem (DYNAMICS) and AgingSystem (AGING); inspect key ``particles``."""
 
     name = "particles"
 
     def build(self, app: App) -> None:
-        register_force(app, "constant", CONSTANT_SCHEMA, lambda value, ctx: ConstantForce(value),
+        app.register_force("constant", CONSTANT_SCHEMA, lambda value, ctx: ConstantForce(value),
                        doc="[x, y, z] newtons on every particle")
-        app.add_component("emitter", Emitter)
+        app.register_emitter_shape("point", point_source)
+        app.add_component("emitter", Emitter, schema=EmitterSchema(app))
         app.add_component("forces", Forces, schema=forces_schema(app))
         app.add_system(EmissionSystem())
         app.add_system(DynamicsSystem())

@@ -1,12 +1,12 @@
-"""Rendering: the RENDER stage draws the world through ``ecs_anim.gfx`` into whatever
-framebuffer the host (window or headless) gives.
+"""Rendering: the RENDER stage draws every registered drawable through ``ecs_anim.gfx`` into the
+host's RenderTarget (a typed resource: window or headless, ``ecs_anim.view``).
 
-The host puts a moderngl context in ``app.resources["gl"]`` and, optionally, a framebuffer in
-``app.resources["target"]`` (default: the context's screen). Without a context the system does
-nothing, so simulations and tests without GL never pay for it. The camera lives in
-``app.resources["camera"]`` (a :class:`ecs_anim.gfx.Camera`, made from the scene's ``camera:``
-or framed around the scene on first use) and the view options in ``app.resources["view"]``
-(a :class:`ViewState`), so the viewer's keys and mouse change them and a reload keeps them.
+Without a RenderTarget the system does nothing, so simulations and tests without GL never pay
+for it. The camera (an ``ecs_anim.gfx.Camera`` resource, made from the scene's ``camera:`` or
+framed around the scene on first use) and the ViewState resource are the viewer's to change,
+and a reload keeps them. Each drawable (``app.register_drawable(Component, draw, bounds)``)
+draws the entities with its component; this plugin registers the built-in ones (skins, meshes,
+bones, particles, in that order) exactly that way.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import numpy as np
 
 from ecs_anim import App, Plugin, Stage, System
 from ecs_anim import gfx
+from ecs_anim.registries import DRAWABLES
+from ecs_anim.view import Frame, RenderTarget, ViewState, ensure_camera
 from ecs_anim.components.material import Material
 from ecs_anim.components.transform import Transform
 from ecs_anim.schema import Enum, Float, List, Record, Vec, child_node
@@ -24,7 +26,7 @@ from ecs_anim.schema import Enum, Float, List, Record, Vec, child_node
 # The drawn components arrive from other plugins; each draw path is skipped if its
 # component is not there, so rendering works whatever subset of plugins is installed.
 try:
-    from ecs_anim.components.mesh import Mesh
+    from ecs_anim.components.mesh import Mesh, MeshSchema
 except ImportError:  # pragma: no cover - depends on which plugins exist
     Mesh = None
 try:
@@ -49,29 +51,6 @@ BONE_PALETTE = np.array(
     dtype=np.float32,
 )
 """Bones-view colours for the bones of a skin whose bones all have the same colour."""
-
-
-@dataclass(slots=True)
-class ViewState:
-    """How the world is drawn; the viewer's V, B and P keys change it.
-
-    mode               : "solid", "wireframe" or "points"
-    bones              : draw bones over their skins and colour skins by bone weight
-    particle_geometry  : None = each emitter's particle_style; True = geometry (the style's
-                         spheres, streaks or geometry; a points style becomes the emitter's
-                         ``geometry:`` if it has one, else spheres); False = GL points
-    grid               : draw the ground grid
-    """
-
-    mode: str = "solid"
-    bones: bool = False
-    particle_geometry: bool | None = None
-    grid: bool = True
-
-    def cycle_mode(self) -> str:
-        modes = gfx.VIEW_MODES
-        self.mode = modes[(modes.index(self.mode) + 1) % len(modes)]
-        return self.mode
 
 
 @dataclass(slots=True)
@@ -148,8 +127,6 @@ if Mesh is not None:
         mesh: Mesh
         extent: float
 
-        schema = Mesh.schema
-
         @classmethod
         def from_yaml(cls, value: dict, ctx) -> "ParticleGeometry | None":
             ctx.defer(lambda: _check_emitter_given(ctx))
@@ -206,173 +183,150 @@ LIGHTS = _Lights(
 )
 
 
-def view_state(app: App) -> ViewState:
-    """The app's ViewState (created on first use)."""
-    view = app.resources.get("view")
-    if view is None:
-        view = app.resources["view"] = ViewState()
-    return view
+def _material(app: App, entity: int):
+    material = app.try_component(entity, Material)
+    if material is None:
+        return np.array([0.8, 0.8, 0.8]), 32.0
+    return material.color, material.shininess
 
 
-def scene_bounds(app: App) -> tuple[np.ndarray, np.ndarray] | None:
-    """World-space box (low, high) around everything drawable, or None for an empty scene."""
-    import esper
-
-    app._activate()
-    lows, highs = [], []
-
-    def add(points):
-        if len(points):
-            lows.append(points.min(0))
-            highs.append(points.max(0))
-
-    if Mesh is not None:
-        for _, (mesh, transform) in esper.get_components(Mesh, Transform):
-            if len(mesh.vertices):
-                low, high = mesh.vertices.min(0), mesh.vertices.max(0)
-                corners = np.where(gfx.BOX_VERTICES > 0.5, high, low)  # the 8 corners of the mesh's box
-                add(corners @ transform.world[:3, :3].T + transform.world[:3, 3])
-    if Particles is not None:
-        for _, pool in esper.get_component(Particles):
-            add(np.asarray(pool.position, float))
-    if Bone is not None:
-        for _, bone in esper.get_component(Bone):
-            add(gfx.BOX_VERTICES.astype(float) @ bone.m[:3, :3].T + bone.m[:3, 3])
-    if not lows:
-        return None
-    return np.min(lows, 0), np.max(highs, 0)
+def draw_skin(frame: Frame, entity: int, skin) -> None:
+    """A skin: its mesh at the skinned positions (the rest pose until skinned), coloured by bone
+    weight in the bones view. Notes its bones (``frame.notes["skinned"]``) for draw_bone."""
+    mesh = frame.app.try_component(entity, Mesh)
+    if mesh is None:
+        return
+    transform = frame.app.try_component(entity, Transform)
+    bones = [int(b) for b in skin.bones]
+    frame.notes.setdefault("skinned", set()).update(bones)
+    color, shininess = _material(frame.app, entity)
+    positions, normals = skin.positions, skin.normals
+    if len(positions) != len(mesh.vertices):  # not skinned yet: draw the rest pose
+        positions, normals = mesh.vertices, mesh.normals
+    colors = None
+    if frame.view.bones and Bone is not None and len(bones) and skin.weights is not None:
+        bone_colors = _bone_colors(frame, bones)
+        colors = np.asarray(skin.weights, dtype=np.float32) @ bone_colors  # sum of colour x weight
+    frame.renderer.draw_mesh(("skin", entity), skin, positions, normals, mesh.triangles, mesh.edges,
+                             transform.world, color=color, colors=colors, shininess=shininess,
+                             mode=frame.view.mode, dynamic=True)
 
 
-def ensure_camera(app: App) -> gfx.Camera:
-    """The app's camera: kept if there is one, else the scene's ``camera:``, else one that
-    frames the scene as it is now (hosts call this right after loading, at time 0)."""
-    camera = app.resources.get("camera")
-    if camera is None:
-        setting = app.settings.get("camera")
-        if setting:
-            camera = gfx.Camera.from_setting(setting)
-        else:
-            bounds = scene_bounds(app)
-            camera = gfx.Camera.framing(*bounds) if bounds is not None else gfx.Camera()
-        app.resources["camera"] = camera
-    return camera
+def _bone_colors(frame: Frame, bones: list[int]) -> np.ndarray:
+    """(B, 3) colours of a skin's bones for the bones view. When they all share one colour
+    (the default), weights would not show, so each bone gets one of BONE_PALETTE."""
+    colors = np.array([frame.app.try_component(b, Bone).color for b in bones], dtype=np.float32)
+    if len(bones) > 1 and np.ptp(colors, axis=0).max() < 1e-6:
+        colors = BONE_PALETTE[np.arange(len(bones)) % len(BONE_PALETTE)]
+    shown = frame.notes.setdefault("bone_colors", {})
+    for b, color in zip(bones, colors):
+        shown[b] = color
+    return colors
+
+
+def draw_mesh(frame: Frame, entity: int, mesh) -> None:
+    """A mesh in its entity's world space, with its Material (a skin's mesh is draw_skin's)."""
+    if Skin is not None and frame.app.try_component(entity, Skin) is not None:
+        return
+    transform = frame.app.try_component(entity, Transform)
+    color, shininess = _material(frame.app, entity)
+    frame.renderer.draw_mesh(("mesh", entity), mesh, mesh.vertices, mesh.normals, mesh.triangles,
+                             mesh.edges, transform.world, color=color, shininess=shininess, mode=frame.view.mode)
+
+
+def mesh_bounds(app: App, entity: int, mesh) -> np.ndarray:
+    """The 8 world-space corners of the mesh's box."""
+    if not len(mesh.vertices):
+        return np.zeros((0, 3))
+    world = app.try_component(entity, Transform).world
+    low, high = mesh.vertices.min(0), mesh.vertices.max(0)
+    corners = np.where(gfx.BOX_VERTICES > 0.5, high, low)
+    return corners @ world[:3, :3].T + world[:3, 3]
+
+
+def draw_bone(frame: Frame, entity: int, bone) -> None:
+    """A bone's box: solid alone, outlined over its skin in the bones view."""
+    color = getattr(bone, "color", (0.9, 0.8, 0.3))
+    view = frame.view
+    if entity in frame.notes.get("skinned", ()):
+        if view.bones:  # lighter than its weight colour so the box reads over the skin
+            shown = frame.notes.get("bone_colors", {}).get(entity, color)
+            frame.renderer.draw_box(bone.m, 0.5 + 0.5 * np.asarray(shown), outline=True, on_top=True)
+    elif view.mode == "solid" and not view.bones:
+        frame.renderer.draw_box(bone.m, color)
+    else:
+        frame.renderer.draw_box(bone.m, color, outline=True, on_top=view.bones)
+
+
+def bone_bounds(app: App, entity: int, bone) -> np.ndarray:
+    return gfx.BOX_VERTICES.astype(float) @ bone.m[:3, :3].T + bone.m[:3, 3]
+
+
+def draw_particles(frame: Frame, entity: int, pool) -> None:
+    """A particle pool as its ParticleStyle says (points, spheres, streaks or geometry)."""
+    app, renderer = frame.app, frame.renderer
+    style = app.try_component(entity, ParticleStyle) or _DEFAULT_STYLE
+    geometry = None if ParticleGeometry is None else app.try_component(entity, ParticleGeometry)
+    shape = particle_shape(frame.view, style, geometry is not None)
+    if shape == "streaks":
+        position = np.asarray(pool.position, dtype=np.float32)
+        tail = position - np.asarray(pool.velocity, dtype=np.float32) * np.float32(style.streak)
+        lines = np.stack((position, tail), axis=1).reshape(-1, 3)
+        colors = np.repeat(np.asarray(pool.color, dtype=np.float32), 2, axis=0)
+        renderer.draw_lines(("streaks", entity), pool, lines, colors)
+    elif shape == "geometry":
+        mesh = geometry.mesh
+        renderer.draw_instanced(("geometry", entity), pool, mesh, mesh.vertices, mesh.normals,
+                                mesh.triangles, pool.position, pool.color,
+                                pool.velocity if style.align == "velocity" else None,
+                                scale=geometry.scale(style))
+    else:
+        renderer.draw_points(("particles", entity), pool, pool.position, pool.color, style.diameter,
+                             as_spheres=shape == "spheres")
+
+
+def particle_bounds(app: App, entity: int, pool) -> np.ndarray:
+    return np.asarray(pool.position, float)
 
 
 class RenderSystem(System):
-    """Draws meshes, skins, bones and particle pools with the app's camera and view options.
+    """Draws every registered drawable with the app's camera and view options.
 
-    Stage RENDER (once per drawn frame, never in a simulation step). Reads Transform, Mesh,
-    Material, Skin, Bone, Particles, ParticleStyle; writes nothing in the world. Leaves
-    ``app.resources["view_proj"]`` (4, 4), the projection @ view matrix of the last frame.
+    Stage RENDER (once per drawn frame, never in a simulation step). Reads the RenderTarget,
+    Camera and ViewState resources and, through the drawables, their components; writes
+    nothing in the world. ``view_proj`` (4, 4) is the projection @ view matrix of the last frame.
     """
 
     stage = Stage.RENDER
 
     def __init__(self):
         self.renderer: gfx.Renderer | None = None
+        self.view_proj = np.eye(4)
+
+    def reset(self) -> None:
+        styles = [style for _, style in self.query(ParticleStyle)]
+        view = self.app.init_resource(ViewState)
+        view.styles_geometry = bool(styles) and all(style.shape != "points" for style in styles)
 
     def process(self, dt: float) -> None:
         app = self.app
-        ctx = app.resources.get("gl")
-        if ctx is None:
+        target = app.get_resource(RenderTarget)
+        if target is None:
             return
-        if self.renderer is None or self.renderer.ctx is not ctx:
-            self.renderer = gfx.Renderer(ctx)
+        if self.renderer is None or self.renderer.ctx is not target.ctx:
+            self.renderer = gfx.Renderer(target.ctx)
         r = self.renderer
-        target = app.resources.get("target") or ctx.screen
-        view = view_state(app)
+        view = app.init_resource(ViewState)
         camera = ensure_camera(app)
-        self._shown_color: dict[int, np.ndarray] = {}
-        r.begin(target, camera, app.settings.get("lights") or [])
+        r.begin(target.framebuffer or target.ctx.screen, camera, app.settings.get("lights") or [])
         if view.grid:
             r.draw_grid()
-        skinned_bones = self._draw_skins(view) if Skin is not None and Mesh is not None else set()
-        if Mesh is not None:
-            self._draw_meshes(view)
-        if Bone is not None:
-            self._draw_bones(view, skinned_bones)
-        if Particles is not None:
-            self._draw_particles(view)
+        frame = Frame(app, r, view)
+        for drawable in app.registry(DRAWABLES).values():
+            for entity, component in self.query(drawable.component):
+                drawable.draw(frame, entity, component)
         r.end()
-        app.resources["view_proj"] = r.view_proj
-
-    def _material(self, entity: int):
-        material = self.app.try_component(entity, Material)
-        if material is None:
-            return np.array([0.8, 0.8, 0.8]), 32.0
-        return material.color, material.shininess
-
-    def _draw_meshes(self, view: ViewState) -> None:
-        for entity, (mesh, transform) in self.query(Mesh, Transform):
-            if Skin is not None and self.app.try_component(entity, Skin) is not None:
-                continue
-            color, shininess = self._material(entity)
-            self.renderer.draw_mesh(("mesh", entity), mesh, mesh.vertices, mesh.normals, mesh.triangles,
-                                    mesh.edges, transform.world, color=color, shininess=shininess, mode=view.mode)
-
-    def _draw_skins(self, view: ViewState) -> set[int]:
-        skinned: set[int] = set()
-        for entity, (skin, mesh, transform) in self.query(Skin, Mesh, Transform):
-            bones = [int(b) for b in skin.bones]
-            skinned.update(bones)
-            color, shininess = self._material(entity)
-            positions, normals = skin.positions, skin.normals
-            if len(positions) != len(mesh.vertices):  # not skinned yet: draw the rest pose
-                positions, normals = mesh.vertices, mesh.normals
-            colors = None
-            if view.bones and Bone is not None and len(bones) and skin.weights is not None:
-                bone_colors = self._bone_colors(bones)
-                colors = np.asarray(skin.weights, dtype=np.float32) @ bone_colors  # sum of colour x weight
-            self.renderer.draw_mesh(("skin", entity), skin, positions, normals, mesh.triangles, mesh.edges,
-                                    transform.world, color=color, colors=colors, shininess=shininess,
-                                    mode=view.mode, dynamic=True)
-        return skinned
-
-    def _bone_colors(self, bones: list[int]) -> np.ndarray:
-        """(B, 3) colours of a skin's bones for the bones view. When they all share one colour
-        (the default), weights would not show, so each bone gets one of BONE_PALETTE."""
-        colors = np.array([self.app.try_component(b, Bone).color for b in bones], dtype=np.float32)
-        if len(bones) > 1 and np.ptp(colors, axis=0).max() < 1e-6:
-            colors = BONE_PALETTE[np.arange(len(bones)) % len(BONE_PALETTE)]
-        for b, color in zip(bones, colors):
-            self._shown_color[b] = color
-        return colors
-
-    def _draw_bones(self, view: ViewState, skinned: set[int]) -> None:
-        for entity, bone in self.query(Bone):
-            color = getattr(bone, "color", (0.9, 0.8, 0.3))
-            if entity in skinned:
-                if view.bones:  # lighter than its weight colour so the box reads over the skin
-                    shown = self._shown_color.get(entity, color)
-                    self.renderer.draw_box(bone.m, 0.5 + 0.5 * np.asarray(shown), outline=True, on_top=True)
-            elif view.mode == "solid" and not view.bones:
-                self.renderer.draw_box(bone.m, color)
-            else:
-                self.renderer.draw_box(bone.m, color, outline=True, on_top=view.bones)
-
-    def _draw_particles(self, view: ViewState) -> None:
-        for entity, pool in self.query(Particles):
-            style = self.app.try_component(entity, ParticleStyle) or _DEFAULT_STYLE
-            shape = particle_shape(view, style, self._particle_geometry(entity) is not None)
-            if shape == "streaks":
-                position = np.asarray(pool.position, dtype=np.float32)
-                tail = position - np.asarray(pool.velocity, dtype=np.float32) * np.float32(style.streak)
-                lines = np.stack((position, tail), axis=1).reshape(-1, 3)
-                colors = np.repeat(np.asarray(pool.color, dtype=np.float32), 2, axis=0)
-                self.renderer.draw_lines(("streaks", entity), pool, lines, colors)
-            elif shape == "geometry":
-                geometry = self._particle_geometry(entity)
-                mesh = geometry.mesh
-                self.renderer.draw_instanced(("geometry", entity), pool, mesh, mesh.vertices, mesh.normals,
-                                             mesh.triangles, pool.position, pool.color,
-                                             pool.velocity if style.align == "velocity" else None,
-                                             scale=geometry.scale(style))
-            else:
-                self.renderer.draw_points(("particles", entity), pool, pool.position, pool.color, style.diameter,
-                                          as_spheres=shape == "spheres")
-
-    def _particle_geometry(self, entity: int):
-        return None if ParticleGeometry is None else self.app.try_component(entity, ParticleGeometry)
+        self.view_proj = r.view_proj
 
 
 def particle_shape(view: ViewState, style: ParticleStyle, has_geometry: bool) -> str:
@@ -392,14 +346,18 @@ _DEFAULT_STYLE = ParticleStyle()
 
 
 class RenderPlugin(Plugin):
-    """The RENDER stage, the ``lights:`` scene setting and the ``particle_style:`` and
-    ``geometry:`` entity keys."""
+    """The RENDER stage, the ``lights:`` scene setting, the ``particle_style:`` and
+    ``geometry:`` entity keys, and the drawables of skins, meshes, bones and particles."""
 
     name = "render"
 
     def build(self, app: App) -> None:
+        for component, draw, bounds in ((Skin, draw_skin, None), (Mesh, draw_mesh, mesh_bounds),
+                                        (Bone, draw_bone, bone_bounds), (Particles, draw_particles, particle_bounds)):
+            if component is not None and (component is not Skin or Mesh is not None):
+                app.register_drawable(component, draw, bounds)
         app.add_setting("lights", LIGHTS)
         app.add_component("particle_style", ParticleStyle)
         if ParticleGeometry is not None:
-            app.add_component("geometry", ParticleGeometry, cache=True)  # immutable: built once per load
+            app.add_component("geometry", ParticleGeometry, schema=MeshSchema(app), cache=True)  # built once per load
         app.add_system(RenderSystem())

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ecs_anim import App, Plugin
-from ecs_anim.components.forces import Force, register_force
+from ecs_anim.components.forces import Force
 from ecs_anim.schema import Float, Int, Record, Vec
 
 KNOTS = 256
@@ -105,5 +105,5 @@ class WindPlugin(Plugin):
     name = "wind"
 
     def build(self, app: App) -> None:
-        register_force(app, "wind", SCHEMA, build_wind,
+        app.register_force("wind", SCHEMA, build_wind,
                        doc="{direction, strength, gust: {amplitude, period}}: newtons, gusting smoothly")

@@ -148,7 +148,7 @@ def test_animated_sphere_pushes_particles_out_of_its_way(write_scene):
     moved = 0
     for _ in range(100):
         app.step()
-        center = np.array(app.component("plough", Collider).world_center)
+        center = np.array(app.component("plough", Collider).surface.world_center)
         d = np.linalg.norm(pool.position.astype(np.float64) - center, axis=1)
         assert d.min() >= 0.5, f"a particle is inside the moving sphere at t={app.clock.time:.2f}"
     moved = np.count_nonzero(np.abs(pool.position[:, 1:]).max(axis=1) > 0.4 + 1e-6)
@@ -183,7 +183,7 @@ def test_a_rising_plane_bats_a_particle_off_at_one_plus_restitution_times_its_sp
     assert pool.velocity[0] == pytest.approx([0.0, 3.0, 0.0], abs=1e-4)
     for _ in range(50):
         app.step()
-        plane_y = app.component("mover", Collider).world_point[1]
+        plane_y = app.component("mover", Collider).surface.world_point[1]
         assert pool.position[0, 1] >= plane_y, "never below the moving plane"
     assert pool.velocity[0] == pytest.approx([0.0, 3.0, 0.0], abs=1e-4), "it flies off faster than the plane"
 
@@ -207,7 +207,7 @@ def test_a_moving_sphere_hits_a_particle_head_on_with_twice_its_speed_when_elast
     pool = set_state(app, "p", [1.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     app.step(100)
     assert pool.velocity[0] == pytest.approx([6.0, 0.0, 0.0], abs=1e-4), "an elastic wall at u sends it off at 2 u"
-    centre = app.component("mover", Collider).world_center
+    centre = app.component("mover", Collider).surface.world_center
     assert np.linalg.norm(pool.position[0].astype(float) - centre) >= 0.5
 
 
@@ -219,14 +219,14 @@ def test_a_ball_faster_than_its_size_per_step_does_not_pass_through_what_it_meet
                           "[[-3.35, 0, 0], [196.65, 0, 0], [396.65, 0, 0], [596.65, 0, 0]]")
     pool = set_state(app, "p", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     app.step(5)
-    assert pool.velocity[0].tolist() == [0.0, 0.0, 0.0] and app.component("mover", Collider).world_center[0] < -0.3
+    assert pool.velocity[0].tolist() == [0.0, 0.0, 0.0] and app.component("mover", Collider).surface.world_center[0] < -0.3
     app.step()
-    centre = app.component("mover", Collider).world_center
+    centre = app.component("mover", Collider).surface.world_center
     assert centre[0] == pytest.approx(0.25, abs=1e-6)
     assert pool.position[0] == pytest.approx([0.35, 0.0, 0.0], abs=1e-5), "on the ball's front, where it was met"
     assert pool.velocity[0] == pytest.approx([120.0, 0.0, 0.0], rel=1e-5)
     app.step(3)
-    assert np.linalg.norm(pool.position[0].astype(float) - app.component("mover", Collider).world_center) > 0.1
+    assert np.linalg.norm(pool.position[0].astype(float) - app.component("mover", Collider).surface.world_center) > 0.1
 
 
 def test_a_collider_with_emitters_stops_only_their_particles(write_scene):
@@ -360,7 +360,7 @@ def test_the_shipped_bat_scene_bats_sand_without_letting_a_grain_through():
     fastest = 0.0
     for _ in range(400):
         app.step()
-        centre = app.component("bat", Collider).world_center
+        centre = app.component("bat", Collider).surface.world_center
         d = np.linalg.norm(pool.position.astype(np.float64) - centre, axis=1)
         assert d.min() >= 0.5, f"a grain is inside the ball at t={app.clock.time:.2f}"
         fastest = max(fastest, float(np.abs(pool.velocity[:, 0]).max()))

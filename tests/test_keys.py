@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecs_anim import TIMESTEPS_MS, App
+from ecs_anim import TIMESTEPS_MS, App, gfx
 from ecs_anim.components.transform import Transform
 from ecs_anim.viewer import ACTION_HELP, KEYMAP, Controls, keymap_text, reload_scene
 
@@ -139,7 +139,7 @@ def test_title_shows_time_timestep_and_state(controls):
 def test_reload_keeps_camera_time_and_play_state(write_scene):
     path = write_scene(SCENE)
     app = App().load(path)
-    from ecs_anim.systems.render import ensure_camera
+    from ecs_anim.view import ensure_camera
 
     camera = ensure_camera(app)
     camera.orbit(30, 10)
@@ -150,7 +150,7 @@ def test_reload_keeps_camera_time_and_play_state(write_scene):
     path.write_text(SCENE.replace("[1, 0, 0], [1, 0, 0]]", "[2, 0, 0], [2, 0, 0]]"), encoding="utf-8")
     assert reload_scene(app, path, out=messages.append)
     assert app.clock.time == pytest.approx(0.25) and app.clock.playing
-    assert app.resources["camera"] is camera and np.array_equal(camera.eye, eye)
+    assert app.resource(gfx.Camera) is camera and np.array_equal(camera.eye, eye)
     s = 0.25
     assert app.component("ball", Transform).translation[0] == pytest.approx(2 * (3 * s**2 * (1 - s) + s**3)), \
         "the edited spline is in effect"

@@ -300,12 +300,13 @@ def test_vertex_cap_prediction_matches_real_subdivision(tmp_path, mesh_yaml):
     m = load_mesh(tmp_path, mesh_yaml)
     kind = mesh_yaml.split()[1].rstrip(",}")
     coarse = load_mesh(tmp_path, mesh_yaml.replace("subdivide: 2", "subdivide: 0"))
-    args = [meshes.PRIMITIVES[kind][k] for k in meshes.PRIMITIVES[kind]]
+    build, fields, counts = meshes.BUILT_IN_PRIMITIVES[kind]
+    args = {key: schema.default for key, schema in fields.items()}
     if kind == "sphere":
-        args[1:] = [7, 5]
+        args.update(segments=7, rings=5)
     if kind == "cylinder":
-        args[2] = 5
-    v, e, t, q = meshes._PRIMITIVE_COUNTS[kind](*args)
+        args["segments"] = 5
+    v, e, t, q = counts(**args)
     assert (v, e) == (len(coarse.vertices), len(coarse.edges))
     assert 2 * q + t == len(coarse.triangles)
     assert meshes._predict_vertices(v, e, t, q, 2) == len(m.vertices)

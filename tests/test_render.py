@@ -14,7 +14,7 @@ from PIL import Image
 from ecs_anim import App, SceneError, math3d
 from ecs_anim import gfx
 from ecs_anim.offscreen import HeadlessRenderer, frame_times, render_command
-from ecs_anim.systems.render import view_state
+from ecs_anim.view import ViewState
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = sorted((ROOT / "scenes").glob("*.yaml"))
@@ -66,7 +66,7 @@ def test_every_scene_renders_at_t1_to_png(ctx, path, tmp_path):
     gfx.save_png(r.frame(1.0), out)
     image = np.asarray(Image.open(out).convert("RGB"))
     assert image.shape == (SIZE[1], SIZE[0], 3)
-    view_state(app).grid = False  # what the scene itself puts on screen
+    app.init_resource(ViewState).grid = False  # what the scene itself puts on screen
     drawn = ~background_mask(r.frame())
     assert drawn.mean() < 0.98, f"{path.name}: the background is not where expected"
     assert drawn.sum() >= 40, f"{path.name}: almost nothing drawn at t = 1 ({drawn.sum()} pixels)"
@@ -236,7 +236,7 @@ def test_view_modes_draw_differently(ctx):
     images = {}
     for view in ("solid", "wireframe", "points"):
         app, r = headless(ctx, path, view)
-        view_state(app).grid = False
+        app.init_resource(ViewState).grid = False
         images[view] = ~background_mask(r.frame(1.0))
     # the solid skin covers its silhouette; its wireframe covers less, its vertex points less still
     assert images["solid"].sum() > images["wireframe"].sum() > images["points"].sum() > 20
@@ -256,7 +256,7 @@ def test_particles_as_spheres_are_lit_discs_at_the_particle(ctx, write_scene):
     assert center[1] > center[0] + 40 and center[1] > center[2] + 20, f"green sphere expected at the particle, got {center}"
     window = lambda img: img[int(row) - 1:int(row) + 2, int(col) - 1:int(col) + 2].reshape(-1, 3)
     assert len({tuple(px) for px in window(pixels)}) > 3, "a lit sphere is shaded, not one flat colour"
-    view_state(app).particle_geometry = False  # the P key: points instead
+    app.init_resource(ViewState).particle_geometry = False  # the P key: points instead
     flat = window(r.frame().astype(int))
     assert len({tuple(px) for px in flat}) == 1, "an unlit point disc is one colour"
 
@@ -269,7 +269,7 @@ def test_a_scene_without_camera_is_framed(ctx, write_scene):
         mesh: {primitive: box, size: [4, 4, 4]}
     """
     app, r = headless(ctx, write_scene(scene))
-    view_state(app).grid = False
+    app.init_resource(ViewState).grid = False
     p = r.frame(0).astype(int)
     # the box is grey-lit (r = g = b) and must be on screen, away from the borders
     box = (np.abs(p[..., 0] - p[..., 1]) < 3) & (p[..., 0] > 60)
@@ -345,7 +345,7 @@ def test_particles_drawn_as_the_emitters_geometry(ctx, write_scene, geometry, st
     from ecs_anim.components.particles import Particles
 
     app, r = headless(ctx, write_scene(GEOMETRY_SCENE % (geometry, style)), size=GEOMETRY_SIZE)
-    view_state(app).grid = False
+    app.init_resource(ViewState).grid = False
     pixels = r.frame(0.5)
     position = app.component("spark", Particles).position[0].astype(float)
     col, row = pixel_of(position, EYE, TARGET, FOV, GEOMETRY_SIZE)
@@ -370,7 +370,7 @@ def test_p_toggles_points_and_the_emitters_geometry(ctx, write_scene):
 
     scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.6, 0.6, 0.6]}", "{shape: points, size: 0.12}")
     app, r = headless(ctx, write_scene(scene), size=GEOMETRY_SIZE)
-    view_state(app).grid = False
+    app.init_resource(ViewState).grid = False
     controls = Controls(app, out=lambda text: None)
     points = _greenish(r.frame(0.5)).sum()
     controls.press("p")
@@ -391,7 +391,7 @@ def test_p_toggles_points_and_the_emitters_geometry(ctx, write_scene):
     assert 0 < points < box < 4 * points and back == pytest.approx(points, abs=3)
     scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.6, 0.6, 0.6]}", "{shape: points}")
     app, r = headless(ctx, write_scene(scene, "authored.yaml"), size=GEOMETRY_SIZE)
-    view_state(app).grid = False
+    app.init_resource(ViewState).grid = False
     small = _greenish(r.frame(0.5)).sum()
     Controls(app, out=lambda text: None).press("p")
     # a default 0.04 m disc against the box at its authored 0.6 m: about (0.6 / 0.04)^2 apart
@@ -404,7 +404,7 @@ def test_geometry_aligned_with_the_velocity(ctx, write_scene):
     def long_axis(style):
         scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.08, 1.2, 0.08]}", style)
         app, r = headless(ctx, write_scene(scene, f"{len(style)}.yaml"), size=GEOMETRY_SIZE)
-        view_state(app).grid = False
+        app.init_resource(ViewState).grid = False
         rows, cols = np.nonzero(_greenish(r.frame(0.5)))
         xy = np.stack([cols, rows], 1) - [cols.mean(), rows.mean()]
         axis = np.linalg.eigh(xy.T @ xy)[1][:, -1]  # principal direction of the drawn pixels

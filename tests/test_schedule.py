@@ -5,32 +5,36 @@ import pytest
 from ecs_anim import App, Plugin, ScheduleError, Stage, System
 
 
+class Log(list):
+    """A typed resource: the names of the systems in the order they ran."""
+
+
 def make(name, stage):
-    return type(name, (System,), {"stage": stage, "process": lambda self, dt: self.app.resources["log"].append(name)})
+    return type(name, (System,), {"stage": stage, "process": lambda self, dt: self.app.resource(Log).append(name)})
 
 
 def test_stages_run_in_order_whatever_the_registration_order():
     app = App(plugins=[])
-    app.resources["log"] = []
+    app.insert_resource(Log())
     for name, stage in [("Skin", Stage.SKINNING), ("Age", Stage.AGING), ("Key", Stage.KEYFRAMING),
                         ("Dyn", Stage.DYNAMICS), ("Emit", Stage.EMISSION), ("Draw", Stage.RENDER)]:
         app.add_system(make(name, stage)())
     app.step()
-    assert app.resources["log"] == ["Key", "Emit", "Dyn", "Age", "Skin"], "RENDER is not part of a step"
-    app.resources["log"].clear()
+    assert app.resource(Log) == ["Key", "Emit", "Dyn", "Age", "Skin"], "RENDER is not part of a step"
+    app.resource(Log).clear()
     app.render()
-    assert app.resources["log"] == ["Draw"]
+    assert app.resource(Log) == ["Draw"]
 
 
 def test_before_and_after_inside_a_stage():
     A, B, C = (make(n, Stage.DYNAMICS) for n in "ABC")
     app = App(plugins=[])
-    app.resources["log"] = []
+    app.insert_resource(Log())
     app.add_system(A(), after=C)
     app.add_system(B(), before=C)
     app.add_system(C())
     app.step()
-    assert app.resources["log"] == ["B", "C", "A"]
+    assert app.resource(Log) == ["B", "C", "A"]
 
 
 def test_cycle_is_rejected_with_the_names():

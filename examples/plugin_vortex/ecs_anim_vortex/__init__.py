@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import App, Plugin
-from ecs_anim.components.forces import Force, register_force
+from ecs_anim.components.forces import Force
 from ecs_anim.schema import Float, Record, Vec
 
 __all__ = ["Vortex", "VortexPlugin"]
@@ -58,6 +58,6 @@ class VortexPlugin(Plugin):
     name = "vortex"
 
     def build(self, app: App) -> None:
-        register_force(app, "vortex", SCHEMA,
+        app.register_force("vortex", SCHEMA,
                        lambda value, ctx: Vortex(value["center"], value["axis"], value["strength"], value["pull"]),
                        doc="{center, axis, strength, pull}: swirl about an axis")

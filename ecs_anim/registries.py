@@ -1,0 +1,88 @@
+"""The entries of the App-scoped registries that plugins extend, one kind per registry.
+
+Every way to extend ecs-anim beyond a component or a system is an entry here, added by a
+plugin's ``build(app)`` through one ``app.register_...`` call (the built-ins are registered
+the same way, in their own files). Registries belong to one App: two Apps in a process never
+see each other's entries.
+
+| registry (``app.registry(NAME)``) | entry | added by |
+|---|---|---|
+| FORCES          | ForceKind     | ``app.register_force(kind, schema, build)`` |
+| EMITTER_SHAPES  | EmitterShape  | ``app.register_emitter_shape(name, source, fields)`` |
+| COLLIDER_SHAPES | the shape's class | ``app.register_collider_shape(name, cls)`` |
+| PRIMITIVES      | Primitive     | ``app.register_primitive(name, build, fields, counts)`` |
+| DRAWABLES       | Drawable      | ``app.register_drawable(component, draw, bounds)`` |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass as _dataclass, field as _field
+from typing import Any as _Any, Callable as _Callable
+
+FORCES = "forces"
+EMITTER_SHAPES = "emitter_shapes"
+COLLIDER_SHAPES = "collider_shapes"
+PRIMITIVES = "mesh_primitives"
+DRAWABLES = "drawables"
+
+
+@_dataclass(slots=True)
+class ForceKind:
+    """One item kind of an emitter's ``forces:`` list: ``{kind: value}``.
+
+    schema : checks ``value``
+    build  : ``build(value, ctx) -> Force``, the object DynamicsSystem sums
+    """
+
+    schema: _Any
+    build: _Callable[[_Any, _Any], _Any]
+    doc: str = ""
+
+
+@_dataclass(slots=True)
+class EmitterShape:
+    """One ``shape:`` of ``emitter:``.
+
+    source : ``source(emitter, world, rng, k) -> (position, velocity, color)``, float32, each
+             (k, 3) or one (3,) row: the birth state of k particles; ``world`` (4, 4) is the
+             emitter entity's world matrix, ``emitter.params[key]`` the values of ``fields``
+    fields : the keys only this shape takes (name -> schema with a default); on an emitter of
+             another shape they are an error
+    """
+
+    source: _Callable
+    fields: dict = _field(default_factory=dict)
+    doc: str = ""
+
+
+@_dataclass(slots=True)
+class Primitive:
+    """One ``primitive:`` of ``mesh:`` (and of a particle ``geometry:``).
+
+    build  : ``build(**values) -> (vertices (V, 3), normals (V, 3) or None, triangles (T, 3),
+             quads (Q, 4))``, float64 metres and int64 indices, counter-clockwise = front
+    fields : its keys besides ``primitive`` and ``subdivide``: name -> schema with a default
+    counts : ``counts(**values) -> (vertices, edges, triangles, quads)`` of the unsubdivided
+             mesh, so a too-large one is refused before it is built (None: build it to count)
+    """
+
+    build: _Callable
+    fields: dict = _field(default_factory=dict)
+    counts: _Callable | None = None
+    doc: str = ""
+
+
+@_dataclass(slots=True)
+class Drawable:
+    """How entities with ``component`` are drawn in the RENDER stage.
+
+    draw   : ``draw(frame, entity, component)`` once per such entity per drawn frame;
+             ``frame`` carries the renderer, the view options and the app (systems/render.py)
+    bounds : ``bounds(app, entity, component) -> (k, 3)`` world-space points it covers, so a
+             camera framing the scene sees it (None: not framed)
+    Drawables run in registration order (built-ins: skins, meshes, bones, particles).
+    """
+
+    component: type
+    draw: _Callable
+    bounds: _Callable | None = None
