@@ -162,6 +162,14 @@ class ColliderSchema(Record):
     def fields(self, value: dict) -> None:
         self._fields = value
 
+    @property
+    def one_of(self) -> tuple[str, ...]:
+        return tuple(self.shapes)
+
+    @one_of.setter
+    def one_of(self, value) -> None:
+        pass  # always the registered shapes
+
     def _check_one_shape(self, value, nodes, node, where):
         given = [name for name in self.shapes if name in nodes]
         if len(given) != 1:

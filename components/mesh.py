@@ -21,11 +21,13 @@ from pathlib import Path as _Path
 import numpy as _np
 
 from ecs_anim.registries import PRIMITIVES
+from ecs_anim.files import file_problem as _file_problem
 from ecs_anim.schema import INVALID as _INVALID
 from ecs_anim.schema import child_node
-from ecs_anim.schema import Schema as _Schema
+from ecs_anim.schema import AnyValue as _AnyValue
 from ecs_anim.schema import Array as _Array
 from ecs_anim.schema import Enum as _Enum
+from ecs_anim.schema import Either as _Either
 from ecs_anim.schema import Float as _Float
 from ecs_anim.schema import Int as _Int
 from ecs_anim.schema import Record as _Record
@@ -371,10 +373,9 @@ default primitive fits the unit cube."""
 
 def _load_file(path: _Path):
     """(vertices, triangles) of a mesh file, or a message saying why it can't be read."""
-    if path.is_dir():
-        return f"{path} is a folder; give the path of an OBJ, PLY, glTF or GLB file"
-    if not path.is_file():
-        return f"mesh file not found: {path}"
+    problem = _file_problem(path, "mesh")
+    if problem:
+        return problem
     suffix = path.suffix.lower()
     if suffix not in MESH_SUFFIXES:
         return f"cannot read mesh file {path}: unsupported extension {suffix or '(none)'!r}; expected {', '.join(MESH_SUFFIXES)}"
@@ -418,17 +419,6 @@ MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
 
 
 
-class _Given(_Schema):
-    """A primitive's key at the record level: its node kept, checked in ``MeshSchema`` by the
-    schema of the primitive it belongs to (box and plane both take ``size``, of 3 and 2 numbers)."""
-
-    def __init__(self, doc=""):
-        self.default, self.doc = None, doc
-
-    def check(self, node, where):
-        return node
-
-
 class MeshSchema(_Record):
     """The ``mesh:`` (and particle ``geometry:``) schema of one App: exactly one of
     ``primitive`` (one of the app's registered primitives, ``app.register_primitive``, with
@@ -436,15 +426,21 @@ class MeshSchema(_Record):
 
     def __init__(self, app):
         self.primitives = app.registry(PRIMITIVES)
-        super().__init__(FIELDS, validate=self._validate)
+        super().__init__(FIELDS, validate=self._validate, one_of=("primitive", "vertices", "file"))
 
     @property
     def fields(self) -> dict:
+        """``primitive``, the primitives' keys (each checked in ``_validate`` by the schema of
+        the primitive given: box and plane both take ``size``, of 3 and 2 numbers), FIELDS."""
         fields = {"primitive": _Enum(tuple(self.primitives), default=None, doc="a registered primitive: "
                                      + ", ".join(self.primitives))}
+        takers: dict[str, list] = {}
         for primitive in self.primitives.values():
             for key, schema in primitive.fields.items():
-                fields.setdefault(key, _Given(doc=schema.doc))
+                takers.setdefault(key, []).append(schema)
+        for key, schemas in takers.items():
+            like = schemas[0] if len(schemas) == 1 else _Either(*schemas)
+            fields[key] = _AnyValue(default=None, like=like, doc=" or ".join(dict.fromkeys(s.doc for s in schemas)))
         return {**fields, **self._fields}
 
     @fields.setter

@@ -152,6 +152,9 @@ class App:
         self.clock = Clock()
         self.profile: dict[str, list[float]] | None = None
         self._build_cache: dict = {}
+        from .components.transform_table import TransformTable
+
+        self.transforms = TransformTable()  #: every entity's transform, one row each (the core plugin's columns)
         _esper.switch_world(self.world)
         if plugins is None:
             from .builtins import BUILTIN_PLUGINS
@@ -378,10 +381,11 @@ class App:
         from .errors import SceneError
         from .scene import build_world
 
-        saved = (dict(self.names), dict(self.name_of), self.seed, self.settings, self._build_cache)
+        saved = (dict(self.names), dict(self.name_of), self.seed, self.settings, self._build_cache, self.transforms)
         self.names.clear()
         self.name_of.clear()
         self._build_cache = {}
+        self.transforms = type(self.transforms)()
         real_world, self.world = self.world, self.world + "_trial"
         self._activate()
         try:
@@ -395,7 +399,7 @@ class App:
             scratch, self.world = self.world, real_world
             self._activate()
             _esper.delete_world(scratch)
-            self.names, self.name_of, self.seed, self.settings, self._build_cache = saved
+            self.names, self.name_of, self.seed, self.settings, self._build_cache, self.transforms = saved
         return found
 
     def restart(self) -> None:
@@ -407,6 +411,7 @@ class App:
         _esper.clear_database()
         self.names.clear()
         self.name_of.clear()
+        self.transforms = type(self.transforms)()  # a fresh table: Transforms kept from before keep their values
         c = self.clock
         c.time, c.steps, c.accumulator, c.origin_time, c.origin_steps = 0.0, 0, 0.0, 0.0, 0
         if self.scene is not None:
@@ -469,6 +474,22 @@ class App:
         for system in self.systems:
             if system.stage == _Stage.RENDER:
                 system.process(0.0)
+
+    def snapshot(self):
+        """The simulated state now, as an immutable :class:`ecs_anim.snapshot.Snapshot` (world,
+        systems, clock); ``restore`` it any number of times, in this App or in another that
+        loaded the same scene file. Stepping after a restore gives, byte for byte, what
+        stepping on from the snapshot's time would have."""
+        from .snapshot import take
+
+        return take(self)
+
+    def restore(self, snapshot) -> None:
+        """Go back (or forward) to the state of ``snapshot`` (see ``snapshot``); a snapshot of
+        another scene file, or taken with other systems, raises ValueError."""
+        from .snapshot import restore
+
+        restore(self, snapshot)
 
     def play(self) -> None:
         self.clock.playing = True

@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate (DESIGN §6).
+"""ecs-anim command line: play, render, inspect, validate, schema (DESIGN §6).
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -71,19 +71,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time", type=_nonnegative, default=None, help="time of a single frame in seconds")
     p.add_argument("--start", type=_nonnegative, default=None, help="first frame time of a range (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None, help="last frame time of a range")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second of a range (default 30)")
+    p.add_argument("--fps", type=_positive, default=None, help="frames per second of a range (default 30, or the cache's)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
+    p.add_argument("--cache", help="draw the frames from this baked cache (ecs-anim bake) instead of simulating")
+    p.add_argument("--workers", type=_workers, default=None,
+                   help="render a range in N worker processes through Dask (bakes first unless --cache)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://HOST:8786) to render a range on")
 
     p = sub.add_parser("inspect", help="simulate to a time and print the state")
     p.add_argument("scene")
     p.add_argument("--time", type=_nonnegative, default=0.0, help="seconds; reached by round(t / timestep) steps")
     p.add_argument("--json", action="store_true", help="print the DESIGN §6 JSON object")
     p.add_argument("--profile", action="store_true", help="print the time per step of each system")
+    p.add_argument("--cache", help="read the frame at --time from this baked cache instead of simulating")
+
+    p = sub.add_parser("bake", help="simulate a range once and store every frame's state in a Zarr cache")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True, help="the cache, e.g. cache.zarr (a folder)")
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
+    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
 
     p = sub.add_parser("validate", help="check a scene and report every problem")
     p.add_argument("scene")
+
+    p = sub.add_parser("schema", help="print or write the JSON Schema of scenes, for completion in editors")
+    p.add_argument("-o", "--output", help="file to write, e.g. scene.schema.json (default: print it)")
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
+                   help="describe this plugin's keys too (repeat for more); installed plugins are always in")
     return parser
+
+
+def _workers(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= 256:
+        raise argparse.ArgumentTypeError(f"expected a number of worker processes from 1 to 256, got {text!r}")
+    return int(text)
 
 
 def _load(path: str):
@@ -95,7 +119,19 @@ def _load(path: str):
 def cmd_validate(args) -> int:
     app = _load(args.scene)
     print(f"{args.scene}: ok ({len(app.names)} entities, timestep {app.clock.timestep * 1000:g} ms)")
+    for note in _notes(app):
+        print(f"note: {note}")
     return 0
+
+
+def _notes(app) -> list[str]:
+    """What components read that their files did not say (a BVH with more rows than ``Frames:``):
+    the ``notes`` list a component may carry."""
+    notes = []
+    for entity in app.names.values():
+        for component in app.components_of(entity):
+            notes.extend(getattr(component, "notes", None) or ())
+    return notes
 
 
 def _non_finite(value, path: str = ""):
@@ -157,6 +193,10 @@ def _check_components(app) -> str | None:
 def cmd_inspect(args) -> int:
     from . import inspect
 
+    if args.cache:
+        from .bake_cli import inspect_cache
+
+        return inspect_cache(args)
     app = _load(args.scene)
     refused = check_steps("inspect", "--time", args.time, app.clock.timestep)
     if refused:
@@ -181,6 +221,43 @@ def cmd_inspect(args) -> int:
         print(inspect.summary(app))
     if args.profile:
         print(inspect.profile_report(app), file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def cmd_schema(args) -> int:
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from .app import App
+    from .scene_schema import scene_schema
+
+    output = Path(args.output) if args.output else None
+    if output is not None and (output.is_dir() or not output.parent.is_dir()):
+        why = "is a folder; give a file name" if output.is_dir() else f"is in a folder that does not exist ({output.parent})"
+        print(f"schema: the output {args.output!r} {why}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    app = App()
+    for plugin in args.plugin:
+        try:
+            app.add_plugin(plugin)
+        except PluginError as exc:
+            print(f"schema: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    text = json.dumps(scene_schema(app), indent=2, ensure_ascii=False) + "\n"
+    if output is None:
+        sys.stdout.write(text)
+        return 0
+    # a temporary file beside the output, renamed over it: an interrupted write leaves no half file
+    fd, temporary = tempfile.mkstemp(prefix=f".{output.name}.", dir=output.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            file.write(text)
+        os.replace(temporary, output)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    print(f"wrote {args.output} ({len(app.components)} entity keys)")
     return 0
 
 
@@ -211,7 +288,14 @@ def cmd_play(args) -> int:
     return play_command(args)
 
 
-COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play}
+def cmd_bake(args) -> int:
+    from .bake_cli import bake_command
+
+    return bake_command(args)
+
+
+COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
+            "bake": cmd_bake, "schema": cmd_schema}
 
 
 def main(argv: list[str] | None = None) -> int:
