@@ -95,6 +95,15 @@ class Transform:
                 parent.children.append(ctx.entity)
         return t
 
+    def on_add(self, app, entity: int, parent: int | None) -> None:
+        """Link this entity under ``parent`` (None: a root): its parent, depth and the
+        parent's children (``App.spawn`` calls this for the entities a builder spawns)."""
+        self.parent = parent
+        if parent is not None:
+            above = app.try_component(parent, Transform)
+            above.children.append(entity)
+            self.depth = above.depth + 1
+
     # ---- the row's values, as views ---------------------------------------------------------
     translation = _trs_view(TRANSLATION, "(3,) float64 view, metres, in the parent's space")
     rotation = _trs_view(ROTATION, "(3,) float64 view, degrees about x, y, z")
