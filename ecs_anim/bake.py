@@ -177,8 +177,8 @@ class Cache:
     def index(self, t: float) -> int:
         """The frame whose time is ``t`` (within TIME_TOLERANCE), or a CacheError saying which
         times the cache holds."""
-        i = int(round((t - self.attrs["start"]) * self.attrs["fps"]))
-        if 0 <= i < len(self.times) and abs(self.times[i] - t) <= TIME_TOLERANCE:
+        i = min(int(_np.searchsorted(self.times, t - TIME_TOLERANCE)), len(self.times) - 1)
+        if len(self.times) and abs(self.times[i] - t) <= TIME_TOLERANCE:
             if i >= self.done:
                 raise CacheError(f"{self.path}: frame {i} (t = {t:g} s) is not baked yet: the bake stopped after "
                                  f"{self.done} of {len(self.times)} frames; run the same bake again to finish it")

@@ -80,10 +80,6 @@ def render_command(args) -> int:
     end, fps, view). SceneError propagates to the CLI."""
     from .app import App
 
-    if getattr(args, "workers", None) or getattr(args, "scheduler", None):
-        from .parallel import render_parallel_command
-
-        return render_parallel_command(args)
     if getattr(args, "cache", None):
         from .bake_cli import cached_range
 
@@ -95,6 +91,11 @@ def render_command(args) -> int:
     size = parse_size(getattr(args, "size", None))
     ranged = getattr(args, "end", None) is not None
     problem = _check_output(args, output, ranged)
+    parallel = getattr(args, "workers", None) or getattr(args, "scheduler", None)
+    if problem is None and parallel:
+        from .parallel import parallel_problem
+
+        problem = parallel_problem(args, ranged)
     if problem:
         print(f"render: {problem}", file=_sys.stderr)
         return 2
@@ -116,24 +117,33 @@ def render_command(args) -> int:
         if problem:
             print(f"render: {problem}", file=_sys.stderr)
             return 2
+    fps = float(getattr(args, "fps", 30.0) or 30.0)
+    times = frame_times(start, float(args.end), fps) if ranged else [float(args.time or 0.0)]
+    view = getattr(args, "view", "solid") or "solid"
     try:
-        renderer = HeadlessRenderer(app, size, view=getattr(args, "view", "solid") or "solid", seek=seek)
+        if parallel:
+            from .parallel import ParallelRenderer
+
+            renderer = ParallelRenderer(app, times, size, view, cache=getattr(args, "cache", None), fps=fps,
+                                        workers=args.workers, scheduler=args.scheduler, scratch=_Path(output).parent)
+        else:
+            renderer = HeadlessRenderer(app, size, view=view, seek=seek)
     except _gfx.HeadlessError as exc:
         print(f"render: {exc}", file=_sys.stderr)
         return 1
     try:
         if not ranged:
-            time = float(args.time or 0.0)
-            _gfx.save_png(renderer.frame(time), output)
+            _gfx.save_png(renderer.frame(times[0]), output)
             print(f"wrote {output} (t = {app.clock.time:g} s, {size[0]}x{size[1]})")
             return 0
-        fps = float(getattr(args, "fps", 30.0) or 30.0)
-        times = frame_times(start, float(args.end), fps)
         _render_range(renderer, times, output, fps, size)
         return 0
     except OSError as exc:  # a read-only folder, a full disk, ...
         print(f"render: cannot write {exc.filename or output!r}: {exc.strerror or exc}", file=_sys.stderr)
         return 2
+    except _gfx.HeadlessError as exc:  # a worker process found no EGL
+        print(f"render: {exc}", file=_sys.stderr)
+        return 1
     finally:
         renderer.release()
 
