@@ -89,15 +89,20 @@ def _layout(app) -> tuple[list, list, list]:
     return list(app.names), pools, skins
 
 
+def _rows(app) -> _np.ndarray:
+    """(E,) int64: the TransformTable row of each entity in scene order (-1: none)."""
+    entities = _np.fromiter(app.names.values(), dtype=_np.int64, count=len(app.names))
+    row_of = app.transforms.row_of
+    inside = entities < len(row_of)
+    return _np.where(inside, row_of[_np.where(inside, entities, 0)], -1)
+
+
 def frame_of(app) -> Frame:
     """The app's drawn state now."""
-    from .components.transform import Transform
-
     names, pools, skins = _layout(app)
-    world = _np.empty((len(names), 4, 4))
-    for i, entity in enumerate(app.names.values()):
-        transform = app.try_component(entity, Transform)
-        world[i] = transform.world if transform is not None else _np.eye(4)
+    rows = _rows(app)
+    world = _np.broadcast_to(_np.eye(4), (len(names), 4, 4)).copy()
+    world[rows >= 0] = app.transforms.world[rows[rows >= 0]]
     return Frame(app.clock.time, world,
                  {name: {"position": p.position, "velocity": p.velocity, "color": p.color, "age": p.age}
                   for name, p in pools},
@@ -108,20 +113,20 @@ def apply(app, frame: Frame) -> None:
     """Put a cached frame's state into the app's components, for drawing (no simulation):
     world matrices (and each bone's box matrix, world @ S(size), as BoneSystem makes it),
     particle pools and deformed skins. The clock shows the frame's time."""
+    import esper
+
     from .components.bone import Bone
     from .components.particles import Particles
     from .components.skin import Skin
-    from .components.transform import Transform
 
-    for i, entity in enumerate(app.names.values()):
-        transform = app.try_component(entity, Transform)
-        if transform is not None:
-            transform.world = frame.world[i]
-        bone = app.try_component(entity, Bone)
-        if bone is not None:
-            m = frame.world[i].copy()
-            m[:, :3] *= bone.size
-            bone.m = m
+    rows = _rows(app)
+    app.transforms.world[rows[rows >= 0]] = frame.world[rows >= 0]
+    index = {entity: i for i, entity in enumerate(app.names.values())}
+    app._activate()
+    for entity, bone in esper.get_component(Bone):
+        m = frame.world[index[entity]].copy()
+        m[:, :3] *= bone.size
+        bone.m = m
     for name, fields in frame.particles.items():
         pool = app.component(name, Particles)
         for field, value in fields.items():
