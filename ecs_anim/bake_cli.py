@@ -46,26 +46,18 @@ def bake_command(args) -> int:
     """Entry of ``ecs-anim bake`` (argparse Namespace: scene, output, start, end, fps, force)."""
     from tqdm import tqdm
 
-    from .app import App
     from .bake import CacheError, bake, existing, remove
-    from .cli import check_steps
-    from .offscreen import MAX_FRAMES, frame_times
+    from .cli import check_frames, load_frames
 
-    problem = needs_zarr("bake") or _output_problem(args)
     start = float(args.start or 0.0)
-    if problem is None and args.end < start:
-        problem = f"bake: --end ({args.end:g}) is before --start ({start:g})"
-    if problem is None and (args.end - start) * args.fps + 1 > MAX_FRAMES:
-        problem = f"bake: {(args.end - start) * args.fps + 1:,.0f} frames; at most {MAX_FRAMES:,} are allowed"
+    problem = needs_zarr("bake") or _output_problem(args) or check_frames("bake", start, args.end, args.fps)
     if problem:
         print(problem, file=_sys.stderr)
         return EXIT_BAD_INPUT
-    app = App().load(args.scene)
-    refused = check_steps("bake", "--end", args.end, app.clock.timestep)
+    app, times, refused = load_frames("bake", args)
     if refused:
         print(refused, file=_sys.stderr)
         return EXIT_BAD_INPUT
-    times = frame_times(start, args.end, args.fps)
     state = existing(_Path(args.output), app, times, args.fps)
     if state not in ("none", "same"):
         if not args.force:

@@ -86,13 +86,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", action="store_true", help="print the time per step of each system")
     p.add_argument("--cache", help="read the frame at --time from this baked cache instead of simulating")
 
-    p = sub.add_parser("bake", help="simulate a range once and store every frame's state in a Zarr cache")
-    p.add_argument("scene")
-    p.add_argument("-o", "--output", required=True, help="the cache, e.g. cache.zarr (a folder)")
-    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
-    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    p = _frames_command(sub, "bake", "simulate a range once and store every frame's state in a Zarr cache",
+                        "the cache, e.g. cache.zarr (a folder)")
     p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
+    _frames_command(sub, "export", "write the animation for other tools (USD: .usdc, .usda)",
+                    "scene.usdc or scene.usda (the stage's frame rate is --fps)")
 
     p = sub.add_parser("validate", help="check a scene and report every problem")
     p.add_argument("scene")
@@ -102,6 +100,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
                    help="describe this plugin's keys too (repeat for more); installed plugins are always in")
     return parser
+
+
+def _frames_command(sub, name: str, help: str, output: str) -> argparse.ArgumentParser:
+    """A subcommand over the frames start + i / fps <= end (bake, export)."""
+    p = sub.add_parser(name, help=help)
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True, help=output)
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
+    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    return p
+
+
+def check_frames(command: str, start: float, end: float, fps: float) -> str | None:
+    """Why the frames start + i / fps <= end cannot be made (end before start, too many), or None."""
+    from .offscreen import MAX_FRAMES
+
+    if end < start:
+        return f"{command}: --end ({end:g}) is before --start ({start:g})"
+    if (end - start) * fps + 1 > MAX_FRAMES:
+        return f"{command}: {(end - start) * fps + 1:,.0f} frames; at most {MAX_FRAMES:,} are allowed"
+    return None
+
+
+def load_frames(command: str, args):
+    """(app, frame times, None) for a frames command's scene and range (args: scene, start,
+    end, fps), or (None, None, why not) when the range takes more than MAX_STEPS."""
+    from .app import App
+    from .offscreen import frame_times
+
+    app = App().load(args.scene)
+    refused = check_steps(command, "--end", args.end, app.clock.timestep)
+    if refused:
+        return None, None, refused
+    return app, frame_times(float(args.start or 0.0), args.end, args.fps), None
 
 
 def _workers(text: str) -> int:
@@ -299,8 +332,14 @@ def cmd_bake(args) -> int:
     return bake_command(args)
 
 
+def cmd_export(args) -> int:
+    from .export import export_command
+
+    return export_command(args)
+
+
 COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
-            "bake": cmd_bake, "schema": cmd_schema}
+            "bake": cmd_bake, "schema": cmd_schema, "export": cmd_export}
 
 
 def main(argv: list[str] | None = None) -> int:
