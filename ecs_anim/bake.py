@@ -43,6 +43,9 @@ CHECKPOINT_FILE = "checkpoint.pickle"
 CHECKPOINT_SECONDS = 5.0
 """Wall-clock seconds between checkpoints of a running bake."""
 
+BATCH_FRAMES = 8
+"""Frames a bake holds in memory before writing them in one call per array."""
+
 TIME_TOLERANCE = 1e-6
 """Seconds within which a requested time is a cached frame's time."""
 
@@ -236,12 +239,34 @@ def _metadata(app, times, fps) -> dict:
             "fps": float(fps), "start": float(times[0]), "end": float(times[-1]), "frames": len(times)}
 
 
-def _write(root, i: int, frame: Frame, groups: dict) -> None:
-    root["world"][i] = frame.world
-    for kind in ("particles", "skins"):
-        for name, fields in getattr(frame, kind).items():
-            for field, value in fields.items():
-                root[f"{groups[kind][name]}/{field}"][i] = value
+class _Writer:
+    """Frames buffered in memory (copies) and written BATCH_FRAMES at a time: one zarr call per
+    array then writes the batch's chunks together, and each array's metadata is read once."""
+
+    def __init__(self, root, groups: dict):
+        self.arrays = {("world",): root["world"]}
+        for kind in ("particles", "skins"):
+            for name, group in groups[kind].items():
+                for field in root[group].array_keys():
+                    self.arrays[kind, name, field] = root[f"{group}/{field}"]
+        self.first, self.rows = None, {key: [] for key in self.arrays}
+
+    def add(self, i: int, frame: Frame) -> None:
+        if self.first is None:
+            self.first = i
+        for key, rows in self.rows.items():
+            rows.append((frame.world if key[0] == "world" else getattr(frame, key[0])[key[1]][key[2]]).copy())
+        if len(self.rows["world",]) >= BATCH_FRAMES:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.first is None:
+            return
+        count = len(self.rows["world",])
+        for key, rows in self.rows.items():
+            self.arrays[key][self.first:self.first + count] = _np.stack(rows)
+            rows.clear()
+        self.first = None
 
 
 def _save_checkpoint(path: _Path, next_frame: int, app) -> None:
@@ -304,16 +329,19 @@ def bake(app, path, times: _np.ndarray, fps: float, *, progress=None,
         root = _create(path, app, times, fps)
     groups = {kind: {root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}" for i in range(len(root.attrs[kind]))}
               for kind in ("particles", "skins")}
+    writer = _Writer(root, groups)
     last_checkpoint = _time.monotonic()
     for i in range(start, len(times)):
         app.advance_to(float(times[i]))
-        _write(root, i, frame_of(app), groups)
+        writer.add(i, frame_of(app))
         if i + 1 < len(times) and _time.monotonic() - last_checkpoint >= checkpoint_seconds:
+            writer.flush()  # every frame before the checkpoint is on disk
             _save_checkpoint(path, i + 1, app)
             root.attrs["frames_done"] = i + 1
             last_checkpoint = _time.monotonic()
         if progress is not None:
             progress(i)
+    writer.flush()
     root.attrs.update({"frames_done": len(times), "complete": True})
     (path / CHECKPOINT_FILE).unlink(missing_ok=True)
     return BakeResult(len(times), start, _stored_bytes(path))

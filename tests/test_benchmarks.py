@@ -23,6 +23,10 @@ RUNS = [
     pytest.param(["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
     (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive"]),
+    pytest.param(["bake.py", "--clip", "0.2", "--size", "64x36", "--repeats", "1", "--bake-clip", "0.1",
+                  "--scenes", "showcase", "--no-single-thread"],
+                 ["frames/s, ", "MB per frame", "speed-up 2 workers / 1", "2-worker frames"],
+                 marks=pytest.mark.gl, id="bake.py"),  # headless EGL, Dask workers
 ]
 
 
