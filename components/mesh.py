@@ -58,12 +58,17 @@ class Mesh:
     normals   : (V, 3) float32, unit length
     triangles : (F, 3) uint32, vertex indices, counter-clockwise seen from the front
     edges     : (E, 2) uint32, unique edges of the polygons (quad diagonals excluded), lo < hi
+    colors    : (V, 3) float32 linear RGB or None: per-vertex colours, drawn instead of the
+                Material's colour (a glTF file's base colour and texture)
+    uvs       : (V, 2) float32 or None: texture coordinates as the file gave them
     """
 
     vertices: _np.ndarray
     normals: _np.ndarray
     triangles: _np.ndarray
     edges: _np.ndarray
+    colors: _np.ndarray | None = None
+    uvs: _np.ndarray | None = None
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Mesh | None":

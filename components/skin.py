@@ -73,6 +73,10 @@ class Skin:
     positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     explicit_weights: bool = False  #: True when weights came from the YAML
+    #: (B, 4, 4) float64 or None: an explicit bind pose, the inverse bind matrices taking skin
+    #: space to each bone's joint frame (its Transform.world, not its box), as glTF's
+    #: inverseBindMatrices; None binds to the bones' pose at time 0
+    bind_inverse: np.ndarray | None = None
     # derived state of SkinningSystem (re-made on every rebuild of the world)
     posed: bool = False  #: pose captured and weights ready
     rest_h: np.ndarray | None = None  #: (4, V) float32, rest positions by coordinate, then ones
@@ -80,6 +84,8 @@ class Skin:
     weights_t: np.ndarray | None = None  #: (B, V) float32, C-contiguous transpose of weights
     skin_pose: np.ndarray | None = None  #: (4, 4) skin entity world at time 0
     skin_pose_inv: np.ndarray | None = None  #: (4, 4) its inverse from the inverse factors
+    bind_box_inverse: np.ndarray | None = None  #: (B, 4, 4) S(size)^-1 bind_inverse: skin space to box
+    bind_box_normal: np.ndarray | None = None  #: (B, 3, 3) that matrix's normal matrix, S inv(IBM)^T
 
     schema = SKIN_SCHEMA
 

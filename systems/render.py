@@ -308,7 +308,8 @@ class RenderSystem(System):
                 continue
             color, shininess = self._material(entity)
             self.renderer.draw_mesh(("mesh", entity), mesh, mesh.vertices, mesh.normals, mesh.triangles,
-                                    mesh.edges, transform.world, color=color, shininess=shininess, mode=view.mode)
+                                    mesh.edges, transform.world, color=color, colors=mesh.colors,
+                                    shininess=shininess, mode=view.mode)
 
     def _draw_skins(self, view: ViewState) -> set[int]:
         skinned: set[int] = set()
@@ -319,7 +320,7 @@ class RenderSystem(System):
             positions, normals = skin.positions, skin.normals
             if len(positions) != len(mesh.vertices):  # not skinned yet: draw the rest pose
                 positions, normals = mesh.vertices, mesh.normals
-            colors = None
+            colors = mesh.colors
             if view.bones and Bone is not None and len(bones) and skin.weights is not None:
                 bone_colors = self._bone_colors(bones)
                 colors = np.asarray(skin.weights, dtype=np.float32) @ bone_colors  # sum of colour x weight

@@ -151,10 +151,13 @@ class SkinningSystem(System):
                               for b, bone in zip(skin.bones, bones)])
                 g_normal = np.array([local[b][1][:3, :3].T if b in local else transform.world[:3, :3].T @ bone.nm
                                      for b, bone in zip(skin.bones, bones)])
-            m0_inv = np.array([b.m0_inv for b in bones])
-            nm0_inv = np.array([b.nm0_inv for b in bones])
-            k = g @ m0_inv @ skin.skin_pose
-            nk = g_normal @ nm0_inv @ skin.skin_pose_inv[:3, :3].T
+            if skin.bind_box_inverse is not None:  # an explicit bind pose (glTF inverse bind matrices)
+                k, nk = g @ skin.bind_box_inverse, g_normal @ skin.bind_box_normal
+            else:
+                m0_inv = np.array([b.m0_inv for b in bones])
+                nm0_inv = np.array([b.nm0_inv for b in bones])
+                k = g @ m0_inv @ skin.skin_pose
+                nk = g_normal @ nm0_inv @ skin.skin_pose_inv[:3, :3].T
             buffers = self._buffers.get(entity)
             if buffers is None:
                 buffers = self._buffers[entity] = BlendBuffers(len(skin.rest_positions))
@@ -163,9 +166,17 @@ class SkinningSystem(System):
     @staticmethod
     def _pose(skin: Skin, bones: list[Bone], skin_world: np.ndarray, skin_inverse: np.ndarray) -> None:
         skin.skin_pose, skin.skin_pose_inv = skin_world.copy(), skin_inverse.copy()
+        if skin.bind_inverse is not None:
+            # K_b = G_b(t) S_b^-1 IBM_b: the box in skin space now, back to the joint frame, then
+            # the bind; normals use the inverse transposes, S_b inv(IBM_b)^T (a file's matrix: a
+            # general inverse of its 3x3, once)
+            sizes = np.array([b.size for b in bones])
+            skin.bind_box_inverse = skin.bind_inverse / np.concatenate([sizes, np.ones((len(bones), 1))], 1)[:, :, None]
+            skin.bind_box_normal = np.linalg.inv(skin.bind_inverse[:, :3, :3]).transpose(0, 2, 1) * sizes[:, :, None]
         if not skin.explicit_weights:
             # bone pose in skin space is W(0)^-1 M_b(0); its inverse M_b(0)^-1 W(0)
-            pose_inverses = np.array([b.m0_inv @ skin_world for b in bones])
+            pose_inverses = (skin.bind_box_inverse if skin.bind_inverse is not None
+                             else np.array([b.m0_inv @ skin_world for b in bones]))
             sizes = np.array([b.size for b in bones])
             skin.weights = automatic_weights(skin.rest_positions, pose_inverses, sizes, skin.max_distance)
         else:
