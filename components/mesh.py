@@ -20,11 +20,13 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
+from ecs_anim.files import file_problem as _file_problem
 from ecs_anim.schema import INVALID as _INVALID
 from ecs_anim.schema import child_node
 from ecs_anim.schema import AnyValue as _AnyValue
 from ecs_anim.schema import Array as _Array
 from ecs_anim.schema import Enum as _Enum
+from ecs_anim.schema import Either as _Either
 from ecs_anim.schema import Float as _Float
 from ecs_anim.schema import Int as _Int
 from ecs_anim.schema import Record as _Record
@@ -371,10 +373,9 @@ _PRIMITIVE_COUNTS = {
 
 def _load_file(path: _Path):
     """(vertices, triangles) of a mesh file, or a message saying why it can't be read."""
-    if path.is_dir():
-        return f"{path} is a folder; give the path of an OBJ, PLY, glTF or GLB file"
-    if not path.is_file():
-        return f"mesh file not found: {path}"
+    problem = _file_problem(path, "mesh")
+    if problem:
+        return problem
     suffix = path.suffix.lower()
     if suffix not in MESH_SUFFIXES:
         return f"cannot read mesh file {path}: unsupported extension {suffix or '(none)'!r}; expected {', '.join(MESH_SUFFIXES)}"
@@ -476,7 +477,7 @@ def _validate_inline(value, nodes, node, where):
 Mesh.schema = _Record(
     {
         "primitive": _Enum(PRIMITIVES, default=None, doc="box, sphere, cylinder or plane"),
-        "size": _AnyValue(default=None, doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
+        "size": _AnyValue(default=None, like=_Either(_Vec(3, positive=True), _Vec(2, positive=True)), doc="box: [x, y, z] (default [1, 1, 1]); plane: [x, z] (default [1, 1])"),
         "radius": _Float(default=None, positive=True, doc="sphere, cylinder: metres (default 0.5)"),
         "height": _Float(default=None, positive=True, doc="cylinder: metres along y (default 1)"),
         "segments": _Int(default=None, min=3, max=4096, doc="sphere, cylinder: divisions around y (default 32)"),
@@ -488,4 +489,5 @@ Mesh.schema = _Record(
         "subdivide": _Int(default=0, min=0, max=MAX_SUBDIVIDE, doc="levels of midpoint subdivision"),
     },
     validate=_validate,
+    one_of=("primitive", "vertices", "file"),
 )

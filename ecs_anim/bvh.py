@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from . import math3d
+from .files import file_problem
 
 POSITIONS = ("absolute", "additive")
 """Readings of BVH position channels: the joint's position (Blender) or a shift of its OFFSET (three.js)."""
@@ -308,8 +309,9 @@ def _parse_joint(tokens: _Tokens, joints: list[Joint], names: dict[str, int], pa
 def read_bvh(path, positions: str = "absolute") -> Motion:
     """Read a BVH file (raises BvhError with file:line, or OSError); ``positions`` as parse_bvh."""
     path = Path(path)
-    if path.is_dir():
-        raise BvhError(f"{path} is a folder, not a BVH file")
+    problem = file_problem(path, "BVH")  # a FIFO would block, /dev/zero never ends
+    if problem:
+        raise BvhError(problem)
     data = path.read_bytes()
     try:
         text = data.decode("utf-8")
