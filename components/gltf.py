@@ -11,6 +11,7 @@ animation moves (GltfAnimationSystem plays it).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from ecs_anim.components.material import Material
 from ecs_anim.components.mesh import Mesh, _unique_edges
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
+from ecs_anim.files import file_problem
 import yaml as _yaml
 
 from ecs_anim.schema import AnyValue, Float, Record, Str, did_you_mean, python_value
@@ -72,7 +74,7 @@ class GltfModel:
 
         if not value["file"].strip():
             raise ValueError("the file path is empty; give a .gltf or .glb file, relative to the scene file")
-        path = (Path(ctx.scene_dir) / value["file"]).resolve()
+        path = Path(os.path.abspath(Path(ctx.scene_dir) / value["file"]))  # resolve() raises on a symlink loop
         asset = _cached_asset(ctx.app, path, gltf_module)
         animation = _choose_animation(asset, value["animation"])
         model = cls(path=str(path), nodes=[-1] * len(asset.nodes), node_names=[""] * len(asset.nodes),
@@ -123,6 +125,8 @@ def _cached_asset(app, path: Path, gltf_module):
         stamp = path.stat().st_mtime_ns
     except FileNotFoundError:
         raise ValueError(f"glTF file not found: {path.name} (looked for {path})") from None
+    except OSError:  # a symlink loop, a folder without permission
+        raise ValueError(file_problem(path, "glTF")) from None
     key = (str(path), stamp)
     if key not in cache:
         cache[key] = gltf_module.read_gltf(path)

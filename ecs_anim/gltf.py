@@ -141,11 +141,12 @@ class Asset:
 
 def read_gltf(path) -> Asset:
     """Read a .gltf or .glb file (raises GltfError naming the file and what is wrong)."""
+    from .files import file_problem
+
     path = _Path(path)
-    if path.is_dir():
-        raise GltfError(f"{path} is a folder, not a glTF file")
-    if not path.is_file():
-        raise GltfError(f"glTF file not found: {path.name} (looked for {path})")
+    problem = file_problem(path, "glTF")
+    if problem:
+        raise GltfError(problem)
     return _Reader(path).asset()
 
 

@@ -7,6 +7,7 @@ import numpy as np
 from ecs_anim import Stage, System
 from ecs_anim.components.gltf import NodeAnimation
 from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform_table import PROPERTY_INDEX
 from ecs_anim.gltf import euler_degrees, sample
 from ecs_anim.systems.keyframing import KeyframingSystem
 from ecs_anim.systems.transform_propagation import TransformPropagationSystem
@@ -17,32 +18,41 @@ class GltfAnimationSystem(System):
     absolute time t, as the glTF 2.0 specification plays samplers (``ecs_anim.gltf.sample``).
 
     Stage KEYFRAMING, after KeyframingSystem, before TransformPropagationSystem. Reads
-    NodeAnimation, writes Transform. Batched like keyframing: samplers that share their input
+    NodeAnimation, writes the TransformTable's ``trs`` column. Batched like keyframing: samplers that share their input
     keys, interpolation and property (a clip's channels usually share one time accessor) are
     stacked once per (re)build and evaluated as one array expression per step; rotations become
     our Euler angles in one vectorised conversion.
     """
 
     stage = Stage.KEYFRAMING
-    _groups: list = []  # until the first reset(): nothing to play
+
+    def __init__(self) -> None:
+        self._groups: list[tuple] = []  # (times, values, interpolation, path, entities (m,))
+        self._targets: list[np.ndarray] = []  # per group: lines of the table's trs, as (rows * 3, 3)
+        self._table, self._version = None, -1
 
     def reset(self) -> None:
         grouped: dict = {}
-        for _, (transform, track) in self.query(Transform, NodeAnimation):
+        for entity, (_, track) in self.query(Transform, NodeAnimation):
             for path, sampler in track.samplers.items():
                 key = (id(sampler.times), sampler.interpolation, path)
-                times, values, targets = grouped.setdefault(key, (sampler.times, [], []))
+                times, values, entities = grouped.setdefault(key, (sampler.times, [], []))
                 values.append(sampler.values * (track.factor if path != "rotation" else 1.0))
-                targets.append(transform)
-        self._groups = [(times, np.stack(values), interpolation, path, targets)
-                        for (_, interpolation, path), (times, values, targets) in grouped.items()]
+                entities.append(entity)
+        self._groups = [(times, np.stack(values), interpolation, path, np.array(entities, dtype=np.int64))
+                        for (_, interpolation, path), (times, values, entities) in grouped.items()]
+        self._table = None
 
     def process(self, dt: float) -> None:
+        if not self._groups:
+            return
+        table = self.app.transforms
+        if table is not self._table or table.version != self._version:
+            self._targets = [3 * table.rows(entities) + PROPERTY_INDEX[path]
+                             for _, _, _, path, entities in self._groups]
+            self._table, self._version = table, table.version
+        lines = table.trs.reshape(-1, 3)
         t = self.app.clock.time
-        for times, values, interpolation, path, targets in self._groups:
-            rotation = path == "rotation"
-            result = sample(times, values, interpolation, t, rotation)
-            if rotation:
-                result = euler_degrees(result)
-            for transform, value in zip(targets, result):
-                setattr(transform, path, value)
+        for (times, values, interpolation, path, _), targets in zip(self._groups, self._targets):
+            result = sample(times, values, interpolation, t, path == "rotation")
+            lines[targets] = euler_degrees(result) if path == "rotation" else result
