@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate, schema (DESIGN §6).
+"""ecs-anim command line: play, render, inspect, validate, schema, export.
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -101,6 +101,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="file to write, e.g. scene.schema.json (default: print it)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
                    help="describe this plugin's keys too (repeat for more); installed plugins are always in")
+
+    p = sub.add_parser("export", help="write the scene for other tools: glTF 2.0 (.glb, .gltf)")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True, help="out.glb or out.gltf (the suffix picks the format)")
+    p.add_argument("--fps", type=_positive, default=30.0,
+                   help="samples per second of motion that is not exported exactly (default 30)")
+    p.add_argument("--end", type=_nonnegative, default=None,
+                   help="last time exported, seconds (default: the scene's duration, else the last key)")
     return parser
 
 
@@ -299,8 +307,41 @@ def cmd_bake(args) -> int:
     return bake_command(args)
 
 
+EXPORTERS = {".glb": "ecs_anim.gltf_export:export_gltf", ".gltf": "ecs_anim.gltf_export:export_gltf"}
+"""Output suffix -> the exporter's "module:function" (called with app, path, fps, end)."""
+
+
+def cmd_export(args) -> int:
+    import importlib
+    from pathlib import Path
+
+    from .offscreen import output_problem
+
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in EXPORTERS:
+        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; "
+              f"expected one of {', '.join(EXPORTERS)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    problem = output_problem(args.output, args.scene, "the output")
+    if problem:
+        print(f"export: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    app = _load(args.scene)
+    if args.end is not None:
+        refused = check_steps("export", "--end", args.end, app.clock.timestep)
+        if refused:
+            print(refused, file=sys.stderr)
+            return EXIT_BAD_INPUT
+    module, _, function = EXPORTERS[suffix].partition(":")
+    report = getattr(importlib.import_module(module), function)(app, args.output, args.fps, args.end)
+    print(f"wrote {args.output}: {report.nodes} nodes, {report.meshes} meshes, {report.skins} skins, "
+          f"{report.exact} exact and {report.sampled} sampled channels over {report.frames} frames"
+          + "".join(f"; {s}" for s in report.skipped))
+    return 0
+
+
 COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
-            "bake": cmd_bake, "schema": cmd_schema}
+            "bake": cmd_bake, "schema": cmd_schema, "export": cmd_export}
 
 
 def main(argv: list[str] | None = None) -> int:

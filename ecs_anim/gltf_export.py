@@ -1,0 +1,345 @@
+"""glTF 2.0 export: a loaded scene's hierarchy, meshes, materials, skins and animation as one
+.glb or .gltf file (``ecs-anim export scene.yaml -o out.glb``; docs/cli.md).
+
+What each thing becomes (docs/rendering.md has the user's view):
+
+- every entity is a node (its name, its Transform at time 0 as TRS, the hierarchy kept);
+- a Mesh is a mesh of one primitive (POSITION, NORMAL, indices; COLOR_0 for vertex colours)
+  with a material whose base colour is the Material's colour;
+- a Skin is that mesh's JOINTS_0/WEIGHTS_0 (the 4 largest weights of each vertex, renormalised)
+  and a glTF skin whose inverse bind matrices are its bind pose (the pose at time 0, the BVH rest,
+  or the glTF file's own);
+- keyframed translations and scales (Variation Bezier splines that are continuous, with constant
+  extrapolation) are exact CUBICSPLINE channels: a Bezier segment p0..p3 over [t_k, t_k+1] is
+  the Hermite segment with value p0, out-tangent 3 (p1 - p0) / dt and, at the next key, value p3
+  and in-tangent 3 (p3 - p2) / dt;
+- glTF-imported animation is written back as it was read (the same samplers);
+- keyframed Euler rotations (which no glTF sampler reproduces; BVH-driven bones too) and splines
+  with a jump are sampled at their own keys and on a 1/fps grid, straight from the splines:
+  LINEAR channels (rotations as unit quaternions, slerped by readers), exact at each sample;
+- anything else that moves (a plugin's motion) is sampled at ``fps`` on the simulation's steps;
+- particles are not exported.
+"""
+
+from __future__ import annotations
+
+import os as _os
+import tempfile as _tempfile
+from dataclasses import dataclass, field
+from pathlib import Path as _Path
+
+import numpy as np
+
+from . import gltf as _gltf
+from . import math3d as _math3d
+
+ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
+FLOAT, UNSIGNED_SHORT, UNSIGNED_INT = 5126, 5123, 5125
+
+
+@dataclass(slots=True)
+class ExportReport:
+    """What was written: counts, and which channels are exact and which were sampled."""
+
+    nodes: int = 0
+    meshes: int = 0
+    skins: int = 0
+    exact: int = 0
+    sampled: int = 0
+    frames: int = 0
+    skipped: list[str] = field(default_factory=list)
+
+
+class _Buffer:
+    """One binary buffer of aligned views, and the accessors on it."""
+
+    def __init__(self, doc):
+        self.doc, self.data = doc, bytearray()
+
+    def accessor(self, array, kind: str, component=FLOAT, target=None, bounds=False) -> int:
+        import pygltflib
+
+        dtype = {FLOAT: "<f4", UNSIGNED_SHORT: "<u2", UNSIGNED_INT: "<u4", 5121: "u1"}[component]
+        array = np.ascontiguousarray(array, dtype=dtype)
+        self.data += b"\0" * (-len(self.data) % 4)
+        view = pygltflib.BufferView(buffer=0, byteOffset=len(self.data), byteLength=array.nbytes, target=target)
+        self.doc.bufferViews.append(view)
+        self.data += array.tobytes()
+        count = len(array) if kind != "MAT4" else len(array)
+        accessor = pygltflib.Accessor(bufferView=len(self.doc.bufferViews) - 1, componentType=component,
+                                      count=count, type=kind)
+        if bounds:
+            flat = array.reshape(count, -1).astype(np.float64)
+            accessor.min, accessor.max = flat.min(axis=0).tolist(), flat.max(axis=0).tolist()
+        self.doc.accessors.append(accessor)
+        return len(self.doc.accessors) - 1
+
+
+def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> ExportReport:
+    """Write ``app``'s scene to ``path`` (.glb or .gltf, one self-contained file, written to a
+    temporary file beside it and renamed, so an interrupted export leaves nothing half-written).
+    Animation covers [0, end]: ``end`` defaults to the scene's duration, else the last key of
+    any animation. Leaves ``app`` at time ``end``."""
+    import pygltflib
+
+    from ecs_anim.components.bone import Bone
+    from ecs_anim.components.gltf import NodeAnimation
+    from ecs_anim.components.material import Material
+    from ecs_anim.components.mesh import Mesh
+    from ecs_anim.components.skin import Skin
+    from ecs_anim.components.transform import Transform
+    from ecs_anim.components.variation import KeyframeBezierSpline, Variation
+
+    path = _Path(path)
+    report = ExportReport()
+    app.restart()
+    entities = sorted(app.name_of, key=lambda e: app.try_component(e, Transform).depth)
+    index = {e: i for i, e in enumerate(entities)}
+    doc = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0", generator="ecs-anim"), scene=0,
+                          scenes=[pygltflib.Scene(nodes=[])], nodes=[], meshes=[], materials=[], skins=[],
+                          accessors=[], bufferViews=[], animations=[])
+    buffer = _Buffer(doc)
+    for e in entities:
+        t = app.try_component(e, Transform)
+        node = pygltflib.Node(name=app.name_of[e], translation=t.translation.tolist(),
+                              rotation=_quaternions(t.rotation).tolist(), scale=t.scale.tolist(),
+                              children=[index[c] for c in t.children if c in index])
+        doc.nodes.append(node)
+        if t.parent is None or t.parent not in index:
+            doc.scenes[0].nodes.append(index[e])
+    report.nodes = len(entities)
+
+    for e in entities:
+        mesh = app.try_component(e, Mesh)
+        if mesh is None or not len(mesh.triangles):
+            continue
+        material = app.try_component(e, Material)
+        color = material.color if material is not None else np.array([0.8, 0.8, 0.8])
+        shininess = material.shininess if material is not None else 32.0
+        skin = app.try_component(e, Skin)
+        positions = skin.rest_positions if skin is not None and skin.bones else mesh.vertices
+        attributes = pygltflib.Attributes(
+            POSITION=buffer.accessor(positions, "VEC3", target=ARRAY_BUFFER, bounds=True),
+            NORMAL=buffer.accessor(skin.rest_normals if skin is not None and skin.bones else mesh.normals, "VEC3",
+                                   target=ARRAY_BUFFER))
+        if mesh.colors is not None:
+            attributes.COLOR_0 = buffer.accessor(mesh.colors, "VEC3", target=ARRAY_BUFFER)
+            color = np.ones(3)
+        if mesh.uvs is not None:
+            attributes.TEXCOORD_0 = buffer.accessor(mesh.uvs, "VEC2", target=ARRAY_BUFFER)
+        if skin is not None and skin.bones and skin.weights is not None:
+            joints, weights = top_four(skin.weights)
+            attributes.JOINTS_0 = buffer.accessor(joints, "VEC4", UNSIGNED_SHORT, target=ARRAY_BUFFER)
+            attributes.WEIGHTS_0 = buffer.accessor(weights, "VEC4", target=ARRAY_BUFFER)
+            doc.skins.append(pygltflib.Skin(
+                joints=[index[b] for b in skin.bones],
+                inverseBindMatrices=buffer.accessor(_inverse_binds(app, skin, e).transpose(0, 2, 1).reshape(-1, 16),
+                                                    "MAT4")))
+            doc.nodes[index[e]].skin = len(doc.skins) - 1
+        indices = buffer.accessor(np.asarray(mesh.triangles).reshape(-1), "SCALAR", UNSIGNED_INT,
+                                  target=ELEMENT_ARRAY_BUFFER)
+        doc.materials.append(pygltflib.Material(
+            name=app.name_of[e], pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+                baseColorFactor=[*np.clip(color, 0.0, 1.0).tolist(), 1.0], metallicFactor=0.0,
+                roughnessFactor=float(np.sqrt(2.0 / (shininess + 2.0))))))
+        doc.meshes.append(pygltflib.Mesh(name=app.name_of[e], primitives=[pygltflib.Primitive(
+            attributes=attributes, indices=indices, material=len(doc.materials) - 1)]))
+        doc.nodes[index[e]].mesh = len(doc.meshes) - 1
+    report.meshes, report.skins = len(doc.meshes), len(doc.skins)
+
+    # animation: exact channels first, then everything else that moves, sampled
+    channels: list[tuple[int, str, np.ndarray, np.ndarray, str]] = []  # node, path, times, values, interpolation
+    exact: set[tuple[int, str]] = set()
+    last_key = 0.0
+    curves = []  # (entity, property, spline) of keyframed properties that no sampler reproduces
+    for e in entities:
+        variation = app.try_component(e, Variation)
+        for name, spline in (variation.splines.items() if variation is not None else ()):
+            last_key = max(last_key, float(spline.times[-1]))
+            if name != "rotation" and type(spline) is KeyframeBezierSpline and _continuous(spline):
+                channels.append((index[e], name, spline.times, hermite_keys(spline), "CUBICSPLINE"))
+                exact.add((e, name))
+            else:
+                curves.append((e, name, spline))
+        track = app.try_component(e, NodeAnimation)
+        for name, sampler in (track.samplers.items() if track is not None else ()):
+            last_key = max(last_key, float(sampler.times[-1]))
+            factor = track.factor if name != "rotation" else 1.0
+            channels.append((index[e], name, sampler.times, sampler.values * factor, sampler.interpolation))
+            exact.add((e, name))
+    skeleton_end = _skeleton_end(app, entities)
+    if end is None:
+        end = app.clock.duration or max(last_key, skeleton_end)
+    report.exact = len(channels)
+    grids: dict[int, np.ndarray] = {}
+    for e, name, spline in curves:  # evaluated where they are keyed and on the fps grid, not stepped
+        if id(spline.times) not in grids:
+            keys = spline.times[(spline.times > 0) & (spline.times < end)]
+            grids[id(spline.times)] = np.unique(np.concatenate([_grid(fps, end), keys]))
+        key_times = grids[id(spline.times)]
+        values = np.asarray(spline.evaluate(key_times), dtype=np.float64)
+        if name == "rotation":
+            values = _continuous_quaternions(_quaternions(values))
+        channels.append((index[e], name, key_times, values, "LINEAR"))
+        exact.add((e, name))
+        report.sampled += 1
+    times, trs = _sample(app, entities, fps, end)
+    report.frames = len(times)
+    if len(times) > 1:
+        for k, e in enumerate(entities):
+            for name, p in (("translation", 0), ("rotation", 1), ("scale", 2)):
+                values = trs[:, k, p]
+                if (e, name) in exact or np.ptp(values, axis=0).max() <= 1e-12:
+                    continue
+                if name == "rotation":
+                    values = _continuous_quaternions(_quaternions(values))
+                channels.append((index[e], name, times, values, "LINEAR"))
+                report.sampled += 1
+    if channels:
+        animation = pygltflib.Animation(name="scene", samplers=[], channels=[])
+        inputs: dict[int, int] = {}
+        for node, name, key_times, values, interpolation in channels:
+            if id(key_times) not in inputs:
+                inputs[id(key_times)] = buffer.accessor(key_times, "SCALAR", bounds=True)
+            width = values.shape[-1]
+            output = buffer.accessor(values.reshape(-1, width), f"VEC{width}")
+            animation.samplers.append(pygltflib.AnimationSampler(input=inputs[id(key_times)], output=output,
+                                                                 interpolation=interpolation))
+            animation.channels.append(pygltflib.AnimationChannel(
+                sampler=len(animation.samplers) - 1, target=pygltflib.AnimationChannelTarget(node=node, path=name)))
+        doc.animations.append(animation)
+    if any(True for _ in _particle_entities(app)):
+        report.skipped.append("particles (not exported)")
+    _write(doc, buffer, path)
+    return report
+
+
+def hermite_keys(spline) -> np.ndarray:
+    """(K+1, 3, D) glTF CUBICSPLINE keys (in-tangent, value, out-tangent) of a continuous Bezier
+    spline: the same curve, segment for segment; the tangents outside the keys are 0."""
+    p = spline.points.reshape(spline.segments, 4, -1)
+    dt = np.diff(spline.times)[:, None]
+    keys = np.zeros((spline.segments + 1, 3, p.shape[2]))
+    keys[:-1, 1] = p[:, 0]
+    keys[-1, 1] = p[-1, 3]
+    keys[:-1, 2] = 3.0 * (p[:, 1] - p[:, 0]) / dt
+    keys[1:, 0] = 3.0 * (p[:, 3] - p[:, 2]) / dt
+    return keys
+
+
+def _continuous(spline) -> bool:
+    """Whether a Bezier spline is one glTF CUBICSPLINE can carry: each segment starting where the
+    last one ended, the last point held after the last key and before the first."""
+    p = spline.points.reshape(spline.segments, 4, -1)
+    return (spline.extrapolate == "constant" and np.allclose(p[1:, 0], p[:-1, 3], rtol=0, atol=1e-12)
+            and np.allclose(spline.last, p[-1, 3], rtol=0, atol=1e-12))
+
+
+def top_four(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """JOINTS_0 (V, 4) uint16 and WEIGHTS_0 (V, 4) float32 of dense weights (V, B): the four largest
+    of each row (ties: the lower bone), renormalised so each row sums to 1 in float32."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape[1] < 4:
+        w = np.concatenate([w, np.zeros((len(w), 4 - w.shape[1]))], axis=1)
+    order = np.argsort(-w, axis=1, kind="stable")[:, :4]
+    kept = np.take_along_axis(w, order, axis=1)
+    kept = (kept / kept.sum(axis=1, keepdims=True)).astype(np.float32)
+    kept[:, 0] = np.float32(1.0) - kept[:, 1:].sum(axis=1, dtype=np.float32)  # the sum is 1 in float32
+    joints = np.where(kept > 0, order, 0)
+    return joints.astype(np.uint16), kept
+
+
+def _inverse_binds(app, skin, entity: int) -> np.ndarray:
+    """(B, 4, 4) glTF inverse bind matrices of a Skin: its explicit bind pose, or the pose it took
+    (bone pose at time 0 or a BVH rest) as S_b m0_inv_b W_skin(0): mesh space to joint frame."""
+    from ecs_anim.components.bone import Bone
+
+    if skin.bind_inverse is not None:
+        return np.asarray(skin.bind_inverse, dtype=np.float64)
+    out = []
+    for b in skin.bones:
+        bone = app.try_component(b, Bone)
+        m = bone.m0_inv.copy()
+        m[:3] *= bone.size[:, None]  # S(size) @ m0_inv: the joint frame's inverse
+        out.append(m @ skin.skin_pose)
+    out = np.array(out)
+    out[:, 3] = (0.0, 0.0, 0.0, 1.0)  # exactly affine (a reader checks the last row)
+    return out
+
+
+def _sample(app, entities: list[int], fps: float, end: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times (F,) on the simulation's steps from 0 to ``end`` about ``fps`` apart (always ``end``
+    itself), and every entity's local TRS there (F, E, 3, 3): translation, rotation, scale."""
+    from ecs_anim.components.transform import Transform
+
+    wanted = _grid(fps, end)
+    times, rows = [], []
+    transforms = [app.try_component(e, Transform) for e in entities]
+    for t in wanted:
+        app.advance_to(float(t))
+        if times and app.clock.time <= times[-1]:
+            continue
+        times.append(app.clock.time)
+        rows.append(np.array([(t.translation, t.rotation, t.scale) for t in transforms], dtype=np.float64))
+    return np.array(times), np.array(rows)
+
+
+def _grid(fps: float, end: float) -> np.ndarray:
+    """Times 0, 1/fps, 2/fps, ... and ``end`` itself (just 0 when ``end`` is 0)."""
+    return np.unique(np.append(np.arange(0.0, end, 1.0 / fps), end)) if end > 0 else np.zeros(1)
+
+
+def _skeleton_end(app, entities) -> float:
+    from ecs_anim.components.bone import Skeleton
+
+    ends = [s.duration for e in entities if (s := app.try_component(e, Skeleton)) is not None]
+    return max(ends, default=0.0)
+
+
+def _particle_entities(app):
+    try:
+        from ecs_anim.components.particles import Particles
+    except ImportError:  # pragma: no cover - the particles plugin ships with the core
+        return
+    for e in app.name_of:
+        if app.try_component(e, Particles) is not None:
+            yield e
+
+
+def _quaternions(degrees: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) x y z w of our Rx Ry Rz Euler angles (..., 3) in degrees."""
+    return _gltf.matrix_quaternion(_math3d.rotation_xyz(np.asarray(degrees, dtype=np.float64))[..., :3, :3])
+
+
+def _continuous_quaternions(q: np.ndarray) -> np.ndarray:
+    """The same rotations with signs chosen so that consecutive keys are on one hemisphere
+    (readers slerp the shorter way anyway; this keeps the file's own values smooth)."""
+    q = q.copy()
+    for f in range(1, len(q)):  # export time, once per key
+        if np.dot(q[f], q[f - 1]) < 0:
+            q[f] = -q[f]
+    return q
+
+
+def _write(doc, buffer: _Buffer, path: _Path) -> None:
+    import base64
+
+    import pygltflib
+
+    buffer.data += b"\0" * (-len(buffer.data) % 4)
+    if path.suffix.lower() == ".glb":
+        doc.buffers = [pygltflib.Buffer(byteLength=len(buffer.data))]
+        doc.set_binary_blob(bytes(buffer.data))
+        blobs = b"".join(doc.save_to_bytes())
+    else:
+        uri = "data:application/octet-stream;base64," + base64.b64encode(bytes(buffer.data)).decode()
+        doc.buffers = [pygltflib.Buffer(byteLength=len(buffer.data), uri=uri)]
+        blobs = doc.to_json().encode()
+    handle, temporary = _tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".part")
+    try:
+        with _os.fdopen(handle, "wb") as out:
+            out.write(blobs)
+        _os.replace(temporary, path)
+    except BaseException:
+        _os.unlink(temporary)
+        raise
