@@ -339,6 +339,9 @@ def _write(doc, buffer: _Buffer, path: _Path) -> None:
     try:
         with _os.fdopen(handle, "wb") as out:
             out.write(blobs)
+        umask = _os.umask(0)
+        _os.umask(umask)
+        _os.chmod(temporary, 0o666 & ~umask)  # as an ordinary new file (mkstemp makes it private)
         _os.replace(temporary, path)
     except BaseException:
         _os.unlink(temporary)

@@ -249,3 +249,40 @@ def test_cli_reports_a_broken_file_with_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "scene.yaml:4:11: entity 'hero': gltf: strip.gltf: accessor 3 refers to bufferView 77" in err, err
     assert "Traceback" not in err
+
+
+def test_the_shipped_character_plays_its_own_animation():
+    """scenes/gltf_character.yaml: the robot's skins keep the file's 4 influences and bind, and its
+    feet move with the file's march while the BVH figure beside it walks."""
+    from conftest import ROOT
+
+    app = App().load(ROOT / "scenes" / "gltf_character.yaml")
+    model = app.component("robot", GltfModel)
+    assert model.animation == "scene" and model.duration == pytest.approx(2.0)
+    foot = app.component("robot/left_foot", Skin)
+    assert foot.bind_inverse is not None and np.count_nonzero(foot.weights, axis=1).max() <= 4
+    rest = foot.positions.copy()
+    ref = Evaluator(ROOT / "scenes" / "character.glb")
+    names = [n["name"] for n in ref.doc["nodes"]]
+    app.advance_to(0.9)
+    assert np.abs(app.component("robot/left_foot", Skin).positions - rest).max() > 0.05, "the foot should move"
+    world = app.component("robot/left_foot", Transform).world
+    ours = app.component("robot/left_foot", Skin).positions @ world[:3, :3].T + world[:3, 3]
+    lift = np.eye(4)
+    lift[0, 3] = 0.55  # the robot entity's translation
+    expected = ref.skinned(names.index("left_foot"), 0.9) @ lift[:3, :3].T + lift[:3, 3]
+    np.testing.assert_allclose(ours, expected, atol=1e-5)
+
+
+def test_the_shipped_character_is_what_its_generator_makes(tmp_path):
+    import sys
+
+    from conftest import ROOT
+
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import make_gltf_character
+    finally:
+        sys.path.pop(0)
+    make_gltf_character.main(["", str(tmp_path / "character.glb")])
+    assert (tmp_path / "character.glb").read_bytes() == (ROOT / "scenes" / "character.glb").read_bytes()

@@ -1,0 +1,59 @@
+# A glTF character beside a BVH figure. scenes/character.glb (CC0, made by
+# examples/make_gltf_character.py) is a skinned robot: its nodes become entities "robot/...",
+# its skins keep the file's weights and inverse bind matrices, and its own animation (a march,
+# quaternion keys) plays as glTF says. On the left, the walk of scenes/walk.bvh drives boxes
+# skinned by automatic weights, as in mocap.yaml. Both clips last 2 s and loop.
+seed: 0
+timestep_ms: 10
+duration: 2
+camera: {eye: [2.6, 1.5, 3.4], target: [0, 0.85, 0], fov: 40}
+lights:
+  - {direction: [-1, -2, -1.5], color: [1, 0.95, 0.9], intensity: 0.6}
+entities:
+  - name: robot
+    transform: {translation: [0.55, 0, 0]}
+    gltf: {file: character.glb}
+  - name: figure
+    transform: {translation: [-0.55, 0, 0]}
+    skeleton: {bvh: walk.bvh, scale: 0.01, bone_size: 0.02}
+    children:
+      - name: torso
+        transform: {translation: [0, 1.17, 0]}
+        mesh: {primitive: box, size: [0.34, 0.62, 0.2], subdivide: 3}
+        material: {color: [0.25, 0.45, 0.8]}
+        skin: {bones: [figure/Hips, figure/Spine, figure/Chest, figure/Neck], max_distance: 0.3}
+      - name: head
+        transform: {translation: [0, 1.68, 0]}
+        mesh: {primitive: sphere, radius: 0.12, segments: 24, rings: 12}
+        material: {color: [0.9, 0.75, 0.6]}
+        skin: {bones: [figure/Neck, figure/Head], max_distance: 0.3}
+      - name: left_arm
+        transform: {translation: [0.22, 1.175, 0]}
+        mesh: {primitive: box, size: [0.09, 0.65, 0.09], subdivide: 3}
+        material: {color: [0.9, 0.75, 0.6]}
+        skin: {bones: [figure/LeftArm, figure/LeftForeArm, figure/LeftHand], max_distance: 0.15}
+      - name: right_arm
+        transform: {translation: [-0.22, 1.175, 0]}
+        mesh: {primitive: box, size: [0.09, 0.65, 0.09], subdivide: 3}
+        material: {color: [0.9, 0.75, 0.6]}
+        skin: {bones: [figure/RightArm, figure/RightForeArm, figure/RightHand], max_distance: 0.15}
+      - name: left_leg
+        transform: {translation: [0.1, 0.47, 0]}
+        mesh: {primitive: box, size: [0.13, 0.86, 0.14], subdivide: 3}
+        material: {color: [0.2, 0.2, 0.3]}
+        skin: {bones: [figure/LeftUpLeg, figure/LeftLeg], max_distance: 0.15}
+      - name: right_leg
+        transform: {translation: [-0.1, 0.47, 0]}
+        mesh: {primitive: box, size: [0.13, 0.86, 0.14], subdivide: 3}
+        material: {color: [0.2, 0.2, 0.3]}
+        skin: {bones: [figure/RightUpLeg, figure/RightLeg], max_distance: 0.15}
+      - name: left_foot
+        transform: {translation: [0.1, 0.02, 0.04]}
+        mesh: {primitive: box, size: [0.1, 0.06, 0.22], subdivide: 2}
+        material: {color: [0.3, 0.2, 0.15]}
+        skin: {bones: [figure/LeftLeg, figure/LeftFoot], max_distance: 0.1}
+      - name: right_foot
+        transform: {translation: [-0.1, 0.02, 0.04]}
+        mesh: {primitive: box, size: [0.1, 0.06, 0.22], subdivide: 2}
+        material: {color: [0.3, 0.2, 0.15]}
+        skin: {bones: [figure/RightLeg, figure/RightFoot], max_distance: 0.1}
