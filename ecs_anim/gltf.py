@@ -3,8 +3,9 @@
 ``read_gltf(path)`` gives an ``Asset``: nodes (TRS, matrices decomposed), meshes (positions,
 the file's normals, UVs, vertex colours from the base colour factor, texture and COLOR_0,
 JOINTS_n/WEIGHTS_n), skins (joints, inverse bind matrices) and animations (samplers with
-their keyframes). pygltflib reads the container (GLB chunks, JSON into dataclasses); the
-accessors are decoded here with numpy (strides, normalised integers, sparse substitution).
+their keyframes). The JSON is read by attribute (missing members read None) and the
+accessors are decoded here with numpy (strides, normalised integers, sparse substitution);
+pygltflib's dataclass decoder was 100x slower (0.4 s for a 60-joint character).
 
 Every problem raises ``GltfError`` whose message starts with the file's name and says what is
 wrong where (``hero.glb: accessor 7: reads bytes 0..960 of buffer view 2, which has 480``).
@@ -147,41 +148,79 @@ def read_gltf(path) -> Asset:
     problem = file_problem(path, "glTF")
     if problem:
         raise GltfError(problem)
-    return _Reader(path).asset()
+    try:
+        return _Reader(path).asset()
+    except (TypeError, AttributeError, KeyError, IndexError, ValueError) as exc:
+        if isinstance(exc, GltfError):
+            raise
+        # a member of the wrong JSON type (a number where a list belongs, ...)
+        raise GltfError(f"{path.name}: not a valid glTF document ({type(exc).__name__}: {exc})") from None
 
 
 # ---- the reader -----------------------------------------------------------------------------
+class _Node(dict):
+    """A JSON object read by attribute, a missing member reading None (``node.mesh``)."""
+
+    __slots__ = ()
+
+    def __getattr__(self, name):
+        return self.get(name)
+
+
+def _attributes(value):
+    """The JSON tree with every object as a _Node."""
+    if isinstance(value, dict):
+        return _Node((k, _attributes(v)) for k, v in value.items())
+    if isinstance(value, list):
+        return [_attributes(v) for v in value]
+    return value
+
+
+def _glb_chunks(data: bytes, label: str) -> tuple[bytes, bytes | None]:
+    """The JSON chunk and the binary chunk (or None) of a GLB file (glTF 2.0, 4.4)."""
+    import struct
+
+    if len(data) < 20:
+        raise GltfError(f"{label}: a GLB file of {len(data)} bytes is shorter than its header")
+    _, version, length = struct.unpack_from("<4sII", data)
+    if version != 2:
+        raise GltfError(f"{label}: GLB version {version}; only glTF 2.0 (version 2) is read")
+    if length > len(data):
+        raise GltfError(f"{label}: the GLB header says {length} bytes but the file has {len(data)}")
+    chunks, at = [], 12
+    while at + 8 <= length:
+        size, kind = struct.unpack_from("<I4s", data, at)
+        if at + 8 + size > length:
+            raise GltfError(f"{label}: GLB chunk {len(chunks)} runs past the end of the file")
+        chunks.append((kind, data[at + 8:at + 8 + size]))
+        at += 8 + size
+    if not chunks or chunks[0][0] != b"JSON":
+        raise GltfError(f"{label}: a GLB file must start with a JSON chunk")
+    binary = next((c for k, c in chunks[1:] if k == b"BIN\0"), None)
+    return chunks[0][1], binary
+
+
 class _Reader:
     def __init__(self, path: _Path):
-        import pygltflib
-
         self.path, self.label = path, path.name
         data = path.read_bytes()
         blob = None
         if data[:4] == b"glTF":
-            try:
-                document = pygltflib.GLTF2.load_from_bytes(data)
-            except Exception as exc:  # noqa: BLE001 - a broken container is the user's file
-                raise self.error(f"not a valid GLB file ({exc})") from None
-            if document is None:
-                raise self.error("a GLB file without a JSON chunk")
-            blob = document.binary_blob()
-        else:
-            try:
-                text = data.decode("utf-8-sig")
-                _json.loads(text)
-            except UnicodeDecodeError:
-                raise self.error("neither a GLB file nor UTF-8 JSON text") from None
-            except ValueError as exc:
-                raise self.error(f"{exc.lineno}:{exc.colno}: not valid JSON ({exc.msg})") from None
-            try:
-                document = pygltflib.GLTF2.from_json(text, infer_missing=True)
-            except Exception as exc:  # noqa: BLE001
-                raise self.error(f"not a valid glTF document ({type(exc).__name__}: {exc})") from None
+            data, blob = _glb_chunks(data, self.label)
+        try:
+            text = data.decode("utf-8-sig")
+            document = _json.loads(text)
+        except UnicodeDecodeError:
+            raise self.error("neither a GLB file nor UTF-8 JSON text") from None
+        except ValueError as exc:
+            raise self.error(f"{exc.lineno}:{exc.colno}: not valid JSON ({exc.msg})") from None
+        if not isinstance(document, dict):
+            raise self.error("the JSON document is not an object")
+        document = _attributes(document)
         self.doc, self.blob = document, blob
         self.buffers: dict[int, bytes] = {}
         self.accessors: dict[int, np.ndarray] = {}
-        version = str(getattr(document.asset, "version", "") or "")
+        version = str((document.asset or {}).get("version", "") or "")
         if not version.startswith("2."):
             raise self.error(f"asset.version is {version or 'missing'}; only glTF 2.0 is read")
         unsupported = [e for e in (document.extensionsRequired or []) if e not in SUPPORTED_EXTENSIONS]
@@ -377,7 +416,7 @@ class _Reader:
         return out
 
     def primitive(self, where: str, p, mode: int) -> Primitive:
-        attributes = vars(p.attributes)
+        attributes = p.attributes or {}
         if attributes.get("POSITION") is None:
             raise self.error(f"{where} has no POSITION attribute")
         positions = self.accessor(attributes["POSITION"], f"{where}'s POSITION")
@@ -616,8 +655,19 @@ def decompose(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def euler_degrees(q: np.ndarray) -> np.ndarray:
-    """Our Transform's Rx Ry Rz Euler angles (..., 3) in degrees for unit quaternions (..., 4)."""
-    return _math3d.euler_xyz(quaternion_matrix(q))
+    """Our Transform's Rx Ry Rz Euler angles (..., 3) in degrees for unit quaternions (..., 4):
+    math3d.euler_xyz of the rotation matrix, from the five (seven at gimbal lock) entries it reads,
+    written from the quaternion directly (a step converts every animated rotation)."""
+    q = np.asarray(q, dtype=np.float64)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    sb = np.clip(2.0 * (x * z + y * w), -1.0, 1.0)  # r02
+    a = np.arctan2(-2.0 * (y * z - x * w), 1.0 - 2.0 * (x * x + y * y))  # -r12, r22
+    c = np.arctan2(-2.0 * (x * y - z * w), 1.0 - 2.0 * (y * y + z * z))  # -r01, r00
+    locked = np.abs(sb) > 1.0 - 1e-12
+    if locked.any():
+        a = np.where(locked, np.arctan2(2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + z * z)), a)  # r21, r11
+        c = np.where(locked, 0.0, c)
+    return np.degrees(np.stack([a, np.arcsin(sb), c], axis=-1))
 
 
 # ---- samplers -------------------------------------------------------------------------------

@@ -171,12 +171,12 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
     if end is None:
         end = app.clock.duration or max(last_key, skeleton_end)
     report.exact = len(channels)
-    grids: dict[int, np.ndarray] = {}
+    grids: dict[bytes, np.ndarray] = {}  # one time grid (and accessor) per distinct key times
     for e, name, spline in curves:  # evaluated where they are keyed and on the fps grid, not stepped
-        if id(spline.times) not in grids:
+        if spline.times.tobytes() not in grids:
             keys = spline.times[(spline.times > 0) & (spline.times < end)]
-            grids[id(spline.times)] = np.unique(np.concatenate([_grid(fps, end), keys]))
-        key_times = grids[id(spline.times)]
+            grids[spline.times.tobytes()] = np.unique(np.concatenate([_grid(fps, end), keys]))
+        key_times = grids[spline.times.tobytes()]
         values = np.asarray(spline.evaluate(key_times), dtype=np.float64)
         if name == "rotation":
             values = _continuous_quaternions(_quaternions(values))

@@ -35,7 +35,7 @@ class GltfAnimationSystem(System):
         grouped: dict = {}
         for entity, (_, track) in self.query(Transform, NodeAnimation):
             for path, sampler in track.samplers.items():
-                key = (id(sampler.times), sampler.interpolation, path)
+                key = (sampler.times.tobytes(), sampler.interpolation, path)  # equal keys, even in two accessors
                 times, values, entities = grouped.setdefault(key, (sampler.times, [], []))
                 values.append(sampler.values * (track.factor if path != "rotation" else 1.0))
                 entities.append(entity)

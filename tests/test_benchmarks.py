@@ -23,6 +23,7 @@ RUNS = [
     pytest.param(["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
     (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive"]),
+    (["gltf.py", "--smoke"], ["60 joints", "import (App.load) ms", "step ms", "glTF/BVH"]),
 ]
 
 
