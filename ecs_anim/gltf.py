@@ -611,14 +611,8 @@ def sample_texture(image: np.ndarray, uvs: np.ndarray) -> np.ndarray:
 
 
 # ---- transforms -----------------------------------------------------------------------------
-def quaternion_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) stored x, y, z, w."""
-    x, y, z, w = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+quaternion_matrix = _math3d.quaternion_matrix
+"""Rotation matrices (..., 3, 3) of unit quaternions (..., 4) x, y, z, w."""
 
 
 def matrix_quaternion(r: np.ndarray) -> np.ndarray:
@@ -693,18 +687,4 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: float, 
     a, b = values[:, k], values[:, k + 1]
     if not rotation:
         return a + s * (b - a)
-    return slerp(a, b, s)
-
-
-def slerp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
-    """Spherical interpolation (N, 4) of unit quaternions, the shorter way (glTF 2.0, Appendix C)."""
-    dot = np.sum(a * b, axis=1, keepdims=True)
-    sign = np.where(dot < 0, -1.0, 1.0)
-    angle = np.arccos(np.clip(np.abs(dot), 0.0, 1.0))
-    sin = np.sin(angle)
-    near = sin < 1e-9  # the same rotation: the weights' limit
-    safe = np.where(near, 1.0, sin)
-    wa = np.where(near, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
-    wb = np.where(near, s, np.sin(s * angle) / safe)
-    out = wa * a + sign * wb * b
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
+    return _math3d.slerp(a, b, s)  # the shorter way, as the specification's Appendix C

@@ -30,7 +30,6 @@ from pathlib import Path as _Path
 
 import numpy as np
 
-from . import gltf as _gltf
 from . import math3d as _math3d
 
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
@@ -306,9 +305,8 @@ def _particle_entities(app):
             yield e
 
 
-def _quaternions(degrees: np.ndarray) -> np.ndarray:
-    """Unit quaternions (..., 4) x y z w of our Rx Ry Rz Euler angles (..., 3) in degrees."""
-    return _gltf.matrix_quaternion(_math3d.rotation_xyz(np.asarray(degrees, dtype=np.float64))[..., :3, :3])
+_quaternions = _math3d.quaternion_from_euler
+"""Unit quaternions (..., 4) x y z w of our Rx Ry Rz Euler angles (..., 3) in degrees."""
 
 
 def _continuous_quaternions(q: np.ndarray) -> np.ndarray:
