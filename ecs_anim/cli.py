@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate, schema (DESIGN §6).
+"""ecs-anim command line: play, render, inspect, validate, schema, export.
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -102,8 +102,6 @@ def build_parser() -> argparse.ArgumentParser:
     p = _frames_command(sub, "bake", "simulate a range once and store every frame's state in a Zarr cache",
                         "the cache, e.g. cache.zarr (a folder)")
     p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
-    _frames_command(sub, "export", "write the animation for other tools (USD: .usdc, .usda)",
-                    "scene.usdc or scene.usda (the stage's frame rate is --fps)")
 
     p = sub.add_parser("plot", help="draw entities' animation curves over time to an image (needs matplotlib)")
     p.add_argument("scene")
@@ -120,6 +118,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="file to write, e.g. scene.schema.json (default: print it)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
                    help="describe this plugin's keys too (repeat for more); installed plugins are always in")
+
+    p = sub.add_parser("export", help="write the scene for other tools: glTF 2.0 (.glb, .gltf) or USD (.usdc, .usda)")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True,
+                   help="out.glb, out.gltf, scene.usdc or scene.usda (the suffix picks the format)")
+    p.add_argument("--fps", type=_positive, default=30.0,
+                   help="frames per second: USD's frame rate; glTF's samples of motion not exported exactly (default 30)")
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="USD: first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, default=None,
+                   help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")
     return parser
 
 
@@ -345,9 +353,53 @@ def cmd_bake(args) -> int:
     return bake_command(args)
 
 
+GLTF_EXPORTERS = {".glb": "ecs_anim.gltf_export:export_gltf", ".gltf": "ecs_anim.gltf_export:export_gltf"}
+"""Output suffix -> the exporter's "module:function" (called with app, path, fps, end)."""
+
+
+def _export_gltf(args) -> int:
+    """``export -o out.glb|.gltf``: the scene's animation as glTF 2.0 (docs/cli.md, export to glTF)."""
+    import importlib
+    from pathlib import Path
+
+    from .offscreen import output_problem
+
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in GLTF_EXPORTERS:
+        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; "
+              f"expected one of {', '.join(GLTF_EXPORTERS)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    problem = output_problem(args.output, args.scene, "the output")
+    if problem:
+        print(f"export: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    app = _load(args.scene)
+    if args.end is not None:
+        refused = check_steps("export", "--end", args.end, app.clock.timestep)
+        if refused:
+            print(refused, file=sys.stderr)
+            return EXIT_BAD_INPUT
+    module, _, function = GLTF_EXPORTERS[suffix].partition(":")
+    report = getattr(importlib.import_module(module), function)(app, args.output, args.fps, args.end)
+    print(f"wrote {args.output}: {report.nodes} nodes, {report.meshes} meshes, {report.skins} skins, "
+          f"{report.exact} exact and {report.sampled} sampled channels over {report.frames} frames"
+          + "".join(f"; {s}" for s in report.skipped))
+    return 0
+
+
 def cmd_export(args) -> int:
+    """The suffix of -o picks the exporter: glTF (.glb, .gltf) here, USD (.usd, .usda, .usdc) in
+    ecs_anim/export.py."""
+    from pathlib import Path
+
+    if Path(args.output).suffix.lower() in GLTF_EXPORTERS:
+        return _export_gltf(args)
     from .export import export_command
 
+    if args.end is None:
+        print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     return export_command(args)
 
 
