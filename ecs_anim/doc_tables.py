@@ -87,6 +87,8 @@ def type_text(fragment: dict) -> str:
         return "string" if not fragment.get("minLength") else "string, not empty"
     if kind == "boolean":
         return "true or false"
+    if kind == "null":
+        return "null"
     if kind == "object":
         return "one-key mapping" if fragment.get("maxProperties") == 1 else "mapping"
     if kind == "array":

@@ -30,7 +30,7 @@ SECTIONS = {
     "material": "entity", "mesh": "mesh--geometry-of-an-entity", "emitter": "emitter", "forces": "forces",
     "bone": "bone", "skin": "skin", "skeleton": "skeleton",
     "particle_style": "particle_style-on-an-emitter-entity", "geometry": "geometry-on-an-emitter-entity",
-    "collider": "collider-entity-key",
+    "collider": "collider-entity-key", "gltf": "gltf--a-gltf-20-model-as-entities",
 }
 """Key -> anchor of its section in docs/scene-format.md (GitHub's heading slugs); a plugin's
 key that is not here gets its description without a link."""

@@ -179,7 +179,19 @@ def _number(node: _yaml.Node, where: Where, expected: str, integer: bool = False
         value = _math.inf
     if not _math.isfinite(value):
         return where.fail(node, f"expected a finite number, got {_short(node.value)}")
+    if abs(value) > MAX_MAGNITUDE:
+        return where.fail(node, f"must be between -{MAX_MAGNITUDE:g} and {MAX_MAGNITUDE:g} (the range the simulation "
+                                f"computes in), got {_short(node.value)}")
     return value
+
+
+MAX_MAGNITUDE = 1e18
+"""Largest magnitude of any number in a scene: particle and vertex state is float32 (up to
+3.4e38), so two such numbers multiplied (a position by a scale) still fit."""
+
+MIN_POSITIVE = 1e-18
+"""Smallest value of a ``positive`` number (a mass, a period, a timestep): systems divide by
+them, and the quotient must stay within MAX_MAGNITUDE's range (5e-324 validated, then divided by zero)."""
 
 
 def _short(text: str) -> str:
@@ -223,6 +235,8 @@ class Int(Schema):
 def _bounded(node, where, value, schema):
     if schema.positive and value <= 0:
         return where.fail(node, f"must be positive, got {value:g}")
+    if schema.positive and value < MIN_POSITIVE and (schema.min is None or schema.min < MIN_POSITIVE):
+        return where.fail(node, f"must be at least {MIN_POSITIVE:g} (systems divide by it), got {value:g}")
     if schema.min is not None and value < schema.min:
         return where.fail(node, f"must be at least {schema.min:g}, got {value:g}")
     if schema.max is not None and value > schema.max:
@@ -230,21 +244,31 @@ def _bounded(node, where, value, schema):
     return value
 
 
-class Str(Schema):
-    """A string."""
+class _Tagged(Schema):
+    """A scalar of one YAML tag (a string, null): ``value(node)`` is what it reads as."""
 
-    expected = "a string"
+    tag = ""
+    json_kind = ""
 
     def __init__(self, default=_REQUIRED, *, doc=""):
         self.default, self.doc = default, doc
 
     def check(self, node, where):
-        if not isinstance(node, _yaml.ScalarNode) or node.tag != "tag:yaml.org,2002:str":
-            return where.fail(node, f"expected a string, got {describe(node)}")
+        if not isinstance(node, _yaml.ScalarNode) or node.tag != self.tag:
+            return where.fail(node, f"expected {self.expected}, got {describe(node)}")
+        return self.value(node)
+
+    def value(self, node):
         return node.value
 
     def json_type(self):
-        return {"type": "string"}
+        return {"type": self.json_kind}
+
+
+class Str(_Tagged):
+    """A string."""
+
+    expected, tag, json_kind = "a string", "tag:yaml.org,2002:str", "string"
 
 
 class Bool(Schema):
@@ -533,6 +557,15 @@ class Either(Schema):
 
     def json_type(self):
         return {"anyOf": [choice.json_schema() for choice in self.choices]}
+
+
+class Null(_Tagged):
+    """YAML's null (``null``, ``~`` or nothing): "none" where a key allows it."""
+
+    expected, tag, json_kind = "null", "tag:yaml.org,2002:null", "null"
+
+    def value(self, node):
+        return None
 
 
 class AnyValue(Schema):

@@ -13,7 +13,6 @@ import pytest
 from conftest import ROOT, SCENES
 from ecs_anim import App
 from ecs_anim.builtins import BUILTIN_PLUGINS
-from ecs_anim.components.forces import register_force
 from ecs_anim.doc_tables import rewrite, table
 from ecs_anim.scene_schema import DOCS, SECTIONS, scene_schema
 from ecs_anim.schema import Enum, Float, Int, List, Range, Record, Str, Vec
@@ -40,7 +39,7 @@ def test_a_new_key_changes_the_tables():
     """A plugin's new key shows in the table it belongs to: the committed docs no longer match."""
     committed = SCENE_FORMAT.read_text()
     app = App(plugins=list(BUILTIN_PLUGINS), entry_points=False)
-    register_force(app, "lift", Float(default=1.0, min=0.0, doc="newtons upwards"), lambda value, ctx: None)
+    app.register_force("lift", Float(default=1.0, min=0.0, doc="newtons upwards"), lambda value, ctx: None)
     rewritten = rewrite(committed, scene_schema(app, links=False))
     assert "| `lift` | number >= 0 | `1` | newtons upwards |" in rewritten
     assert rewritten != committed
