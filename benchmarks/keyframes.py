@@ -89,7 +89,7 @@ def propagation_us(app: App) -> tuple[float, float]:
         return None if t.parent is None else app.try_component(t.parent, Transform)
 
     system.process(0.01)
-    batched = [t.world for t in order]
+    batched = [t.world.copy() for t in order]  # views of the table: the naive pass overwrites them
     naive_propagation(order, parent_of)
     assert all(np.allclose(a, t.world, atol=1e-12) for a, t in zip(batched, order)), "system and naive disagree"
     repeats = max(10, 20_000 // len(order))

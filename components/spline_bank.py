@@ -28,9 +28,10 @@ class SplineBank:
         self.times = np.full((n, width + 1), np.inf)
         self.coeffs = np.zeros((n, width, 4, dimension))
         self.segments = np.array([spline.segments for spline in splines], dtype=np.int64)
-        for i, spline in enumerate(splines):  # once per load: the rows are filled one by one
-            self.times[i, :spline.segments + 1] = spline.times
-            self.coeffs[i, :spline.segments] = spline._coeffs
+        for k in np.unique(self.segments).tolist():  # once per load: rows of k segments together
+            rows = np.flatnonzero(self.segments == k)
+            self.times[rows, :k + 1] = np.stack([splines[i].times for i in rows.tolist()])
+            self.coeffs[rows, :k] = np.stack([splines[i]._coeffs for i in rows.tolist()])
         self.start = self.times[:, 0].copy()
         self.end = self.times[np.arange(n), self.segments]
         self.first = np.stack([spline.points[0] for spline in splines])

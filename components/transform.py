@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import math3d
-from ecs_anim.components.transform_table import ROTATION, SCALE, TRANSLATION, TransformTable
+from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.schema import Record, Vec
 
 SCHEMA = Record(
@@ -18,14 +18,14 @@ SCHEMA = Record(
 )
 
 
-def _trs_view(index: int, doc: str) -> property:
-    """A Transform attribute that reads and writes property ``index`` of the row's trs."""
+def _row_view(column: str, doc: str) -> property:
+    """A Transform attribute that reads (a view) and writes its row of the table's ``column``."""
 
     def get(self) -> np.ndarray:
-        return self._table.trs[self._row, index]
+        return getattr(self._table, column)[self._row]
 
     def set(self, value) -> None:
-        self._table.trs[self._row, index] = value
+        getattr(self._table, column)[self._row] = value
 
     return property(get, set, doc=doc)
 
@@ -83,17 +83,10 @@ class Transform:
         return t
 
     # ---- the row's values, as views ---------------------------------------------------------
-    translation = _trs_view(TRANSLATION, "(3,) float64 view, metres, in the parent's space")
-    rotation = _trs_view(ROTATION, "(3,) float64 view, degrees about x, y, z")
-    scale = _trs_view(SCALE, "(3,) float64 view, per-axis factors")
-
-    @property
-    def world(self) -> np.ndarray:
-        return self._table.world[self._row]
-
-    @world.setter
-    def world(self, value) -> None:
-        self._table.world[self._row] = value
+    translation = _row_view("translation", "(3,) float64 view, metres, in the parent's space")
+    rotation = _row_view("rotation", "(3,) float64 view, degrees about x, y, z")
+    scale = _row_view("scale", "(3,) float64 view, per-axis factors")
+    world = _row_view("world", "(4, 4) float64 view, parent world @ local, written in place every step")
 
     @property
     def parent(self) -> int | None:
@@ -127,7 +120,7 @@ class Transform:
         """Called by ``table.remove``: keep this transform's values in a table of its own."""
         own = TransformTable(capacity=1)
         parent = int(table.parent[row])
-        own.add(0, self, None if parent < 0 else parent, table.trs[row])
+        own.add(0, self, None if parent < 0 else parent, table.trs_of(row))
         own.world[0], own.depth[0] = table.world[row], table.depth[row]
         self._table, self._row = own, 0
 

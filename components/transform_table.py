@@ -4,18 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-TRANSLATION, ROTATION, SCALE = 0, 1, 2
-"""Index of each property in ``trs[row]``: translation, rotation, scale."""
-
-PROPERTY_INDEX = {"translation": TRANSLATION, "rotation": ROTATION, "scale": SCALE}
+PROPERTIES = ("translation", "rotation", "scale")
+"""The keyframable columns, (C, 3) each, in the order of a Variation's properties."""
 
 
 class TransformTable:
     """The transforms of one world, one row per entity, rows dense (0 .. count-1).
 
-    trs         : (C, 3, 3) float64; trs[r, 0] translation (metres, in the parent's space),
-                  trs[r, 1] rotation (degrees, Rx Ry Rz), trs[r, 2] scale (factors). One array, so
-                  keyframing lands every property of every entity with one scatter per group.
+    translation : (C, 3) float64, metres, in the parent's space
+    rotation    : (C, 3) float64, degrees, applied as Rx Ry Rz
+    scale       : (C, 3) float64, per-axis factors
     local       : (C, 4, 4) float64, T Rx Ry Rz S of the row; written by TransformPropagationSystem
     world       : (C, 4, 4) float64, parent world @ local; written by TransformPropagationSystem
     entity      : (C,) int64, the esper entity of the row
@@ -45,20 +43,21 @@ class TransformTable:
 
     # ---- storage -----------------------------------------------------------------------
     def _allocate(self, capacity: int) -> None:
-        old = getattr(self, "trs", None)
+        old = getattr(self, "local", None)
         n = self.count
-        trs = np.zeros((capacity, 3, 3))
-        trs[:, SCALE] = 1.0
+        translation, rotation, scale = np.zeros((capacity, 3)), np.zeros((capacity, 3)), np.ones((capacity, 3))
         local = np.broadcast_to(np.eye(4), (capacity, 4, 4)).copy()
         world = local.copy()
         entity = np.full(capacity, -1, dtype=np.int64)
         parent = np.full(capacity, -1, dtype=np.int64)
         depth = np.zeros(capacity, dtype=np.int64)
         if old is not None:
-            for new, current in ((trs, self.trs), (local, self.local), (world, self.world), (entity, self.entity),
+            for new, current in ((translation, self.translation), (rotation, self.rotation), (scale, self.scale),
+                                 (local, self.local), (world, self.world), (entity, self.entity),
                                  (parent, self.parent), (depth, self.depth)):
                 new[:n] = current[:n]
-        self.trs, self.local, self.world = trs, local, world
+        self.translation, self.rotation, self.scale = translation, rotation, scale
+        self.local, self.world = local, world
         self.entity, self.parent, self.depth = entity, parent, depth
         for name, (column, shape, fill) in list(self.extra.items()):
             grown = np.empty((capacity, *shape), dtype=column.dtype)
@@ -73,7 +72,7 @@ class TransformTable:
     def add_column(self, name: str, shape: tuple, fill, dtype=np.float64) -> np.ndarray:
         """Add a per-row column (e.g. ``("orientation", (4,), (0, 0, 0, 1))``); existing and new
         rows start at ``fill``. Returns the (C, *shape) array (ask ``column(name)`` after adds)."""
-        if name in self.extra or name in ("trs", "local", "world", "entity", "parent", "depth"):
+        if name in self.extra or name in (*PROPERTIES, "local", "world", "entity", "parent", "depth"):
             raise ValueError(f"the transform table already has a column {name!r}")
         column = np.empty((self.capacity, *shape), dtype=dtype)
         column[:] = fill
@@ -87,7 +86,7 @@ class TransformTable:
     # ---- rows ----------------------------------------------------------------------------
     def add(self, entity: int, owner, parent: int | None = None, trs=None) -> int:
         """A new row for ``entity`` (with ``owner``, its Transform); returns the row. ``trs``:
-        its (3, 3) translation, rotation, scale (default: identity)."""
+        its translation, rotation and scale, (3,) each (default: identity)."""
         if entity < len(self.row_of) and self.row_of[entity] >= 0:
             raise ValueError(f"entity {entity} already has a transform row")
         if self.count == self.capacity:
@@ -102,10 +101,8 @@ class TransformTable:
         self.parent[row] = -1 if parent is None else parent
         parent_row = self.row(parent)
         self.depth[row] = 0 if parent_row < 0 else self.depth[parent_row] + 1
-        if trs is None:
-            self.trs[row] = ((0, 0, 0), (0, 0, 0), (1, 1, 1))
-        else:
-            self.trs[row] = trs
+        translation, rotation, scale = ((0, 0, 0), (0, 0, 0), (1, 1, 1)) if trs is None else trs
+        self.translation[row], self.rotation[row], self.scale[row] = translation, rotation, scale
         self.local[row] = self.world[row] = np.eye(4)
         for column, _, fill in self.extra.values():
             column[row] = fill
@@ -121,7 +118,7 @@ class TransformTable:
         if source is self:
             return source_row
         parent = int(source.parent[source_row])
-        row = self.add(entity, transform, None if parent < 0 else parent, source.trs[source_row])
+        row = self.add(entity, transform, None if parent < 0 else parent, source.trs_of(source_row))
         if self.row(parent) < 0:  # a parent without a row yet: keep the depth it was given
             self.depth[row] = source.depth[source_row]
         self.world[row] = source.world[source_row]
@@ -145,6 +142,15 @@ class TransformTable:
                 if self.row(entity) >= 0:  # the entity's Transform was replaced
                     self.remove(entity)
                 self.adopt(entity, transform)
+
+    def trs_of(self, row: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Views of ``row``'s translation, rotation and scale."""
+        return self.translation[row], self.rotation[row], self.scale[row]
+
+    def _columns(self) -> tuple[np.ndarray, ...]:
+        """Every per-row array, for moving rows."""
+        return (self.translation, self.rotation, self.scale, self.local, self.world, self.entity, self.parent,
+                self.depth, *(c for c, _, _ in self.extra.values()))
 
     def row(self, entity: int | None) -> int:
         """The row of ``entity``, -1 when it has none."""
@@ -179,8 +185,7 @@ class TransformTable:
         self.version += 1
 
     def _move(self, source: int, target: int) -> None:
-        for column in (self.trs, self.local, self.world, self.entity, self.parent, self.depth,
-                       *(c for c, _, _ in self.extra.values())):
+        for column in self._columns():
             column[target] = column[source]
         self.owners[target] = self.owners[source]
         self.owners[target]._row = target
@@ -232,8 +237,7 @@ class TransformTable:
     def _permute(self, order: np.ndarray) -> None:
         """Rows in the new order ``order`` (new row i holds old row order[i])."""
         n = self.count
-        for column in (self.trs, self.local, self.world, self.entity, self.parent, self.depth,
-                       *(c for c, _, _ in self.extra.values())):
+        for column in self._columns():
             column[:n] = column[order]
         self.owners = [self.owners[i] for i in order.tolist()]
         for row, owner in enumerate(self.owners):

@@ -14,8 +14,8 @@ class TransformPropagationSystem(System):
     Stage KEYFRAMING, after KeyframingSystem; anything that reads world matrices in that
     stage (e.g. a collider that follows an animated entity) orders itself after this.
 
-    On the table: every local matrix in one closed-form ``math3d.compose`` over the trs
-    column, written in place; the table keeps its rows sorted by depth, so each depth below
+    On the table: every local matrix in one closed-form ``math3d.compose`` over the
+    translation, rotation and scale columns, written in place; the table keeps its rows sorted by depth, so each depth below
     the roots is one contiguous block of rows whose worlds are one gather of the parents'
     worlds and one batched product written in place (``np.matmul(..., out=)``). Nothing is
     copied in or out per entity; ``Transform.world`` is a view of its row, overwritten each
@@ -41,8 +41,8 @@ class TransformPropagationSystem(System):
         if not n:
             return
         root_stop, levels = table.plan()
-        trs, local, world = table.trs, table.local[:n], table.world
-        math3d.compose(trs[:n, 0], trs[:n, 1], trs[:n, 2], out=local)
+        local, world = table.local[:n], table.world
+        math3d.compose(table.translation[:n], table.rotation[:n], table.scale[:n], out=local)
         world[:root_stop] = local[:root_stop]
         for start, stop, parents, orphans in levels:
             if stop - start == 1:  # a chain: one 4x4 product is cheaper than a stacked one

@@ -23,6 +23,8 @@ RUNS = [
     pytest.param(["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
     (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive"]),
+    (["entities.py", "--sizes", "200", "400", "--steps", "3", "--loads", "1"],
+     ["chains of 4", "flat", "x the yardstick", "per-entity cost ratio", "x the parse", "bytes per entity"]),
 ]
 
 
