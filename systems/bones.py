@@ -15,7 +15,8 @@ class BoneSystem(System):
     pose (m0, m0_inv, nm0_inv) on the first evaluation after each (re)build, at time 0.
 
     Stage SKINNING, before SkinningSystem. KEYFRAMING has already applied the bones'
-    Variations and propagated world matrices. Inverses come from the inverse factors of
+    Variations and propagated world matrices; the local factors are gathered from the App's
+    TransformTable columns (one fancy index per column). Inverses come from the inverse factors of
     every transform up the hierarchy, never from a general matrix inverse; they are kept
     in ``world_inverse`` (entity -> (4, 4)) for bones, skinned entities and their ancestors
     (infinite where a scale is 0).
@@ -42,8 +43,8 @@ class BoneSystem(System):
                 entity = transform.parent
         order = sorted(chain, key=lambda e: chain[e].depth)
         index = {e: i for i, e in enumerate(order)}
-        self._entities = order
-        self._transforms = [chain[e] for e in order]
+        self._entities = np.array(order, dtype=np.int64)
+        self._table, self._version = None, -1  # the table rows of _entities, found on the first step
         self._parents = [index.get(chain[e].parent, -1) for e in order]
         self._bones = [(index[e], bone, chain[e]) for e, bone in self.query(Bone) if e in index]
         # per skin: its descendant bones, each with the chain rows from below the skin down to it
@@ -65,11 +66,14 @@ class BoneSystem(System):
         self._pose_pending = True
 
     def process(self, dt: float) -> None:
-        if not self._entities:
+        if not len(self._entities):
             return
-        transforms = self._transforms
-        factors = (np.array([t.translation for t in transforms]), np.array([t.rotation for t in transforms]),
-                   np.array([t.scale for t in transforms]))
+        table = self.app.transforms
+        if table is not self._table or table.version != self._version:  # rows moved: find them again
+            self._rows = table.rows(self._entities)
+            self._table, self._version = table, table.version
+        rows = self._rows
+        factors = (table.translation[rows], table.rotation[rows], table.scale[rows])
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero scale: infinite, see skin_space
             local_inverse = math3d.compose_inverse(*factors)
         if self._skin_paths:
@@ -79,7 +83,7 @@ class BoneSystem(System):
             for i, p in enumerate(self._parents):
                 if p >= 0:
                     world_inverse[i] = local_inverse[i] @ world_inverse[p]
-        self.world_inverse = dict(zip(self._entities, world_inverse))
+        self.world_inverse = dict(zip(self._entities.tolist(), world_inverse))
         for i, bone, transform in self._bones:
             m = transform.world.copy()
             m[:, :3] *= bone.size  # world @ S(size)
