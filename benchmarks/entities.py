@@ -5,6 +5,8 @@ Each entity has a transform and a one-segment translation spline on its own keyf
 (so no two share a SplineGroup: the distinct-times path). Chains are root > a > b > c; flat is
 one level of roots. Per size and layout it prints:
 
+Times are CPU seconds of this process (see median_pair).
+
 - step: ms per ``App.step()`` (every built-in system, keyframing and propagation doing the
   work) against a plain-numpy yardstick doing the same work in the same run (evaluate every
   segment, compose every local matrix, one product per depth), repeats interleaved, medians;
@@ -107,13 +109,15 @@ def check(app: App, yardstick: Yardstick, count: int) -> None:
 
 
 def median_pair(first, second, repeats: int) -> tuple[float, float]:
-    """Medians of ``repeats`` interleaved timings of two functions (seconds)."""
+    """Medians of ``repeats`` interleaved timings of two functions: seconds of this process's
+    CPU time (on a shared machine wall time is mostly waiting for a core; both sides are
+    single-threaded numpy)."""
     a, b = [], []
     for _ in range(repeats):
         for fn, out in ((first, a), (second, b)):
-            start = time.perf_counter()
+            start = time.process_time()
             fn()
-            out.append(time.perf_counter() - start)
+            out.append(time.process_time() - start)
     return statistics.median(a), statistics.median(b)
 
 
