@@ -7,12 +7,14 @@ import numpy as np
 from ecs_anim import Stage, System, math3d
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
-from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform import ORIENTATION, Transform
 
 
 class BoneSystem(System):
     """Writes Bone.m = Transform.world @ S(size), Bone.m_inv and Bone.nm every step, and the
-    pose (m0, m0_inv, nm0_inv) on the first evaluation after each (re)build, at time 0.
+    pose (m0, m0_inv, nm0_inv) on the first evaluation after each (re)build, at time 0; a bone
+    with ``Bone.rest`` takes its rest values instead of its Transform's in that pose (and so do
+    the bones below it, through their parents).
 
     Stage SKINNING, before SkinningSystem. KEYFRAMING has already applied the bones'
     Variations and propagated world matrices; the local factors are gathered from the App's
@@ -43,10 +45,14 @@ class BoneSystem(System):
                 entity = transform.parent
         order = sorted(chain, key=lambda e: chain[e].depth)
         index = {e: i for i, e in enumerate(order)}
-        self._entities = np.array(order, dtype=np.int64)
+        self._entities = order
         self._table, self._version = None, -1  # the table rows of _entities, found on the first step
+        self._transforms = [chain[e] for e in order]
+        # quaternion joints (orientation) are known once the world is built: look once, not per step
+        self._quaternion_joints = any(t.orientation is not None for t in self._transforms)
         self._parents = [index.get(chain[e].parent, -1) for e in order]
         self._bones = [(index[e], bone, chain[e]) for e, bone in self.query(Bone) if e in index]
+        self._has_rest = any(bone.rest is not None for _, bone, _ in self._bones)
         # per skin: its descendant bones, each with the chain rows from below the skin down to it
         self._skin_paths: dict[int, list[tuple[int, Bone, list[int]]]] = {}
         for skin_entity, skin in self.query(Skin):
@@ -66,7 +72,7 @@ class BoneSystem(System):
         self._pose_pending = True
 
     def process(self, dt: float) -> None:
-        if not len(self._entities):
+        if not self._entities:
             return
         table = self.app.transforms
         if table is not self._table or table.version != self._version:  # rows moved: find them again
@@ -74,16 +80,22 @@ class BoneSystem(System):
             self._table, self._version = table, table.version
         rows = self._rows
         factors = (table.translation[rows], table.rotation[rows], table.scale[rows])
+        quaternions = None  # bones whose rotation is a quaternion (orientation, NaN on Euler rows)
+        if self._quaternion_joints:
+            quaternions = table.column(ORIENTATION)[rows]
+        moved = (factors[0], quaternions, factors[2])
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero scale: infinite, see skin_space
-            local_inverse = math3d.compose_inverse(*factors)
+            local_inverse = math3d.with_orientations(math3d.compose_inverse(*factors), *moved, inverse=True)
         if self._skin_paths:
-            self.skin_space = self._in_skin_space(math3d.compose(*factors), local_inverse)
+            local = math3d.with_orientations(math3d.compose(*factors), *moved)
+            self.skin_space = self._in_skin_space(local, local_inverse)
         world_inverse = local_inverse  # parents come first, so each row is final when read
         with np.errstate(invalid="ignore"):
             for i, p in enumerate(self._parents):
                 if p >= 0:
                     world_inverse[i] = local_inverse[i] @ world_inverse[p]
-        self.world_inverse = dict(zip(self._entities.tolist(), world_inverse))
+        self.world_inverse = dict(zip(self._entities, world_inverse))
+        pose = self._rest_pose(factors) if self._pose_pending and self._has_rest else None
         for i, bone, transform in self._bones:
             m = transform.world.copy()
             m[:, :3] *= bone.size  # world @ S(size)
@@ -91,8 +103,29 @@ class BoneSystem(System):
             m_inv[:3] /= bone.size[:, None]  # S(1/size) @ world^-1
             bone.m, bone.m_inv, bone.nm = m, m_inv, m_inv[:3, :3].T.copy()
             if self._pose_pending:
+                if pose is not None:
+                    m, m_inv = pose[0][i].copy(), pose[1][i].copy()
+                    m[:, :3] *= bone.size
+                    m_inv[:3] /= bone.size[:, None]
                 bone.m0, bone.m0_inv, bone.nm0_inv = m.copy(), m_inv.copy(), m[:3, :3].T.copy()
         self._pose_pending = False
+
+    def _rest_pose(self, factors) -> tuple[np.ndarray, np.ndarray]:
+        """World matrices (and inverses) of the chain with every ``Bone.rest`` in place of the
+        Transform's values: the pose of skins bound to a skeleton's rest."""
+        translations, rotations, scales = (f.copy() for f in factors)
+        for i, bone, _ in self._bones:
+            if bone.rest is not None:
+                translations[i], rotations[i] = bone.rest
+                scales[i] = 1.0
+        local = math3d.compose(translations, rotations, scales)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            local_inverse = math3d.compose_inverse(translations, rotations, scales)
+            for i, p in enumerate(self._parents):
+                if p >= 0:
+                    local[i] = local[p] @ local[i]
+                    local_inverse[i] = local_inverse[i] @ local_inverse[p]
+        return local, local_inverse
 
     def _in_skin_space(self, local: np.ndarray, local_inverse: np.ndarray) -> dict:
         """skin_space for this step: products of the chain's local matrices (and inverses)."""

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import App, Plugin
+from ecs_anim import App, Plugin, math3d
 from ecs_anim.components.material import Material
-from ecs_anim.components.mesh import Mesh
+from ecs_anim.components.mesh import BUILT_IN_PRIMITIVES, Mesh, MeshSchema
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import Variation
 from ecs_anim.systems.keyframing import KeyframingSystem
@@ -14,9 +14,14 @@ from ecs_anim.systems.transform_propagation import TransformPropagationSystem
 
 
 def _transform_json(t: Transform) -> dict:
+    # both forms of the rotation, whichever drives the entity (docs/cli.md, inspect)
+    euler = t.rotation if t.orientation is None else math3d.euler_from_quaternion(t.orientation)
+    quaternion = t.orientation if t.orientation is not None else math3d.quaternion_from_euler(t.rotation)
     return {
         "translation": t.translation.tolist(),
-        "rotation": t.rotation.tolist(),
+        "rotation": euler.tolist(),
+        "orientation": quaternion.tolist(),
+        "rotation_mode": "euler" if t.orientation is None else "quaternion",
         "scale": t.scale.tolist(),
         "world": t.world.tolist(),
     }
@@ -24,6 +29,8 @@ def _transform_json(t: Transform) -> dict:
 
 def _transform_summary(t: Transform) -> str:
     x, y, z = t.world[:3, 3]
+    if t.orientation is not None:
+        return f"at ({x:.3f}, {y:.3f}, {z:.3f}), orientation {np.round(t.orientation, 4).tolist()} [x, y, z, w]"
     return f"at ({x:.3f}, {y:.3f}, {z:.3f}), rotation {np.round(t.rotation, 3).tolist()} deg"
 
 
@@ -34,7 +41,9 @@ class CorePlugin(Plugin):
         app.add_component("transform", Transform, always=True)
         app.add_component("variation", Variation)
         app.add_component("material", Material)
-        app.add_component("mesh", Mesh, cache=True)  # immutable: built once per load
+        for name, (build, fields, counts) in BUILT_IN_PRIMITIVES.items():
+            app.register_primitive(name, build, fields, counts)
+        app.add_component("mesh", Mesh, schema=MeshSchema(app), cache=True)  # immutable: built once per load
         app.add_system(KeyframingSystem(), before=TransformPropagationSystem)
         app.add_system(TransformPropagationSystem())
         app.add_inspector(Transform, None, _transform_json, _transform_summary)

@@ -6,8 +6,8 @@ import numpy as np
 
 from ecs_anim import Stage, System
 from ecs_anim.components.spline_bank import SplineBank
-from ecs_anim.components.transform import Transform
-from ecs_anim.components.transform_table import PROPERTIES
+from ecs_anim.components.transform import ORIENTATION, Transform
+from ecs_anim.components.transform_table import PROPERTY_INDEX
 from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, Variation
 
 
@@ -17,79 +17,91 @@ GROUP_MIN = 32
 
 
 class KeyframingSystem(System):
-    """Writes the translation, rotation and scale columns of the App's TransformTable from
-    Variation splines at absolute time t.
+    """Writes the translation, rotation and scale rows of the App's TransformTable from
+    Variation splines at absolute time t (and quaternion orientations into its orientation
+    column).
 
-    Stage KEYFRAMING, before TransformPropagationSystem. Reads Variation, writes the table.
-    Properties without a spline keep their authored values.
+    Stage KEYFRAMING, before TransformPropagationSystem. Reads Variation, writes the table's
+    ``trs`` column. Properties without a spline keep their authored values.
 
     Batched, with no loop over entities or channels on a tick: splines that share their
     keyframe times (a BVH's channels, or keys on the same beats) are one SplineGroup (from
     GROUP_MIN of them on), the others (each on its own times) are SplineBanks (segments padded,
-    one search per row). Each batch is one evaluation and one scatter per property into the
-    table's rows, a plain slice copy where its rows are consecutive (batches are built in
-    table row order, so a crowd with a spline each writes whole columns).
+    one search per row). Each batch is one evaluation and one scatter of its values into their
+    lines of ``trs`` (viewed as (rows * 3, 3): row r's property p is line 3 r + p). Batches are
+    made in table row order, so where a batch's lines are evenly spaced (a crowd with one
+    spline each) the scatter is a plain strided slice copy.
     """
 
     stage = Stage.KEYFRAMING
 
     def __init__(self) -> None:
         self._channels = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), [])
-        self._writes: list[tuple] = []  # (batch, [(column, rows, positions)]) for this table version
+        self._orientations: list[tuple] = []  # (group of orientation curves, entities (m,))
+        self._writes: list[tuple] = []  # (group, bank or spline, its lines of trs: a slice or an index)
         self._table = None  # the table (and its version) the writes were made for
         self._version = -1
 
     def reset(self) -> None:
         # splines are immutable and the world only changes on rebuild: collect them once here
         entities, properties, splines = [], [], []
+        orientations: list[tuple] = []  # (entity, OrientationSpline): the table's orientation column
         for entity, (_, variation) in self.query(Transform, Variation):
             for name, spline in variation.splines.items():
+                if name == ORIENTATION:
+                    orientations.append((entity, spline))
+                    continue
                 entities.append(entity)
-                properties.append(PROPERTIES.index(name))
+                properties.append(PROPERTY_INDEX[name])
                 splines.append(spline)
+        self._orientations = [(group, np.array([orientations[i][0] for i in members], dtype=np.int64))
+                              for group, members in SplineGroup.of([spline for _, spline in orientations])]
         self._channels = (np.array(entities, dtype=np.int64), np.array(properties, dtype=np.int64), splines)
         self._table = None
 
     def _prepare(self, table) -> None:
-        """Batches and their target rows for the table as it is (rows move when it changes)."""
+        """Batches and their target lines for the table as it is (rows move when it changes)."""
         table.plan()  # rows sorted by depth first, so the order below is the final one
         entities, properties, splines = self._channels
         rows = table.rows(entities)
         if np.any(rows < 0):
             raise RuntimeError("an entity with a Variation has no transform row")
-        order = np.lexsort((rows, properties))  # by property, then row: consecutive rows
-        rows, properties, splines = rows[order], properties[order], [splines[i] for i in order.tolist()]
+        lines = 3 * rows + properties
+        order = np.argsort(lines, kind="stable")
+        lines, splines = lines[order], [splines[i] for i in order.tolist()]
         batches, alone = [], []
         for group, members in SplineGroup.of(splines):
-            (batches if len(members) >= GROUP_MIN else alone).append((group, members))
-        alone = [i for _, members in alone for i in members]
-        beziers = [i for i in alone if type(splines[i]) is KeyframeBezierSpline]
-        for bank, members in SplineBank.of([splines[i] for i in beziers]):
-            batches.append((bank, [beziers[m] for m in members]))
-        # another kind of spline: evaluated by itself (still no per-tick setattr)
-        batches += [(splines[i], [i]) for i in alone if type(splines[i]) is not KeyframeBezierSpline]
-        self._writes = [(batch, _scatters(rows[members], properties[members])) for batch, members in batches]
+            if len(members) >= GROUP_MIN:
+                batches.append((group, members))
+            else:
+                alone += members
+        banked = [i for i in alone if type(splines[i]) is KeyframeBezierSpline and splines[i].extrapolate == "constant"]
+        for bank, members in SplineBank.of([splines[i] for i in banked]):
+            batches.append((bank, [banked[m] for m in members]))
+        banked = set(banked)  # another kind of spline, or a cycle: evaluated by itself (no per-tick setattr)
+        batches += [(splines[i], [i]) for i in alone if i not in banked]
+        self._writes = [(batch, _as_slice(lines[members])) for batch, members in batches]
         self._table, self._version = table, table.version
 
     def process(self, dt: float) -> None:
+        t = self.app.clock.time
         table = self.app.transforms
+        if self._orientations:
+            column = table.column(ORIENTATION)
+            for group, entities in self._orientations:
+                column[table.rows(entities)] = group.evaluate(t)
         if table is not self._table or table.version != self._version:
             self._prepare(table)
-        t = self.app.clock.time
-        for batch, scatters in self._writes:
-            values = batch.evaluate(t)
-            for name, rows, positions in scatters:
-                getattr(table, name)[rows] = values if positions is None else values[positions]
+        lines = table.trs.reshape(-1, 3)
+        for batch, targets in self._writes:
+            lines[targets] = batch.evaluate(t)
 
 
-def _scatters(rows: np.ndarray, properties: np.ndarray) -> list[tuple]:
-    """Per property of a batch: (column name, its rows (a slice when consecutive), the batch
-    positions holding it (None: all))."""
-    out = []
-    for p in np.unique(properties).tolist():
-        positions = np.flatnonzero(properties == p)
-        target = rows[positions]
-        if len(target) and np.array_equal(target, np.arange(target[0], target[0] + len(target))):
-            target = slice(int(target[0]), int(target[0]) + len(target))
-        out.append((PROPERTIES[p], target, None if len(positions) == len(properties) else positions))
-    return out
+def _as_slice(lines: np.ndarray):
+    """``lines`` (sorted) as a slice when they are evenly spaced (a strided copy, no index),
+    else as they are."""
+    if len(lines) > 1:
+        step = int(lines[1] - lines[0])
+        if step > 0 and np.all(np.diff(lines) == step):
+            return slice(int(lines[0]), int(lines[-1]) + 1, step)
+    return lines
