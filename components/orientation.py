@@ -19,7 +19,7 @@ import bisect
 import numpy as np
 
 from ecs_anim import math3d
-from ecs_anim.components.curves import LINEAR, Key, compile_keys, segment_kinds
+from ecs_anim.components.curves import LINEAR, Key, compile_keys, hermite_points, segment_kinds
 from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, fold_time
 
 EXTRAPOLATIONS = ("constant", "cycle")
@@ -62,6 +62,18 @@ class OrientationSpline:
         times, points = compile_keys(aligned, interpolation, extrapolate)
         curve = KeyframeBezierSpline(times, points, extrapolate, last=quaternions[-1])
         return cls(curve, quaternions, [kind == LINEAR for kind in segment_kinds(aligned, interpolation)])
+
+    @classmethod
+    def from_hermite(cls, times, quaternions, tangent_in, tangent_out, kinds, extrapolate: str = "constant"
+                     ) -> "OrientationSpline":
+        """A curve through ``quaternions`` (K, 4) at ``times`` (K,) with per-key tangents (K, 4,
+        per second) and one interpolation per segment, taken as given (not made the short way):
+        glTF's rotation samplers exactly (CUBICSPLINE: "bezier" with its in/out tangents; LINEAR:
+        "linear", slerp; STEP: "constant")."""
+        values = np.asarray(quaternions, dtype=np.float64)
+        points = hermite_points(times, values, np.asarray(tangent_in, float), np.asarray(tangent_out, float), kinds)
+        curve = KeyframeBezierSpline(times, points, extrapolate, last=values[-1])
+        return cls(curve, values, [kind == LINEAR for kind in kinds])
 
     @classmethod
     def from_points(cls, times, points, extrapolate: str) -> "OrientationSpline":

@@ -190,3 +190,15 @@ def test_keyed_scenes_move_as_their_raw_bezier_form(scene, same_between):
             a, b = keyed.component(name, Transform).world, raw.component(name, Transform).world
             rows = slice(None) if at_key else list(same_between)
             assert np.abs(a[rows] - b[rows]).max() < 1e-12, f"{scene}: {name} at t={t}"
+
+
+@pytest.mark.parametrize("mode", ["linear", "cycle", "cycle_offset"])
+def test_a_group_of_extrapolating_splines_gives_each_its_own_values(mode):
+    from ecs_anim.components.variation import SplineGroup
+
+    rng = np.random.default_rng(6)
+    splines = [curve([0, 0.5, 2], rng.normal(size=3), kind, mode) for kind in ("bezier", "linear", "constant")]
+    [(group, members)] = SplineGroup.of(splines)
+    for t in [-3.3, -0.1, 0.0, 0.7, 2.0, 2.4, 9.9]:
+        for row, i in zip(group.evaluate(t), members):
+            assert np.allclose(row, splines[i].evaluate(t), rtol=0, atol=1e-13), f"spline {i} at t={t}"

@@ -185,3 +185,21 @@ def test_a_skin_bends_the_same_under_quaternion_and_euler_bones(write_scene):
         a, b = euler.component("arm", Skin).positions, quat.component("arm", Skin).positions
         assert np.abs(a - b).max() < 1e-5, f"skinned positions differ at the key t={t} (float32)"
     assert np.abs(a - euler.component("arm", Skin).rest_positions).max() > 0.3, "the bones did bend the skin"
+
+
+def test_gltf_cubicspline_rotation_is_the_normalised_hermite_of_the_components():
+    from scipy.interpolate import BPoly
+
+    rng = np.random.default_rng(21)
+    times = np.array([0.0, 0.5, 1.25])
+    values = Rotation.random(3, random_state=5).as_quat()
+    a, b = rng.normal(scale=0.5, size=(2, 3, 4))  # glTF in- and out-tangents, per second
+    ours = OrientationSpline.from_hermite(times, values, a, b, ["bezier", "bezier"])
+    for k in range(2):
+        t = np.linspace(times[k], times[k + 1], 40, endpoint=False)
+        raw = np.stack([BPoly.from_derivatives(times[k:k + 2], [[values[k, d], b[k, d]], [values[k + 1, d], a[k + 1, d]]])(t)
+                        for d in range(4)], axis=1)
+        expected = raw / np.linalg.norm(raw, axis=1, keepdims=True)
+        assert np.allclose(ours.evaluate(t), expected, rtol=0, atol=1e-12), f"segment {k}"
+    step = OrientationSpline.from_hermite(times, values, a, b, ["constant", "linear"])
+    assert np.allclose(step.evaluate(0.49), values[0]) and np.allclose(step.evaluate(1.25), values[2])
