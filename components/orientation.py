@@ -8,8 +8,10 @@ the one before, q and -q being the same rotation). Per segment:
   exactly as for a vector curve), normalised: Blender's W/X/Y/Z curves and glTF's CUBICSPLINE;
 - ``constant``: the key's rotation until the next key.
 
-Extrapolation is ``constant`` or ``cycle`` (``linear`` and ``cycle_offset`` have no single
-meaning for rotations and are refused at load).
+Extrapolation is ``constant``, ``cycle`` or ``cycle_offset``: each period turns on by the
+rotation from the first key to the last, D = q_last q_first^-1, so after n periods the value is
+D^n q(t folded) (a wheel keyed through a quarter turn keeps spinning). ``linear`` is refused at
+load (a rotation has no single linear continuation).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from ecs_anim import math3d
 from ecs_anim.components.curves import LINEAR, Key, compile_keys, hermite_points, segment_kinds
 from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, fold_time
 
-EXTRAPOLATIONS = ("constant", "cycle")
+EXTRAPOLATIONS = ("constant", "cycle", "cycle_offset")
 
 
 def short_way(quaternions) -> np.ndarray:
@@ -46,13 +48,14 @@ class OrientationSpline:
     extrapolate : "constant" or "cycle"
     """
 
-    __slots__ = ("times", "keys", "slerped", "curve", "extrapolate", "_times_list")
+    __slots__ = ("times", "keys", "slerped", "curve", "extrapolate", "offset", "_times_list")
     group_class: type  # set below: OrientationGroup
 
     def __init__(self, curve: KeyframeBezierSpline, keys, slerped):
         self.curve, self.times, self.extrapolate = curve, curve.times, curve.extrapolate
         self.keys = np.asarray(keys, dtype=np.float64)
         self.slerped = np.asarray(slerped, dtype=bool)
+        self.offset = period_rotation(self.keys)
         self._times_list = self.times.tolist()
 
     @classmethod
@@ -91,15 +94,19 @@ class OrientationSpline:
 
     def evaluate(self, t):
         """Unit quaternion at time t: a float gives (4,), an array of shape (...) gives (..., 4)."""
-        if self.extrapolate == "cycle":
-            t, _ = fold_time(t, self.times[0], self.times[-1])
+        cycles = None
+        if self.extrapolate != "constant":
+            t, cycles = fold_time(t, self.times[0], self.times[-1])
         value = self.curve.evaluate_inside(t)
         t = np.asarray(t, dtype=np.float64)
         k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.segments - 1)
         s = np.clip((t - self.times[k]) / (self.times[k + 1] - self.times[k]), 0.0, 1.0)
         slerped = self.slerped[k] & (t >= self.times[0]) & (t < self.times[-1])
         value = np.where(slerped[..., None], math3d.slerp(self.keys[k], self.keys[k + 1], s), value)
-        return value / np.linalg.norm(value, axis=-1, keepdims=True)
+        value = value / np.linalg.norm(value, axis=-1, keepdims=True)
+        if self.extrapolate == "cycle_offset":
+            value = math3d.quaternion_product(math3d.quaternion_power(self.offset, cycles), value)
+        return value
 
     def __repr__(self) -> str:
         return f"OrientationSpline({self.segments} segments over [{self.times[0]:g}, {self.times[-1]:g}] s)"
@@ -113,20 +120,22 @@ class OrientationGroup:
     slerped : (G, K) bool
     """
 
-    __slots__ = ("times", "keys", "slerped", "bezier", "extrapolate", "_times_list")
+    __slots__ = ("times", "keys", "slerped", "bezier", "extrapolate", "offset", "_times_list")
 
     def __init__(self, splines: list[OrientationSpline]):
         self.times, self.extrapolate = splines[0].times, splines[0].extrapolate
         self.keys = np.stack([spline.keys for spline in splines])
         self.slerped = np.stack([spline.slerped for spline in splines])
         self.bezier = SplineGroup([spline.curve for spline in splines])
+        self.offset = np.stack([spline.offset for spline in splines])
         self._times_list = self.times.tolist()
 
     def evaluate(self, t: float) -> np.ndarray:
         """(G, 4) unit quaternions at time t (a float)."""
         times = self._times_list
-        if self.extrapolate == "cycle":
-            t, _ = fold_time(t, times[0], times[-1])
+        cycles = 0.0
+        if self.extrapolate != "constant":
+            t, cycles = fold_time(t, times[0], times[-1])
         value = self.bezier.evaluate_inside(t)
         if times[0] <= t < times[-1]:
             k = bisect.bisect_right(times, t) - 1
@@ -134,7 +143,16 @@ class OrientationGroup:
             if rows.any():
                 s = (t - times[k]) / (times[k + 1] - times[k])
                 value[rows] = math3d.slerp(self.keys[rows, k], self.keys[rows, k + 1], np.full(rows.sum(), s))
-        return value / np.linalg.norm(value, axis=-1, keepdims=True)
+        value /= np.linalg.norm(value, axis=-1, keepdims=True)
+        if self.extrapolate == "cycle_offset" and cycles != 0:
+            value = math3d.quaternion_product(math3d.quaternion_power(self.offset, cycles), value)
+        return value
+
+
+def period_rotation(keys: np.ndarray) -> np.ndarray:
+    """(4,) D = q_last q_first^-1: what one period of a cycle_offset curve turns by."""
+    first_inverse = keys[0] * np.array([-1.0, -1.0, -1.0, 1.0])
+    return math3d.quaternion_product(keys[-1], first_inverse)
 
 
 OrientationSpline.group_class = OrientationGroup

@@ -287,11 +287,12 @@ PROPERTIES = ("translation", "rotation", "scale")
 
 def _check_orientation(value, nodes, node, where):
     """An orientation curve: quaternion keys or raw points, never a zero quaternion."""
+    # imported here: orientation.py builds on this module's KeyframeBezierSpline
     from ecs_anim.components.orientation import EXTRAPOLATIONS as ROTATION_EXTRAPOLATIONS, OrientationSpline
 
     if value["extrapolate"] not in ROTATION_EXTRAPOLATIONS:
         return where.child("extrapolate").fail(
-            nodes["extrapolate"], f"an orientation extrapolates as {' or '.join(ROTATION_EXTRAPOLATIONS)}, "
+            nodes["extrapolate"], f"an orientation extrapolates as {', '.join(ROTATION_EXTRAPOLATIONS)}, "
                                   f"got {value['extrapolate']!r} (a rotation has no single linear continuation)")
     checked = _check_spline(value, nodes, node, where)
     if checked is INVALID:
@@ -324,7 +325,7 @@ class Variation:
               OrientationSpline of unit quaternions [x, y, z, w] (never with "rotation").
     """
 
-    splines: dict[str, KeyframeBezierSpline] = field(default_factory=dict)
+    splines: dict[str, "KeyframeBezierSpline | OrientationSpline"] = field(default_factory=dict)
 
     schema = Record({**{name: spline_schema(3) for name in PROPERTIES},
                      "orientation": Record(curve_fields(4), default=None, validate=_check_orientation)},

@@ -287,3 +287,13 @@ def with_orientations(matrices: _np.ndarray, translation_, orientation, scale, i
         build = compose_inverse_quaternion if inverse else compose_quaternion
         matrices[rows] = build(_batch(translation_)[rows], orientation[rows], _batch(scale)[rows])
     return matrices
+
+
+def quaternion_power(q, n) -> _np.ndarray:
+    """The rotation of unit quaternion q (..., 4) applied n times (n (...) float, whole numbers
+    or not): the same axis, n times the angle (the shorter of q and -q is used)."""
+    q = _np.where(_batch(q)[..., 3:4] < 0, -_batch(q), _batch(q))
+    sine = _np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
+    half = _np.arctan2(sine, q[..., 3:4]) * _batch(n)[..., None]
+    axis = _np.divide(q[..., :3], sine, out=_np.zeros_like(q[..., :3]), where=sine > 0)
+    return _np.concatenate([axis * _np.sin(half), _np.cos(half)], axis=-1)

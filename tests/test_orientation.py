@@ -62,6 +62,19 @@ def test_cycle_and_constant_keys():
     assert np.array_equal(step.evaluate(0.99), rotations[0]) and np.allclose(step.evaluate(1.5), rotations[1])
 
 
+def test_cycle_offset_keeps_turning_by_the_keys_rotation():
+    # a wheel keyed through a quarter turn about z in 1 s: at 2.5 s it has turned 225 degrees
+    wheel = spline([0, 1], Rotation.from_euler("z", [[0], [90]], degrees=True).as_quat(), "linear", "cycle_offset")
+    for t, degrees in [(2.5, 225), (-0.5, -45), (7.25, 652.5)]:
+        expected = Rotation.from_euler("z", degrees, degrees=True).as_matrix()
+        assert np.abs(math3d.quaternion_matrix(wheel.evaluate(t)) - expected).max() < 1e-12, f"t={t}"
+    many = wheel.evaluate(np.array([2.5, -0.5, 7.25]))
+    assert np.allclose(np.abs(np.sum(many * np.array([wheel.evaluate(x) for x in (2.5, -0.5, 7.25)]), axis=1)), 1)
+    [(group, _)] = SplineGroup.of([wheel, spline([0, 1], Rotation.random(2, random_state=3).as_quat(), "linear",
+                                                 "cycle_offset")])
+    assert np.allclose(group.evaluate(2.5)[0], wheel.evaluate(2.5), atol=1e-15)
+
+
 def test_a_group_gives_each_curve_its_own_values():
     rng = np.random.default_rng(2)
     curves = [spline([0, 1, 2], Rotation.random(3, random_state=i).as_quat(), kind)
@@ -131,7 +144,7 @@ BAD = [
      "transform: has an orientation"),
     ("variation: {orientation: {keys: [[0, [0, 0, 0, 0]], [1, [0, 0, 0, 1]]]}}", "length 0 is no rotation"),
     ("variation: {orientation: {keys: [[0, [0, 0, 0, 1]], [1, [0, 0, 0, 1]]], extrapolate: linear}}",
-     "an orientation extrapolates as constant or cycle"),
+     "an orientation extrapolates as constant, cycle, cycle_offset"),
     ("variation: {orientation: {keys: [[0, [0, 0, 1]], [1, [0, 0, 0, 1]]]}}", "expected a list of 4 numbers"),
 ]
 
