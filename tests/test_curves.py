@@ -202,3 +202,22 @@ def test_a_group_of_extrapolating_splines_gives_each_its_own_values(mode):
     for t in [-3.3, -0.1, 0.0, 0.7, 2.0, 2.4, 9.9]:
         for row, i in zip(group.evaluate(t), members):
             assert np.allclose(row, splines[i].evaluate(t), rtol=0, atol=1e-13), f"spline {i} at t={t}"
+
+
+def test_the_cycles_scene_repeats_as_its_keys_say():
+    from conftest import ROOT
+
+    from ecs_anim.math3d import quaternion_matrix
+
+    app = App().load(ROOT / "scenes" / "cycles.yaml")
+    app.advance_to(2.5)
+    wheel = app.component("wheel", Transform)
+    # 2.5 periods of a quarter turn: 225 degrees about -z, rolled 2.5 * pi/4 m without slipping
+    assert wheel.translation[0] == pytest.approx(-3 + 2.5 * np.pi / 4, abs=1e-12)
+    turn = np.radians(-225)
+    assert np.allclose(quaternion_matrix(wheel.orientation), [[np.cos(turn), -np.sin(turn), 0],
+                                                              [np.sin(turn), np.cos(turn), 0], [0, 0, 1]], atol=1e-12)
+    assert app.component("ticker", Transform).rotation[1] == pytest.approx(150), "five ticks of 30 degrees"
+    hop = app.component("hopper", Transform).translation[1]
+    app.advance_to(2.5 - 3 * 0.8)
+    assert app.component("hopper", Transform).translation[1] == pytest.approx(hop, abs=1e-12), "a 0.8 s cycle"
