@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate, schema (DESIGN §6).
+"""ecs-anim command line: play, render, inspect, validate, schema, export.
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -8,7 +8,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import threading
 
 from .app import PluginError
 from .errors import SceneError
@@ -23,10 +25,10 @@ once instead of running for hours (an empty scene takes about 30 us a step)."""
 
 def check_steps(command: str, option: str, t: float, timestep: float) -> str | None:
     """Why reaching time ``t`` from 0 is refused, or None when it is within MAX_STEPS."""
-    steps = round(t / timestep)
-    if steps <= MAX_STEPS:
+    steps = t / timestep  # may be inf (--time 1e308): compare before rounding
+    if steps < MAX_STEPS + 0.5:
         return None
-    count = f"{steps:,}" if steps < 10**15 else f"{steps:.3g}"
+    count = f"{round(steps):,}" if steps < 1e15 else f"{steps:.3g}" if math.isfinite(steps) else "over 1e+308"
     return (f"{command}: {option} {t:g} s takes {count} steps of {timestep * 1000:g} ms; at most {MAX_STEPS:,} "
             f"steps are allowed ({MAX_STEPS * timestep:g} s at this timestep)")
 
@@ -55,6 +57,17 @@ def _positive(text: str) -> float:
     return value
 
 
+def _fps(text: str) -> float:
+    value = _nonnegative(text)
+    if not MIN_FPS <= value <= MAX_FPS:
+        raise argparse.ArgumentTypeError(f"expected frames per second between {MIN_FPS:g} and {MAX_FPS:g}, got {text!r}")
+    return value
+
+
+MIN_FPS, MAX_FPS = 0.01, 1000.0
+"""--fps range: ffmpeg stores the rate as a fraction and refuses 0 (what 1e-300 rounds to)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ecs-anim", description="Play, render and inspect ecs-anim scenes.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -71,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time", type=_nonnegative, default=None, help="time of a single frame in seconds")
     p.add_argument("--start", type=_nonnegative, default=None, help="first frame time of a range (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None, help="last frame time of a range")
-    p.add_argument("--fps", type=_positive, default=None, help="frames per second of a range (default 30, or the cache's)")
+    p.add_argument("--fps", type=_fps, default=None, help="frames per second of a range (default 30, or the cache's)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
     p.add_argument("--cache", help="draw the frames from this baked cache (ecs-anim bake) instead of simulating")
@@ -86,12 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", action="store_true", help="print the time per step of each system")
     p.add_argument("--cache", help="read the frame at --time from this baked cache instead of simulating")
 
-    p = sub.add_parser("bake", help="simulate a range once and store every frame's state in a Zarr cache")
-    p.add_argument("scene")
-    p.add_argument("-o", "--output", required=True, help="the cache, e.g. cache.zarr (a folder)")
-    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
-    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    p = _frames_command(sub, "bake", "simulate a range once and store every frame's state in a Zarr cache",
+                        "the cache, e.g. cache.zarr (a folder)")
     p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
 
     p = sub.add_parser("plot", help="draw entities' animation curves over time to an image (needs matplotlib)")
@@ -109,7 +118,52 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="file to write, e.g. scene.schema.json (default: print it)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
                    help="describe this plugin's keys too (repeat for more); installed plugins are always in")
+
+    p = sub.add_parser("export", help="write the scene for other tools: glTF 2.0 (.glb, .gltf) or USD (.usdc, .usda)")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True,
+                   help="out.glb, out.gltf, scene.usdc or scene.usda (the suffix picks the format)")
+    p.add_argument("--fps", type=_positive, default=30.0,
+                   help="frames per second: USD's frame rate; glTF's samples of motion not exported exactly (default 30)")
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="USD: first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, default=None,
+                   help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")
     return parser
+
+
+def _frames_command(sub, name: str, help: str, output: str) -> argparse.ArgumentParser:
+    """A subcommand over the frames start + i / fps <= end (bake, export)."""
+    p = sub.add_parser(name, help=help)
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True, help=output)
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
+    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    return p
+
+
+def check_frames(command: str, start: float, end: float, fps: float) -> str | None:
+    """Why the frames start + i / fps <= end cannot be made (end before start, too many), or None."""
+    from .offscreen import MAX_FRAMES
+
+    if end < start:
+        return f"{command}: --end ({end:g}) is before --start ({start:g})"
+    if (end - start) * fps + 1 > MAX_FRAMES:
+        return f"{command}: {(end - start) * fps + 1:,.0f} frames; at most {MAX_FRAMES:,} are allowed"
+    return None
+
+
+def load_frames(command: str, args):
+    """(app, frame times, None) for a frames command's scene and range (args: scene, start,
+    end, fps), or (None, None, why not) when the range takes more than MAX_STEPS."""
+    from .app import App
+    from .offscreen import frame_times
+
+    app = App().load(args.scene)
+    refused = check_steps(command, "--end", args.end, app.clock.timestep)
+    if refused:
+        return None, None, refused
+    return app, frame_times(float(args.start or 0.0), args.end, args.fps), None
 
 
 def _workers(text: str) -> int:
@@ -135,12 +189,9 @@ def cmd_validate(args) -> int:
 def _notes(app) -> list[str]:
     """What components read that their files did not say (a BVH with more rows than ``Frames:``):
     the ``notes`` list a component may carry."""
-    import esper
-
-    app._activate()
     notes = []
     for entity in app.names.values():
-        for component in esper.components_for_entity(entity):
+        for component in app.components_of(entity):
             notes.extend(getattr(component, "notes", None) or ())
     return notes
 
@@ -187,13 +238,11 @@ def _check_components(app) -> str | None:
     inspected component is tested in place (the summary never shows whole arrays, so a NaN
     would hide). Components inspect does not show (a bone's inverse matrices, infinite while
     its entity is scaled to 0) are not state a user reads."""
-    import esper
     import numpy as np
 
-    app._activate()
     shown = tuple(inspector.component for inspector in app.inspectors)
     for name, entity in app.names.items():
-        for component in esper.components_for_entity(entity):
+        for component in app.components_of(entity):
             if not isinstance(component, shown):
                 continue
             for field in getattr(type(component), "__slots__", ()):
@@ -304,14 +353,76 @@ def cmd_bake(args) -> int:
     return bake_command(args)
 
 
+GLTF_EXPORTERS = {".glb": "ecs_anim.gltf_export:export_gltf", ".gltf": "ecs_anim.gltf_export:export_gltf"}
+"""Output suffix -> the exporter's "module:function" (called with app, path, fps, end)."""
+
+
+def _export_gltf(args) -> int:
+    """``export -o out.glb|.gltf``: the scene's animation as glTF 2.0 (docs/cli.md, export to glTF)."""
+    import importlib
+    from pathlib import Path
+
+    from .offscreen import output_problem
+
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in GLTF_EXPORTERS:
+        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; "
+              f"expected one of {', '.join(GLTF_EXPORTERS)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    problem = output_problem(args.output, args.scene, "the output")
+    if problem:
+        print(f"export: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    app = _load(args.scene)
+    if args.end is not None:
+        refused = check_steps("export", "--end", args.end, app.clock.timestep)
+        if refused:
+            print(refused, file=sys.stderr)
+            return EXIT_BAD_INPUT
+    module, _, function = GLTF_EXPORTERS[suffix].partition(":")
+    report = getattr(importlib.import_module(module), function)(app, args.output, args.fps, args.end)
+    print(f"wrote {args.output}: {report.nodes} nodes, {report.meshes} meshes, {report.skins} skins, "
+          f"{report.exact} exact and {report.sampled} sampled channels over {report.frames} frames"
+          + "".join(f"; {s}" for s in report.skipped))
+    return 0
+
+
+def cmd_export(args) -> int:
+    """The suffix of -o picks the exporter: glTF (.glb, .gltf) here, USD (.usd, .usda, .usdc) in
+    ecs_anim/export.py."""
+    from pathlib import Path
+
+    if Path(args.output).suffix.lower() in GLTF_EXPORTERS:
+        return _export_gltf(args)
+    from .export import export_command
+
+    if args.end is None:
+        print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return export_command(args)
+
+
 COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
-            "bake": cmd_bake, "schema": cmd_schema, "plot": cmd_plot}
+            "bake": cmd_bake, "schema": cmd_schema, "plot": cmd_plot, "export": cmd_export}
+
+
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C or SIGTERM (128 + SIGINT, what shells report)."""
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM unwinds like Ctrl-C: temporary outputs are removed on the way
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         return COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        print(f"{args.command}: interrupted; no partial output was left", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except SceneError as exc:
         for problem in exc.problems:
             print(problem, file=sys.stderr)
@@ -323,6 +434,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `ecs-anim inspect ... | head`
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":
