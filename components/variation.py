@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecs_anim.components.curves import BEZIER, INTERPOLATIONS, Keys, compile_keys
+from ecs_anim.components.curves import BEZIER, INTERPOLATIONS, compile_keys
+from ecs_anim.components.keys_schema import Keys
 from ecs_anim.schema import INVALID, Array, Enum, Float, List, Record, child_node
 
 # Cubic Bernstein basis as a matrix: [B0..B3](s) = [1, s, s^2, s^3] @ _POWER_TO_BERNSTEIN
