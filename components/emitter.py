@@ -6,12 +6,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec
+from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec, child_node
 
 from .particles import Particles
 
 MAX_COUNT = 50_000_000
 """Largest pool one emitter may ask for (about 3 GB of particle state)."""
+
+MAX_PREWARM = 600.0
+"""Longest prewarm in seconds (and at most MAX_PREWARM_STEPS steps of the scene's timestep)."""
+
+MAX_PREWARM_STEPS = 100_000
+"""Most steps a prewarm may take: each restart and reload pays them."""
 
 SHAPES = ("point",)
 """Source shapes; systems/emission.py has one source function per shape (SOURCES)."""
@@ -29,6 +35,8 @@ SCHEMA = Record(
         "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule"),
         "mass": Float(default=1.0, positive=True, doc="kilograms per particle"),
         "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler or semi_implicit"),
+        "prewarm": Float(default=0.0, min=0.0, max=MAX_PREWARM, doc="seconds simulated before t = 0, so the "
+                         "particles are already spread out in the first frame (Unity's Prewarm)"),
     },
     validate=lambda value, nodes, node, where: _check_shape_keys(value, nodes, where),
 )
@@ -88,6 +96,7 @@ class Emitter:
     mass: float
     integrator: str
     params: dict = None  #: the whole checked ``emitter:`` value, incl. keys of register_shape
+    prewarm: float = 0.0  #: seconds simulated before t = 0 (systems/prewarm.py)
 
     schema = SCHEMA
 
@@ -106,7 +115,13 @@ class Emitter:
             mass=value["mass"],
             integrator=value["integrator"],
             params=value,
+            prewarm=value["prewarm"],
         )
+        steps = value["prewarm"] / ctx.app.clock.timestep
+        if steps > MAX_PREWARM_STEPS:
+            ctx.error(f"{value['prewarm']:g} s takes {steps:,.0f} steps of {ctx.app.clock.timestep * 1000:g} ms; "
+                      f"at most {MAX_PREWARM_STEPS:,} are allowed", node=child_node(ctx.node, "prewarm"), key="emitter.prewarm")
+            emitter.prewarm = 0.0
         try:
             pool = Particles(emitter.count)
         except MemoryError:

@@ -21,7 +21,8 @@ class Particles:
     position : (N, 3) float32, metres, world space
     velocity : (N, 3) float32, metres per second, world space
     color    : (N, 3) float32, linear RGB (color + u * color_variation, may exceed 1)
-    age      : (N,)   float32, seconds since birth
+    age      : (N,)   float32, seconds since birth (time - birth, set by AgingSystem each step)
+    birth    : (N,)   float64, seconds, the clock time each particle was born (before 0 while prewarming)
     mass     : (N,)   float32, kilograms
     dying    : (N,)   bool, marked by AgingSystem at the end of a step: the particle is dead at
                the next step's time and EmissionSystem replaces it at the start of that step
@@ -38,6 +39,7 @@ class Particles:
     velocity: np.ndarray = None
     color: np.ndarray = None
     age: np.ndarray = None
+    birth: np.ndarray = None
     mass: np.ndarray = None
     dying: np.ndarray = None
     born: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -52,6 +54,8 @@ class Particles:
         for name, shape in (("position", (n, 3)), ("velocity", (n, 3)), ("color", (n, 3)), ("age", (n,)), ("mass", (n,))):
             if getattr(self, name) is None:
                 setattr(self, name, _f32(*shape))
+        if self.birth is None:
+            self.birth = np.zeros(n, dtype=np.float64)
         if self.dying is None:
             self.dying = np.zeros(n, dtype=bool)
 

@@ -1,6 +1,7 @@
 # Rain: drops born in a wide box above the scene, falling fast and slightly slanted by the
 # wind, drawn as streaks (a line back along the velocity, the length of 25 ms of travel).
-# They splash off the ground with little bounce and soon die.
+# They splash off the ground with little bounce and soon die. The emitter is prewarmed for
+# a drop's life, so rain falls steadily from the first frame instead of in sheets.
 seed: 31
 timestep_ms: 10
 duration: 10
@@ -20,6 +21,7 @@ entities:
       color_variation: [0.1, 0.1, 0.1]
       age: [0.9, 1.3]
       mass: 0.00005
+      prewarm: 1.5                                 # seconds simulated before t = 0
     forces:
       - constant: [0, -0.00049, 0]                 # gravity on 0.05 g
       - drag: 0.00005                              # terminal speed about 10 m/s

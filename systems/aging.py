@@ -1,4 +1,4 @@
-"""Aging: ages advanced by the step, then the death rule drawn for each particle's next age."""
+"""Aging: ages read off each particle's birth time, then the death rule drawn for its next age."""
 
 from __future__ import annotations
 
@@ -6,64 +6,67 @@ import numpy as np
 
 from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
-from ecs_anim.components.particles import Particles, block_bounds
+from ecs_anim.components.particles import Particles
 
 CHUNK = 1 << 16
 """Particles per block, so the rule's temporaries stay in cache."""
 
+AGE_TOLERANCE = 1e-9
+"""Seconds: an age this close below age_max counts as age_max. Times are float64 counts of
+steps (a particle born at 0.13 s is 0.49999999999999994 s old at 0.63 s); a step is at least 1 us."""
+
 
 class AgingSystem(System):
-    """Advances ages and marks the particles the death rule kills at the NEXT step's time.
+    """Sets ages and marks the particles the death rule kills at the NEXT step's time.
 
-    Stage AGING (end of a step). age += dt (this step's newborns stay at 0); then with
-    a = age + clock.timestep (the age at the next step) and u uniform in [0, 1) per particle,
-    dying = a >= age_max, or (a - age_min) > u (age_max - age_min), so a < age_min never dies
-    (DESIGN §4). u = k / 2^32 (rounded to float32) from the 32-bit halves of the emitter's
-    generator's raw output, blockwise: faster than Generator.random and as uniform. EmissionSystem replaces the dying at the start of the next step, so the state
-    at time t holds no particle the rule killed at t. Reads Emitter; writes Particles.age/dying.
-    If the timestep changes between two steps, the draw was made for the old step's age.
+    Stage AGING (end of a step). Each particle's age is the clock time minus its birth time
+    (float64, ``Particles.birth``; this step's newborns get birth = now), never a running
+    float32 sum, so ``age: [0.5, 0.5]`` at 10 ms dies at exactly 0.5 s. Then with a = the age at
+    the next step's time and u uniform in [0, 1) per particle, dying = a >= age_max, or
+    (a - age_min) > u (age_max - age_min), so a < age_min never dies (DESIGN §4). u = k / 2^32
+    from the 32-bit halves of the emitter's generator's raw output, blockwise: faster than
+    Generator.random and as uniform. EmissionSystem replaces the dying at the start of the next
+    step, so the state at time t holds no particle the rule killed at t. Reads Emitter, clock;
+    writes Particles.birth (newborns), age, dying. If the timestep changes between two steps,
+    the draw was made for the old step's next time.
     """
 
     stage = Stage.AGING
 
     def __init__(self) -> None:
-        self._block = np.zeros(CHUNK, dtype=np.float32)
-        self._draws = np.zeros(CHUNK, dtype=np.float32)
+        self._block = np.zeros(CHUNK, dtype=np.float64)
+        self._draws = np.zeros(CHUNK, dtype=np.float64)
 
     def process(self, dt: float) -> None:
-        next_dt = self.app.clock.timestep
+        c = self.app.clock
+        next_time = c.origin_time + (c.steps + 1 - c.origin_steps) * c.timestep  # as App.step counts it
         for _, (emitter, pool) in self.query(Emitter, Particles):
-            age_and_mark(pool, emitter.age_min, emitter.age_max, dt, next_dt, self._block, self._draws)
+            age_and_mark(pool, emitter.age_min, emitter.age_max, c.time, next_time, self._block, self._draws)
 
 
-def age_and_mark(pool: Particles, age_min: float, age_max: float, dt: float, next_dt: float,
+def age_and_mark(pool: Particles, age_min: float, age_max: float, time: float, next_time: float,
                  block_work: np.ndarray, draws: np.ndarray) -> None:
-    """age += dt except for this step's newborns, then draw ``pool.dying`` for age + next_dt."""
-    dt32, next32 = np.float32(dt), np.float32(next_dt)
-    amin, amax = np.float32(age_min), np.float32(age_max)
-    width = amax - amin
-    # u < 1 times the float below width is < width <= fl(a - amin) whenever a >= age_max, so
-    # one comparison does all three cases of the rule exactly in float32
-    scale = np.float32(np.nextafter(width, np.float32(0)) * np.float32(2.0**-32)) if width > 0 else np.float32(0)
-    age, dying, rng, n, born = pool.age, pool.dying, pool.rng, pool.count, pool.born
-    # this step's newborns (sorted) stay at age 0: set block by block, while the block is in cache
-    bounds = block_bounds(born, n, CHUNK) if dt32 != 0 and len(born) else None
-    for block, s in enumerate(range(0, n, CHUNK)):
+    """Newborns' birth = ``time``; age = time - birth; ``pool.dying`` drawn for the age at ``next_time``."""
+    width = float(age_max) - float(age_min)
+    # u < 1 times the float below width is < width <= a - age_min + tolerance whenever a reaches
+    # age_max, so one comparison does all three cases of the rule
+    scale = np.nextafter(width, 0.0) * 2.0**-32 if width > 0 else 0.0
+    birth, age, dying, rng, n, born = pool.birth, pool.age, pool.dying, pool.rng, pool.count, pool.born
+    if len(born):
+        birth[born] = time
+    for s in range(0, n, CHUNK):
         e = min(s + CHUNK, n)
-        a, tmp = age[s:e], block_work[: e - s]
-        if dt32 != 0:
-            np.add(a, dt32, out=a)
-            if bounds is not None and bounds[block] < bounds[block + 1]:
-                a[born[bounds[block]:bounds[block + 1]] - s] = 0.0
-        np.add(a, next32, out=tmp)
-        np.subtract(tmp, amin, out=tmp)
+        b, tmp = birth[s:e], block_work[: e - s]
+        np.subtract(time, b, out=tmp)
+        age[s:e] = tmp
+        np.subtract(next_time, b, out=tmp)
+        tmp -= age_min - AGE_TOLERANCE
         if width > 0:
             u = draws[: e - s]
-            np.copyto(u, _raw_uint32(rng, e - s), casting="unsafe")
-            np.multiply(u, scale, out=u)
+            np.multiply(_raw_uint32(rng, e - s), scale, out=u)
             np.greater(tmp, u, out=dying[s:e])
         else:
-            np.greater_equal(tmp, 0, out=dying[s:e])
+            np.greater(tmp, 0.0, out=dying[s:e])
 
 
 def _raw_uint32(rng: np.random.Generator, k: int) -> np.ndarray:

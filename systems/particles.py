@@ -9,6 +9,7 @@ from ecs_anim.components.particles import Particles, summary, to_json
 from ecs_anim.systems.aging import AgingSystem
 from ecs_anim.systems.dynamics import DynamicsSystem
 from ecs_anim.systems.emission import EmissionSystem
+from ecs_anim.systems.prewarm import PrewarmSystem
 
 
 class ParticlesPlugin(Plugin):
@@ -26,4 +27,5 @@ class ParticlesPlugin(Plugin):
         app.add_system(EmissionSystem())
         app.add_system(DynamicsSystem())
         app.add_system(AgingSystem())
+        app.add_system(PrewarmSystem(), after=AgingSystem)
         app.add_inspector(Particles, "particles", to_json, summary)
