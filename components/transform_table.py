@@ -125,6 +125,10 @@ class TransformTable:
         if self.row(parent) < 0:  # a parent without a row yet: keep the depth it was given
             self.depth[row] = source.depth[source_row]
         self.world[row] = source.world[source_row]
+        for name, (column, shape, fill) in source.extra.items():  # e.g. an orientation
+            if name not in self.extra:
+                self.add_column(name, shape, fill, column.dtype)
+            self.column(name)[row] = column[source_row]
         transform._table, transform._row = self, row
         return row
 
