@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -128,6 +129,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=_nonnegative, default=0.0, help="USD: first frame time (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None,
                    help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")
+    for command in ("play", "render", "inspect", "validate", "bake"):
+        if command in sub.choices:
+            sub.choices[command].add_argument(
+                "--trust", action="store_true",
+                help="let the scene import plugin modules from its own folder (runs their code; see docs/plugins.md)")
     return parser
 
 
@@ -416,7 +422,12 @@ def _interrupt(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from . import trust
+
     args = build_parser().parse_args(argv)
+    trust.forget_flags()
+    if getattr(args, "trust", False):
+        trust.trust_folder(os.path.dirname(os.path.abspath(args.scene)))
     previous = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         return COMMANDS[args.command](args)

@@ -14,6 +14,7 @@ import numpy as _np
 import yaml as _yaml
 
 from .errors import Problems as _Problems, SceneError as _SceneError
+from . import trust as _trust
 from .files import file_problem as _file_problem
 from .schema import (
     INVALID as _INVALID,
@@ -247,16 +248,20 @@ def parse_scene(app, path: _Path) -> Scene:
     top = {k.value: (k, v) for k, v in root_pairs}
 
     plugin_paths: list[str] = []
+    plugin_failed = False
     if "plugins" in top:
         where = _Where(problems, key="plugins")
         value = _List(_Str()).check(top["plugins"][1], where)
+        plugin_failed = value is _INVALID
         if value is not _INVALID:
             for item_node, plugin_path in zip(top["plugins"][1].value, value):
                 try:
-                    app.add_plugin(plugin_path)
+                    _add_plugin(app, plugin_path, path.parent)
                     plugin_paths.append(plugin_path)
                 except PluginError as exc:
-                    problems.add(item_node, str(exc), key="plugins")
+                    problems.add(item_node, f"{exc}; the keys it would add are not checked until it loads", key="plugins")
+                    plugin_failed = True
+    before_keys = len(problems.items)
 
     settings_schema = {**SETTINGS, **app.settings_schema}
     known = set(settings_schema) | {"entities", "plugins"}
@@ -290,6 +295,8 @@ def parse_scene(app, path: _Path) -> Scene:
     if len(entities) > MAX_ENTITIES:
         problems.add(root, f"too many entities: {len(entities)} (at most {MAX_ENTITIES})")
         problems.raise_if_any()
+    if plugin_failed:  # "unknown key" for what a plugin that did not load would add: noise
+        problems.items[before_keys:] = [p for p in problems.items[before_keys:] if not p.message.startswith("unknown ")]
     return Scene(
         path=path,
         seed=settings.pop("seed"),
@@ -302,6 +309,25 @@ def parse_scene(app, path: _Path) -> Scene:
         problems=problems.items,
         invalid={e.name for e in entities if e.problems},
     )
+
+
+def _add_plugin(app, plugin_path: str, folder: _Path) -> None:
+    """``app.add_plugin``, except that a module from the scene's own folder is imported only
+    when the user trusts that folder (ecs_anim/trust.py); PluginError otherwise, nothing run."""
+    from .app import PluginError
+
+    local = _trust.local_module(plugin_path, folder)
+    if local is None:
+        app.add_plugin(plugin_path)
+        return
+    try:
+        trusted = _trust.is_trusted(folder)
+    except ValueError as exc:  # the user config file is broken: say so, trust nothing
+        raise PluginError(f"plugin {plugin_path!r} is not imported: {exc}") from None
+    if not trusted:
+        raise PluginError(_trust.untrusted_message(plugin_path, local, folder))
+    with _trust.importable(folder):
+        app.add_plugin(plugin_path)
 
 
 def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: dict, problems: _Problems) -> None:

@@ -102,8 +102,10 @@ class OrderPlugin(Plugin):
 
 
 def test_scene_plugin_by_module_path_runs_in_before_after_order(write_scene, tmp_path, monkeypatch):
-    (tmp_path / "order_plugin.py").write_text(ORDER_MODULE)
-    monkeypatch.syspath_prepend(str(tmp_path))
+    lib = tmp_path / "lib"  # installed: importable, and not in the scene's folder (ecs_anim/trust.py)
+    lib.mkdir()
+    (lib / "order_plugin.py").write_text(ORDER_MODULE)
+    monkeypatch.syspath_prepend(str(lib))
     app = App().load(write_scene("""
         plugins: [order_plugin:OrderPlugin]
         entities:
@@ -146,11 +148,13 @@ BROKEN_IMPORT = "import no_such_dependency_for_tests  # noqa\n"
 
 @pytest.fixture
 def broken_modules(tmp_path, monkeypatch):
-    (tmp_path / "exploding_plugin.py").write_text(BROKEN_BUILD)
-    (tmp_path / "missing_dep_plugin.py").write_text(BROKEN_IMPORT)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setenv("PYTHONPATH", str(tmp_path) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return tmp_path
+    lib = tmp_path / "lib"  # installed: importable, and not in the scene's folder (ecs_anim/trust.py)
+    lib.mkdir()
+    (lib / "exploding_plugin.py").write_text(BROKEN_BUILD)
+    (lib / "missing_dep_plugin.py").write_text(BROKEN_IMPORT)
+    monkeypatch.syspath_prepend(str(lib))
+    monkeypatch.setenv("PYTHONPATH", str(lib) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return lib
 
 
 @pytest.mark.parametrize("plugin, phrase", [
