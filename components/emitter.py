@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ecs_anim import memory
 from ecs_anim.registries import EMITTER_SHAPES
 from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec, child_node
 
@@ -121,6 +122,9 @@ class Emitter:
             ctx.error(f"{value['prewarm']:g} s takes {steps:,.0f} steps of {ctx.app.clock.timestep * 1000:g} ms; "
                       f"at most {MAX_PREWARM_STEPS:,} are allowed", node=child_node(ctx.node, "prewarm"), key="emitter.prewarm")
             emitter.prewarm = 0.0
+        if not memory.reserve(ctx, emitter.count * memory.BYTES_PER_PARTICLE, f"a pool of {emitter.count:,} particles",
+                              child_node(ctx.node, "count"), "emitter.count"):
+            return None
         try:
             pool = Particles(emitter.count)
         except MemoryError:

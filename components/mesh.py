@@ -20,8 +20,9 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
-from ecs_anim.registries import PRIMITIVES
+from ecs_anim import memory as _memory
 from ecs_anim.files import file_problem as _file_problem
+from ecs_anim.registries import PRIMITIVES
 from ecs_anim.schema import INVALID as _INVALID
 from ecs_anim.schema import child_node
 from ecs_anim.schema import AnyValue as _AnyValue
@@ -91,6 +92,8 @@ class Mesh:
             ctx.error(f"the mesh would have {count:,} vertices after subdivide: {levels}; at most {MAX_VERTICES:,} "
                       f"are allowed (use fewer levels or a coarser mesh)", child_node(ctx.node, "subdivide"),
                       key=f"{ctx.key}.subdivide")
+            return None
+        if not _memory.reserve(ctx, count * _memory.BYTES_PER_VERTEX, f"a mesh of {count:,} vertices"):
             return None
         if kind is not None and primitive.counts is not None:
             vertices, normals, tris, quads = primitive.build(**args)

@@ -14,6 +14,7 @@ import numpy as _np
 import yaml as _yaml
 
 from .errors import Problems as _Problems, SceneError as _SceneError
+from . import memory as _memory
 from . import trust as _trust
 from .files import file_problem as _file_problem
 from .schema import (
@@ -391,6 +392,7 @@ def build_world(app, scene: Scene) -> None:
     app.settings = dict(scene.settings)
     app.settings["camera"] = scene.camera
     problems = _Problems(str(scene.path), earlier=scene.problems)  # the schema's, for ctx.reported
+    _memory.start(app)
     deferred: list = []
     for spec in scene.entities:
         if spec.name in app.names:  # a duplicate name (already reported): build the first only

@@ -152,3 +152,31 @@ def test_a_time_too_large_to_count_in_steps_is_refused(command, write_scene, cli
     result = cli(command, path, "--time", "1e308", *extra)
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
     assert "--time 1e+308 s takes over 1e+308 steps" in result.stderr and "at most 1,000,000" in result.stderr
+
+
+def _four_gigabytes():
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="an address-space limit as in the report")
+@pytest.mark.parametrize("text, where, phrase", [
+    ("entities:\n  - name: e\n    emitter: {count: 50000000}\n", "scene.yaml:3:22: entity 'e': emitter.count:",
+     "a pool of 50,000,000 particles needs about 5.00 GB of memory"),
+    ("entities:\n  - name: m\n    mesh: {primitive: sphere, segments: 4096, rings: 4096}\n", "scene.yaml:3:11: entity 'm': mesh:",
+     "a mesh of 16,773,122 vertices needs about 8.39 GB"),
+    ("entities:\n" + "".join(f"  - name: e{i}\n    emitter: {{count: 9000000}}\n" for i in range(5)), "scene.yaml:",
+     "with the rest of the scene"),
+], ids=["particles", "sphere", "several_pools"])
+def test_documented_maxima_that_do_not_fit_are_refused_before_allocating(text, where, phrase, write_scene):
+    import subprocess
+
+    from conftest import ROOT
+
+    path = write_scene(text)
+    result = subprocess.run([sys.executable, "-m", "ecs_anim.cli", "validate", str(path)], capture_output=True,
+                            text=True, cwd=ROOT, timeout=120, preexec_fn=_four_gigabytes)
+    assert result.returncode == 2 and "Traceback" not in result.stderr and "MemoryError" not in result.stderr, result.stderr
+    assert where in result.stderr and phrase in result.stderr, result.stderr
+    assert "available to this process; nothing was allocated" in result.stderr
