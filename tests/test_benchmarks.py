@@ -27,6 +27,7 @@ RUNS = [
                   "--scenes", "showcase", "--no-single-thread"],
                  ["frames/s, ", "MB per frame", "speed-up 2 workers / 1", "2-worker frames"],
                  marks=pytest.mark.gl, id="bake.py"),  # headless EGL, Dask workers
+    (["aging.py", "--sizes", "10000", "--repeats", "3"], ["birth-time ms", "running-sum ms", "ratio"]),
     (["gltf.py", "--smoke"], ["60 joints", "import (App.load) ms", "step ms", "glTF/BVH"]),
 ]
 
