@@ -75,12 +75,16 @@ class GltfModel:
         if not value["file"].strip():
             raise ValueError("the file path is empty; give a .gltf or .glb file, relative to the scene file")
         path = Path(os.path.abspath(Path(ctx.scene_dir) / value["file"]))  # resolve() raises on a symlink loop
-        asset = _cached_asset(ctx.app, path, gltf_module)
+        asset = _cached_asset(ctx.app, path, value["file"], gltf_module)
         animation = _choose_animation(asset, value["animation"])
         model = cls(path=str(path), nodes=[-1] * len(asset.nodes), node_names=[""] * len(asset.nodes),
                     animation=animation.name if animation else None,
                     duration=animation.duration if animation else 0.0, notes=list(asset.notes))
-        if not _create_nodes(model, asset, value["scale"], ctx, gltf_module):
+        try:
+            created = _create_nodes(model, asset, value["scale"], ctx, gltf_module)
+        except (TypeError, AttributeError, IndexError, KeyError) as exc:  # a member of an odd JSON type
+            raise ValueError(f"{value['file']}: not a valid glTF document ({type(exc).__name__}: {exc})") from None
+        if not created:
             return model
         animated: dict[int, NodeAnimation] = {}
         for node, path_name, sampler in (animation.channels if animation else ()):
@@ -118,7 +122,7 @@ def _choose_animation(asset, choice):
     return animations[names.index(choice)]
 
 
-def _cached_asset(app, path: Path, gltf_module):
+def _cached_asset(app, path: Path, label: str, gltf_module):
     # restart rebuilds the world from the scene: read each file once per change
     cache = app.resources.setdefault("gltf.assets", {})
     try:
@@ -127,9 +131,9 @@ def _cached_asset(app, path: Path, gltf_module):
         raise ValueError(f"glTF file not found: {path.name} (looked for {path})") from None
     except OSError:  # a symlink loop, a folder without permission
         raise ValueError(file_problem(path, "glTF")) from None
-    key = (str(path), stamp)
+    key = (str(path), stamp, label)
     if key not in cache:
-        cache[key] = gltf_module.read_gltf(path)
+        cache[key] = gltf_module.read_gltf(path, label)
     return cache[key]
 
 

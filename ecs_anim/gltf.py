@@ -41,6 +41,9 @@ SUPPORTED_EXTENSIONS = ("KHR_materials_emissive_strength", "KHR_materials_unlit"
 """Required extensions read anyway: they change nothing we read (quantised attributes are
 normalised integers, which the accessor reader decodes), or only shading we do not do."""
 
+MAX_COORDINATE = 1e18
+"""Largest |number| read in a node's transform (as meshes: products of two stay finite)."""
+
 INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
 PATHS = {"translation": 3, "rotation": 4, "scale": 3}
 """Animated node properties and their value sizes (morph ``weights`` are refused)."""
@@ -140,8 +143,9 @@ class Asset:
     notes: list[str] = field(default_factory=list)
 
 
-def read_gltf(path) -> Asset:
-    """Read a .gltf or .glb file (raises GltfError naming the file and what is wrong)."""
+def read_gltf(path, label: str | None = None) -> Asset:
+    """Read a .gltf or .glb file (raises GltfError naming the file, as ``label`` when given (the
+    path as the scene wrote it), and what is wrong)."""
     from .files import file_problem
 
     path = _Path(path)
@@ -149,12 +153,12 @@ def read_gltf(path) -> Asset:
     if problem:
         raise GltfError(problem)
     try:
-        return _Reader(path).asset()
+        return _Reader(path, label or path.name).asset()
     except (TypeError, AttributeError, KeyError, IndexError, ValueError) as exc:
         if isinstance(exc, GltfError):
             raise
         # a member of the wrong JSON type (a number where a list belongs, ...)
-        raise GltfError(f"{path.name}: not a valid glTF document ({type(exc).__name__}: {exc})") from None
+        raise GltfError(f"{label or path.name}: not a valid glTF document ({type(exc).__name__}: {exc})") from None
 
 
 # ---- the reader -----------------------------------------------------------------------------
@@ -201,8 +205,8 @@ def _glb_chunks(data: bytes, label: str) -> tuple[bytes, bytes | None]:
 
 
 class _Reader:
-    def __init__(self, path: _Path):
-        self.path, self.label = path, path.name
+    def __init__(self, path: _Path, label: str):
+        self.path, self.label = path, label
         data = path.read_bytes()
         blob = None
         if data[:4] == b"glTF":
@@ -376,6 +380,10 @@ class _Reader:
             stack.extend(nodes[i].children)
 
     def node(self, i: int, n) -> Node:
+        if not isinstance(n, dict):
+            raise self.error(f"node {i} is not a JSON object")
+        if n.name is not None and not isinstance(n.name, str):
+            raise self.error(f"node {i}: name must be a string, got {n.name!r}")
         node = Node(name=n.name or "", mesh=n.mesh, skin=n.skin)
         if n.mesh is not None:
             self.item("meshes", n.mesh, f"node {i}")
@@ -385,13 +393,15 @@ class _Reader:
             m = np.array(n.matrix, dtype=np.float64)
             if m.shape != (16,):
                 raise self.error(f"node {i}: matrix must have 16 numbers, got {m.size}")
+            if not np.isfinite(m).all() or np.abs(m).max() > MAX_COORDINATE:
+                raise self.error(f"node {i}: matrix has a number that is not finite or beyond {MAX_COORDINATE:g}")
             node.translation, node.rotation, node.scale = decompose(m.reshape(4, 4).T)  # column-major
         else:
             for name, size in (("translation", 3), ("rotation", 4), ("scale", 3)):
                 value = getattr(n, name)
                 if value is not None:
                     value = np.array(value, dtype=np.float64)
-                    if value.shape != (size,) or not np.isfinite(value).all():
+                    if value.shape != (size,) or not np.isfinite(value).all() or np.abs(value).max() > MAX_COORDINATE:
                         raise self.error(f"node {i}: {name} must be {size} finite numbers, got {list(value)}")
                     setattr(node, name, value)
             length = np.linalg.norm(node.rotation)
@@ -420,6 +430,10 @@ class _Reader:
         if attributes.get("POSITION") is None:
             raise self.error(f"{where} has no POSITION attribute")
         positions = self.accessor(attributes["POSITION"], f"{where}'s POSITION")
+        if positions.shape[1] != 3 or positions.dtype.kind != "f":
+            raise self.error(f"{where}: POSITION (accessor {attributes['POSITION']}) must be float VEC3")
+        if positions.size and np.abs(positions).max() > MAX_COORDINATE:
+            raise self.error(f"{where}: POSITION has a coordinate beyond {MAX_COORDINATE:g}")
         count = len(positions)
 
         def attribute(name, width):
@@ -529,6 +543,10 @@ class _Reader:
                 raise self.error(f"skin {index}: inverseBindMatrices (accessor {s.inverseBindMatrices}) has "
                                  f"{m.shape[0]} items of {m.shape[1]}, expected {len(joints)} MAT4")
             inverse_bind = m.reshape(-1, 4, 4).transpose(0, 2, 1).copy()  # column-major
+            singular = np.abs(np.linalg.det(inverse_bind[:, :3, :3])) < 1e-12
+            if singular.any():
+                raise self.error(f"skin {index}: inverse bind matrix {int(np.argmax(singular))} (accessor "
+                                 f"{s.inverseBindMatrices}) is singular; a joint's bind pose must be invertible")
         return Skin(joints, inverse_bind, s.name or "")
 
     def animation(self, index: int, a) -> Animation:

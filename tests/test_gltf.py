@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -286,3 +287,45 @@ def test_the_shipped_character_is_what_its_generator_makes(tmp_path):
         sys.path.pop(0)
     make_gltf_character.main(["", str(tmp_path / "character.glb")])
     assert (tmp_path / "character.glb").read_bytes() == (ROOT / "scenes" / "character.glb").read_bytes()
+
+
+@pytest.mark.parametrize("seed, count", [(14, 60), pytest.param(1, 300, marks=pytest.mark.slow),
+                                         pytest.param(2, 300, marks=pytest.mark.slow)])
+def test_mutated_files_give_located_errors_never_a_traceback(tmp_path, seed, count):
+    """Fixed-seed mutations of a valid file (a member replaced by a number, a string, a list, a
+    negative or huge index, null): loading either works or raises SceneError at the gltf key,
+    with no numpy warning (tests run with warnings as they are; -W error finds them)."""
+    path = rigged_strip(tmp_path / "strip.gltf")
+    original = json.loads(path.read_text())
+    rng = np.random.default_rng(seed)
+    replacements = [-1, 10**9, "x", [], {}, None, 2.5, [1, 2]]
+    spots = []
+
+    def walk(value, trail):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                if k != "uri":
+                    spots.append(trail + [k])
+                    walk(v, trail + [k])
+        elif isinstance(value, list) and len(value) < 40:
+            for i, v in enumerate(value):
+                spots.append(trail + [i])
+                walk(v, trail + [i])
+
+    walk(original, [])
+    scene_path = scene(tmp_path)
+    for n in rng.choice(len(spots), min(count, len(spots)), replace=False):
+        doc = json.loads(json.dumps(original))
+        *parent, last = spots[n]
+        target = doc
+        for key in parent:
+            target = target[key]
+        target[last] = replacements[rng.integers(len(replacements))]
+        path.write_text(json.dumps(doc))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # a numpy warning is a value gone wrong unnoticed
+                App().load(scene_path)
+        except SceneError as err:
+            assert all(str(p).startswith(f"{scene_path}:4:11: entity 'hero': gltf: ") for p in err.problems), \
+                (spots[n], err.problems)
