@@ -592,6 +592,11 @@ class _Reader:
             raise self.error(f"animation {index} sampler {key}: output (accessor {s.output}) has {values.shape[0]} "
                              f"items of {values.shape[1]}; {interpolation} {path} with {len(times)} keys needs "
                              f"{len(times) * per_key} of {size}")
+        if path == "rotation" and per_key == 1:  # unit by the spec; exporters round them (SimpleSkin's are
+            length = np.linalg.norm(values, axis=1, keepdims=True)  # 0.05% long): read as the rotations meant
+            if np.any(length < 1e-6):
+                raise self.error(f"animation {index} sampler {key}: output (accessor {s.output}) has a zero quaternion")
+            values = values / length
         if per_key == 3:
             values = values.reshape(len(times), 3, size)
         return Sampler(times, values, interpolation, s.input)
@@ -687,7 +692,10 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: float, 
     """Values (N, D) at time ``t`` of N samplers sharing ``times`` (K,), values (N, K, D) or
     (N, K, 3, D) for CUBICSPLINE; ``rotation``: unit quaternions (slerp; normalised after a cubic)."""
     cubic = interpolation == "CUBICSPLINE"
-    key = (lambda k: values[:, k, 1]) if cubic else (lambda k: values[:, k])
+    if cubic and rotation:  # a key's value too: normalised, as between keys
+        key = lambda k: values[:, k, 1] / np.linalg.norm(values[:, k, 1], axis=1, keepdims=True)  # noqa: E731
+    else:
+        key = (lambda k: values[:, k, 1]) if cubic else (lambda k: values[:, k])
     if t <= times[0] or len(times) == 1:
         return key(0).copy()
     if t >= times[-1]:

@@ -78,10 +78,10 @@ class Evaluator:
         if data[:4] == b"glTF":
             json_length = struct.unpack("<I", data[12:16])[0]
             self.doc = json.loads(data[20:20 + json_length])
-            self.blob = data[20 + json_length + 8:]
+            self.buffers = [data[20 + json_length + 8:]]
         else:
             self.doc = json.loads(data)
-            self.blob = base64.b64decode(self.doc["buffers"][0]["uri"].split(",", 1)[1])
+            self.buffers = [base64.b64decode(b["uri"].split(",", 1)[1]) for b in self.doc["buffers"]]
 
     def read(self, index: int) -> np.ndarray:
         a = self.doc["accessors"][index]
@@ -90,7 +90,8 @@ class Evaluator:
         dtype = np.dtype(DTYPE[a["componentType"]])
         start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
         stride = view.get("byteStride", width * dtype.itemsize)
-        rows = [np.frombuffer(self.blob, dtype, width, start + i * stride) for i in range(a["count"])]
+        blob = self.buffers[view["buffer"]]
+        rows = [np.frombuffer(blob, dtype, width, start + i * stride) for i in range(a["count"])]
         out = np.array(rows, dtype=np.float64)
         if a.get("normalized"):
             out = np.maximum(out / {1: 255.0, 2: 65535.0}[dtype.itemsize], -1.0)

@@ -197,6 +197,31 @@ def test_the_files_normals_are_kept(tmp_path):
     np.testing.assert_allclose(app.component("hero/tri", Mesh).normals, normals, atol=1e-6)
 
 
+def test_khronos_simple_skin_matches_the_evaluator(tmp_path):
+    """The Khronos sample SimpleSkin (CC0, tests/data): four buffers, interleaved joints and
+    weights (byteStride 16), a bone bending a strip over 5.5 s of slerped keys."""
+    import shutil
+
+    from conftest import ROOT
+
+    shutil.copy(ROOT / "tests" / "data" / "SimpleSkin.gltf", tmp_path / "SimpleSkin.gltf")
+    ref = Evaluator(tmp_path / "SimpleSkin.gltf")
+    app = App().load(scene(tmp_path, "SimpleSkin.gltf"))
+    names = app.component("hero", GltfModel).node_names
+    assert names == ["hero/node_0", "hero/node_1", "hero/node_2"]
+    corners = ref.read(0)[:, 0].astype(int)  # no NORMAL: flat normals, a vertex per triangle corner
+    bent = 0.0
+    for t in (0.0, 0.25, 1.3, 2.0, 3.7, 5.5, 6.0):
+        app.advance_to(t)
+        for i, name in enumerate(names):
+            np.testing.assert_allclose(app.component(name, Transform).world, ref.world(i, t), atol=1e-5)
+        world = app.component("hero/node_0", Transform).world
+        ours = app.component("hero/node_0", Skin).positions @ world[:3, :3].T + world[:3, 3]
+        np.testing.assert_allclose(ours, ref.skinned(0, t)[corners], atol=1e-5, err_msg=f"t = {t}")
+        bent = max(bent, np.abs(ours[:, 0] - ref.skinned(0, 0.0)[corners, 0]).max())
+    assert bent > 0.5, "the strip should bend"
+
+
 # ---- problems -------------------------------------------------------------------------------
 def _broken(tmp_path, edit):
     path = rigged_strip(tmp_path / "strip.gltf")
