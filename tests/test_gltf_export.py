@@ -144,3 +144,37 @@ def test_cli_export_refuses_what_it_cannot_write(tmp_path, capsys):
     assert main(["export", str(scene), "-o", str(tmp_path / "x.glb")]) == 0
     assert "1 skins" in capsys.readouterr().out
     assert [p.name for p in tmp_path.iterdir()] == ["x.glb"], "no temporary file is left beside the output"
+
+
+def test_continuous_bezier_splines_export_exactly_and_a_jump_is_sampled(tmp_path):
+    """Continuous Bezier translation and scale splines (kinks between segments allowed) agree at
+    every step, not only at samples; bounce.yaml's ball, whose segments jump (each hop starts
+    0.5 m on from where the last ended), is sampled (glTF has one value per key) and agrees at
+    the samples."""
+    (tmp_path / "smooth.yaml").write_text("""entities:
+  - name: box
+    mesh: {primitive: box}
+    variation:
+      translation: {times: [0, 0.7, 1.9, 3], points: [[0, 0, 0], [1, 2, 0], [2, -1, 1], [3, 0, 0],
+                                                     [3, 0, 0], [2, 5, 1], [4, 4, 4], [5, 1, 0],
+                                                     [5, 1, 0], [6, -2, 0], [7, 7, 7], [1, 1, 1]]}
+      scale: {times: [0.5, 2.5], points: [[1, 1, 1], [2, 1, 1], [2, 3, 1], [0.5, 0.5, 2]]}
+""")
+    original = App().load(tmp_path / "smooth.yaml")
+    report = export_gltf(original, tmp_path / "smooth.glb", 30.0)
+    assert report.exact == 2 and report.sampled == 0, report
+    back = _reimport(tmp_path, tmp_path / "smooth.glb")
+    original = App().load(tmp_path / "smooth.yaml")
+    for _ in range(320):
+        np.testing.assert_allclose(back.component("back/box", Transform).world,
+                                   original.component("box", Transform).world, atol=1e-5, err_msg=f"t = {original.clock.time}")
+        original.step()
+        back.step()
+    original, out, report = _export(tmp_path, "bounce")
+    assert report.exact == 0 and report.sampled == 1, report
+    ref = Evaluator(out)
+    names = [n["name"] for n in ref.doc["nodes"]]
+    for t in (0.0, 0.5, 0.9, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0):  # on the 30 fps grid and the keys
+        original.advance_to(t)
+        np.testing.assert_allclose(ref.world(names.index("ball"), t)[:3, 3],
+                                   original.component("ball", Transform).translation, atol=1e-5, err_msg=f"t = {t}")
