@@ -31,7 +31,8 @@ from ecs_anim.schema import AnyValue, Float, Record, Str, did_you_mean, python_v
 GLTF_SCHEMA = Record(
     {
         "file": Str(doc="a .gltf or .glb file, relative to the scene file"),
-        "animation": AnyValue(default=0, doc="the animation to play: its name, its index, or null for none"),
+        "animation": AnyValue(default=0, doc="the animation to play: its name, its index, null for none, "
+                                             "or {file: other.glb, name: Clip} for another file's clip"),
         "scale": Float(default=1.0, positive=True, doc="file units to metres (glTF is in metres: 1)"),
     }
 )
@@ -76,7 +77,12 @@ class GltfModel:
             raise ValueError("the file path is empty; give a .gltf or .glb file, relative to the scene file")
         path = Path(os.path.abspath(Path(ctx.scene_dir) / value["file"]))  # resolve() raises on a symlink loop
         asset = _cached_asset(ctx.app, path, value["file"], gltf_module)
-        animation = _choose_animation(asset, value["animation"])
+        choice = value["animation"]
+        choice = python_value(choice) if isinstance(choice, _yaml.Node) else choice
+        if isinstance(choice, dict):  # another file's clip on this skeleton, matched by node names
+            animation = _animation_from(choice, asset, ctx, gltf_module)
+        else:
+            animation = _choose_animation(asset, choice)
         model = cls(path=str(path), nodes=[-1] * len(asset.nodes), node_names=[""] * len(asset.nodes),
                     animation=animation.name if animation else None,
                     duration=animation.duration if animation else 0.0, notes=list(asset.notes))
@@ -97,9 +103,33 @@ class GltfModel:
         return model
 
 
+def _animation_from(choice: dict, asset, ctx, gltf_module):
+    """``animation: {file: walk.glb, name: Walk}``: that file's animation (by ``name`` or
+    ``index``, default its first), its channels moved to this file's nodes of the same name."""
+    unknown = set(choice) - {"file", "name", "index"}
+    if unknown or not isinstance(choice.get("file"), str) or not choice["file"].strip():
+        raise ValueError("animation: expected a name, an index, null, or {file: other.glb, name: Clip} "
+                         f"(keys file, name, index), got {choice!r}")
+    other_path = Path(os.path.abspath(Path(ctx.scene_dir) / choice["file"]))
+    other = _cached_asset(ctx.app, other_path, choice["file"], gltf_module)
+    picked = _choose_animation(other, choice.get("name", choice.get("index", 0)))
+    if picked is None:
+        return None
+    ours = {n.name: i for i, n in enumerate(asset.nodes) if n.name}
+    channels, missing = [], []
+    for node, path_name, sampler in picked.channels:
+        name = other.nodes[node].name
+        if name in ours:
+            channels.append((ours[name], path_name, sampler))
+        elif name not in missing:
+            missing.append(name or f"node {node}")
+    if missing:
+        raise ValueError(f"animation: {choice['file']}'s {picked.name!r} moves nodes {asset.path.name} does not have: "
+                         f"{', '.join(repr(m) for m in missing[:5])}{' ...' if len(missing) > 5 else ''}")
+    return gltf_module.Animation(picked.name, channels)
+
+
 def _choose_animation(asset, choice):
-    if isinstance(choice, _yaml.Node):
-        choice = python_value(choice)
     animations = asset.animations
     if choice is None:
         return None

@@ -354,3 +354,23 @@ def test_mutated_files_give_located_errors_never_a_traceback(tmp_path, seed, cou
         except SceneError as err:
             assert all(str(p).startswith(f"{scene_path}:4:11: entity 'hero': gltf: ") for p in err.problems), \
                 (spots[n], err.problems)
+
+
+def test_another_files_animation_plays_on_this_skeleton_by_node_names(tmp_path):
+    """A second file with the same named nodes and other motion (here: the strip itself, its
+    'Still' clip) drives the first file's nodes; a clip moving nodes it lacks is refused."""
+    rigged_strip(tmp_path / "strip.glb")
+    rigged_strip(tmp_path / "clips.glb")
+    ref = Evaluator(tmp_path / "strip.glb")
+    app = App().load(scene(tmp_path, "strip.glb", ", animation: {file: clips.glb, name: Still}"))
+    app.advance_to(0.7)
+    for i, name in enumerate(app.component("hero", GltfModel).node_names):
+        np.testing.assert_allclose(app.component(name, Transform).world, ref.world(i, 0.7, 1), atol=1e-5)
+    b = Builder()
+    b.node(root=True, name="Tail", translation=[0, 0, 0])
+    t_in = b.accessor(np.array([0.0, 1.0], np.float32), "SCALAR")
+    b.add("animations", {"name": "Wag", "samplers": [{"input": t_in, "output": b.accessor(np.zeros((2, 3)), "VEC3")}],
+                         "channels": [{"sampler": 0, "target": {"node": 0, "path": "translation"}}]})
+    b.save(tmp_path / "tail.glb")
+    with pytest.raises(SceneError, match="animation: tail.glb's 'Wag' moves nodes strip.glb does not have: 'Tail'"):
+        App().load(scene(tmp_path, "strip.glb", ", animation: {file: tail.glb}"))
