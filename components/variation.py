@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecs_anim.components.curves import BEZIER, INTERPOLATIONS, Keys, compile_keys
-from ecs_anim.schema import INVALID, Array, Enum, Float, List, Record
+from ecs_anim.schema import INVALID, Array, Enum, Float, List, Record, child_node
 
 # Cubic Bernstein basis as a matrix: [B0..B3](s) = [1, s, s^2, s^3] @ _POWER_TO_BERNSTEIN
 _POWER_TO_BERNSTEIN = np.array(
@@ -21,6 +21,11 @@ EXTRAPOLATIONS = ("constant", "linear", "cycle", "cycle_offset")
 """What a curve does before its first and after its last key (docs/scene-format.md, variation):
 hold the end value, go on along the end tangent, repeat, or repeat shifted by (last - first)
 each period (Blender's Cycles modifier without and with offset)."""
+
+
+COMPILED_FROM = 50_000
+"""Times per call from which ``evaluate`` runs the compiled loop (components/spline_kernel.py);
+below, numpy's array expressions (no compile on first use for a plot or a test)."""
 
 
 class KeyframeBezierSpline:
@@ -95,6 +100,11 @@ class KeyframeBezierSpline:
 
     def _evaluate_many(self, t: np.ndarray) -> np.ndarray:
         flat = t.reshape(-1)
+        if flat.size >= COMPILED_FROM:
+            from ecs_anim.components.spline_kernel import evaluate_many
+
+            out = evaluate_many(self.times, self._coeffs, self.points[0], self.last, flat)
+            return out.reshape(*t.shape, self.points.shape[1])
         k = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0, self.segments - 1)
         t0, t1 = self.times[k], self.times[k + 1]
         s = np.clip((flat - t0) / (t1 - t0), 0.0, 1.0)[:, None]
@@ -151,7 +161,9 @@ class SplineGroup:
     (bit-identical values).
 
     times  : (K+1,) float64, seconds, the shared keyframe times
-    coeffs : (G, K, 4, D) float64, each spline's power-basis coefficients per segment
+    coeffs : (K, 4, G * D) float64, power-basis coefficients per segment, the splines' values
+             side by side (spline g's component d in column g D + d), so a segment's four rows
+             are contiguous and the expression runs over G D numbers at once
     first, last : (G, D) float64, the values at t_0 and at t_K
     end_slopes  : two (G, D) float64, values per second at t_0 and t_K (linear extrapolation)
     """
@@ -160,7 +172,7 @@ class SplineGroup:
 
     def __init__(self, splines: list[KeyframeBezierSpline]):
         self.times = splines[0].times
-        self.coeffs = np.stack([spline._coeffs for spline in splines])
+        self.coeffs = np.concatenate([spline._coeffs for spline in splines], axis=2)
         self.first = np.stack([spline.points[0] for spline in splines])
         self.last = np.stack([spline.last for spline in splines])
         self.extrapolate = splines[0].extrapolate
@@ -194,8 +206,14 @@ class SplineGroup:
             return self.last.copy()
         k = bisect.bisect_right(times, t) - 1
         s = (t - times[k]) / (times[k + 1] - times[k])
-        c = self.coeffs[:, k]
-        return c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * c[:, 3]))
+        c = self.coeffs[k]
+        value = c[3] * s  # c0 + s (c1 + s (c2 + s c3)) in place: the same operations, fewer arrays
+        value += c[2]
+        value *= s
+        value += c[1]
+        value *= s
+        value += c[0]
+        return value.reshape(self.first.shape)
 
 
 def _group_key(spline) -> tuple:
@@ -267,18 +285,76 @@ def spline_schema(dimensions: int = 3) -> Record:
 PROPERTIES = ("translation", "rotation", "scale")
 
 
+def _check_orientation(value, nodes, node, where):
+    """An orientation curve: quaternion keys or raw points, never a zero quaternion."""
+    from ecs_anim.components.orientation import EXTRAPOLATIONS as ROTATION_EXTRAPOLATIONS, OrientationSpline
+
+    if value["extrapolate"] not in ROTATION_EXTRAPOLATIONS:
+        return where.child("extrapolate").fail(
+            nodes["extrapolate"], f"an orientation extrapolates as {' or '.join(ROTATION_EXTRAPOLATIONS)}, "
+                                  f"got {value['extrapolate']!r} (a rotation has no single linear continuation)")
+    checked = _check_spline(value, nodes, node, where)
+    if checked is INVALID:
+        return checked
+    rows = checked.points if isinstance(checked, KeyframeBezierSpline) else [key.value for key in checked]
+    for i, row in enumerate(rows):
+        if np.linalg.norm(row) < 1e-9:
+            form = f"points[{i}]" if isinstance(checked, KeyframeBezierSpline) else f"keys[{i}]"
+            return where.child(form).fail(node, "a quaternion [x, y, z, w] of length 0 is no rotation "
+                                                "(the identity is [0, 0, 0, 1])")
+    if isinstance(checked, KeyframeBezierSpline):
+        return OrientationSpline.from_points(checked.times, checked.points, value["extrapolate"])
+    return OrientationSpline.from_keys(checked, value["interpolation"], value["extrapolate"])
+
+
+def _one_rotation(value, nodes, node, where):
+    if "rotation" in nodes and "orientation" in nodes:
+        return where.child("orientation").fail(
+            nodes["orientation"], "an entity's rotation is Euler degrees (rotation:) or a quaternion "
+                                  "(orientation:), never both")
+    return value
+
+
 @dataclass(slots=True)
 class Variation:
     """Splines that drive an entity's Transform properties; a missing one leaves the authored value.
 
-    splines : property name ("translation", "rotation" or "scale") -> KeyframeBezierSpline
-              whose values are metres, degrees or scale factors.
+    splines : property name -> curve: "translation", "rotation" or "scale" -> KeyframeBezierSpline
+              whose values are metres, degrees or scale factors; "orientation" ->
+              OrientationSpline of unit quaternions [x, y, z, w] (never with "rotation").
     """
 
     splines: dict[str, KeyframeBezierSpline] = field(default_factory=dict)
 
-    schema = Record({name: spline_schema(3) for name in PROPERTIES})
+    schema = Record({**{name: spline_schema(3) for name in PROPERTIES},
+                     "orientation": Record(curve_fields(4), default=None, validate=_check_orientation)},
+                    validate=_one_rotation)
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Variation":
-        return cls({name: spline for name, spline in value.items() if spline is not None})
+        variation = cls({name: spline for name, spline in value.items() if spline is not None})
+        if "orientation" in variation.splines or "rotation" in variation.splines:
+            ctx.defer(lambda: _check_rotation_mode(variation, ctx))
+        return variation
+
+
+def _check_rotation_mode(variation: Variation, ctx) -> None:
+    """The Transform's rotation is of the kind the curves drive: quaternion curves need no Euler
+    rotation in transform: (and turn the Transform to quaternion mode), Euler curves no
+    transform orientation:."""
+    from ecs_anim.components.transform import Transform
+
+    transform = ctx.app.try_component(ctx.entity, Transform)
+    if transform is None or ctx.reported("transform"):
+        return
+    if "orientation" in variation.splines and transform.orientation is None:
+        if np.any(transform.rotation != 0):
+            ctx.error("orientation: keys drive a quaternion, but transform: has an Euler rotation; an "
+                      "entity's rotation is one or the other (give transform: {orientation: [x, y, z, w]})",
+                      child_node(ctx.node, "orientation"), key="variation.orientation")
+            return
+        transform.orientation = np.array([0.0, 0.0, 0.0, 1.0])
+    if "rotation" in variation.splines and transform.orientation is not None:
+        ctx.error("rotation: keys drive Euler degrees, but transform: has an orientation (a quaternion); an "
+                  "entity's rotation is one or the other (use orientation: keys)", child_node(ctx.node, "rotation"),
+                  key="variation.rotation")

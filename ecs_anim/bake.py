@@ -43,6 +43,9 @@ CHECKPOINT_FILE = "checkpoint.pickle"
 CHECKPOINT_SECONDS = 5.0
 """Wall-clock seconds between checkpoints of a running bake."""
 
+BATCH_FRAMES = 8
+"""Frames a bake holds in memory before writing them in one call per array."""
+
 TIME_TOLERANCE = 1e-6
 """Seconds within which a requested time is a cached frame's time."""
 
@@ -89,15 +92,20 @@ def _layout(app) -> tuple[list, list, list]:
     return list(app.names), pools, skins
 
 
+def _rows(app) -> _np.ndarray:
+    """(E,) int64: the TransformTable row of each entity in scene order (-1: none)."""
+    entities = _np.fromiter(app.names.values(), dtype=_np.int64, count=len(app.names))
+    row_of = app.transforms.row_of
+    inside = entities < len(row_of)
+    return _np.where(inside, row_of[_np.where(inside, entities, 0)], -1)
+
+
 def frame_of(app) -> Frame:
     """The app's drawn state now."""
-    from .components.transform import Transform
-
     names, pools, skins = _layout(app)
-    world = _np.empty((len(names), 4, 4))
-    for i, entity in enumerate(app.names.values()):
-        transform = app.try_component(entity, Transform)
-        world[i] = transform.world if transform is not None else _np.eye(4)
+    rows = _rows(app)
+    world = _np.broadcast_to(_np.eye(4), (len(names), 4, 4)).copy()
+    world[rows >= 0] = app.transforms.world[rows[rows >= 0]]
     return Frame(app.clock.time, world,
                  {name: {"position": p.position, "velocity": p.velocity, "color": p.color, "age": p.age}
                   for name, p in pools},
@@ -108,20 +116,20 @@ def apply(app, frame: Frame) -> None:
     """Put a cached frame's state into the app's components, for drawing (no simulation):
     world matrices (and each bone's box matrix, world @ S(size), as BoneSystem makes it),
     particle pools and deformed skins. The clock shows the frame's time."""
+    import esper
+
     from .components.bone import Bone
     from .components.particles import Particles
     from .components.skin import Skin
-    from .components.transform import Transform
 
-    for i, entity in enumerate(app.names.values()):
-        transform = app.try_component(entity, Transform)
-        if transform is not None:
-            transform.world = frame.world[i]
-        bone = app.try_component(entity, Bone)
-        if bone is not None:
-            m = frame.world[i].copy()
-            m[:, :3] *= bone.size
-            bone.m = m
+    rows = _rows(app)
+    app.transforms.world[rows[rows >= 0]] = frame.world[rows >= 0]
+    index = {entity: i for i, entity in enumerate(app.names.values())}
+    app._activate()
+    for entity, bone in esper.get_component(Bone):
+        m = frame.world[index[entity]].copy()
+        m[:, :3] *= bone.size
+        bone.m = m
     for name, fields in frame.particles.items():
         pool = app.component(name, Particles)
         for field, value in fields.items():
@@ -177,8 +185,8 @@ class Cache:
     def index(self, t: float) -> int:
         """The frame whose time is ``t`` (within TIME_TOLERANCE), or a CacheError saying which
         times the cache holds."""
-        i = int(round((t - self.attrs["start"]) * self.attrs["fps"]))
-        if 0 <= i < len(self.times) and abs(self.times[i] - t) <= TIME_TOLERANCE:
+        i = min(int(_np.searchsorted(self.times, t - TIME_TOLERANCE)), len(self.times) - 1)
+        if len(self.times) and abs(self.times[i] - t) <= TIME_TOLERANCE:
             if i >= self.done:
                 raise CacheError(f"{self.path}: frame {i} (t = {t:g} s) is not baked yet: the bake stopped after "
                                  f"{self.done} of {len(self.times)} frames; run the same bake again to finish it")
@@ -231,12 +239,34 @@ def _metadata(app, times, fps) -> dict:
             "fps": float(fps), "start": float(times[0]), "end": float(times[-1]), "frames": len(times)}
 
 
-def _write(root, i: int, frame: Frame, groups: dict) -> None:
-    root["world"][i] = frame.world
-    for kind in ("particles", "skins"):
-        for name, fields in getattr(frame, kind).items():
-            for field, value in fields.items():
-                root[f"{groups[kind][name]}/{field}"][i] = value
+class _Writer:
+    """Frames buffered in memory (copies) and written BATCH_FRAMES at a time: one zarr call per
+    array then writes the batch's chunks together, and each array's metadata is read once."""
+
+    def __init__(self, root, groups: dict):
+        self.arrays = {("world",): root["world"]}
+        for kind in ("particles", "skins"):
+            for name, group in groups[kind].items():
+                for field in root[group].array_keys():
+                    self.arrays[kind, name, field] = root[f"{group}/{field}"]
+        self.first, self.rows = None, {key: [] for key in self.arrays}
+
+    def add(self, i: int, frame: Frame) -> None:
+        if self.first is None:
+            self.first = i
+        for key, rows in self.rows.items():
+            rows.append((frame.world if key[0] == "world" else getattr(frame, key[0])[key[1]][key[2]]).copy())
+        if len(self.rows["world",]) >= BATCH_FRAMES:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.first is None:
+            return
+        count = len(self.rows["world",])
+        for key, rows in self.rows.items():
+            self.arrays[key][self.first:self.first + count] = _np.stack(rows)
+            rows.clear()
+        self.first = None
 
 
 def _save_checkpoint(path: _Path, next_frame: int, app) -> None:
@@ -299,16 +329,19 @@ def bake(app, path, times: _np.ndarray, fps: float, *, progress=None,
         root = _create(path, app, times, fps)
     groups = {kind: {root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}" for i in range(len(root.attrs[kind]))}
               for kind in ("particles", "skins")}
+    writer = _Writer(root, groups)
     last_checkpoint = _time.monotonic()
     for i in range(start, len(times)):
         app.advance_to(float(times[i]))
-        _write(root, i, frame_of(app), groups)
+        writer.add(i, frame_of(app))
         if i + 1 < len(times) and _time.monotonic() - last_checkpoint >= checkpoint_seconds:
+            writer.flush()  # every frame before the checkpoint is on disk
             _save_checkpoint(path, i + 1, app)
             root.attrs["frames_done"] = i + 1
             last_checkpoint = _time.monotonic()
         if progress is not None:
             progress(i)
+    writer.flush()
     root.attrs.update({"frames_done": len(times), "complete": True})
     (path / CHECKPOINT_FILE).unlink(missing_ok=True)
     return BakeResult(len(times), start, _stored_bytes(path))

@@ -6,7 +6,7 @@ import numpy as np
 
 from ecs_anim import Stage, System
 from ecs_anim.components.spline_bank import SplineBank
-from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform import ORIENTATION, Transform
 from ecs_anim.components.transform_table import PROPERTY_INDEX
 from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, Variation
 
@@ -29,6 +29,7 @@ class KeyframingSystem(System):
 
     def __init__(self) -> None:
         self._batches: list[tuple] = []  # (group or bank, entities (m,), properties (m,))
+        self._orientations: list[tuple] = []  # (group of orientation curves, entities (m,))
         self._targets: list[np.ndarray] = []  # per batch: lines of the table's trs, as (rows * 3, 3)
         self._table = None  # the table (and its version) the targets were computed for
         self._version = -1
@@ -36,11 +37,17 @@ class KeyframingSystem(System):
     def reset(self) -> None:
         # splines are immutable and the world only changes on rebuild: batch them once here
         entities, properties, splines = [], [], []
+        orientations: list[tuple] = []  # (entity, OrientationSpline): the table's orientation column
         for entity, (_, variation) in self.query(Transform, Variation):
             for name, spline in variation.splines.items():
+                if name == ORIENTATION:
+                    orientations.append((entity, spline))
+                    continue
                 entities.append(entity)
                 properties.append(PROPERTY_INDEX[name])
                 splines.append(spline)
+        self._orientations = [(group, np.array([orientations[i][0] for i in members], dtype=np.int64))
+                              for group, members in SplineGroup.of([spline for _, spline in orientations])]
         entities, properties = np.array(entities, dtype=np.int64), np.array(properties, dtype=np.int64)
         self._batches = []
         alone: list[int] = []
@@ -49,12 +56,13 @@ class KeyframingSystem(System):
                 self._batches.append((group, entities[members], properties[members]))
             else:
                 alone.append(members[0])
-        beziers = [i for i in alone if type(splines[i]) is KeyframeBezierSpline]
+        beziers = [i for i in alone if type(splines[i]) is KeyframeBezierSpline and splines[i].extrapolate == "constant"]
         for bank, members in SplineBank.of([splines[i] for i in beziers]):
             chosen = [beziers[m] for m in members]
             self._batches.append((bank, entities[chosen], properties[chosen]))
-        for i in alone:  # another kind of spline: evaluated by itself (still no per-tick setattr)
-            if type(splines[i]) is not KeyframeBezierSpline:
+        banked = set(beziers)
+        for i in alone:  # another kind of spline, or a cycle: evaluated by itself (no per-tick setattr)
+            if i not in banked:
                 self._batches.append((splines[i], entities[[i]], properties[[i]]))
         self._table = None
 
@@ -67,9 +75,14 @@ class KeyframingSystem(System):
         return table.trs.reshape(-1, 3)
 
     def process(self, dt: float) -> None:
+        t = self.app.clock.time
+        if self._orientations:
+            table = self.app.transforms
+            column = table.column(ORIENTATION)
+            for group, entities in self._orientations:
+                column[table.rows(entities)] = group.evaluate(t)
         if not self._batches:
             return
-        t = self.app.clock.time
         lines = self._lines()
         for (batch, _, _), targets in zip(self._batches, self._targets):
             lines[targets] = batch.evaluate(t)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import Stage, System, math3d
-from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform import ORIENTATION, Transform
 
 
 class TransformPropagationSystem(System):
@@ -26,6 +26,7 @@ class TransformPropagationSystem(System):
 
     def __init__(self) -> None:
         self._version = -1  # the table version the plan below was made for
+        self._rows, self._rows_version = np.zeros(0, dtype=np.int64), None
 
     def reset(self) -> None:
         # transforms a plugin added by hand (esper.add_component(e, Transform(...))) get rows,
@@ -34,6 +35,14 @@ class TransformPropagationSystem(System):
         pairs = self.query(Transform)
         table.sync([e for e, _ in pairs], [t for _, t in pairs])
         self._version = -1
+        self._rows_version = None  # an entity may have become a quaternion one: look again
+
+    def _quaternion_rows(self, table) -> np.ndarray:
+        """Rows whose orientation is set (found again only when the rows changed)."""
+        if self._rows_version != (id(table), table.version):
+            self._rows = np.flatnonzero(~np.isnan(table.column(ORIENTATION)[:table.count, 3]))
+            self._rows_version = (id(table), table.version)
+        return self._rows
 
     def process(self, dt: float) -> None:
         table = self.app.transforms
@@ -43,6 +52,9 @@ class TransformPropagationSystem(System):
         root_stop, levels = table.plan()
         trs, local, world = table.trs, table.local[:n], table.world
         math3d.compose(trs[:n, 0], trs[:n, 1], trs[:n, 2], out=local)
+        if ORIENTATION in table.extra:  # quaternion entities: T R(q) S instead of T Rx Ry Rz S
+            rows = self._quaternion_rows(table)
+            local[rows] = math3d.compose_quaternion(trs[rows, 0], table.column(ORIENTATION)[rows], trs[rows, 2])
         world[:root_stop] = local[:root_stop]
         for start, stop, parents, orphans in levels:
             if stop - start == 1:  # a chain: one 4x4 product is cheaper than a stacked one
