@@ -167,21 +167,6 @@ def _cached_asset(app, path: Path, label: str, gltf_module):
     return cache[key]
 
 
-def _spawn(ctx, name: str, parent: int, components: list) -> int:
-    """A new entity ``name`` below ``parent`` with a Transform among ``components`` (the builder's
-    own adapter until the App has a public spawn)."""
-    transform = next(c for c in components if isinstance(c, Transform))
-    parent_t = ctx.app.try_component(parent, Transform)
-    transform.parent = parent
-    transform.depth = parent_t.depth + 1 if parent_t is not None else 1
-    entity = _esper.create_entity(*components)
-    if parent_t is not None:
-        parent_t.children.append(entity)
-    ctx.app.names[name] = entity
-    ctx.app.name_of[entity] = name
-    return entity
-
-
 def _entity_names(asset, prefix: str) -> list[str]:
     """``prefix/node`` per node; unnamed nodes are ``node_<i>``, a repeated name gets ``_<i>``."""
     names, seen = [], set()
@@ -208,12 +193,13 @@ def _create_nodes(model: GltfModel, asset, scale: float, ctx, gltf_module) -> bo
     for node, parent in order:
         n = asset.nodes[node]
         factor = scale if n.parent < 0 else 1.0
-        components = [Transform(translation=n.translation * factor, rotation=gltf_module.euler_degrees(n.rotation),
-                                scale=n.scale * factor)]
+        transform = Transform(translation=n.translation * factor, scale=n.scale * factor)
+        transform.orientation = n.rotation  # the node's quaternion as it is (Transform.orientation)
+        components = [transform]
         if node in joints:
             components.append(Bone(size=_bone_size(asset, node), color=np.array([0.9, 0.75, 0.2])))
         parent_entity = ctx.entity if n.parent < 0 else model.nodes[parent]
-        model.nodes[node] = _spawn(ctx, names[node], parent_entity, components)
+        model.nodes[node] = ctx.spawn(names[node], components, parent=parent_entity)
         model.node_names[node] = names[node]
     for node, _ in order:  # meshes and skins once every joint exists
         n = asset.nodes[node]

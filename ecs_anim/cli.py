@@ -392,9 +392,15 @@ def cmd_export(args) -> int:
     ecs_anim/export.py."""
     from pathlib import Path
 
-    if Path(args.output).suffix.lower() in GLTF_EXPORTERS:
+    suffix = Path(args.output).suffix.lower()
+    if suffix in GLTF_EXPORTERS:
         return _export_gltf(args)
-    from .export import export_command
+    from .export import EXPORTERS as USD_EXPORTERS, export_command
+
+    if suffix not in USD_EXPORTERS:
+        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; expected one of "
+              f"{', '.join([*GLTF_EXPORTERS, *USD_EXPORTERS])}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
     if args.end is None:
         print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)",

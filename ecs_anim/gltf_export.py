@@ -100,8 +100,9 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
     buffer = _Buffer(doc)
     for e in entities:
         t = app.try_component(e, Transform)
+        rotation = t.orientation if t.orientation is not None else _quaternions(t.rotation)
         node = pygltflib.Node(name=app.name_of[e], translation=t.translation.tolist(),
-                              rotation=_quaternions(t.rotation).tolist(), scale=t.scale.tolist(),
+                              rotation=np.asarray(rotation, dtype=np.float64).tolist(), scale=t.scale.tolist(),
                               children=[index[c] for c in t.children if c in index])
         doc.nodes.append(node)
         if t.parent is None or t.parent not in index:
@@ -155,7 +156,14 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
         variation = app.try_component(e, Variation)
         for name, spline in (variation.splines.items() if variation is not None else ()):
             last_key = max(last_key, float(spline.times[-1]))
-            if name != "rotation" and type(spline) is KeyframeBezierSpline and _continuous(spline):
+            if name == "orientation":  # a quaternion curve: glTF's own rotation channel when it can be
+                exact_form = _orientation_channel(spline)
+                if exact_form is not None:
+                    channels.append((index[e], "rotation", spline.times, *exact_form))
+                    exact.add((e, "rotation"))
+                else:
+                    curves.append((e, "rotation", spline))
+            elif name != "rotation" and type(spline) is KeyframeBezierSpline and _continuous(spline):
                 channels.append((index[e], name, spline.times, hermite_keys(spline), "CUBICSPLINE"))
                 exact.add((e, name))
             else:
@@ -178,7 +186,7 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
         key_times = grids[spline.times.tobytes()]
         values = np.asarray(spline.evaluate(key_times), dtype=np.float64)
         if name == "rotation":
-            values = _continuous_quaternions(_quaternions(values))
+            values = _continuous_quaternions(values if values.shape[-1] == 4 else _quaternions(values))
         channels.append((index[e], name, key_times, values, "LINEAR"))
         exact.add((e, name))
         report.sampled += 1
@@ -187,11 +195,13 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
     if len(times) > 1:
         for k, e in enumerate(entities):
             for name, p in (("translation", 0), ("rotation", 1), ("scale", 2)):
-                values = trs[:, k, p]
-                if (e, name) in exact or np.ptp(values, axis=0).max() <= 1e-12:
+                if (e, name) in exact:
+                    continue
+                values = np.array([frame[k][p] for frame in trs])  # (F, 3), or (F, 4) for a quaternion
+                if np.ptp(values, axis=0).max() <= 1e-12:
                     continue
                 if name == "rotation":
-                    values = _continuous_quaternions(_quaternions(values))
+                    values = _continuous_quaternions(values if values.shape[1] == 4 else _quaternions(values))
                 channels.append((index[e], name, times, values, "LINEAR"))
                 report.sampled += 1
     if channels:
@@ -224,6 +234,19 @@ def hermite_keys(spline) -> np.ndarray:
     keys[:-1, 2] = 3.0 * (p[:, 1] - p[:, 0]) / dt
     keys[1:, 0] = 3.0 * (p[:, 3] - p[:, 2]) / dt
     return keys
+
+
+def _orientation_channel(spline):
+    """(values, interpolation) of a quaternion curve glTF plays the same, or None: all segments
+    slerped keys (LINEAR: the keys), or all a continuous Bezier of the components normalised
+    (CUBICSPLINE: glTF normalises after the cubic too), with constant extrapolation."""
+    if spline.extrapolate != "constant":
+        return None
+    if spline.slerped.all():
+        return np.asarray(spline.keys, dtype=np.float64), "LINEAR"
+    if not spline.slerped.any() and _continuous(spline.curve):
+        return hermite_keys(spline.curve), "CUBICSPLINE"
+    return None
 
 
 def _continuous(spline) -> bool:
@@ -268,7 +291,8 @@ def _inverse_binds(app, skin, entity: int) -> np.ndarray:
 
 def _sample(app, entities: list[int], fps: float, end: float) -> tuple[np.ndarray, np.ndarray]:
     """Times (F,) on the simulation's steps from 0 to ``end`` about ``fps`` apart (always ``end``
-    itself), and every entity's local TRS there (F, E, 3, 3): translation, rotation, scale."""
+    itself), and every entity's local TRS there: per time, per entity, (translation (3,), rotation
+    (3,) degrees or its orientation (4,) quaternion, scale (3,))."""
     from ecs_anim.components.transform import Transform
 
     wanted = _grid(fps, end)
@@ -279,8 +303,9 @@ def _sample(app, entities: list[int], fps: float, end: float) -> tuple[np.ndarra
         if times and app.clock.time <= times[-1]:
             continue
         times.append(app.clock.time)
-        rows.append(np.array([(t.translation, t.rotation, t.scale) for t in transforms], dtype=np.float64))
-    return np.array(times), np.array(rows)
+        rows.append([(t.translation.copy(), t.rotation.copy() if t.orientation is None else t.orientation.copy(),
+                      t.scale.copy()) for t in transforms])
+    return np.array(times), rows
 
 
 def _grid(fps: float, end: float) -> np.ndarray:

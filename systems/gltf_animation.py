@@ -6,9 +6,9 @@ import numpy as np
 
 from ecs_anim import Stage, System
 from ecs_anim.components.gltf import NodeAnimation
-from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform import ORIENTATION, Transform
 from ecs_anim.components.transform_table import PROPERTY_INDEX
-from ecs_anim.gltf import euler_degrees, sample
+from ecs_anim.gltf import sample
 from ecs_anim.systems.keyframing import KeyframingSystem
 from ecs_anim.systems.transform_propagation import TransformPropagationSystem
 
@@ -18,10 +18,11 @@ class GltfAnimationSystem(System):
     absolute time t, as the glTF 2.0 specification plays samplers (``ecs_anim.gltf.sample``).
 
     Stage KEYFRAMING, after KeyframingSystem, before TransformPropagationSystem. Reads
-    NodeAnimation, writes the TransformTable's ``trs`` column. Batched like keyframing: samplers that share their input
-    keys, interpolation and property (a clip's channels usually share one time accessor) are
-    stacked once per (re)build and evaluated as one array expression per step; rotations become
-    our Euler angles in one vectorised conversion.
+    NodeAnimation, writes the TransformTable's ``trs`` column (translations, scales) and its
+    ``orientation`` column (rotations: glTF nodes are quaternion entities). Batched like
+    keyframing: samplers that share their input keys, interpolation and property (a clip's
+    channels usually share one time accessor) are stacked once per (re)build and evaluated as
+    one array expression per step.
     """
 
     stage = Stage.KEYFRAMING
@@ -48,11 +49,15 @@ class GltfAnimationSystem(System):
             return
         table = self.app.transforms
         if table is not self._table or table.version != self._version:
-            self._targets = [3 * table.rows(entities) + PROPERTY_INDEX[path]
+            self._targets = [table.rows(entities) if path == "rotation" else 3 * table.rows(entities) + PROPERTY_INDEX[path]
                              for _, _, _, path, entities in self._groups]
             self._table, self._version = table, table.version
         lines = table.trs.reshape(-1, 3)
+        orientation = table.column(ORIENTATION) if ORIENTATION in table.extra else None
         t = self.app.clock.time
-        for (times, values, interpolation, path, _), targets in zip(self._groups, self._targets):
+        for (times, values, interpolation, path, entities), targets in zip(self._groups, self._targets):
             result = sample(times, values, interpolation, t, path == "rotation")
-            lines[targets] = euler_degrees(result) if path == "rotation" else result
+            if path == "rotation":  # glTF nodes are quaternion entities: the orientation column
+                orientation[targets] = result
+            else:
+                lines[targets] = result

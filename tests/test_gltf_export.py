@@ -138,7 +138,7 @@ def test_exported_files_pass_the_khronos_validator(tmp_path):
 def test_cli_export_refuses_what_it_cannot_write(tmp_path, capsys):
     scene = SCENES / "skin_box.yaml"
     assert main(["export", str(scene), "-o", str(tmp_path / "x.fbx")]) == 2
-    assert "unknown suffix '.fbx'; expected one of .glb, .gltf" in capsys.readouterr().err
+    assert "unknown suffix '.fbx'; expected one of .glb, .gltf, .usd, .usda, .usdc" in capsys.readouterr().err
     assert main(["export", str(scene), "-o", str(tmp_path / "missing" / "x.glb")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert main(["export", str(scene), "-o", str(tmp_path / "x.glb")]) == 0
@@ -148,8 +148,8 @@ def test_cli_export_refuses_what_it_cannot_write(tmp_path, capsys):
 
 def test_continuous_bezier_splines_export_exactly_and_a_jump_is_sampled(tmp_path):
     """Continuous Bezier translation and scale splines (kinks between segments allowed) agree at
-    every step, not only at samples; bounce.yaml's ball, whose segments jump (each hop starts
-    0.5 m on from where the last ended), is sampled (glTF has one value per key) and agrees at
+    every step, not only at samples; the raw bounce's ball (tests/data/bounce_raw.yaml), whose
+    segments jump (each hop starts 0.5 m on from where the last ended), is sampled (glTF has one value per key) and agrees at
     the samples."""
     (tmp_path / "smooth.yaml").write_text("""entities:
   - name: box
@@ -170,8 +170,11 @@ def test_continuous_bezier_splines_export_exactly_and_a_jump_is_sampled(tmp_path
                                    original.component("box", Transform).world, atol=1e-5, err_msg=f"t = {original.clock.time}")
         original.step()
         back.step()
-    original, out, report = _export(tmp_path, "bounce")
+    raw = ROOT / "tests" / "data" / "bounce_raw.yaml"  # bounce.yaml as first written: its hops jump
+    original, out = App().load(raw), tmp_path / "bounce_raw.glb"
+    report = export_gltf(original, out, 30.0)
     assert report.exact == 0 and report.sampled == 1, report
+    original = App().load(raw)
     ref = Evaluator(out)
     names = [n["name"] for n in ref.doc["nodes"]]
     for t in (0.0, 0.5, 0.9, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0):  # on the 30 fps grid and the keys
