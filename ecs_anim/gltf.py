@@ -671,22 +671,6 @@ def decompose(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return translation, matrix_quaternion(rotation), scale
 
 
-def euler_degrees(q: np.ndarray) -> np.ndarray:
-    """Our Transform's Rx Ry Rz Euler angles (..., 3) in degrees for unit quaternions (..., 4):
-    math3d.euler_xyz of the rotation matrix, from the five (seven at gimbal lock) entries it reads,
-    written from the quaternion directly (a step converts every animated rotation)."""
-    q = np.asarray(q, dtype=np.float64)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    sb = np.clip(2.0 * (x * z + y * w), -1.0, 1.0)  # r02
-    a = np.arctan2(-2.0 * (y * z - x * w), 1.0 - 2.0 * (x * x + y * y))  # -r12, r22
-    c = np.arctan2(-2.0 * (x * y - z * w), 1.0 - 2.0 * (y * y + z * z))  # -r01, r00
-    locked = np.abs(sb) > 1.0 - 1e-12
-    if locked.any():
-        a = np.where(locked, np.arctan2(2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + z * z)), a)  # r21, r11
-        c = np.where(locked, 0.0, c)
-    return np.degrees(np.stack([a, np.arcsin(sb), c], axis=-1))
-
-
 # ---- samplers -------------------------------------------------------------------------------
 def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: float, rotation: bool = False) -> np.ndarray:
     """Values (N, D) at time ``t`` of N samplers sharing ``times`` (K,), values (N, K, D) or
