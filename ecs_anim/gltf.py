@@ -634,10 +634,6 @@ def sample_texture(image: np.ndarray, uvs: np.ndarray) -> np.ndarray:
 
 
 # ---- transforms -----------------------------------------------------------------------------
-quaternion_matrix = _math3d.quaternion_matrix
-"""Rotation matrices (..., 3, 3) of unit quaternions (..., 4) x, y, z, w."""
-
-
 def matrix_quaternion(r: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) x, y, z, w of rotation matrices (..., 3, 3) (Shepperd's method:
     the largest of the four candidates, so no division by a small number), w >= 0."""
