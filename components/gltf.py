@@ -31,7 +31,8 @@ from ecs_anim.schema import AnyValue, Float, Record, Str, did_you_mean, python_v
 GLTF_SCHEMA = Record(
     {
         "file": Str(doc="a .gltf or .glb file, relative to the scene file"),
-        "animation": AnyValue(default=0, doc="the animation to play: its name, its index, or null for none"),
+        "animation": AnyValue(default=0, doc="the animation to play: its name, its index, null for none, "
+                                             "or {file: other.glb, name: Clip} for another file's clip"),
         "scale": Float(default=1.0, positive=True, doc="file units to metres (glTF is in metres: 1)"),
     }
 )
@@ -75,12 +76,21 @@ class GltfModel:
         if not value["file"].strip():
             raise ValueError("the file path is empty; give a .gltf or .glb file, relative to the scene file")
         path = Path(os.path.abspath(Path(ctx.scene_dir) / value["file"]))  # resolve() raises on a symlink loop
-        asset = _cached_asset(ctx.app, path, gltf_module)
-        animation = _choose_animation(asset, value["animation"])
+        asset = _cached_asset(ctx.app, path, value["file"], gltf_module)
+        choice = value["animation"]
+        choice = python_value(choice) if isinstance(choice, _yaml.Node) else choice
+        if isinstance(choice, dict):  # another file's clip on this skeleton, matched by node names
+            animation = _animation_from(choice, asset, ctx, gltf_module)
+        else:
+            animation = _choose_animation(asset, choice)
         model = cls(path=str(path), nodes=[-1] * len(asset.nodes), node_names=[""] * len(asset.nodes),
                     animation=animation.name if animation else None,
                     duration=animation.duration if animation else 0.0, notes=list(asset.notes))
-        if not _create_nodes(model, asset, value["scale"], ctx, gltf_module):
+        try:
+            created = _create_nodes(model, asset, value["scale"], ctx, gltf_module)
+        except (TypeError, AttributeError, IndexError, KeyError) as exc:  # a member of an odd JSON type
+            raise ValueError(f"{value['file']}: not a valid glTF document ({type(exc).__name__}: {exc})") from None
+        if not created:
             return model
         animated: dict[int, NodeAnimation] = {}
         for node, path_name, sampler in (animation.channels if animation else ()):
@@ -93,9 +103,33 @@ class GltfModel:
         return model
 
 
+def _animation_from(choice: dict, asset, ctx, gltf_module):
+    """``animation: {file: walk.glb, name: Walk}``: that file's animation (by ``name`` or
+    ``index``, default its first), its channels moved to this file's nodes of the same name."""
+    unknown = set(choice) - {"file", "name", "index"}
+    if unknown or not isinstance(choice.get("file"), str) or not choice["file"].strip():
+        raise ValueError("animation: expected a name, an index, null, or {file: other.glb, name: Clip} "
+                         f"(keys file, name, index), got {choice!r}")
+    other_path = Path(os.path.abspath(Path(ctx.scene_dir) / choice["file"]))
+    other = _cached_asset(ctx.app, other_path, choice["file"], gltf_module)
+    picked = _choose_animation(other, choice.get("name", choice.get("index", 0)))
+    if picked is None:
+        return None
+    ours = {n.name: i for i, n in enumerate(asset.nodes) if n.name}
+    channels, missing = [], []
+    for node, path_name, sampler in picked.channels:
+        name = other.nodes[node].name
+        if name in ours:
+            channels.append((ours[name], path_name, sampler))
+        elif name not in missing:
+            missing.append(name or f"node {node}")
+    if missing:
+        raise ValueError(f"animation: {choice['file']}'s {picked.name!r} moves nodes {asset.path.name} does not have: "
+                         f"{', '.join(repr(m) for m in missing[:5])}{' ...' if len(missing) > 5 else ''}")
+    return gltf_module.Animation(picked.name, channels)
+
+
 def _choose_animation(asset, choice):
-    if isinstance(choice, _yaml.Node):
-        choice = python_value(choice)
     animations = asset.animations
     if choice is None:
         return None
@@ -118,7 +152,7 @@ def _choose_animation(asset, choice):
     return animations[names.index(choice)]
 
 
-def _cached_asset(app, path: Path, gltf_module):
+def _cached_asset(app, path: Path, label: str, gltf_module):
     # restart rebuilds the world from the scene: read each file once per change
     cache = app.resources.setdefault("gltf.assets", {})
     try:
@@ -127,25 +161,10 @@ def _cached_asset(app, path: Path, gltf_module):
         raise ValueError(f"glTF file not found: {path.name} (looked for {path})") from None
     except OSError:  # a symlink loop, a folder without permission
         raise ValueError(file_problem(path, "glTF")) from None
-    key = (str(path), stamp)
+    key = (str(path), stamp, label)
     if key not in cache:
-        cache[key] = gltf_module.read_gltf(path)
+        cache[key] = gltf_module.read_gltf(path, label)
     return cache[key]
-
-
-def _spawn(ctx, name: str, parent: int, components: list) -> int:
-    """A new entity ``name`` below ``parent`` with a Transform among ``components`` (the builder's
-    own adapter until the App has a public spawn)."""
-    transform = next(c for c in components if isinstance(c, Transform))
-    parent_t = ctx.app.try_component(parent, Transform)
-    transform.parent = parent
-    transform.depth = parent_t.depth + 1 if parent_t is not None else 1
-    entity = _esper.create_entity(*components)
-    if parent_t is not None:
-        parent_t.children.append(entity)
-    ctx.app.names[name] = entity
-    ctx.app.name_of[entity] = name
-    return entity
 
 
 def _entity_names(asset, prefix: str) -> list[str]:
@@ -174,12 +193,13 @@ def _create_nodes(model: GltfModel, asset, scale: float, ctx, gltf_module) -> bo
     for node, parent in order:
         n = asset.nodes[node]
         factor = scale if n.parent < 0 else 1.0
-        components = [Transform(translation=n.translation * factor, rotation=gltf_module.euler_degrees(n.rotation),
-                                scale=n.scale * factor)]
+        transform = Transform(translation=n.translation * factor, scale=n.scale * factor)
+        transform.orientation = n.rotation  # the node's quaternion as it is (Transform.orientation)
+        components = [transform]
         if node in joints:
             components.append(Bone(size=_bone_size(asset, node), color=np.array([0.9, 0.75, 0.2])))
         parent_entity = ctx.entity if n.parent < 0 else model.nodes[parent]
-        model.nodes[node] = _spawn(ctx, names[node], parent_entity, components)
+        model.nodes[node] = ctx.spawn(names[node], components, parent=parent_entity)
         model.node_names[node] = names[node]
     for node, _ in order:  # meshes and skins once every joint exists
         n = asset.nodes[node]
