@@ -73,7 +73,7 @@ class Frame:
 def _compressors():
     from zarr.codecs import BloscCodec
 
-    return (BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"),)
+    return (BloscCodec(cname="zstd", clevel=1, shuffle="shuffle"),)  # level 3: 5x the time for 1.21 vs 1.18x
 
 
 def _layout(app) -> tuple[list, list, list]:
