@@ -34,7 +34,7 @@ class SplineBank:
         self.start = self.times[:, 0].copy()
         self.end = self.times[np.arange(n), self.segments]
         self.first = np.stack([spline.points[0] for spline in splines])
-        self.last = np.stack([spline.points[-1] for spline in splines])
+        self.last = np.stack([spline.last for spline in splines])
         self._rows = np.arange(n)
 
     @staticmethod
