@@ -240,8 +240,9 @@ def _metadata(app, times, fps) -> dict:
 
 
 class _Writer:
-    """Frames buffered in memory (copies) and written BATCH_FRAMES at a time: one zarr call per
-    array then writes the batch's chunks together, and each array's metadata is read once."""
+    """Frames copied into a buffer of BATCH_FRAMES per array and written a batch at a time: one
+    zarr call per array then writes the batch's chunks together, and each array's metadata is
+    read once."""
 
     def __init__(self, root, groups: dict):
         self.arrays = {("world",): root["world"]}
@@ -249,24 +250,23 @@ class _Writer:
             for name, group in groups[kind].items():
                 for field in root[group].array_keys():
                     self.arrays[kind, name, field] = root[f"{group}/{field}"]
-        self.first, self.rows = None, {key: [] for key in self.arrays}
+        self.buffers = {key: _np.empty((BATCH_FRAMES, *a.shape[1:]), dtype=a.dtype) for key, a in self.arrays.items()}
+        self.first, self.count = 0, 0
 
     def add(self, i: int, frame: Frame) -> None:
-        if self.first is None:
+        if self.count == 0:
             self.first = i
-        for key, rows in self.rows.items():
-            rows.append((frame.world if key[0] == "world" else getattr(frame, key[0])[key[1]][key[2]]).copy())
-        if len(self.rows["world",]) >= BATCH_FRAMES:
+        for key, buffer in self.buffers.items():
+            buffer[self.count] = frame.world if key[0] == "world" else getattr(frame, key[0])[key[1]][key[2]]
+        self.count += 1
+        if self.count == BATCH_FRAMES:
             self.flush()
 
     def flush(self) -> None:
-        if self.first is None:
-            return
-        count = len(self.rows["world",])
-        for key, rows in self.rows.items():
-            self.arrays[key][self.first:self.first + count] = _np.stack(rows)
-            rows.clear()
-        self.first = None
+        for key, array in self.arrays.items():
+            if self.count:
+                array[self.first:self.first + self.count] = self.buffers[key][:self.count]
+        self.count = 0
 
 
 def _save_checkpoint(path: _Path, next_frame: int, app) -> None:
