@@ -143,3 +143,31 @@ def test_bake_and_inspect_from_the_command_line(tmp_path, cli):
     (tmp_path / "notes").mkdir()
     refused = cli("bake", path, "--end", "0.5", "-o", tmp_path / "notes")
     assert refused.returncode == 2 and "not an ecs-anim cache" in refused.stderr and (tmp_path / "notes").is_dir()
+
+
+@pytest.mark.slow
+def test_a_bake_stopped_by_sigterm_resumes_from_the_command_line(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import ROOT
+
+    path = scene("bat")
+    command = [sys.executable, "-m", "ecs_anim.cli", "bake", str(path), "--end", "30", "-o"]
+    job = subprocess.Popen([*command, str(tmp_path / "part.zarr")], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    checkpoint = tmp_path / "part.zarr" / "checkpoint.pickle"
+    deadline = time.monotonic() + 120
+    while not checkpoint.exists() and job.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert checkpoint.exists(), "no checkpoint was written"
+    job.send_signal(signal.SIGTERM)
+    _, err = job.communicate(timeout=60)
+    assert job.returncode == 130 and "run the same command again to resume" in err, err
+    assert not Cache(tmp_path / "part.zarr").attrs["complete"]
+    resumed = subprocess.run([*command, str(tmp_path / "part.zarr")], cwd=ROOT, capture_output=True, text=True)
+    assert resumed.returncode == 0 and "resumed at frame" in resumed.stdout, resumed.stderr
+    whole = subprocess.run([*command, str(tmp_path / "whole.zarr")], cwd=ROOT, capture_output=True, text=True)
+    assert whole.returncode == 0, whole.stderr
+    assert arrays(tmp_path / "part.zarr") == arrays(tmp_path / "whole.zarr")
