@@ -165,6 +165,11 @@ class Cache:
         self.times = self.root["time"][:]
         self.groups = {kind: {self.root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}"
                               for i in range(len(self.attrs[kind]))} for kind in ("particles", "skins")}
+        self._block_start, self._block = 0, ((), {})  # the frames read last (see frame)
+        self._world = self.root["world"]  # array handles opened once: each lookup reads metadata
+        self._fields = {kind: {name: {f: self.root[f"{group}/{f}"] for f in fields} for name, group in self.groups[kind].items()}
+                        for kind, fields in (("particles", ("position", "velocity", "color", "age")),
+                                             ("skins", ("positions", "normals")))}
 
     @property
     def done(self) -> int:
@@ -196,12 +201,20 @@ class Cache:
                          f"{a['start']:g} to {a['end']:g} s at {a['fps']:g} fps")
 
     def frame(self, i: int) -> Frame:
-        root = self.root
-        return Frame(float(self.times[i]), root["world"][i],
-                     {name: {f: root[f"{g}/{f}"][i] for f in ("position", "velocity", "color", "age")}
-                      for name, g in self.groups["particles"].items()},
-                     {name: {f: root[f"{g}/{f}"][i] for f in ("positions", "normals")}
-                      for name, g in self.groups["skins"].items()})
+        """Frame i as stored. Frames are read BATCH_FRAMES at a time, one zarr call per array
+        (about 2 ms each however many chunks it reads), so frames in order cost a call per
+        array per batch."""
+        if not self._block_start <= i < self._block_start + len(self._block[0]):
+            stop = min(i + BATCH_FRAMES, len(self.times))
+            self._block_start = i
+            self._block = (self._world[i:stop],
+                           {kind: {name: {f: array[i:stop] for f, array in fields.items()} for name, fields in entities.items()}
+                            for kind, entities in self._fields.items()})
+        k = i - self._block_start
+        world, read = self._block
+        pick = {kind: {name: {f: block[k] for f, block in fields.items()} for name, fields in entities.items()}
+                for kind, entities in read.items()}
+        return Frame(float(self.times[i]), world[k], pick["particles"], pick["skins"])
 
 
 def _create(path: _Path, app, times: _np.ndarray, fps: float):
