@@ -73,7 +73,7 @@ class Frame:
 def _compressors():
     from zarr.codecs import BloscCodec
 
-    return (BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"),)
+    return (BloscCodec(cname="zstd", clevel=1, shuffle="shuffle"),)  # level 3: 5x the time for 1.21 vs 1.18x
 
 
 def _layout(app) -> tuple[list, list, list]:
@@ -165,6 +165,11 @@ class Cache:
         self.times = self.root["time"][:]
         self.groups = {kind: {self.root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}"
                               for i in range(len(self.attrs[kind]))} for kind in ("particles", "skins")}
+        self._block_start, self._block = 0, ((), {})  # the frames read last (see frame)
+        self._world = self.root["world"]  # array handles opened once: each lookup reads metadata
+        self._fields = {kind: {name: {f: self.root[f"{group}/{f}"] for f in fields} for name, group in self.groups[kind].items()}
+                        for kind, fields in (("particles", ("position", "velocity", "color", "age")),
+                                             ("skins", ("positions", "normals")))}
 
     @property
     def done(self) -> int:
@@ -196,12 +201,20 @@ class Cache:
                          f"{a['start']:g} to {a['end']:g} s at {a['fps']:g} fps")
 
     def frame(self, i: int) -> Frame:
-        root = self.root
-        return Frame(float(self.times[i]), root["world"][i],
-                     {name: {f: root[f"{g}/{f}"][i] for f in ("position", "velocity", "color", "age")}
-                      for name, g in self.groups["particles"].items()},
-                     {name: {f: root[f"{g}/{f}"][i] for f in ("positions", "normals")}
-                      for name, g in self.groups["skins"].items()})
+        """Frame i as stored. Frames are read BATCH_FRAMES at a time, one zarr call per array
+        (about 2 ms each however many chunks it reads), so frames in order cost a call per
+        array per batch."""
+        if not self._block_start <= i < self._block_start + len(self._block[0]):
+            stop = min(i + BATCH_FRAMES, len(self.times))
+            self._block_start = i
+            self._block = (self._world[i:stop],
+                           {kind: {name: {f: array[i:stop] for f, array in fields.items()} for name, fields in entities.items()}
+                            for kind, entities in self._fields.items()})
+        k = i - self._block_start
+        world, read = self._block
+        pick = {kind: {name: {f: block[k] for f, block in fields.items()} for name, fields in entities.items()}
+                for kind, entities in read.items()}
+        return Frame(float(self.times[i]), world[k], pick["particles"], pick["skins"])
 
 
 def _create(path: _Path, app, times: _np.ndarray, fps: float):
@@ -240,8 +253,9 @@ def _metadata(app, times, fps) -> dict:
 
 
 class _Writer:
-    """Frames buffered in memory (copies) and written BATCH_FRAMES at a time: one zarr call per
-    array then writes the batch's chunks together, and each array's metadata is read once."""
+    """Frames copied into a buffer of BATCH_FRAMES per array and written a batch at a time: one
+    zarr call per array then writes the batch's chunks together, and each array's metadata is
+    read once."""
 
     def __init__(self, root, groups: dict):
         self.arrays = {("world",): root["world"]}
@@ -249,24 +263,23 @@ class _Writer:
             for name, group in groups[kind].items():
                 for field in root[group].array_keys():
                     self.arrays[kind, name, field] = root[f"{group}/{field}"]
-        self.first, self.rows = None, {key: [] for key in self.arrays}
+        self.buffers = {key: _np.empty((BATCH_FRAMES, *a.shape[1:]), dtype=a.dtype) for key, a in self.arrays.items()}
+        self.first, self.count = 0, 0
 
     def add(self, i: int, frame: Frame) -> None:
-        if self.first is None:
+        if self.count == 0:
             self.first = i
-        for key, rows in self.rows.items():
-            rows.append((frame.world if key[0] == "world" else getattr(frame, key[0])[key[1]][key[2]]).copy())
-        if len(self.rows["world",]) >= BATCH_FRAMES:
+        for key, buffer in self.buffers.items():
+            buffer[self.count] = frame.world if key[0] == "world" else getattr(frame, key[0])[key[1]][key[2]]
+        self.count += 1
+        if self.count == BATCH_FRAMES:
             self.flush()
 
     def flush(self) -> None:
-        if self.first is None:
-            return
-        count = len(self.rows["world",])
-        for key, rows in self.rows.items():
-            self.arrays[key][self.first:self.first + count] = _np.stack(rows)
-            rows.clear()
-        self.first = None
+        for key, array in self.arrays.items():
+            if self.count:
+                array[self.first:self.first + self.count] = self.buffers[key][:self.count]
+        self.count = 0
 
 
 def _save_checkpoint(path: _Path, next_frame: int, app) -> None:
