@@ -7,10 +7,10 @@ The public API, used by the built-in systems and by third-party plugins alike::
 
 from .app import TIMESTEPS_MS, App, BuildContext, Clock, Plugin, PluginError
 from .errors import Problem, SceneError
-from .schedule import ScheduleError, Stage, System
+from .schedule import ScheduleError, Stage, System, SystemSet
 
 __all__ = [
     "App", "BuildContext", "Clock", "Plugin", "PluginError", "Problem", "SceneError",
-    "ScheduleError", "Stage", "System", "TIMESTEPS_MS",
+    "ScheduleError", "Stage", "System", "SystemSet", "TIMESTEPS_MS",
 ]
 __version__ = "0.1.0"

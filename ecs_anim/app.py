@@ -14,7 +14,7 @@ from typing import Any as _Any, Callable as _Callable, ClassVar as _ClassVar, Ty
 import esper as _esper
 import numpy as _np
 
-from .schedule import Stage as _Stage, System as _System, sort_systems as _sort_systems, _as_types
+from .schedule import Stage as _Stage, System as _System, as_tuple as _as_tuple, sort_systems as _sort_systems
 from .schema import AnyValue as _AnyValue, Schema as _Schema
 from . import registries as _registries
 
@@ -142,7 +142,7 @@ class App:
         self.inspectors: list[Inspector] = []
         self.resources: dict[type, _Any] = {}  #: type -> the one resource of that type
         self.plugins: dict[str, Plugin] = {}
-        self._entries: list[tuple[_System, tuple, tuple]] = []
+        self._entries: list[tuple[_System, tuple, tuple, tuple]] = []  # system, before, after, sets
         self._systems: list[_System] | None = None
         self.names: dict[str, int] = {}
         self.name_of: dict[int, str] = {}
@@ -220,12 +220,14 @@ class App:
         """Register a top-level scene key (e.g. ``lights``); its value lands in ``app.settings``."""
         self.settings_schema[key] = schema
 
-    def add_system(self, system: _System, *, before=None, after=None) -> None:
-        """Add a system; ``before``/``after`` name system classes in the same stage."""
-        if any(type(s) is type(system) for s, _, _ in self._entries):
+    def add_system(self, system: _System, *, before=None, after=None, in_set=None) -> None:
+        """Add a system. ``before``/``after``: system classes or SystemSets (each system of the
+        set) of the same stage it must run before or after; ``in_set``: the SystemSets it
+        belongs to, which others may order against."""
+        if any(type(s) is type(system) for s, _, _, _ in self._entries):
             raise PluginError(f"{type(system).__name__} is added twice: one instance per system class")
         system.app = self
-        self._entries.append((system, _as_types(before), _as_types(after)))
+        self._entries.append((system, _as_tuple(before), _as_tuple(after), _as_tuple(in_set)))
         self._systems = None
 
     def registry(self, name: str) -> dict[str, _Any]:
@@ -281,7 +283,7 @@ class App:
         return self._systems
 
     def get_system(self, system_type: type) -> _System | None:
-        return next((s for s, _, _ in self._entries if type(s) is system_type), None)
+        return next((s for s, _, _, _ in self._entries if type(s) is system_type), None)
 
     # ---- resources ----------------------------------------------------------------------
     def insert_resource(self, resource: _T) -> _T:

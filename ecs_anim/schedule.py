@@ -1,7 +1,8 @@
-"""Stages, the System base class and the once-per-load sort of systems inside a stage."""
+"""Stages, the System base class, named system sets and the once-per-load sort of systems inside a stage."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import TYPE_CHECKING, ClassVar, Iterable
 
@@ -44,7 +45,24 @@ class System:
         return self.app.query(*component_types)
 
 
-def _as_types(x) -> tuple[type, ...]:
+@dataclass(frozen=True, slots=True)
+class SystemSet:
+    """A named group of systems that other systems order against, as in Bevy
+    (``TransformSystem::TransformPropagate``): ``app.add_system(S(), after=INTEGRATION)``
+    runs S after every system in the set, whichever classes those are. A system joins sets
+    with ``app.add_system(S(), in_set=...)``; sets compare by name. The built-in sets are
+    defined by the plugins that fill them (keyframing and propagation in systems/core.py,
+    emission, forces, integration and aging in systems/particles.py, collision in
+    systems/collision.py, bones and skinning in systems/skin_plugin.py)."""
+
+    name: str
+
+    def __repr__(self) -> str:
+        return f"SystemSet({self.name!r})"
+
+
+def as_tuple(x) -> tuple:
+    """``before=``/``after=``/``in_set=`` as a tuple: None, one item, or a list of them."""
     if x is None:
         return ()
     if isinstance(x, (list, tuple, set)):
@@ -56,27 +74,40 @@ class ScheduleError(Exception):
     """Systems that cannot be ordered (a cycle, or before/after across stages)."""
 
 
-def sort_systems(entries: Iterable[tuple[System, tuple[type, ...], tuple[type, ...]]]) -> list[System]:
+def sort_systems(entries: Iterable[tuple[System, tuple, tuple, tuple]]) -> list[System]:
     """Order systems by stage, then by before/after constraints inside the stage; ties keep
-    registration order. Constraints naming systems that are not registered are ignored
-    (so a plugin may order against an optional one)."""
+    registration order. Entries are (system, before, after, sets); before and after name
+    system classes or SystemSets (a set stands for each system in it). Constraints naming
+    systems or sets that are not registered are ignored (so a plugin may order against an
+    optional one)."""
     entries = list(entries)
-    by_type = {type(s): s for s, _, _ in entries}
-    edges: dict[type, set[type]] = {type(s): set() for s, _, _ in entries}  # a -> b: a runs first
-    for system, before, after in entries:
+    by_type = {type(s): s for s, _, _, _ in entries}
+    members: dict[SystemSet, list[type]] = {}
+    for system, _, _, sets in entries:
+        for system_set in sets:
+            members.setdefault(system_set, []).append(type(system))
+
+    def targets(names) -> list[type]:
+        found = []
+        for name in names:
+            found.extend(members.get(name, ()) if isinstance(name, SystemSet) else (name,) if name in by_type else ())
+        return found
+
+    edges: dict[type, set[type]] = {type(s): set() for s, _, _, _ in entries}  # a -> b: a runs first
+    for system, before, after, _ in entries:
         me = type(system)
-        for other in before:
-            if other in by_type:
+        for other in targets(before):
+            if other is not me:
                 _check_same_stage(system, by_type[other], "before")
                 edges[me].add(other)
-        for other in after:
-            if other in by_type:
+        for other in targets(after):
+            if other is not me:
                 _check_same_stage(system, by_type[other], "after")
                 edges[other].add(me)
-    order = {type(s): i for i, (s, _, _) in enumerate(entries)}
+    order = {type(s): i for i, (s, _, _, _) in enumerate(entries)}
     indegree = {t: 0 for t in edges}
-    for targets in edges.values():
-        for t in targets:
+    for following in edges.values():
+        for t in following:
             indegree[t] += 1
     ready = sorted((t for t, d in indegree.items() if d == 0), key=lambda t: (by_type[t].stage, order[t]))
     result: list[System] = []

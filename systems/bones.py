@@ -2,12 +2,28 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from ecs_anim import Stage, System, math3d
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
+
+
+@dataclass(slots=True)
+class BoneSpaces:
+    """The inverses BoneSystem computes each step for SkinningSystem (a typed resource).
+
+    world_inverse : entity -> (4, 4) float64, the inverse world matrix of each bone, skinned
+                    entity and their ancestors, from inverse factors (infinite where a scale is 0)
+    skin_space    : skin entity -> bone entity -> (G, G^-1), (4, 4) float64 each, the bone's box
+                    in skin space for bones below their skin (BoneSystem's docstring)
+    """
+
+    world_inverse: dict = field(default_factory=dict)
+    skin_space: dict = field(default_factory=dict)
 
 
 class BoneSystem(System):
@@ -19,11 +35,11 @@ class BoneSystem(System):
     Stage SKINNING, before SkinningSystem. KEYFRAMING has already applied the bones'
     Variations and propagated world matrices. Inverses come from the inverse factors of
     every transform up the hierarchy, never from a general matrix inverse; they are kept
-    in ``world_inverse`` (entity -> (4, 4)) for bones, skinned entities and their ancestors
-    (infinite where a scale is 0).
+    in the BoneSpaces resource's ``world_inverse`` (entity -> (4, 4)) for bones, skinned
+    entities and their ancestors (infinite where a scale is 0).
 
-    ``skin_space`` (skin entity -> bone entity -> (G, G^-1)) holds, for each bone that
-    descends from its skin's entity (DESIGN §5's layout), the bone's box in skin space
+    Its ``skin_space`` (skin entity -> bone entity -> (G, G^-1)) holds, for each bone that
+    descends from its skin's entity (a rig below its mesh), the bone's box in skin space
     G = L_1 ... L_b S(size), the product of the local matrices from the skin down to the bone,
     and its inverse from the inverse factors. It never goes through the skin's world matrix,
     so it stays finite when the skin (or an ancestor) is scaled to 0, where W_s^-1 M_b is not.
@@ -63,8 +79,7 @@ class BoneSystem(System):
                     paths.append((b, bone, path[::-1]))
             if paths:
                 self._skin_paths[skin_entity] = paths
-        self.world_inverse: dict[int, np.ndarray] = {}
-        self.skin_space: dict[int, dict[int, tuple[np.ndarray, np.ndarray]]] = {}
+        self.app.insert_resource(BoneSpaces())
         self._pose_pending = True
 
     def process(self, dt: float) -> None:
@@ -75,14 +90,15 @@ class BoneSystem(System):
                    np.array([t.scale for t in transforms]))
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero scale: infinite, see skin_space
             local_inverse = math3d.compose_inverse(*factors)
+        spaces = self.app.resource(BoneSpaces)
         if self._skin_paths:
-            self.skin_space = self._in_skin_space(math3d.compose(*factors), local_inverse)
+            spaces.skin_space = self._in_skin_space(math3d.compose(*factors), local_inverse)
         world_inverse = local_inverse  # parents come first, so each row is final when read
         with np.errstate(invalid="ignore"):
             for i, p in enumerate(self._parents):
                 if p >= 0:
                     world_inverse[i] = local_inverse[i] @ world_inverse[p]
-        self.world_inverse = dict(zip(self._entities, world_inverse))
+        spaces.world_inverse = dict(zip(self._entities, world_inverse))
         pose = self._rest_pose(factors) if self._pose_pending and self._has_rest else None
         for i, bone, transform in self._bones:
             m = transform.world.copy()

@@ -58,11 +58,12 @@ import time
 import numba
 import numpy as np
 
-from ecs_anim import App, Plugin, Stage, System
+from ecs_anim import App, Plugin, Stage, System, SystemSet
 from ecs_anim.components.collider import Collider, ColliderSchema, Plane, Sphere, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.dynamics import CHUNK, DynamicsSystem, add_block_hook
+from ecs_anim.systems.particles import INTEGRATION
 
 MARGIN = 4e-6
 """Relative: a moved particle is put MARGIN * (1 + the collider's and its own coordinates'
@@ -497,23 +498,21 @@ class CollisionStep:
 class ColliderPlacement(System):
     """Places every Collider in world space from its entity's Transform.world, once per step.
 
-    Stage DYNAMICS, before DynamicsSystem (transforms are final after KEYFRAMING). Reads
-    Collider, Transform.world and the schedule; writes the colliders' world_* fields and the
-    shared CollisionStep (which the dynamics block hook reads).
+    Stage DYNAMICS, before INTEGRATION (transforms are final after KEYFRAMING). Reads
+    Collider, Transform.world and the schedule; writes the colliders' surfaces and the
+    CollisionStep resource (which the dynamics block hook reads).
     """
 
     stage = Stage.DYNAMICS
 
-    def __init__(self, step: CollisionStep) -> None:
-        self.step = step
-
     def reset(self) -> None:
-        self.step.clear()
-        self.step.previous.clear()
+        step = self.app.resource(CollisionStep)
+        step.clear()
+        step.previous.clear()
         self._worlds: dict[int, np.ndarray] = {}  # entity -> its world matrix at the last step
 
     def process(self, dt: float) -> None:
-        step = self.step
+        step = self.app.resource(CollisionStep)
         step.clear()
         worlds = {}
         for entity, collider in self.query(Collider):
@@ -544,7 +543,7 @@ class ColliderPlacement(System):
 class CollisionSystem(System):
     """Bounces every pool's particles off the Colliders that act on it (see the module docstring).
 
-    Stage DYNAMICS, after DynamicsSystem. Reads the shared CollisionStep (placed colliders,
+    Stage DYNAMICS, set COLLISION, after INTEGRATION. Reads the CollisionStep resource (placed colliders,
     the hook's hits, or the start-of-step positions it kept); writes Particles.position/velocity
     of the particles that hit in the pools the hook did not resolve. ``contacts`` counts the
     hits of the last step. A pool the hook did not see this step (time 0, every particle just
@@ -553,15 +552,14 @@ class CollisionSystem(System):
 
     stage = Stage.DYNAMICS
 
-    def __init__(self, step: CollisionStep | None = None) -> None:
-        self.step = step if step is not None else CollisionStep()
+    def __init__(self) -> None:
         self.contacts = 0
 
     def reset(self) -> None:
         self.contacts = 0
 
     def process(self, dt: float) -> None:
-        step = self.step
+        step = self.app.resource(CollisionStep)
         self.contacts = 0
         if not step.colliders:
             return
@@ -583,6 +581,12 @@ class CollisionSystem(System):
                 self.contacts += collide_others(others, pool.position, pool.velocity, x0)
 
 
+COLLISION = SystemSet("collision")
+"""Stage DYNAMICS, after INTEGRATION: contacts resolved (CollisionSystem; with nothing between
+it and DynamicsSystem the work runs inside DynamicsSystem's block hook). Positions are final
+for the step after it."""
+
+
 class CollisionPlugin(Plugin):
     """YAML ``collider:`` (components/collider.py); ColliderPlacement before DynamicsSystem, the
     collisions as its block hook ``collision``, CollisionSystem after it; inspect key ``collider``."""
@@ -593,8 +597,8 @@ class CollisionPlugin(Plugin):
         app.register_collider_shape("plane", Plane)
         app.register_collider_shape("sphere", Sphere)
         app.add_component("collider", Collider, schema=ColliderSchema(app))
-        step = CollisionStep()
-        app.add_system(ColliderPlacement(step), before=DynamicsSystem)
-        app.add_system(CollisionSystem(step), after=DynamicsSystem)
+        step = app.insert_resource(CollisionStep())
+        app.add_system(ColliderPlacement(), before=INTEGRATION)
+        app.add_system(CollisionSystem(), in_set=COLLISION, after=INTEGRATION)
         add_block_hook(app, "collision", step.block, step.wants, displacement=True)
         app.add_inspector(Collider, "collider", to_json, summary)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import App, Plugin
+from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.material import Material
 from ecs_anim.components.mesh import BUILT_IN_PRIMITIVES, Mesh, MeshSchema
 from ecs_anim.components.transform import Transform
@@ -27,6 +27,15 @@ def _transform_summary(t: Transform) -> str:
     return f"at ({x:.3f}, {y:.3f}, {z:.3f}), rotation {np.round(t.rotation, 3).tolist()} deg"
 
 
+KEYFRAMING = SystemSet("keyframing")
+"""Stage KEYFRAMING: splines evaluated into the local transform values. Order a system that
+sets local values by hand after it, before PROPAGATION."""
+
+PROPAGATION = SystemSet("propagation")
+"""Stage KEYFRAMING, after KEYFRAMING: world matrices from the hierarchy. Transform.world is
+final after it; order anything in KEYFRAMING that reads world matrices after it."""
+
+
 class CorePlugin(Plugin):
     name = "core"
 
@@ -37,6 +46,6 @@ class CorePlugin(Plugin):
         for name, (build, fields, counts) in BUILT_IN_PRIMITIVES.items():
             app.register_primitive(name, build, fields, counts)
         app.add_component("mesh", Mesh, schema=MeshSchema(app), cache=True)  # immutable: built once per load
-        app.add_system(KeyframingSystem(), before=TransformPropagationSystem)
-        app.add_system(TransformPropagationSystem())
+        app.add_system(KeyframingSystem(), in_set=KEYFRAMING, before=PROPAGATION)
+        app.add_system(TransformPropagationSystem(), in_set=PROPAGATION)
         app.add_inspector(Transform, None, _transform_json, _transform_summary)

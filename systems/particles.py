@@ -2,13 +2,29 @@
 
 from __future__ import annotations
 
-from ecs_anim import App, Plugin
+from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.emitter import Emitter, EmitterSchema
 from ecs_anim.components.forces import CONSTANT_SCHEMA, ConstantForce, Forces, forces_schema
 from ecs_anim.components.particles import Particles, summary, to_json
 from ecs_anim.systems.aging import AgingSystem
 from ecs_anim.systems.dynamics import DynamicsSystem
 from ecs_anim.systems.emission import EmissionSystem, point_source
+
+
+EMISSION = SystemSet("emission")
+"""Stage EMISSION: particles born (every pool at time 0, then those AGING marked dying);
+``Particles.born`` lists this step's newborns after it."""
+
+FORCES = SystemSet("forces")
+"""Stage DYNAMICS: the forces summed (inside DynamicsSystem, at the start of the step). Order
+a system that prepares what a force reads (a temperature, a field) before it."""
+
+INTEGRATION = SystemSet("integration")
+"""Stage DYNAMICS: positions and velocities integrated over the step (DynamicsSystem, which
+also runs the block hooks). Velocity fixes run after it; COLLISION is after it."""
+
+AGING = SystemSet("aging")
+"""Stage AGING: ages advanced and the death rule drawn (``Particles.dying``)."""
 
 
 class ParticlesPlugin(Plugin):
@@ -25,7 +41,7 @@ class ParticlesPlugin(Plugin):
         app.register_emitter_shape("point", point_source)
         app.add_component("emitter", Emitter, schema=EmitterSchema(app))
         app.add_component("forces", Forces, schema=forces_schema(app))
-        app.add_system(EmissionSystem())
-        app.add_system(DynamicsSystem())
-        app.add_system(AgingSystem())
+        app.add_system(EmissionSystem(), in_set=EMISSION)
+        app.add_system(DynamicsSystem(), in_set=(FORCES, INTEGRATION))
+        app.add_system(AgingSystem(), in_set=AGING)
         app.add_inspector(Particles, "particles", to_json, summary)

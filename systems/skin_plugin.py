@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import App, Plugin
+from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.bone import Bone, Skeleton
 from ecs_anim.components.skin import Skin
 from ecs_anim.systems.bones import BoneSystem
@@ -29,6 +29,13 @@ def skeleton_summary(skeleton: Skeleton) -> str:
     return f"{len(skeleton.joints)} joints, {skeleton.frames} frames of {skeleton.frame_time * 1000:g} ms"
 
 
+BONES = SystemSet("bones")
+"""Stage SKINNING: bone matrices from the bones' world transforms (BoneSystem)."""
+
+SKINNING = SystemSet("skinning")
+"""Stage SKINNING, after BONES: skinned vertices and normals (SkinningSystem)."""
+
+
 class SkinPlugin(Plugin):
     name = "skin"
 
@@ -36,7 +43,7 @@ class SkinPlugin(Plugin):
         app.add_component("bone", Bone)
         app.add_component("skin", Skin)
         app.add_component("skeleton", Skeleton)
-        app.add_system(BoneSystem(), before=SkinningSystem)
-        app.add_system(SkinningSystem(), after=BoneSystem)
+        app.add_system(BoneSystem(), in_set=BONES, before=SKINNING)
+        app.add_system(SkinningSystem(), in_set=SKINNING, after=BONES)
         app.add_inspector(Skin, "skin", skin_json, skin_summary)
         app.add_inspector(Skeleton, None, lambda s: {}, skeleton_summary)

@@ -8,7 +8,7 @@ from ecs_anim import Stage, System
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
-from ecs_anim.systems.bones import BoneSystem
+from ecs_anim.systems.bones import BoneSpaces
 
 
 def capsule_distance(local_points: np.ndarray, size) -> np.ndarray:
@@ -120,7 +120,7 @@ def blend(skinning: np.ndarray, normal_skinning: np.ndarray, weights_t: np.ndarr
 class SkinningSystem(System):
     """Deforms every Skin with linear blend skinning of its bones.
 
-    Stage SKINNING, after BoneSystem. Reads Bone matrices and the skin entity's Transform,
+    Stage SKINNING, set SKINNING, after BONES. Reads Bone matrices, the BoneSpaces resource and the skin entity's Transform,
     writes Skin.positions/normals (skin space). On the first evaluation after each (re)build
     it captures the pose and, unless weights were given, computes automatic weights.
     """
@@ -131,9 +131,8 @@ class SkinningSystem(System):
         self._buffers: dict[int, BlendBuffers] = {}
 
     def process(self, dt: float) -> None:
-        bone_system = self.app.get_system(BoneSystem)
-        world_inverse = bone_system.world_inverse if bone_system is not None else {}
-        skin_space = bone_system.skin_space if bone_system is not None else {}
+        spaces = self.app.get_resource(BoneSpaces) or BoneSpaces()
+        world_inverse, skin_space = spaces.world_inverse, spaces.skin_space
         try_component = self.app.try_component
         for entity, (skin, transform) in self.query(Skin, Transform):
             if not skin.bones or len(skin.rest_positions) == 0:

@@ -105,3 +105,49 @@ def test_advance_to_after_a_timestep_change_lands_on_the_time_asked():
     assert (app.clock.time, app.clock.steps) == (12.0, 210)
     app.advance_to(0.5)  # earlier: from time 0 again, at the current timestep
     assert (app.clock.time, app.clock.steps) == (0.5, 5)
+
+
+def test_a_system_orders_against_a_named_set_whatever_its_members():
+    from ecs_anim import SystemSet
+
+    S = SystemSet("s")
+    A, B, C, D = (make(n, Stage.DYNAMICS) for n in "ABCD")
+    app = App(plugins=[])
+    app.insert_resource(Log())
+    app.add_system(D(), after=S)
+    app.add_system(A(), in_set=S)
+    app.add_system(C(), before=SystemSet("s"))  # sets compare by name
+    app.add_system(B(), in_set=S)
+    app.step()
+    assert app.resource(Log) == ["C", "A", "B", "D"], "before the set: before each member; after it: after each"
+
+
+def test_the_built_in_sets_order_a_plugin_between_integration_and_collision():
+    from ecs_anim.systems.collision import COLLISION, CollisionSystem
+    from ecs_anim.systems.dynamics import DynamicsSystem
+    from ecs_anim.systems.particles import INTEGRATION
+
+    Between = make("Between", Stage.DYNAMICS)
+    app = App()
+    app.add_system(Between(), after=INTEGRATION, before=COLLISION)
+    kinds = [type(s) for s in app.systems]
+    assert kinds.index(DynamicsSystem) < kinds.index(Between) < kinds.index(CollisionSystem)
+
+
+def test_a_set_across_stages_is_an_error_naming_both():
+    from ecs_anim import SystemSet
+
+    app = App(plugins=[])
+    app.add_system(make("Early", Stage.KEYFRAMING)(), in_set=SystemSet("x"))
+    app.add_system(make("Late", Stage.AGING)(), after=SystemSet("x"))
+    with pytest.raises(ScheduleError, match="Late .*AGING.* after Early .*KEYFRAMING"):
+        app.step()
+
+
+def test_a_resource_is_found_by_its_type_and_a_missing_one_says_how_to_add_it():
+    app = App(plugins=[])
+    log = app.init_resource(Log)
+    assert app.resource(Log) is log and app.init_resource(Log) is log
+    assert app.get_resource(int) is None
+    with pytest.raises(LookupError, match="no int resource.*insert_resource"):
+        app.resource(int)
