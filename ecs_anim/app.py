@@ -17,6 +17,8 @@ import numpy as _np
 from .schedule import Stage as _Stage, System as _System, as_tuple as _as_tuple, sort_systems as _sort_systems
 from .schema import AnyValue as _AnyValue, Schema as _Schema
 from . import registries as _registries
+from .build import BuildContext, ComponentKind
+from .errors import PluginError
 
 TIMESTEPS_MS = (1, 5, 10, 50, 100, 500, 1000)
 """The timesteps that + and - cycle through, in milliseconds (DESIGN §7)."""
@@ -35,72 +37,6 @@ class Plugin:
 
     def build(self, app: "App") -> None:  # pragma: no cover - abstract
         raise TypeError(f"{type(self).__name__} must implement build(app)")
-
-
-class PluginError(Exception):
-    """A plugin could not be imported or built; the message names it."""
-
-
-@_dataclass(slots=True)
-class ComponentKind:
-    """How one YAML entity key becomes a component: its schema and its builder.
-
-    ``build(value, ctx)`` returns a component instance (or a tuple of them, or None).
-    ``always`` builds it from the schema defaults on entities that omit the key.
-    """
-
-    key: str
-    schema: _Schema
-    build: _Callable[[_Any, "BuildContext"], _Any]
-    always: bool = False
-    doc: str = ""
-    cache: bool = False  #: the built component is immutable: reuse it on restart (e.g. a mesh)
-
-
-@_dataclass(slots=True)
-class BuildContext:
-    """What a component builder may use while a scene is built."""
-
-    app: "App"
-    entity: int
-    name: str
-    parent: int | None
-    scene_dir: _Path
-    key: str  # the YAML key being built
-    node: _Any  # its YAML node (for located errors)
-    problems: _Any
-    defer: _Callable[[_Callable[[], None]], None]
-
-    def error(self, message: str, node=None, key: str | None = None) -> None:
-        """Report a problem located at ``node`` (default: this key's node) and keep going."""
-        self.problems.add(node if node is not None else self.node, message, entity=self.name, key=key or self.key)
-
-    def reported(self, key: str, entity: str | None = None) -> bool:
-        """Whether a problem was already reported for this entity's ``key`` (or a key inside
-        it; ``entity``: the entity of that name instead), so a check that depends on that key
-        can stay quiet instead of adding a second, misleading message."""
-        name = self.name if entity is None else entity
-        return any(p.entity == name and p.key is not None and (p.key == key or p.key.startswith(key + "."))
-                   for p in (*self.problems.earlier, *self.problems.items))
-
-    def cached(self, tag: str, compute: _Callable[[], _Any]) -> _Any:
-        """``compute()`` once per scene load; restarts reuse the value (for costly, immutable
-        derived data such as automatic skin weights)."""
-        key = (self.name, self.key, tag)
-        cache = self.app._build_cache
-        if key not in cache:
-            cache[key] = compute()
-        return cache[key]
-
-    def lookup(self, name: str) -> int | None:
-        """Entity id of the entity called ``name`` (call from a deferred function)."""
-        return self.app.names.get(name)
-
-    def spawn(self, name: str, components=(), parent: int | None = None) -> int:
-        """Create a further entity ``name`` (a skeleton's joint, a part of an imported file)
-        with ``components``, under ``parent`` (an entity id; None: a root); returns its id.
-        ``App.spawn`` says how the hierarchy is linked."""
-        return self.app.spawn(name, components, parent)
 
 
 @_dataclass(slots=True)
@@ -152,9 +88,7 @@ class App:
         self.clock = Clock()
         self.profile: dict[str, list[float]] | None = None
         self._build_cache: dict = {}
-        from .components.transform_table import TransformTable
-
-        self.transforms = TransformTable()  #: every entity's transform, one row each (the core plugin's columns)
+        self.transforms = None  #: every entity's transform, one row each: the core plugin's TransformTable
         _esper.switch_world(self.world)
         if plugins is None:
             from .builtins import BUILTIN_PLUGINS
@@ -349,6 +283,25 @@ class App:
         for component in components:
             _esper.add_component(entity, component)
 
+    def world_tables(self) -> dict:
+        """The world's own tables, for a snapshot: ``entities`` and ``components`` (esper's
+        entity -> {type: component} and type -> entities), ``dead`` and ``entity_next``."""
+        self._activate()
+        entity_next = next(_esper._entity_count)
+        _esper._entity_count = _itertools.count(entity_next)  # next() consumed one: put it back
+        return {"entities": _esper._entities, "components": _esper._components, "dead": _esper._dead_entities,
+                "entity_next": entity_next}
+
+    def set_world_tables(self, tables: dict) -> None:
+        """Make the world's tables those of ``world_tables()`` (a snapshot restored)."""
+        self._activate()
+        for store, saved in ((_esper._entities, tables["entities"]), (_esper._components, tables["components"]),
+                             (_esper._dead_entities, tables["dead"])):
+            store.clear()
+            store.update(saved)
+        _esper._entity_count = _itertools.count(tables["entity_next"])
+        _esper.clear_cache()
+
     def components_of(self, entity: int) -> tuple:
         """All components of ``entity``."""
         self._activate()
@@ -387,7 +340,7 @@ class App:
         self.names.clear()
         self.name_of.clear()
         self._build_cache = {}
-        self.transforms = type(self.transforms)()
+        self.transforms = self._fresh_transforms()
         real_world, self.world = self.world, self.world + "_trial"
         self._activate()
         try:
@@ -413,7 +366,7 @@ class App:
         _esper.clear_database()
         self.names.clear()
         self.name_of.clear()
-        self.transforms = type(self.transforms)()  # a fresh table: Transforms kept from before keep their values
+        self.transforms = self._fresh_transforms()  # Transforms kept from before keep their values
         c = self.clock
         c.time, c.steps, c.accumulator, c.origin_time, c.origin_steps = 0.0, 0, 0.0, 0.0, 0
         if self.scene is not None:
@@ -421,6 +374,10 @@ class App:
         for system in self.systems:
             system.reset()
         self._run_stages(0.0)
+
+    def _fresh_transforms(self):
+        """An empty table of the core plugin's kind (None without it)."""
+        return None if self.transforms is None else type(self.transforms)()
 
     def rng(self, name: str) -> _np.random.Generator:
         """A generator derived from the scene seed and ``name`` (stable across runs and restarts)."""

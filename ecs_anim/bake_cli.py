@@ -48,8 +48,7 @@ def bake_command(args) -> int:
 
     from .app import App
     from .bake import CacheError, bake, existing, remove
-    from .cli import check_steps
-    from .offscreen import MAX_FRAMES, frame_times
+    from .frames import MAX_FRAMES, check_steps, frame_times
 
     problem = needs_zarr("bake") or _output_problem(args)
     start = float(args.start or 0.0)
@@ -157,7 +156,7 @@ def cached_range(args) -> str | None:
     """``render --cache``: --fps defaults to the cache's, and a range output (video or
     pattern) without --end renders the cache's whole range. Returns why not, or None."""
     from .bake import Cache, CacheError
-    from .offscreen import VIDEO_SUFFIXES, frame_times
+    from .frames import VIDEO_SUFFIXES, frame_times
 
     problem = needs_zarr("render --cache")
     if problem:

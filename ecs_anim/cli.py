@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate, schema (DESIGN §6).
+"""ecs-anim command line: play, render, inspect, validate, schema (docs/cli.md).
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -12,23 +12,10 @@ import sys
 
 from .app import PluginError
 from .errors import SceneError
+from .frames import check_steps
 from .schedule import ScheduleError
 
 EXIT_BAD_INPUT = 2
-
-MAX_STEPS = 1_000_000
-"""Most fixed steps one command may simulate (10,000 s at 10 ms); a larger --time is refused at
-once instead of running for hours (an empty scene takes about 30 us a step)."""
-
-
-def check_steps(command: str, option: str, t: float, timestep: float) -> str | None:
-    """Why reaching time ``t`` from 0 is refused, or None when it is within MAX_STEPS."""
-    steps = round(t / timestep)
-    if steps <= MAX_STEPS:
-        return None
-    count = f"{steps:,}" if steps < 10**15 else f"{steps:.3g}"
-    return (f"{command}: {option} {t:g} s takes {count} steps of {timestep * 1000:g} ms; at most {MAX_STEPS:,} "
-            f"steps are allowed ({MAX_STEPS * timestep:g} s at this timestep)")
 
 
 def _size(text: str) -> str:

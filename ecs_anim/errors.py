@@ -52,3 +52,7 @@ class Problems:
     def raise_if_any(self) -> None:
         if self.items:
             raise SceneError(self.items)
+
+
+class PluginError(Exception):
+    """A plugin could not be imported or built; the message names it."""

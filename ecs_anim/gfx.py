@@ -153,15 +153,6 @@ BOX_EDGES = _np.array(
 )
 
 
-def box_geometry() -> tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
-    """The bone box (-1,0,-1) x (1,1,1) with flat normals: vertices, normals, triangles
-    (the Mesh box primitive, moved up so the box starts at the joint)."""
-    from .components.mesh import box
-
-    mesh = box((2.0, 1.0, 2.0))
-    return mesh.vertices + _np.float32([0, 0.5, 0]), mesh.normals, mesh.triangles
-
-
 def grid_lines(half_size: int = 10, spacing: float = 1.0) -> tuple[_np.ndarray, _np.ndarray]:
     """Ground grid on y = 0: positions (L*2, 3) and colours; the x axis red, z axis blue."""
     ticks = _np.arange(-half_size, half_size + 1) * spacing
@@ -366,22 +357,23 @@ class Renderer:
     ``source`` object behind the key changes; keys not drawn in a frame are released at end().
     """
 
-    def __init__(self, ctx):
+    def __init__(self, ctx, *, box, sphere):
+        """``box``: the bone box (-1,0,-1) x (1,1,1) as (vertices, normals, triangles); ``sphere``:
+        a unit sphere as (vertices, triangles), its vertices its normals (instanced particles).
+        The render plugin gives them (the mesh primitives are a plugin's, not the engine's)."""
         import moderngl
 
         self.ctx = ctx
         self._mgl = moderngl
         self.lit = ctx.program(vertex_shader=shader_source("lit.vert"), fragment_shader=shader_source("lit.frag"))
         self.flat = ctx.program(vertex_shader=shader_source("flat.vert"), fragment_shader=shader_source("flat.frag"))
-        from .components.mesh import sphere
-
-        unit = sphere(1.0, segments=10, rings=6)  # instanced particles: its vertices are its normals
-        self.sphere_vbo = ctx.buffer(unit.vertices.astype("f4").tobytes())
-        self.sphere_ibo = ctx.buffer(unit.triangles.astype("u4").tobytes())
-        self.sphere_count = unit.triangles.size
+        sphere_vertices, sphere_triangles = sphere
+        self.sphere_vbo = ctx.buffer(sphere_vertices.astype("f4").tobytes())
+        self.sphere_ibo = ctx.buffer(sphere_triangles.astype("u4").tobytes())
+        self.sphere_count = sphere_triangles.size
         gv, gc = grid_lines()
         self._grid = _GpuPoints(self, "grid", gv, gc)
-        bv, bn, bt = box_geometry()
+        bv, bn, bt = box
         self._box = _GpuMesh(self, "box", bv, bn, bt, _np.zeros((0, 2), "u4"))
         self._box_lines = _GpuMesh(self, "box-lines", BOX_VERTICES, None, _np.zeros((0, 3), "u4"), BOX_EDGES)
         self._cache: dict[_Hashable, _Any] = {}

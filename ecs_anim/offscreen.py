@@ -17,8 +17,7 @@ import numpy as _np
 
 from . import gfx as _gfx
 
-VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi", ".webm", ".gif")
-"""Outputs written through imageio-ffmpeg."""
+from .frames import MAX_FRAMES, VIDEO_SUFFIXES, check_steps, frame_times
 
 DEFAULT_SAMPLES = 4
 """Multisampling of rendered images (edges without staircases)."""
@@ -32,12 +31,6 @@ def parse_size(text: str | tuple | None, default=(960, 540)) -> tuple[int, int]:
         return int(text[0]), int(text[1])
     w, _, h = str(text).lower().partition("x")
     return int(w), int(h)
-
-
-def frame_times(start: float, end: float, fps: float) -> _np.ndarray:
-    """start + i / fps for every i with a time <= end (with a hair of tolerance)."""
-    count = int(_np.floor((end - start) * fps + 1e-6)) + 1
-    return start + _np.arange(max(count, 0)) / fps
 
 
 class HeadlessRenderer:
@@ -101,7 +94,6 @@ def render_command(args) -> int:
     start = float(getattr(args, "start", 0.0) or 0.0)
 
     app = App().load(args.scene)
-    from .cli import check_steps
 
     last = float(args.end) if ranged else float(args.time or 0.0)
     refused = check_steps("render", "--end" if ranged else "--time", last, app.clock.timestep)
@@ -136,10 +128,6 @@ def render_command(args) -> int:
         return 2
     finally:
         renderer.release()
-
-
-MAX_FRAMES = 1_000_000
-"""Most frames one range may have (over 9 hours at 30 fps)."""
 
 
 def _check_output(args, output: str, ranged: bool) -> str | None:

@@ -238,7 +238,7 @@ def _scalar_keys(node, problems: _Problems, entity: str | None = None) -> list:
 
 def parse_scene(app, path: _Path) -> Scene:
     """Read, validate and return the scene at ``path``; plugins it names are added to ``app``."""
-    from .app import PluginError
+    from .errors import PluginError
 
     problems = _Problems(str(path))
     root = compose(path, problems)
@@ -359,7 +359,7 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
 
 def build_world(app, scene: Scene) -> None:
     """Create the entities of ``scene`` in ``app``'s (cleared) world, parents first."""
-    from .app import BuildContext
+    from .build import BuildContext
 
     app.seed = scene.seed
     app.settings = dict(scene.settings)

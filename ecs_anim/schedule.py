@@ -4,10 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING, ClassVar, Iterable
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .app import App
+from typing import ClassVar, Iterable
 
 
 class Stage(IntEnum):
@@ -32,7 +29,7 @@ class System:
     """
 
     stage: ClassVar[Stage]
-    app: "App"
+    app: "App"  # noqa: F821 - the owning ecs_anim.app.App, set by App.add_system
 
     def reset(self) -> None:
         """Called after every (re)build of the world; re-create derived state here."""

@@ -15,12 +15,10 @@ from __future__ import annotations
 
 import hashlib as _hashlib
 import io as _io
-import itertools as _itertools
 import pickle as _pickle
 import types as _types
 from dataclasses import dataclass as _dataclass
 
-import esper as _esper
 
 from .schedule import Stage as _Stage
 
@@ -113,14 +111,8 @@ class _Unpickler(_pickle.Unpickler):
 
 def take(app) -> Snapshot:
     """The App's state now (see the module's docstring)."""
-    app._activate()
-    entity_next = next(_esper._entity_count)
-    _esper._entity_count = _itertools.count(entity_next)  # next() consumed one: put it back
     state = {
-        "entities": _esper._entities,
-        "components": _esper._components,
-        "dead": _esper._dead_entities,
-        "entity_next": entity_next,
+        **app.world_tables(),
         "systems": [(type(s).__qualname__, s.__dict__) for s in _simulation_systems(app)],
         "clock": app.clock,
         "names": app.names,
@@ -151,13 +143,7 @@ def restore(app, snapshot: Snapshot) -> None:
     if names != [name for name, _ in state["systems"]]:
         raise ValueError(f"the snapshot was taken with the systems {[n for n, _ in state['systems']]}, "
                          f"this App runs {names}")
-    app._activate()
-    for store, saved in ((_esper._entities, state["entities"]), (_esper._components, state["components"]),
-                         (_esper._dead_entities, state["dead"])):
-        store.clear()
-        store.update(saved)
-    _esper._entity_count = _itertools.count(state["entity_next"])
-    _esper.clear_cache()
+    app.set_world_tables(state)
     for system, (_, attributes) in zip(systems, state["systems"]):
         system.__dict__.clear()
         system.__dict__.update(attributes)

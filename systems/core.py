@@ -8,6 +8,7 @@ from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.material import Material
 from ecs_anim.components.mesh import BUILT_IN_PRIMITIVES, Mesh, MeshSchema
 from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.components.variation import Variation
 from ecs_anim.systems.keyframing import KeyframingSystem
 from ecs_anim.systems.transform_propagation import TransformPropagationSystem
@@ -40,6 +41,7 @@ class CorePlugin(Plugin):
     name = "core"
 
     def build(self, app: App) -> None:
+        app.transforms = TransformTable()  # the columns every Transform is a row of
         app.add_component("transform", Transform, always=True)
         app.add_component("variation", Variation)
         app.add_component("material", Material)

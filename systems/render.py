@@ -318,7 +318,7 @@ class RenderSystem(System):
         if target is None:
             return
         if self.renderer is None or self.renderer.ctx is not target.ctx:
-            self.renderer = gfx.Renderer(target.ctx)
+            self.renderer = gfx.Renderer(target.ctx, box=_BONE_BOX, sphere=_UNIT_SPHERE)
         r = self.renderer
         view = app.init_resource(ViewState)
         camera = ensure_camera(app)
@@ -347,6 +347,14 @@ def particle_shape(view: ViewState, style: ParticleStyle, has_geometry: bool) ->
 
 
 _DEFAULT_STYLE = ParticleStyle()
+
+if Mesh is not None:
+    from ecs_anim.components.mesh import box as _box, sphere as _sphere
+
+    _bone = _box((2.0, 1.0, 2.0))  # the box primitive, moved up so a bone's box starts at its joint
+    _BONE_BOX = (_bone.vertices + np.float32([0, 0.5, 0]), _bone.normals, _bone.triangles)
+    _unit = _sphere(1.0, segments=10, rings=6)  # instanced particles: its vertices are its normals
+    _UNIT_SPHERE = (_unit.vertices, _unit.triangles)
 
 
 class RenderPlugin(Plugin):
