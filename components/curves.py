@@ -177,6 +177,13 @@ class Handle(Schema):
             return where.fail(node.value[0], f"a handle points {side}, got dt = {dt:g}")
         return dt, dv
 
+    doc = "handle offsets from the key: seconds, then value; only the slope dv/dt is used"
+    beyond = "dt < 0 for in, dt > 0 for out"
+
+    def json_type(self):
+        return {"type": "array", "prefixItems": [{"type": "number"}, Vec(self.dimensions).json_type()],
+                "minItems": 2, "maxItems": 2}
+
 
 def _key_record(dimensions: int) -> Record:
     return Record({
@@ -211,6 +218,14 @@ class Keys(Schema):
                                            f"key times must increase strictly, got {keys[i].time:g} after "
                                            f"{keys[i - 1].time:g}")
         return keys
+
+    doc = "keys [time, value] or {time, value, interpolation, in, out}, at least two"
+    beyond = "times strictly increasing"
+
+    def json_type(self):
+        pair = {"type": "array", "prefixItems": [{"type": "number"}, Vec(self.dimensions).json_type()],
+                "minItems": 2, "maxItems": 2}
+        return {"type": "array", "minItems": 2, "items": {"anyOf": [pair, self.record.json_schema()]}}
 
     def _key(self, node, where):
         if isinstance(node, yaml.MappingNode):

@@ -21,7 +21,7 @@ from .build import BuildContext, ComponentKind
 from .errors import PluginError
 
 TIMESTEPS_MS = (1, 5, 10, 50, 100, 500, 1000)
-"""The timesteps that + and - cycle through, in milliseconds (DESIGN §7)."""
+"""The timesteps that + and - cycle through, in milliseconds (docs/cli.md)."""
 
 _world_ids = _itertools.count()
 _T = _TypeVar("_T")
@@ -418,7 +418,7 @@ class App:
 
     def advance_to(self, t: float) -> None:
         """Reach time t in fixed steps of the current timestep: from time 0 that is
-        round(t / timestep) steps (DESIGN §6); after a timestep change, the steps since the
+        round(t / timestep) steps (docs/architecture.md, time); after a timestep change, the steps since the
         change are counted from the time it happened. An earlier t restarts from time 0."""
         c = self.clock
         target = c.origin_steps + int(round((t - c.origin_time) / c.timestep))

@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate, schema (docs/cli.md).
+"""ecs-anim command line: play, render, inspect, validate, schema, export (docs/cli.md).
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -8,11 +8,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import threading
 
 from .app import PluginError
 from .errors import SceneError
-from .frames import check_steps
+from .frames import check_frames, check_steps, load_frames
 from .schedule import ScheduleError
 
 EXIT_BAD_INPUT = 2
@@ -42,6 +44,17 @@ def _positive(text: str) -> float:
     return value
 
 
+def _fps(text: str) -> float:
+    value = _nonnegative(text)
+    if not MIN_FPS <= value <= MAX_FPS:
+        raise argparse.ArgumentTypeError(f"expected frames per second between {MIN_FPS:g} and {MAX_FPS:g}, got {text!r}")
+    return value
+
+
+MIN_FPS, MAX_FPS = 0.01, 1000.0
+"""--fps range: ffmpeg stores the rate as a fraction and refuses 0 (what 1e-300 rounds to)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ecs-anim", description="Play, render and inspect ecs-anim scenes.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -58,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time", type=_nonnegative, default=None, help="time of a single frame in seconds")
     p.add_argument("--start", type=_nonnegative, default=None, help="first frame time of a range (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None, help="last frame time of a range")
-    p.add_argument("--fps", type=_positive, default=None, help="frames per second of a range (default 30, or the cache's)")
+    p.add_argument("--fps", type=_fps, default=None, help="frames per second of a range (default 30, or the cache's)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
     p.add_argument("--cache", help="draw the frames from this baked cache (ecs-anim bake) instead of simulating")
@@ -69,17 +82,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("inspect", help="simulate to a time and print the state")
     p.add_argument("scene")
     p.add_argument("--time", type=_nonnegative, default=0.0, help="seconds; reached by round(t / timestep) steps")
-    p.add_argument("--json", action="store_true", help="print the DESIGN §6 JSON object")
+    p.add_argument("--json", action="store_true", help="print the state as one JSON object (docs/cli.md)")
     p.add_argument("--profile", action="store_true", help="print the time per step of each system")
     p.add_argument("--cache", help="read the frame at --time from this baked cache instead of simulating")
 
-    p = sub.add_parser("bake", help="simulate a range once and store every frame's state in a Zarr cache")
-    p.add_argument("scene")
-    p.add_argument("-o", "--output", required=True, help="the cache, e.g. cache.zarr (a folder)")
-    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
-    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    p = _frames_command(sub, "bake", "simulate a range once and store every frame's state in a Zarr cache",
+                        "the cache, e.g. cache.zarr (a folder)")
     p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
+
+    p = sub.add_parser("plot", help="draw entities' animation curves over time to an image (needs matplotlib)")
+    p.add_argument("scene")
+    p.add_argument("--entity", action="append", required=True, help="entity whose curves to draw (repeat for more)")
+    p.add_argument("--channel", action="append", choices=["translation", "rotation", "orientation", "scale"],
+                   help="only these curves (repeat for more; default: all of the entity's)")
+    p.add_argument("--time", type=_nonnegative, default=None, help="mark the values at this time in seconds")
+    p.add_argument("-o", "--output", required=True, help="curves.png (or .svg, .pdf)")
 
     p = sub.add_parser("validate", help="check a scene and report every problem")
     p.add_argument("scene")
@@ -88,7 +105,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="file to write, e.g. scene.schema.json (default: print it)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
                    help="describe this plugin's keys too (repeat for more); installed plugins are always in")
+
+    p = sub.add_parser("export", help="write the scene for other tools: glTF 2.0 (.glb, .gltf) or USD (.usdc, .usda)")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True,
+                   help="out.glb, out.gltf, scene.usdc or scene.usda (the suffix picks the format)")
+    p.add_argument("--fps", type=_positive, default=30.0,
+                   help="frames per second: USD's frame rate; glTF's samples of motion not exported exactly (default 30)")
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="USD: first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, default=None,
+                   help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")
     return parser
+
+
+def _frames_command(sub, name: str, help: str, output: str) -> argparse.ArgumentParser:
+    """A subcommand over the frames start + i / fps <= end (bake, export)."""
+    p = sub.add_parser(name, help=help)
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True, help=output)
+    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
+    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
+    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    return p
 
 
 def _workers(text: str) -> int:
@@ -212,11 +250,10 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_schema(args) -> int:
-    import os
-    import tempfile
     from pathlib import Path
 
     from .app import App
+    from .files import write_atomically
     from .scene_schema import scene_schema
 
     output = Path(args.output) if args.output else None
@@ -235,15 +272,7 @@ def cmd_schema(args) -> int:
     if output is None:
         sys.stdout.write(text)
         return 0
-    # a temporary file beside the output, renamed over it: an interrupted write leaves no half file
-    fd, temporary = tempfile.mkstemp(prefix=f".{output.name}.", dir=output.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as file:
-            file.write(text)
-        os.replace(temporary, output)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    write_atomically(output, lambda temporary: Path(temporary).write_text(text, encoding="utf-8"))
     print(f"wrote {args.output} ({len(app.components)} entity keys)")
     return 0
 
@@ -275,20 +304,88 @@ def cmd_play(args) -> int:
     return play_command(args)
 
 
+def cmd_plot(args) -> int:
+    from .plot import plot_command
+
+    return plot_command(args)
+
+
 def cmd_bake(args) -> int:
     from .bake_cli import bake_command
 
     return bake_command(args)
 
 
+GLTF_EXPORTERS = {".glb": "ecs_anim.gltf_export:export_gltf", ".gltf": "ecs_anim.gltf_export:export_gltf"}
+"""Output suffix -> the exporter's "module:function" (called with app, path, fps, end)."""
+
+
+def _export_gltf(args) -> int:
+    """``export -o out.glb|.gltf``: the scene's animation as glTF 2.0 (docs/cli.md, export to glTF)."""
+    import importlib
+    from pathlib import Path
+
+    from .offscreen import output_problem
+
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in GLTF_EXPORTERS:
+        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; "
+              f"expected one of {', '.join(GLTF_EXPORTERS)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    problem = output_problem(args.output, args.scene, "the output")
+    if problem:
+        print(f"export: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    app = _load(args.scene)
+    if args.end is not None:
+        refused = check_steps("export", "--end", args.end, app.clock.timestep)
+        if refused:
+            print(refused, file=sys.stderr)
+            return EXIT_BAD_INPUT
+    module, _, function = GLTF_EXPORTERS[suffix].partition(":")
+    report = getattr(importlib.import_module(module), function)(app, args.output, args.fps, args.end)
+    print(f"wrote {args.output}: {report.nodes} nodes, {report.meshes} meshes, {report.skins} skins, "
+          f"{report.exact} exact and {report.sampled} sampled channels over {report.frames} frames"
+          + "".join(f"; {s}" for s in report.skipped))
+    return 0
+
+
+def cmd_export(args) -> int:
+    """The suffix of -o picks the exporter: glTF (.glb, .gltf) here, USD (.usd, .usda, .usdc) in
+    ecs_anim/export.py."""
+    from pathlib import Path
+
+    if Path(args.output).suffix.lower() in GLTF_EXPORTERS:
+        return _export_gltf(args)
+    from .export import export_command
+
+    if args.end is None:
+        print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return export_command(args)
+
+
 COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
-            "bake": cmd_bake, "schema": cmd_schema}
+            "bake": cmd_bake, "schema": cmd_schema, "plot": cmd_plot, "export": cmd_export}
+
+
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C or SIGTERM (128 + SIGINT, what shells report)."""
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM unwinds like Ctrl-C: temporary outputs are removed on the way
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         return COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        print(f"{args.command}: interrupted; no partial output was left", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except SceneError as exc:
         for problem in exc.problems:
             print(problem, file=sys.stderr)
@@ -300,6 +397,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `ecs-anim inspect ... | head`
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

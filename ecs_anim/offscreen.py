@@ -5,23 +5,22 @@ A range as video::          ecs-anim render scene.yaml --end 4 --fps 30 -o clip.
 A range as numbered PNGs::  ecs-anim render scene.yaml --end 4 -o frames_%04d.png
 
 A range renders the frames at start + i / fps for i = 0, 1, ... while the time is <= end, in
-order, each reached by fixed steps from time 0 (DESIGN §6), with a tqdm progress bar.
+order, each reached by fixed steps from time 0 (docs/cli.md), with a tqdm progress bar.
 """
 
 from __future__ import annotations
 
+import os as _os
 import sys as _sys
+import tempfile as _tempfile
 from pathlib import Path as _Path
 
 import numpy as _np
 
 from . import gfx as _gfx
-
-from .frames import MAX_FRAMES, VIDEO_SUFFIXES, check_steps, frame_times
-
-DEFAULT_SAMPLES = 4
-"""Multisampling of rendered images (edges without staircases)."""
-
+from . import output as _output
+from .headless import DEFAULT_SAMPLES, HeadlessRenderer
+from .frames import MAX_FRAMES, VIDEO_FORMATS, VIDEO_SUFFIXES, check_steps, frame_times
 
 def parse_size(text: str | tuple | None, default=(960, 540)) -> tuple[int, int]:
     """``"WxH"`` -> (w, h)."""
@@ -33,50 +32,11 @@ def parse_size(text: str | tuple | None, default=(960, 540)) -> tuple[int, int]:
     return int(w), int(h)
 
 
-class HeadlessRenderer:
-    """An App drawn into an offscreen framebuffer: ``frame(t)`` -> (h, w, 3) uint8 pixels.
-
-    ``view`` is a draw mode ("solid", "wireframe", "points") or "bones" (solid, skins
-    coloured by bone weight). The camera is fixed when the scene is loaded, at time 0, so all
-    frames of a range (and renders at different times) share it.
-    """
-
-    def __init__(self, app, size: tuple[int, int] = (960, 540), *, samples: int = DEFAULT_SAMPLES,
-                 view: str = "solid", ctx=None, seek=None):
-        from .view import RenderTarget, ViewState, ensure_camera
-
-        self.app = app
-        self.seek = seek or app.advance_to  #: seek(t) puts the app in its state at time t
-        self.ctx = ctx or _gfx.create_headless_context()
-        self.target = _gfx.Offscreen(self.ctx, size, samples)
-        app.insert_resource(RenderTarget(self.ctx, self.target.fbo))
-        state = app.init_resource(ViewState)
-        state.bones = view == "bones"
-        state.mode = "solid" if view == "bones" else view
-        ensure_camera(app)
-
-    def frame(self, time: float | None = None) -> _np.ndarray:
-        if time is not None:
-            self.seek(time)
-        self.app.render()
-        return self.target.read()
-
-    def release(self) -> None:
-        from .view import RenderTarget
-
-        self.app.remove_resource(RenderTarget)
-        self.target.release()
-
-
 def render_command(args) -> int:
     """Entry of ``ecs-anim render`` (argparse Namespace: scene, time, output, size, start,
     end, fps, view). SceneError propagates to the CLI."""
     from .app import App
 
-    if getattr(args, "workers", None) or getattr(args, "scheduler", None):
-        from .parallel import render_parallel_command
-
-        return render_parallel_command(args)
     if getattr(args, "cache", None):
         from .bake_cli import cached_range
 
@@ -88,6 +48,11 @@ def render_command(args) -> int:
     size = parse_size(getattr(args, "size", None))
     ranged = getattr(args, "end", None) is not None
     problem = _check_output(args, output, ranged)
+    parallel = getattr(args, "workers", None) or getattr(args, "scheduler", None)
+    if problem is None and parallel:
+        from .parallel import parallel_problem
+
+        problem = parallel_problem(args, ranged)
     if problem:
         print(f"render: {problem}", file=_sys.stderr)
         return 2
@@ -108,26 +73,45 @@ def render_command(args) -> int:
         if problem:
             print(f"render: {problem}", file=_sys.stderr)
             return 2
+    fps = float(getattr(args, "fps", 30.0) or 30.0)
+    times = frame_times(start, float(args.end), fps) if ranged else [float(args.time or 0.0)]
+    view = getattr(args, "view", "solid") or "solid"
     try:
-        renderer = HeadlessRenderer(app, size, view=getattr(args, "view", "solid") or "solid", seek=seek)
+        if parallel:
+            from .parallel import ParallelRenderer
+
+            renderer = ParallelRenderer(app, times, size, view, cache=getattr(args, "cache", None), fps=fps,
+                                        workers=args.workers, scheduler=args.scheduler, scratch=_Path(output).parent)
+        else:
+            renderer = HeadlessRenderer(app, size, view=view, seek=seek)
     except _gfx.HeadlessError as exc:
         print(f"render: {exc}", file=_sys.stderr)
         return 1
     try:
         if not ranged:
-            time = float(args.time or 0.0)
-            _gfx.save_png(renderer.frame(time), output)
+            pixels = renderer.frame(times[0])
+            with _output.replaced(output) as temp:
+                _gfx.save_png(pixels, temp)
             print(f"wrote {output} (t = {app.clock.time:g} s, {size[0]}x{size[1]})")
             return 0
-        fps = float(getattr(args, "fps", 30.0) or 30.0)
-        times = frame_times(start, float(args.end), fps)
         _render_range(renderer, times, output, fps, size)
         return 0
-    except OSError as exc:  # a read-only folder, a full disk, ...
-        print(f"render: cannot write {exc.filename or output!r}: {exc.strerror or exc}", file=_sys.stderr)
+    except OSError as exc:  # a read-only folder, a full disk, ffmpeg refusing, ...
+        print(f"render: cannot write {output!r}: {_os_reason(exc)}; nothing was written", file=_sys.stderr)
         return 2
+    except _gfx.HeadlessError as exc:  # a worker process found no EGL
+        print(f"render: {exc}", file=_sys.stderr)
+        return 1
     finally:
         renderer.release()
+
+
+def _os_reason(exc: OSError) -> str:
+    """One line of why a write failed: the OS's words, or the last line ffmpeg printed."""
+    if exc.strerror:
+        return exc.strerror
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip() and not line.startswith(("  ", "FFMPEG COMMAND"))]
+    return lines[-1] if lines else type(exc).__name__
 
 
 def _check_output(args, output: str, ranged: bool) -> str | None:
@@ -173,43 +157,67 @@ def _check_output(args, output: str, ranged: bool) -> str | None:
 
 
 def output_problem(name: str, scene: str, label: str) -> str | None:
-    """Why the file ``name`` cannot be written (a folder, a missing folder, or the ``scene``
-    file itself, which must never be overwritten), checked before anything is loaded; None
-    when it can. ``label`` names it in the message ("the output", "--state-file")."""
+    """Why the file ``name`` cannot be written (a name the OS refuses, a folder, a device, a
+    missing or unwritable folder, or the ``scene`` file itself under any name, a hard link
+    included: it must never be overwritten), checked before anything is loaded; None when it
+    can. ``label`` names it in the message ("the output", "--state-file")."""
+    if "\0" in name:
+        return f"{label} {name!r} contains a NUL byte, which no file name may hold"
     path = _Path(name)
+    too_long = next((part for part in path.parts if len(_os.fsencode(part)) > _NAME_MAX), None)
+    if too_long is not None:
+        return (f"{label}: the name {too_long[:40]!r}... is {len(_os.fsencode(too_long))} bytes long; "
+                f"file names may have at most {_NAME_MAX}")
     if path.is_dir():
         return f"{label} {name!r} is a folder; give a file name"
     if not path.parent.is_dir():
         return f"the folder of {label} {name!r} does not exist ({path.parent}); create it first"
-    if path.exists() and _Path(scene).exists() and path.resolve() == _Path(scene).resolve():
-        return f"{label} {name!r} is the scene file itself; it would be overwritten"
+    if path.exists() and not path.is_file():
+        return f"{label} {name!r} exists and is not a regular file (a device or a FIFO); give a file name"
+    if path.exists() and _Path(scene).exists() and _os.path.samefile(path, scene):
+        return f"{label} {name!r} is the scene file itself (the same file on disk); it would be overwritten"
+    try:  # root passes every permission check: only a real file tells (/proc, a read-only mount)
+        _tempfile.TemporaryFile(dir=path.parent).close()
+    except OSError as exc:
+        return f"cannot write {label} {name!r}: the folder {str(path.parent)!r} is not writable ({exc.strerror or exc})"
     return None
 
 
+_NAME_MAX = 255
+"""Longest file name (one path component) in bytes on Linux, macOS and Windows file systems."""
+
+
 def _render_range(renderer: HeadlessRenderer, times, output: str, fps: float, size) -> None:
+    """Every frame at ``times`` into a video or numbered PNGs, under temporary names until complete."""
     from tqdm import tqdm
 
-    _Path(output).parent.mkdir(parents=True, exist_ok=True) if _Path(output).parent != _Path("") else None
     bar = tqdm(times, desc="render", unit="frame", file=_sys.stderr)
     if "%" in output:
-        for i, t in enumerate(bar):
-            _gfx.save_png(renderer.frame(float(t)), output % i)
+        with _output.replaced_sequence(output) as pattern:
+            for i, t in enumerate(bar):
+                _gfx.save_png(renderer.frame(float(t)), pattern % i)
         print(f"wrote {len(times)} frames {output % 0} .. {output % (len(times) - 1)}")
         return
+    with _output.replaced(output) as temp:
+        _write_video(renderer, bar, str(temp), _Path(output).suffix.lower(), fps, size)
+    w, h = size
+    print(f"wrote {output} ({len(times)} frames at {fps:g} fps, {w}x{h})")
+
+
+def _write_video(renderer: HeadlessRenderer, times, path: str, suffix: str, fps: float, size) -> None:
     import imageio_ffmpeg
 
     # yuv420p needs even sizes; pad by repeating the last column/row
     w, h = size
     even = (w + w % 2, h + h % 2)
-    writer = imageio_ffmpeg.write_frames(output, even, fps=fps, quality=8, macro_block_size=1,
-                                         pix_fmt_out="yuv420p" if not output.lower().endswith(".gif") else "rgb24")
+    writer = imageio_ffmpeg.write_frames(path, even, fps=fps, macro_block_size=1, ffmpeg_log_level="error",
+                                         **VIDEO_FORMATS[suffix])
     writer.send(None)
     try:
-        for t in bar:
+        for t in times:
             pixels = renderer.frame(float(t))
             if even != (w, h):
                 pixels = _np.pad(pixels, ((0, even[1] - h), (0, even[0] - w), (0, 0)), mode="edge")
             writer.send(_np.ascontiguousarray(pixels))
     finally:
         writer.close()
-    print(f"wrote {output} ({len(times)} frames at {fps:g} fps, {w}x{h})")

@@ -1,7 +1,7 @@
 """Scene YAML: parse with positions, validate against the registered schemas, build the world.
 
 Parsing never changes the file. Every problem found is collected and raised together as a
-SceneError, each located at file:line:column with the entity and key (DESIGN §5, §6).
+SceneError, each located at file:line:column with the entity and key (docs/scene-format.md).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ CAMERA = _Record(
 
 SETTINGS = {
     "seed": _Int(default=0, min=0, max=2**63 - 1),
-    "timestep_ms": _Float(default=10.0, positive=True, max=60_000),
+    "timestep_ms": _Float(default=10.0, positive=True, min=0.001, max=60_000),  # 1 us ... 1 min
     "duration": _Float(default=None, positive=True),
     "camera": CAMERA,
 }

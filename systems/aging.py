@@ -18,7 +18,7 @@ class AgingSystem(System):
     Stage AGING (end of a step). age += dt (this step's newborns stay at 0); then with
     a = age + clock.timestep (the age at the next step) and u uniform in [0, 1) per particle,
     dying = a >= age_max, or (a - age_min) > u (age_max - age_min), so a < age_min never dies
-    (DESIGN §4). u = k / 2^32 (rounded to float32) from the 32-bit halves of the emitter's
+    (the death rule, docs/architecture.md). u = k / 2^32 (rounded to float32) from the 32-bit halves of the emitter's
     generator's raw output, blockwise: faster than Generator.random and as uniform. EmissionSystem replaces the dying at the start of the next step, so the state
     at time t holds no particle the rule killed at t. Reads Emitter; writes Particles.age/dying.
     If the timestep changes between two steps, the draw was made for the old step's age.

@@ -207,7 +207,7 @@ def draw_skin(frame: Frame, entity: int, skin) -> None:
     positions, normals = skin.positions, skin.normals
     if len(positions) != len(mesh.vertices):  # not skinned yet: draw the rest pose
         positions, normals = mesh.vertices, mesh.normals
-    colors = None
+    colors = mesh.colors  # an imported glTF's vertex colours, else None
     if frame.view.bones and Bone is not None and len(bones) and skin.weights is not None:
         bone_colors = _bone_colors(frame, bones)
         colors = np.asarray(skin.weights, dtype=np.float32) @ bone_colors  # sum of colour x weight
@@ -235,7 +235,8 @@ def draw_mesh(frame: Frame, entity: int, mesh) -> None:
     transform = frame.app.try_component(entity, Transform)
     color, shininess = _material(frame.app, entity)
     frame.renderer.draw_mesh(("mesh", entity), mesh, mesh.vertices, mesh.normals, mesh.triangles,
-                             mesh.edges, transform.world, color=color, shininess=shininess, mode=frame.view.mode)
+                             mesh.edges, transform.world, color=color, colors=mesh.colors, shininess=shininess,
+                             mode=frame.view.mode)
 
 
 def mesh_bounds(app: App, entity: int, mesh) -> np.ndarray:

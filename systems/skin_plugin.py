@@ -12,7 +12,7 @@ from ecs_anim.systems.skinning import SkinningSystem
 
 
 def skin_json(skin: Skin) -> dict:
-    """DESIGN §6: deformed positions and normals (skin space) and weights V x B in bone order."""
+    """``inspect --json`` (docs/cli.md): deformed positions and normals (skin space) and weights V x B in bone order."""
     weights = skin.weights if skin.weights is not None else np.zeros((len(skin.positions), len(skin.bones)))
     return {"positions": skin.positions.tolist(), "normals": skin.normals.tolist(), "weights": weights.tolist()}
 

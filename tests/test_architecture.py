@@ -12,8 +12,14 @@ from conftest import ROOT
 
 ENGINE = sorted((ROOT / "ecs_anim").glob("*.py"))
 
-NEEDS_BUILT_INS = {"bake.py": "the bake cache stores the built-in Particles, Skin and Bone (issue 17)"}
-"""Engine modules that still name built-in components, with why; everything else must not."""
+NEEDS_BUILT_INS = {
+    "bake.py": "the bake cache stores the built-in Particles, Skin and Bone",
+    "gltf_export.py": "glTF export writes the built-in meshes, skins, bones and animations",
+    "usd_export.py": "USD export writes the built-in meshes, materials, particles and skins",
+    "plot.py": "the curve plot reads Variation's splines",
+}
+"""Engine modules that still name built-in components, with why (each should become a plugin's,
+through a registry of cached channels or exporters); everything else must not."""
 
 
 def _imports(path):
@@ -119,3 +125,12 @@ def test_only_the_app_reaches_esper():
         found += [f"{folder}/{path.name}:{line}" for path in sorted((ROOT / folder).glob("*.py"))
                   for line, module in _imports(path) if module.split(".")[0] == "esper"]
     assert not found, "only ecs_anim/app.py may use esper (the rest goes through the App): " + ", ".join(found)
+
+
+def test_nothing_cites_a_design_document_the_reader_does_not_have():
+    word = "DES" + "IGN"  # spelled apart so this file does not cite it either
+    tracked = subprocess.run(["git", "ls-files"], capture_output=True, text=True, cwd=ROOT).stdout.split()
+    found = [f"{name}:{i}" for name in tracked if name.endswith((".py", ".md", ".yaml", ".toml"))
+             for i, line in enumerate((ROOT / name).read_text(encoding="utf-8", errors="replace").splitlines(), 1)
+             if word in line]
+    assert not found, f"cite docs/ instead of {word}: " + ", ".join(found)
