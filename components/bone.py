@@ -10,7 +10,7 @@ import numpy as np
 
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import KeyframeBezierSpline, Variation
-from ecs_anim.files import file_problem
+from ecs_anim.files import read_once
 from ecs_anim.schema import Enum, Float, Record, Str, Vec
 
 BONE_SCHEMA = Record(
@@ -156,17 +156,10 @@ def _linear_spline(times: np.ndarray, values: np.ndarray) -> KeyframeBezierSplin
 
 
 def _cached_tracks(ctx, path: Path, scale: float, positions: str, bvh_module):
-    """The joint tracks and motion of a BVH file, read once per scene load (restarts reuse
-    them; a file changed on disk is read again at the next load)."""
-    try:
-        stamp = path.stat().st_mtime_ns
-    except FileNotFoundError:
-        raise ValueError(f"BVH file not found: {path.name} (looked for {path})") from None
-    except OSError:  # a symlink loop, a folder without permission
-        raise ValueError(file_problem(path, "BVH")) from None
+    """The joint tracks and motion of a BVH file, read once per scene load."""
 
     def read():
         motion = bvh_module.read_bvh(path, positions)
         return bvh_module.joint_tracks(motion, scale), motion
 
-    return ctx.cached(("bvh", str(path), stamp, scale, positions), read)
+    return read_once(ctx, path, "BVH", read, scale, positions)

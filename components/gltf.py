@@ -22,7 +22,7 @@ from ecs_anim.components.material import Material
 from ecs_anim.components.mesh import Mesh, _unique_edges
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
-from ecs_anim.files import file_problem
+from ecs_anim.files import read_once
 import yaml as _yaml
 
 from ecs_anim.schema import AnyValue, Float, Record, Str, did_you_mean, python_value
@@ -118,14 +118,8 @@ def _choose_animation(asset, choice):
 
 
 def _cached_asset(ctx, path: Path, gltf_module):
-    """The file read once per scene load (restarts reuse it; a changed file is read at the next load)."""
-    try:
-        stamp = path.stat().st_mtime_ns
-    except FileNotFoundError:
-        raise ValueError(f"glTF file not found: {path.name} (looked for {path})") from None
-    except OSError:  # a symlink loop, a folder without permission
-        raise ValueError(file_problem(path, "glTF")) from None
-    return ctx.cached(("gltf", str(path), stamp), lambda: gltf_module.read_gltf(path))
+    """The file read once per scene load (restarts reuse it)."""
+    return read_once(ctx, path, "glTF", lambda: gltf_module.read_gltf(path))
 
 
 def _entity_names(asset, prefix: str) -> list[str]:

@@ -46,3 +46,16 @@ def write_atomically(path, write) -> None:
     except BaseException:
         _Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def read_once(ctx, path, kind: str, read, *key):
+    """``read()`` of the ``kind`` file at ``path`` (a BVH, a glTF) once per scene load: restarts
+    reuse it through the build context's cache (``ctx.cached``; ``key``: what else the result
+    depends on). A missing or unreadable file is a ValueError a person can act on."""
+    try:
+        path.stat()
+    except FileNotFoundError:
+        raise ValueError(f"{kind} file not found: {path.name} (looked for {path})") from None
+    except OSError:  # a symlink loop, a folder without permission
+        raise ValueError(file_problem(path, kind)) from None
+    return ctx.cached((kind, str(path), *key), read)
