@@ -80,7 +80,8 @@ class Emitter:
     speed_min/max   : m/s, speed at birth uniform in [speed_min, speed_max]
     color           : (3,) float64, linear RGB; color_variation (3,) float64 added times u in [0, 1)
     age_min/max     : seconds; age < age_min never dies, age >= age_max always dies, between
-                      dead when (age - age_min) / (age_max - age_min) > u (DESIGN §4)
+                      dead when (age - age_min) / (age_max - age_min) > u (the death rule,
+                      docs/architecture.md)
     mass            : kilograms per particle
     integrator      : "explicit_euler" (x += v dt, then v += F/m dt) or "semi_implicit" (v first)
     prewarm         : seconds the emitter runs before t = 0 (systems/prewarm.py)

@@ -23,7 +23,7 @@ class AgingSystem(System):
     (float64, ``Particles.birth``; this step's newborns get birth = now), never a running
     float32 sum, so ``age: [0.5, 0.5]`` at 10 ms dies at exactly 0.5 s. Then with a = the age at
     the next step's time and u uniform in [0, 1) per particle, dying = a >= age_max, or
-    (a - age_min) > u (age_max - age_min), so a < age_min never dies (DESIGN §4). u = k / 2^32
+    (a - age_min) > u (age_max - age_min), so a < age_min never dies (the death rule, docs/architecture.md). u = k / 2^32
     from the 32-bit halves of the emitter's generator's raw output, blockwise: faster than
     Generator.random and as uniform. EmissionSystem replaces the dying at the start of the next
     step, so the state at time t holds no particle the rule killed at t. Reads Emitter, clock;

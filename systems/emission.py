@@ -40,7 +40,7 @@ def unit_directions(rng: np.random.Generator, k: int, length: np.ndarray | None 
 
 
 def point_source(emitter: Emitter, world: np.ndarray, rng: np.random.Generator, k: int):
-    """Birth state of ``k`` particles from a point source (DESIGN §4).
+    """Birth state of ``k`` particles from a point source (the point source, docs/architecture.md).
 
     Returns float32 (position, velocity, color): position is one (3,) row, the source point
     through the emitter's world matrix at birth; velocity (k, 3) is a uniform direction in
