@@ -31,7 +31,7 @@ def export_command(args) -> int:
     """Entry of ``ecs-anim export`` (argparse Namespace: scene, output, start, end, fps)."""
     from tqdm import tqdm
 
-    from .cli import check_frames, load_frames
+    from .frames import check_frames, load_frames
     from .offscreen import output_problem
 
     suffix = _Path(args.output).suffix.lower()

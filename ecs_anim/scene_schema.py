@@ -4,7 +4,8 @@
 the registries behind them: force kinds, emitter shapes, ...) and asks each schema to describe
 itself (``Schema.json_schema`` in ``ecs_anim.schema``), so a plugin's keys come out with no
 extra work from its author. The result is JSON Schema draft 2020-12 that also reads as
-draft-07 (no ``prefixItems``, ``$defs`` reached by plain JSON pointers), so older editor
+draft-07 (``$defs`` reached by plain JSON pointers; the one 2020-12 keyword, ``prefixItems`` of
+a key's ``[time, value]``, is only lost precision to a draft-07 reader), so older editor
 plugins understand it too. ``ecs-anim schema`` prints or writes it; the repository ships the
 built-ins' schema as ``schema/scene.schema.json``.
 """
