@@ -6,13 +6,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ecs_anim import memory
 from ecs_anim.registries import EMITTER_SHAPES
-from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec
+from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec, child_node
 
 from .particles import Particles
 
 MAX_COUNT = 50_000_000
 """Largest pool one emitter may ask for (about 3 GB of particle state)."""
+
+MAX_PREWARM = 600.0
+"""Longest prewarm in seconds (and at most MAX_PREWARM_STEPS steps of the scene's timestep)."""
+
+MAX_PREWARM_STEPS = 100_000
+"""Most steps a prewarm may take: each restart and reload pays them."""
 
 INTEGRATORS = ("explicit_euler", "semi_implicit")
 
@@ -26,6 +33,8 @@ FIELDS = {
     "age": Range(default=(1.0, 2.0), min=0.0, doc="seconds, [age_min, age_max] of the death rule"),
     "mass": Float(default=1.0, positive=True, doc="kilograms per particle"),
     "integrator": Enum(INTEGRATORS, default="explicit_euler", doc="explicit_euler or semi_implicit"),
+    "prewarm": Float(default=0.0, min=0.0, max=MAX_PREWARM, doc="seconds simulated before t = 0, so the "
+                     "particles are already spread out in the first frame (Unity's Prewarm)"),
 }
 """The keys every shape takes; a registered shape adds its own after them."""
 
@@ -75,6 +84,7 @@ class Emitter:
                       docs/architecture.md)
     mass            : kilograms per particle
     integrator      : "explicit_euler" (x += v dt, then v += F/m dt) or "semi_implicit" (v first)
+    prewarm         : seconds the emitter runs before t = 0 (systems/prewarm.py)
     """
 
     count: int
@@ -89,6 +99,7 @@ class Emitter:
     mass: float
     integrator: str
     params: dict = None  #: the whole checked ``emitter:`` value, incl. its shape's own keys
+    prewarm: float = 0.0  #: seconds simulated before t = 0 (systems/prewarm.py)
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> tuple["Emitter", Particles]:
@@ -105,7 +116,16 @@ class Emitter:
             mass=value["mass"],
             integrator=value["integrator"],
             params=value,
+            prewarm=value["prewarm"],
         )
+        steps = value["prewarm"] / ctx.app.clock.timestep
+        if steps > MAX_PREWARM_STEPS:
+            ctx.error(f"{value['prewarm']:g} s takes {steps:,.0f} steps of {ctx.app.clock.timestep * 1000:g} ms; "
+                      f"at most {MAX_PREWARM_STEPS:,} are allowed", node=child_node(ctx.node, "prewarm"), key="emitter.prewarm")
+            emitter.prewarm = 0.0
+        if not memory.reserve(ctx, emitter.count * memory.BYTES_PER_PARTICLE, f"a pool of {emitter.count:,} particles",
+                              child_node(ctx.node, "count"), "emitter.count"):
+            return None
         try:
             pool = Particles(emitter.count)
         except MemoryError:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -115,6 +116,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=_nonnegative, default=0.0, help="USD: first frame time (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None,
                    help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")
+    for command in ("play", "render", "inspect", "validate", "bake"):
+        if command in sub.choices:
+            sub.choices[command].add_argument(
+                "--trust", action="store_true",
+                help="let the scene import plugin modules from its own folder (runs their code; see docs/plugins.md)")
     return parser
 
 
@@ -355,9 +361,15 @@ def cmd_export(args) -> int:
     ecs_anim/export.py."""
     from pathlib import Path
 
-    if Path(args.output).suffix.lower() in GLTF_EXPORTERS:
+    suffix = Path(args.output).suffix.lower()
+    if suffix in GLTF_EXPORTERS:
         return _export_gltf(args)
-    from .export import export_command
+    from .export import EXPORTERS as USD_EXPORTERS, export_command
+
+    if suffix not in USD_EXPORTERS:
+        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; expected one of "
+              f"{', '.join([*GLTF_EXPORTERS, *USD_EXPORTERS])}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
     if args.end is None:
         print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)",
@@ -379,7 +391,12 @@ def _interrupt(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from . import trust
+
     args = build_parser().parse_args(argv)
+    trust.forget_flags()
+    if getattr(args, "trust", False):
+        trust.trust_folder(os.path.dirname(os.path.abspath(args.scene)))
     previous = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         return COMMANDS[args.command](args)

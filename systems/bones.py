@@ -9,7 +9,7 @@ import numpy as np
 from ecs_anim import Stage, System, math3d
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
-from ecs_anim.components.transform import Transform
+from ecs_anim.components.transform import ORIENTATION, Transform
 
 
 @dataclass(slots=True)
@@ -33,7 +33,8 @@ class BoneSystem(System):
     the bones below it, through their parents).
 
     Stage SKINNING, before SkinningSystem. KEYFRAMING has already applied the bones'
-    Variations and propagated world matrices. Inverses come from the inverse factors of
+    Variations and propagated world matrices; the local factors are gathered from the App's
+    TransformTable columns (one fancy index per column). Inverses come from the inverse factors of
     every transform up the hierarchy, never from a general matrix inverse; they are kept
     in the BoneSpaces resource's ``world_inverse`` (entity -> (4, 4)) for bones, skinned
     entities and their ancestors (infinite where a scale is 0).
@@ -61,6 +62,7 @@ class BoneSystem(System):
         order = sorted(chain, key=lambda e: chain[e].depth)
         index = {e: i for i, e in enumerate(order)}
         self._entities = order
+        self._table, self._version = None, -1  # the table rows of _entities, found on the first step
         self._transforms = [chain[e] for e in order]
         # quaternion joints (orientation) are known once the world is built: look once, not per step
         self._quaternion_joints = any(t.orientation is not None for t in self._transforms)
@@ -87,12 +89,15 @@ class BoneSystem(System):
     def process(self, dt: float) -> None:
         if not self._entities:
             return
-        transforms = self._transforms
-        factors = (np.array([t.translation for t in transforms]), np.array([t.rotation for t in transforms]),
-                   np.array([t.scale for t in transforms]))
-        quaternions = None  # bones whose rotation is a quaternion (orientation) compose from it
+        table = self.app.transforms
+        if table is not self._table or table.version != self._version:  # rows moved: find them again
+            self._rows = table.rows(self._entities)
+            self._table, self._version = table, table.version
+        rows = self._rows
+        factors = (table.translation[rows], table.rotation[rows], table.scale[rows])
+        quaternions = None  # bones whose rotation is a quaternion (orientation, NaN on Euler rows)
         if self._quaternion_joints:
-            quaternions = np.array([np.full(4, np.nan) if t.orientation is None else t.orientation for t in transforms])
+            quaternions = table.column(ORIENTATION)[rows]
         moved = (factors[0], quaternions, factors[2])
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero scale: infinite, see skin_space
             local_inverse = math3d.with_orientations(math3d.compose_inverse(*factors), *moved, inverse=True)
