@@ -302,6 +302,12 @@ class App:
         _esper._entity_count = _itertools.count(tables["entity_next"])
         _esper.clear_cache()
 
+    def remove(self, entity: int, component_type: type):
+        """Take the ``component_type`` component off ``entity`` and return it (while a scene
+        is built or reset, never per tick: it clears esper's query caches)."""
+        self._activate()
+        return _esper.remove_component(entity, component_type)
+
     def components_of(self, entity: int) -> tuple:
         """All components of ``entity``."""
         self._activate()

@@ -19,7 +19,12 @@ BYTES_PER_VERTEX = 500
 """Peak bytes per mesh vertex while a primitive is built, subdivided and its normals and edges
 found (460 measured for a 1024 x 1024 sphere)."""
 
-_PLANNED = "memory.planned"  # app.resources key: bytes reserved by the scene being built
+
+class MemoryPlan:
+    """A typed resource: the bytes the scene being built has reserved so far."""
+
+    def __init__(self) -> None:
+        self.planned = 0
 
 
 def available_bytes() -> int | None:
@@ -51,14 +56,15 @@ def _address_space_used() -> int:
 
 def start(app) -> None:
     """A scene's build begins: nothing reserved yet."""
-    app.resources[_PLANNED] = 0
+    app.insert_resource(MemoryPlan())
 
 
 def reserve(ctx, nbytes: int, what: str, node=None, key: str | None = None) -> bool:
     """Add ``nbytes`` (``what`` says for what) to the scene's total; False, with a located
     problem giving the figures, when the total exceeds the memory available."""
-    planned = ctx.app.resources.get(_PLANNED, 0) + nbytes
-    ctx.app.resources[_PLANNED] = planned
+    plan = ctx.app.init_resource(MemoryPlan)
+    plan.planned += nbytes
+    planned = plan.planned
     available = available_bytes()
     if available is None or planned <= available:
         return True
