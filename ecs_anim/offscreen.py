@@ -166,11 +166,8 @@ def render_command(args) -> int:
 
 
 def _os_reason(exc: OSError) -> str:
-    """One line of why a write failed: the OS's words, or the last line ffmpeg printed."""
-    if exc.strerror:
-        return exc.strerror
-    lines = [line.strip() for line in str(exc).splitlines() if line.strip() and not line.startswith(("  ", "FFMPEG COMMAND"))]
-    return lines[-1] if lines else type(exc).__name__
+    """One line of why a write failed: the OS's words, or the first line of the message."""
+    return exc.strerror or next((line.strip() for line in str(exc).splitlines() if line.strip()), type(exc).__name__)
 
 
 MAX_FRAMES = 1_000_000
@@ -273,14 +270,20 @@ def _write_video(renderer: HeadlessRenderer, times, path: str, suffix: str, fps:
     # yuv420p needs even sizes; pad by repeating the last column/row
     w, h = size
     even = (w + w % 2, h + h % 2)
-    writer = imageio_ffmpeg.write_frames(path, even, fps=fps, macro_block_size=1, ffmpeg_log_level="error",
+    # quiet: ffmpeg's own lines would reach the terminal around ours; a failure is one line below
+    writer = imageio_ffmpeg.write_frames(path, even, fps=fps, macro_block_size=1, ffmpeg_log_level="quiet",
                                          **VIDEO_FORMATS[suffix])
-    writer.send(None)
     try:
-        for t in times:
-            pixels = renderer.frame(float(t))
-            if even != (w, h):
-                pixels = _np.pad(pixels, ((0, even[1] - h), (0, even[0] - w), (0, 0)), mode="edge")
-            writer.send(_np.ascontiguousarray(pixels))
-    finally:
-        writer.close()
+        writer.send(None)
+        try:
+            for t in times:
+                pixels = renderer.frame(float(t))
+                if even != (w, h):
+                    pixels = _np.pad(pixels, ((0, even[1] - h), (0, even[0] - w), (0, 0)), mode="edge")
+                writer.send(_np.ascontiguousarray(pixels))
+        finally:
+            writer.close()
+    except OSError as exc:  # imageio-ffmpeg's message is the OS error, then the whole ffmpeg command
+        raise OSError(f"ffmpeg stopped encoding {suffix} with {VIDEO_FORMATS[suffix]['codec']} ({_os_reason(exc)})") from None
+    if _os.path.getsize(path) == 0:  # ffmpeg gave up before writing (its exit status is not reported)
+        raise OSError(f"ffmpeg wrote nothing encoding {suffix} with {VIDEO_FORMATS[suffix]['codec']}")

@@ -156,3 +156,18 @@ def test_an_interrupted_render_leaves_no_partial_output_and_exits_130(sig, outpu
     assert _leftovers(tmp_path) == ["clip.mp4", "scene.yaml"], "no partial file or frame may remain"
     assert (tmp_path / "clip.mp4").read_bytes() == b"the clip of yesterday", "an earlier output stays as it was"
     assert scene.read_bytes() == before
+
+
+@pytest.mark.gl
+def test_an_ffmpeg_failure_is_one_line_and_leaves_no_file(write_scene, tmp_path, monkeypatch, capsys):
+    from ecs_anim import cli, offscreen
+
+    broken = dict(offscreen.VIDEO_FORMATS, **{".mp4": {"codec": "no_such_codec", "pix_fmt_out": "yuv420p", "quality": None}})
+    monkeypatch.setattr(offscreen, "VIDEO_FORMATS", broken)  # an encoder this ffmpeg lacks
+    scene = write_scene(RED_BOX)
+    assert cli.main(["render", str(scene), "--end", "0.2", "--size", "32x32", "-o", str(tmp_path / "clip.mp4")]) == 2
+    lines = [line for line in capsys.readouterr().err.replace("\r", "\n").splitlines() if "frame" not in line and line]
+    assert lines == [f"render: cannot write {str(tmp_path / 'clip.mp4')!r}: ffmpeg stopped encoding .mp4 with "
+                     f"no_such_codec ([Errno 32] Broken pipe); nothing was written"] or (
+        len(lines) == 1 and "ffmpeg" in lines[0] and "no_such_codec" in lines[0]), lines
+    assert _leftovers(tmp_path) == ["scene.yaml"], "no 0-byte or partial clip may remain"
