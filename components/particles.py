@@ -86,11 +86,6 @@ def rows(array: np.ndarray) -> np.ndarray:
     return array.view(_ROW).reshape(len(array))
 
 
-def take_rows(array: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """``array[index]`` for an (N, 3) float32 array, as a new (k, 3) array."""
-    return np.take(rows(array), index).view(np.float32).reshape(len(index), 3)
-
-
 def put_rows(array: np.ndarray, index: np.ndarray, values) -> None:
     """``array[index] = values`` for an (N, 3) float32 array; ``values`` is (k, 3) or one (3,) row."""
     values = np.ascontiguousarray(values, dtype=np.float32).reshape(-1, 3)
@@ -104,7 +99,7 @@ def block_bounds(index: np.ndarray, n: int, chunk: int) -> np.ndarray:
 
 
 def to_json(pool: Particles) -> dict:
-    """The pool for ``inspect --json`` (DESIGN §6), in pool order, as plain Python floats."""
+    """The pool for ``inspect --json`` (docs/cli.md), in pool order, as plain Python floats."""
     return {
         "position": pool.position.tolist(),
         "velocity": pool.velocity.tolist(),

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecs_anim.components.curves import BEZIER, INTERPOLATIONS, Keys, compile_keys
+from ecs_anim.components.curves import BEZIER, INTERPOLATIONS, compile_keys
+from ecs_anim.components.keys_schema import Keys
 from ecs_anim.schema import INVALID, Array, Enum, Float, List, Record, child_node
 
 # Cubic Bernstein basis as a matrix: [B0..B3](s) = [1, s, s^2, s^3] @ _POWER_TO_BERNSTEIN
@@ -287,11 +288,12 @@ PROPERTIES = ("translation", "rotation", "scale")
 
 def _check_orientation(value, nodes, node, where):
     """An orientation curve: quaternion keys or raw points, never a zero quaternion."""
+    # imported here: orientation.py builds on this module's KeyframeBezierSpline
     from ecs_anim.components.orientation import EXTRAPOLATIONS as ROTATION_EXTRAPOLATIONS, OrientationSpline
 
     if value["extrapolate"] not in ROTATION_EXTRAPOLATIONS:
         return where.child("extrapolate").fail(
-            nodes["extrapolate"], f"an orientation extrapolates as {' or '.join(ROTATION_EXTRAPOLATIONS)}, "
+            nodes["extrapolate"], f"an orientation extrapolates as {', '.join(ROTATION_EXTRAPOLATIONS)}, "
                                   f"got {value['extrapolate']!r} (a rotation has no single linear continuation)")
     checked = _check_spline(value, nodes, node, where)
     if checked is INVALID:
@@ -324,7 +326,7 @@ class Variation:
               OrientationSpline of unit quaternions [x, y, z, w] (never with "rotation").
     """
 
-    splines: dict[str, KeyframeBezierSpline] = field(default_factory=dict)
+    splines: dict[str, "KeyframeBezierSpline | OrientationSpline"] = field(default_factory=dict)
 
     schema = Record({**{name: spline_schema(3) for name in PROPERTIES},
                      "orientation": Record(curve_fields(4), default=None, validate=_check_orientation)},

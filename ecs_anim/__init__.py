@@ -11,10 +11,10 @@ _ensure_cache_dir()  # before any kernel is compiled: a read-only install and ho
 
 from .app import TIMESTEPS_MS, App, BuildContext, Clock, Plugin, PluginError
 from .errors import Problem, SceneError
-from .schedule import ScheduleError, Stage, System
+from .schedule import ScheduleError, Stage, System, SystemSet
 
 __all__ = [
     "App", "BuildContext", "Clock", "Plugin", "PluginError", "Problem", "SceneError",
-    "ScheduleError", "Stage", "System", "TIMESTEPS_MS",
+    "ScheduleError", "Stage", "System", "SystemSet", "TIMESTEPS_MS",
 ]
 __version__ = "0.1.0"

@@ -47,7 +47,7 @@ def bake_command(args) -> int:
     from tqdm import tqdm
 
     from .bake import CacheError, bake, existing, remove
-    from .cli import check_frames, load_frames
+    from .frames import check_frames, load_frames
 
     start = float(args.start or 0.0)
     problem = needs_zarr("bake") or _output_problem(args) or check_frames("bake", start, args.end, args.fps)
@@ -149,7 +149,7 @@ def cached_range(args) -> str | None:
     """``render --cache``: --fps defaults to the cache's, and a range output (video or
     pattern) without --end renders the cache's whole range. Returns why not, or None."""
     from .bake import Cache, CacheError
-    from .offscreen import VIDEO_SUFFIXES, frame_times
+    from .frames import VIDEO_SUFFIXES, frame_times
 
     problem = needs_zarr("render --cache")
     if problem:

@@ -1,6 +1,6 @@
 """4x4 matrix helpers: the one place for transform math.
 
-Conventions (DESIGN §4): matrices act on column vectors (p' = M p); angles are in degrees;
+Conventions (docs/architecture.md): matrices act on column vectors (p' = M p); angles are in degrees;
 a local matrix is ``T(translation) @ Rx(rx) @ Ry(ry) @ Rz(rz) @ S(scale)``. Every function
 accepts a single vector (3,) or a batch (..., 3) and returns (4, 4) or (..., 4, 4) float64.
 """
@@ -117,15 +117,6 @@ def compose_inverse(translation_=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1))
     return scaling(1.0 / _batch(scale)) @ inverse_rotation @ translation(-_batch(translation_))
 
 
-def rigid_inverse(m: _np.ndarray) -> _np.ndarray:
-    """Inverse of a rotation+translation matrix (..., 4, 4): R^T and -R^T t."""
-    out = identity(m.shape[:-2])
-    rt = _np.swapaxes(m[..., :3, :3], -1, -2)
-    out[..., :3, :3] = rt
-    out[..., :3, 3] = -(rt @ m[..., :3, 3, None])[..., 0]
-    return out
-
-
 def normal_matrix(m: _np.ndarray) -> _np.ndarray:
     """The matrix that turns normals under m (..., 4, 4), to be renormalised after: the inverse
     transpose of m's upper 3x3 times |det|, computed as its cofactor matrix times the sign of
@@ -143,12 +134,6 @@ def normal_matrix(m: _np.ndarray) -> _np.ndarray:
 
 
 _NEXT, _PREV = _np.array([1, 2, 0]), _np.array([2, 0, 1])  # index i + 1 and i + 2, mod 3
-
-
-def transform_points(m: _np.ndarray, points) -> _np.ndarray:
-    """Apply a 4x4 matrix to points (N, 3)."""
-    p = _batch(points)
-    return p @ m[:3, :3].T + m[:3, 3]
 
 
 def look_at(eye, target, up=(0, 1, 0)) -> _np.ndarray:
@@ -287,3 +272,13 @@ def with_orientations(matrices: _np.ndarray, translation_, orientation, scale, i
         build = compose_inverse_quaternion if inverse else compose_quaternion
         matrices[rows] = build(_batch(translation_)[rows], orientation[rows], _batch(scale)[rows])
     return matrices
+
+
+def quaternion_power(q, n) -> _np.ndarray:
+    """The rotation of unit quaternion q (..., 4) applied n times (n (...) float, whole numbers
+    or not): the same axis, n times the angle (the shorter of q and -q is used)."""
+    q = _np.where(_batch(q)[..., 3:4] < 0, -_batch(q), _batch(q))
+    sine = _np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
+    half = _np.arctan2(sine, q[..., 3:4]) * _batch(n)[..., None]
+    axis = _np.divide(q[..., :3], sine, out=_np.zeros_like(q[..., :3]), where=sine > 0)
+    return _np.concatenate([axis * _np.sin(half), _np.cos(half)], axis=-1)

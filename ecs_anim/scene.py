@@ -1,7 +1,7 @@
 """Scene YAML: parse with positions, validate against the registered schemas, build the world.
 
 Parsing never changes the file. Every problem found is collected and raised together as a
-SceneError, each located at file:line:column with the entity and key (DESIGN §5, §6).
+SceneError, each located at file:line:column with the entity and key (docs/scene-format.md).
 """
 
 from __future__ import annotations
@@ -240,7 +240,7 @@ def _scalar_keys(node, problems: _Problems, entity: str | None = None) -> list:
 
 def parse_scene(app, path: _Path) -> Scene:
     """Read, validate and return the scene at ``path``; plugins it names are added to ``app``."""
-    from .app import PluginError
+    from .errors import PluginError
 
     problems = _Problems(str(path))
     root = compose(path, problems)
@@ -386,7 +386,7 @@ def _parse_entity(app, node, parent: str | None, out: list[EntitySpec], names: d
 
 def build_world(app, scene: Scene) -> None:
     """Create the entities of ``scene`` in ``app``'s (cleared) world, parents first."""
-    from .app import BuildContext
+    from .build import BuildContext
 
     app.seed = scene.seed
     app.settings = dict(scene.settings)

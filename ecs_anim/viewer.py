@@ -1,4 +1,4 @@
-"""``ecs-anim play``: a moderngl-window window with keyboard playback (DESIGN §7).
+"""``ecs-anim play``: a moderngl-window window with keyboard playback (docs/cli.md).
 
 The key map is a plain dict from key names to actions, and :class:`Controls` applies an
 action to an App and its view state, so keyboard behaviour is tested without a window. The
@@ -31,7 +31,7 @@ KEYMAP: dict[str, str] = {
     "h": "help",
     "escape": "quit",
 }
-"""Key name -> action (DESIGN §7). ``plus``/``minus`` also come from the keypad and from =."""
+"""Key name -> action (docs/cli.md, keys). ``plus``/``minus`` also come from the keypad and from =."""
 
 ACTION_HELP: dict[str, str] = {
     "toggle_play": "play / pause",

@@ -1,0 +1,46 @@
+"""A headless host: an App drawn into an offscreen framebuffer through an EGL context, no
+display needed (``ecs-anim render``, the parallel render workers, tests)."""
+
+from __future__ import annotations
+
+import numpy as _np
+
+from . import gfx as _gfx
+
+DEFAULT_SAMPLES = 4
+"""Multisampling of rendered images (edges without staircases)."""
+
+
+class HeadlessRenderer:
+    """An App drawn into an offscreen framebuffer: ``frame(t)`` -> (h, w, 3) uint8 pixels.
+
+    ``view`` is a draw mode ("solid", "wireframe", "points") or "bones" (solid, skins
+    coloured by bone weight). The camera is fixed when the scene is loaded, at time 0, so all
+    frames of a range (and renders at different times) share it.
+    """
+
+    def __init__(self, app, size: tuple[int, int] = (960, 540), *, samples: int = DEFAULT_SAMPLES,
+                 view: str = "solid", ctx=None, seek=None):
+        from .view import RenderTarget, ViewState, ensure_camera
+
+        self.app = app
+        self.seek = seek or app.advance_to  #: seek(t) puts the app in its state at time t
+        self.ctx = ctx or _gfx.create_headless_context()
+        self.target = _gfx.Offscreen(self.ctx, size, samples)
+        app.insert_resource(RenderTarget(self.ctx, self.target.fbo))
+        state = app.init_resource(ViewState)
+        state.bones = view == "bones"
+        state.mode = "solid" if view == "bones" else view
+        ensure_camera(app)
+
+    def frame(self, time: float | None = None) -> _np.ndarray:
+        if time is not None:
+            self.seek(time)
+        self.app.render()
+        return self.target.read()
+
+    def release(self) -> None:
+        from .view import RenderTarget
+
+        self.app.remove_resource(RenderTarget)
+        self.target.release()
