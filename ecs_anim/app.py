@@ -283,6 +283,12 @@ class App:
         for component in components:
             _esper.add_component(entity, component)
 
+    def remove(self, entity: int, component_type: type):
+        """Take the ``component_type`` component off ``entity`` and return it (while a scene is
+        built or restarted, never per tick: it clears esper's query caches)."""
+        self._activate()
+        return _esper.remove_component(entity, component_type)
+
     def world_tables(self) -> dict:
         """The world's own tables, for a snapshot: ``entities`` and ``components`` (esper's
         entity -> {type: component} and type -> entities), ``dead`` and ``entity_next``."""

@@ -315,7 +315,7 @@ def parse_scene(app, path: _Path) -> Scene:
 def _add_plugin(app, plugin_path: str, folder: _Path) -> None:
     """``app.add_plugin``, except that a module from the scene's own folder is imported only
     when the user trusts that folder (ecs_anim/trust.py); PluginError otherwise, nothing run."""
-    from .app import PluginError
+    from .errors import PluginError
 
     local = _trust.local_module(plugin_path, folder)
     if local is None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import esper
 import numpy as np
 
 from ecs_anim import Stage, System
@@ -46,7 +45,7 @@ class PrewarmSystem(System):
         total = max(steps.values(), default=0)
         if total == 0:
             return
-        waiting = {entity: esper.remove_component(entity, Particles) for entity, n in steps.items() if n < total}
+        waiting = {entity: app.remove(entity, Particles) for entity, n in steps.items() if n < total}
         for system in app.systems:
             if system.stage == Stage.KEYFRAMING:  # worlds at t = 0: where the emitters are
                 system.process(0.0)
@@ -54,7 +53,7 @@ class PrewarmSystem(System):
         for k in range(total + 1):
             remaining = total - k
             for entity in [e for e in waiting if steps[e] == remaining and remaining > 0]:
-                esper.add_component(entity, waiting.pop(entity))
+                app.insert(entity, waiting.pop(entity))
             clock.time = clock.origin_time = -remaining * clock.timestep  # AgingSystem's next time: + timestep
             for system in steppers:
                 system.process(0.0 if k == 0 else clock.timestep)
@@ -62,7 +61,7 @@ class PrewarmSystem(System):
                 if entity in starts:  # not started yet: born again at the next step
                     pool.dying |= starts[entity] > steps[entity] - remaining
         for entity, pool in waiting.items():
-            esper.add_component(entity, pool)
+            app.insert(entity, pool)
         for _, pool in self.query(Particles):
             # the last draw was for t = timestep; the t = 0 evaluation draws it again (a re-roll of
             # the same rule), so none is replaced a step early at t = 0
