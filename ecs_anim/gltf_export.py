@@ -101,7 +101,8 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
     for e in entities:
         t = app.try_component(e, Transform)
         node = pygltflib.Node(name=app.name_of[e], translation=t.translation.tolist(),
-                              rotation=_quaternions(t.rotation).tolist(), scale=t.scale.tolist(),
+                              rotation=(_quaternions(t.rotation) if t.orientation is None else t.orientation).tolist(),
+                              scale=t.scale.tolist(),
                               children=[index[c] for c in t.children if c in index])
         doc.nodes.append(node)
         if t.parent is None or t.parent not in index:
@@ -179,6 +180,8 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
         values = np.asarray(spline.evaluate(key_times), dtype=np.float64)
         if name == "rotation":
             values = _continuous_quaternions(_quaternions(values))
+        elif name == "orientation":  # quaternion keys already: glTF's rotation path
+            values, name = _continuous_quaternions(values), "rotation"
         channels.append((index[e], name, key_times, values, "LINEAR"))
         exact.add((e, name))
         report.sampled += 1
