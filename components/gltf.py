@@ -15,7 +15,6 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import esper as _esper
 import numpy as np
 
 from ecs_anim.components.bone import Bone
@@ -23,7 +22,7 @@ from ecs_anim.components.material import Material
 from ecs_anim.components.mesh import Mesh, _unique_edges
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
-from ecs_anim.files import file_problem
+from ecs_anim.files import read_once
 import yaml as _yaml
 
 from ecs_anim.schema import AnyValue, Float, Record, Str, did_you_mean, python_value
@@ -31,7 +30,8 @@ from ecs_anim.schema import AnyValue, Float, Record, Str, did_you_mean, python_v
 GLTF_SCHEMA = Record(
     {
         "file": Str(doc="a .gltf or .glb file, relative to the scene file"),
-        "animation": AnyValue(default=0, doc="the animation to play: its name, its index, or null for none"),
+        "animation": AnyValue(default=0, doc="the animation to play: its name, its index, null for none, "
+                                             "or {file: other.glb, name: Clip} for another file's clip"),
         "scale": Float(default=1.0, positive=True, doc="file units to metres (glTF is in metres: 1)"),
     }
 )
@@ -75,12 +75,21 @@ class GltfModel:
         if not value["file"].strip():
             raise ValueError("the file path is empty; give a .gltf or .glb file, relative to the scene file")
         path = Path(os.path.abspath(Path(ctx.scene_dir) / value["file"]))  # resolve() raises on a symlink loop
-        asset = _cached_asset(ctx.app, path, gltf_module)
-        animation = _choose_animation(asset, value["animation"])
+        asset = _cached_asset(ctx, path, value["file"], gltf_module)
+        choice = value["animation"]
+        choice = python_value(choice) if isinstance(choice, _yaml.Node) else choice
+        if isinstance(choice, dict):  # another file's clip on this skeleton, matched by node names
+            animation = _animation_from(choice, asset, ctx, gltf_module)
+        else:
+            animation = _choose_animation(asset, choice)
         model = cls(path=str(path), nodes=[-1] * len(asset.nodes), node_names=[""] * len(asset.nodes),
                     animation=animation.name if animation else None,
                     duration=animation.duration if animation else 0.0, notes=list(asset.notes))
-        if not _create_nodes(model, asset, value["scale"], ctx, gltf_module):
+        try:
+            created = _create_nodes(model, asset, value["scale"], ctx, gltf_module)
+        except (TypeError, AttributeError, IndexError, KeyError) as exc:  # a member of an odd JSON type
+            raise ValueError(f"{value['file']}: not a valid glTF document ({type(exc).__name__}: {exc})") from None
+        if not created:
             return model
         animated: dict[int, NodeAnimation] = {}
         for node, path_name, sampler in (animation.channels if animation else ()):
@@ -89,13 +98,37 @@ class GltfModel:
             track = animated.setdefault(node, NodeAnimation(factor=value["scale"] if asset.nodes[node].parent < 0 else 1.0))
             track.samplers[path_name] = sampler
         for node, track in animated.items():
-            _esper.add_component(model.nodes[node], track)
+            ctx.app.insert(model.nodes[node], track)
         return model
 
 
+def _animation_from(choice: dict, asset, ctx, gltf_module):
+    """``animation: {file: walk.glb, name: Walk}``: that file's animation (by ``name`` or
+    ``index``, default its first), its channels moved to this file's nodes of the same name."""
+    unknown = set(choice) - {"file", "name", "index"}
+    if unknown or not isinstance(choice.get("file"), str) or not choice["file"].strip():
+        raise ValueError("animation: expected a name, an index, null, or {file: other.glb, name: Clip} "
+                         f"(keys file, name, index), got {choice!r}")
+    other_path = Path(os.path.abspath(Path(ctx.scene_dir) / choice["file"]))
+    other = _cached_asset(ctx, other_path, choice["file"], gltf_module)
+    picked = _choose_animation(other, choice.get("name", choice.get("index", 0)))
+    if picked is None:
+        return None
+    ours = {n.name: i for i, n in enumerate(asset.nodes) if n.name}
+    channels, missing = [], []
+    for node, path_name, sampler in picked.channels:
+        name = other.nodes[node].name
+        if name in ours:
+            channels.append((ours[name], path_name, sampler))
+        elif name not in missing:
+            missing.append(name or f"node {node}")
+    if missing:
+        raise ValueError(f"animation: {choice['file']}'s {picked.name!r} moves nodes {asset.path.name} does not have: "
+                         f"{', '.join(repr(m) for m in missing[:5])}{' ...' if len(missing) > 5 else ''}")
+    return gltf_module.Animation(picked.name, channels)
+
+
 def _choose_animation(asset, choice):
-    if isinstance(choice, _yaml.Node):
-        choice = python_value(choice)
     animations = asset.animations
     if choice is None:
         return None
@@ -118,34 +151,9 @@ def _choose_animation(asset, choice):
     return animations[names.index(choice)]
 
 
-def _cached_asset(app, path: Path, gltf_module):
-    # restart rebuilds the world from the scene: read each file once per change
-    cache = app.resources.setdefault("gltf.assets", {})
-    try:
-        stamp = path.stat().st_mtime_ns
-    except FileNotFoundError:
-        raise ValueError(f"glTF file not found: {path.name} (looked for {path})") from None
-    except OSError:  # a symlink loop, a folder without permission
-        raise ValueError(file_problem(path, "glTF")) from None
-    key = (str(path), stamp)
-    if key not in cache:
-        cache[key] = gltf_module.read_gltf(path)
-    return cache[key]
-
-
-def _spawn(ctx, name: str, parent: int, components: list) -> int:
-    """A new entity ``name`` below ``parent`` with a Transform among ``components`` (the builder's
-    own adapter until the App has a public spawn)."""
-    transform = next(c for c in components if isinstance(c, Transform))
-    parent_t = ctx.app.try_component(parent, Transform)
-    transform.parent = parent
-    transform.depth = parent_t.depth + 1 if parent_t is not None else 1
-    entity = _esper.create_entity(*components)
-    if parent_t is not None:
-        parent_t.children.append(entity)
-    ctx.app.names[name] = entity
-    ctx.app.name_of[entity] = name
-    return entity
+def _cached_asset(ctx, path: Path, label: str, gltf_module):
+    """The file read once per scene load (restarts reuse it)."""
+    return read_once(ctx, path, "glTF", lambda: gltf_module.read_gltf(path, label), label)
 
 
 def _entity_names(asset, prefix: str) -> list[str]:
@@ -174,12 +182,13 @@ def _create_nodes(model: GltfModel, asset, scale: float, ctx, gltf_module) -> bo
     for node, parent in order:
         n = asset.nodes[node]
         factor = scale if n.parent < 0 else 1.0
-        components = [Transform(translation=n.translation * factor, rotation=gltf_module.euler_degrees(n.rotation),
-                                scale=n.scale * factor)]
+        transform = Transform(translation=n.translation * factor, scale=n.scale * factor)
+        transform.orientation = n.rotation  # the node's quaternion as it is (Transform.orientation)
+        components = [transform]
         if node in joints:
             components.append(Bone(size=_bone_size(asset, node), color=np.array([0.9, 0.75, 0.2])))
         parent_entity = ctx.entity if n.parent < 0 else model.nodes[parent]
-        model.nodes[node] = _spawn(ctx, names[node], parent_entity, components)
+        model.nodes[node] = ctx.spawn(names[node], components, parent=parent_entity)
         model.node_names[node] = names[node]
     for node, _ in order:  # meshes and skins once every joint exists
         n = asset.nodes[node]
@@ -209,8 +218,7 @@ def _add_mesh(model: GltfModel, asset, node: int, ctx) -> None:
     mesh = Mesh(vertices, np.concatenate([p.normals for p in primitives]), triangles, edges,
                 colors=colors, uvs=uvs)
     entity = model.nodes[node]
-    _esper.add_component(entity, mesh)
-    _esper.add_component(entity, Material(color=np.ones(3), shininess=32.0))
+    ctx.app.insert(entity, mesh, Material(color=np.ones(3), shininess=32.0))
     if n.skin is None:
         return
     skin = asset.skins[n.skin]
@@ -226,7 +234,7 @@ def _add_mesh(model: GltfModel, asset, node: int, ctx) -> None:
         ctx.error(f"{asset.path.name}: mesh {n.mesh}: vertex {int(np.argmax(empty))} has no positive weight "
                   f"(WEIGHTS_0 sums to 0)")
         return
-    _esper.add_component(entity, Skin(
+    ctx.app.insert(entity, Skin(
         bones=[model.nodes[j] for j in skin.joints], bone_names=[model.node_names[j] for j in skin.joints],
         weights=weights, explicit_weights=True, bind_inverse=skin.inverse_bind.copy(),
         rest_positions=vertices, rest_normals=mesh.normals, positions=vertices.copy(), normals=mesh.normals.copy()))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -196,6 +197,31 @@ def test_the_files_normals_are_kept(tmp_path):
     np.testing.assert_allclose(app.component("hero/tri", Mesh).normals, normals, atol=1e-6)
 
 
+def test_khronos_simple_skin_matches_the_evaluator(tmp_path):
+    """The Khronos sample SimpleSkin (CC0, tests/data): four buffers, interleaved joints and
+    weights (byteStride 16), a bone bending a strip over 5.5 s of slerped keys."""
+    import shutil
+
+    from conftest import ROOT
+
+    shutil.copy(ROOT / "tests" / "data" / "SimpleSkin.gltf", tmp_path / "SimpleSkin.gltf")
+    ref = Evaluator(tmp_path / "SimpleSkin.gltf")
+    app = App().load(scene(tmp_path, "SimpleSkin.gltf"))
+    names = app.component("hero", GltfModel).node_names
+    assert names == ["hero/node_0", "hero/node_1", "hero/node_2"]
+    corners = ref.read(0)[:, 0].astype(int)  # no NORMAL: flat normals, a vertex per triangle corner
+    bent = 0.0
+    for t in (0.0, 0.25, 1.3, 2.0, 3.7, 5.5, 6.0):
+        app.advance_to(t)
+        for i, name in enumerate(names):
+            np.testing.assert_allclose(app.component(name, Transform).world, ref.world(i, t), atol=1e-5)
+        world = app.component("hero/node_0", Transform).world
+        ours = app.component("hero/node_0", Skin).positions @ world[:3, :3].T + world[:3, 3]
+        np.testing.assert_allclose(ours, ref.skinned(0, t)[corners], atol=1e-5, err_msg=f"t = {t}")
+        bent = max(bent, np.abs(ours[:, 0] - ref.skinned(0, 0.0)[corners, 0]).max())
+    assert bent > 0.5, "the strip should bend"
+
+
 # ---- problems -------------------------------------------------------------------------------
 def _broken(tmp_path, edit):
     path = rigged_strip(tmp_path / "strip.gltf")
@@ -286,3 +312,65 @@ def test_the_shipped_character_is_what_its_generator_makes(tmp_path):
         sys.path.pop(0)
     make_gltf_character.main(["", str(tmp_path / "character.glb")])
     assert (tmp_path / "character.glb").read_bytes() == (ROOT / "scenes" / "character.glb").read_bytes()
+
+
+@pytest.mark.parametrize("seed, count", [(14, 60), pytest.param(1, 300, marks=pytest.mark.slow),
+                                         pytest.param(2, 300, marks=pytest.mark.slow)])
+def test_mutated_files_give_located_errors_never_a_traceback(tmp_path, seed, count):
+    """Fixed-seed mutations of a valid file (a member replaced by a number, a string, a list, a
+    negative or huge index, null): loading either works or raises SceneError at the gltf key,
+    with no numpy warning (tests run with warnings as they are; -W error finds them)."""
+    path = rigged_strip(tmp_path / "strip.gltf")
+    original = json.loads(path.read_text())
+    rng = np.random.default_rng(seed)
+    replacements = [-1, 10**9, "x", [], {}, None, 2.5, [1, 2]]
+    spots = []
+
+    def walk(value, trail):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                if k != "uri":
+                    spots.append(trail + [k])
+                    walk(v, trail + [k])
+        elif isinstance(value, list) and len(value) < 40:
+            for i, v in enumerate(value):
+                spots.append(trail + [i])
+                walk(v, trail + [i])
+
+    walk(original, [])
+    scene_path = scene(tmp_path)
+    for n in rng.choice(len(spots), min(count, len(spots)), replace=False):
+        doc = json.loads(json.dumps(original))
+        *parent, last = spots[n]
+        target = doc
+        for key in parent:
+            target = target[key]
+        target[last] = replacements[rng.integers(len(replacements))]
+        path.write_text(json.dumps(doc))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # a numpy warning is a value gone wrong unnoticed
+                App().load(scene_path)
+        except SceneError as err:
+            assert all(str(p).startswith(f"{scene_path}:4:11: entity 'hero': gltf: ") for p in err.problems), \
+                (spots[n], err.problems)
+
+
+def test_another_files_animation_plays_on_this_skeleton_by_node_names(tmp_path):
+    """A second file with the same named nodes and other motion (here: the strip itself, its
+    'Still' clip) drives the first file's nodes; a clip moving nodes it lacks is refused."""
+    rigged_strip(tmp_path / "strip.glb")
+    rigged_strip(tmp_path / "clips.glb")
+    ref = Evaluator(tmp_path / "strip.glb")
+    app = App().load(scene(tmp_path, "strip.glb", ", animation: {file: clips.glb, name: Still}"))
+    app.advance_to(0.7)
+    for i, name in enumerate(app.component("hero", GltfModel).node_names):
+        np.testing.assert_allclose(app.component(name, Transform).world, ref.world(i, 0.7, 1), atol=1e-5)
+    b = Builder()
+    b.node(root=True, name="Tail", translation=[0, 0, 0])
+    t_in = b.accessor(np.array([0.0, 1.0], np.float32), "SCALAR")
+    b.add("animations", {"name": "Wag", "samplers": [{"input": t_in, "output": b.accessor(np.zeros((2, 3)), "VEC3")}],
+                         "channels": [{"sampler": 0, "target": {"node": 0, "path": "translation"}}]})
+    b.save(tmp_path / "tail.glb")
+    with pytest.raises(SceneError, match="animation: tail.glb's 'Wag' moves nodes strip.glb does not have: 'Tail'"):
+        App().load(scene(tmp_path, "strip.glb", ", animation: {file: tail.glb}"))

@@ -1,4 +1,4 @@
-"""The play key map (DESIGN §7), applied without a window, and live reload."""
+"""The play key map (docs/cli.md), applied without a window, and live reload."""
 
 from __future__ import annotations
 
