@@ -125,30 +125,34 @@ def measure(tmp: Path, count: int, chains: bool, steps: int, loads: int) -> dict
     values = scene_arrays(count, chains)
     path = write_scene(tmp / f"entities_{count}_{'chains' if chains else 'flat'}.yaml", values)
     text = path.read_text()
-    load, parse = median_pair(lambda: App().load(path), lambda: yaml.load(text, Loader=LOADER), loads)
-    gc.collect()
-    tracemalloc.start()
-    before = tracemalloc.get_traced_memory()[0]
+    load = parse = held = None
+    if loads:  # load figures cost several loads: --loads 0 measures steps only
+        load, parse = median_pair(lambda: App().load(path), lambda: yaml.load(text, Loader=LOADER), loads)
+        gc.collect()
+        tracemalloc.start()
+        before = tracemalloc.get_traced_memory()[0]
     app = App().load(path)
-    held = tracemalloc.get_traced_memory()[0] - before
-    tracemalloc.stop()
+    if loads:
+        held = tracemalloc.get_traced_memory()[0] - before
+        tracemalloc.stop()
     yardstick = Yardstick(values)
     app.step(3)
     check(app, yardstick, count)
     clock = app.clock
     step, numpy_step = median_pair(app.step, lambda: yardstick.step(clock.time), steps)
     check(app, yardstick, count)
-    return {"step": step, "numpy": numpy_step, "load": load, "parse": parse, "bytes": held / count}
+    return {"step": step, "numpy": numpy_step, "load": load, "parse": parse, "bytes": held and held / count}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10_000, 100_000])
     parser.add_argument("--steps", type=int, default=30, help="interleaved step repeats per size")
-    parser.add_argument("--loads", type=int, default=2, help="interleaved load repeats per size")
+    parser.add_argument("--loads", type=int, default=2, help="interleaved load repeats per size (0: steps only)")
+    parser.add_argument("--layouts", nargs="+", choices=("chains", "flat"), default=["chains", "flat"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        for chains in (True, False):
+        for chains in [layout == "chains" for layout in args.layouts]:
             layout = f"chains of {CHAIN}" if chains else "flat"
             previous = None
             for count in args.sizes:
@@ -157,8 +161,9 @@ def main() -> None:
                     f", per-entity cost ratio {(r['step'] / count) / (previous[1] / previous[0]):.2f} vs {previous[0]}"
                 print(f"{layout:12s} {count:7d} entities: step {r['step'] * 1e3:8.3f} ms, plain numpy "
                       f"{r['numpy'] * 1e3:8.3f} ms, ratio {r['step'] / r['numpy']:.2f}x the yardstick{linear}")
-                print(f"{'':12s} {'':7s}           load {r['load']:8.3f} s, bare YAML parse {r['parse']:8.3f} s, "
-                      f"ratio {r['load'] / r['parse']:.2f}x the parse; memory {r['bytes']:.0f} bytes per entity")
+                if r["load"] is not None:
+                    print(f"{'':12s} {'':7s}           load {r['load']:8.3f} s, bare YAML parse {r['parse']:8.3f} s, "
+                          f"ratio {r['load'] / r['parse']:.2f}x the parse; memory {r['bytes']:.0f} bytes per entity")
                 previous = (count, r["step"])
 
 
