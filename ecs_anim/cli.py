@@ -1,4 +1,4 @@
-"""ecs-anim command line: play, render, inspect, validate, schema, export.
+"""ecs-anim command line: play, render, inspect, validate, schema, export (docs/cli.md).
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -8,29 +8,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import threading
 
 from .app import PluginError
 from .errors import SceneError
+from .frames import check_frames, check_steps, load_frames
 from .schedule import ScheduleError
 
 EXIT_BAD_INPUT = 2
-
-MAX_STEPS = 1_000_000
-"""Most fixed steps one command may simulate (10,000 s at 10 ms); a larger --time is refused at
-once instead of running for hours (an empty scene takes about 30 us a step)."""
-
-
-def check_steps(command: str, option: str, t: float, timestep: float) -> str | None:
-    """Why reaching time ``t`` from 0 is refused, or None when it is within MAX_STEPS."""
-    steps = t / timestep  # may be inf (--time 1e308): compare before rounding
-    if steps < MAX_STEPS + 0.5:
-        return None
-    count = f"{round(steps):,}" if steps < 1e15 else f"{steps:.3g}" if math.isfinite(steps) else "over 1e+308"
-    return (f"{command}: {option} {t:g} s takes {count} steps of {timestep * 1000:g} ms; at most {MAX_STEPS:,} "
-            f"steps are allowed ({MAX_STEPS * timestep:g} s at this timestep)")
 
 
 def _size(text: str) -> str:
@@ -95,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("inspect", help="simulate to a time and print the state")
     p.add_argument("scene")
     p.add_argument("--time", type=_nonnegative, default=0.0, help="seconds; reached by round(t / timestep) steps")
-    p.add_argument("--json", action="store_true", help="print the DESIGN §6 JSON object")
+    p.add_argument("--json", action="store_true", help="print the state as one JSON object (docs/cli.md)")
     p.add_argument("--profile", action="store_true", help="print the time per step of each system")
     p.add_argument("--cache", help="read the frame at --time from this baked cache instead of simulating")
 
@@ -128,6 +116,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=_nonnegative, default=0.0, help="USD: first frame time (default 0)")
     p.add_argument("--end", type=_nonnegative, default=None,
                    help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")
+    for command in ("play", "render", "inspect", "validate", "bake"):
+        if command in sub.choices:
+            sub.choices[command].add_argument(
+                "--trust", action="store_true",
+                help="let the scene import plugin modules from its own folder (runs their code; see docs/plugins.md)")
     return parser
 
 
@@ -140,30 +133,6 @@ def _frames_command(sub, name: str, help: str, output: str) -> argparse.Argument
     p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
     p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
     return p
-
-
-def check_frames(command: str, start: float, end: float, fps: float) -> str | None:
-    """Why the frames start + i / fps <= end cannot be made (end before start, too many), or None."""
-    from .offscreen import MAX_FRAMES
-
-    if end < start:
-        return f"{command}: --end ({end:g}) is before --start ({start:g})"
-    if (end - start) * fps + 1 > MAX_FRAMES:
-        return f"{command}: {(end - start) * fps + 1:,.0f} frames; at most {MAX_FRAMES:,} are allowed"
-    return None
-
-
-def load_frames(command: str, args):
-    """(app, frame times, None) for a frames command's scene and range (args: scene, start,
-    end, fps), or (None, None, why not) when the range takes more than MAX_STEPS."""
-    from .app import App
-    from .offscreen import frame_times
-
-    app = App().load(args.scene)
-    refused = check_steps(command, "--end", args.end, app.clock.timestep)
-    if refused:
-        return None, None, refused
-    return app, frame_times(float(args.start or 0.0), args.end, args.fps), None
 
 
 def _workers(text: str) -> int:
@@ -392,9 +361,15 @@ def cmd_export(args) -> int:
     ecs_anim/export.py."""
     from pathlib import Path
 
-    if Path(args.output).suffix.lower() in GLTF_EXPORTERS:
+    suffix = Path(args.output).suffix.lower()
+    if suffix in GLTF_EXPORTERS:
         return _export_gltf(args)
-    from .export import export_command
+    from .export import EXPORTERS as USD_EXPORTERS, export_command
+
+    if suffix not in USD_EXPORTERS:
+        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; expected one of "
+              f"{', '.join([*GLTF_EXPORTERS, *USD_EXPORTERS])}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
     if args.end is None:
         print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)",
@@ -416,7 +391,12 @@ def _interrupt(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from . import trust
+
     args = build_parser().parse_args(argv)
+    trust.forget_flags()
+    if getattr(args, "trust", False):
+        trust.trust_folder(os.path.dirname(os.path.abspath(args.scene)))
     previous = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         return COMMANDS[args.command](args)

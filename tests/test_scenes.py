@@ -1,4 +1,4 @@
-"""Every shipped scene loads, steps, restarts to the same state and inspects as DESIGN §6 JSON."""
+"""Every shipped scene loads, steps, restarts to the same state and inspects as the JSON of docs/cli.md."""
 
 import json
 import math

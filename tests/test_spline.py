@@ -1,4 +1,4 @@
-"""KeyframeBezierSpline against the cubic Bernstein formula worked by hand (DESIGN §4)."""
+"""KeyframeBezierSpline against the cubic Bernstein formula worked by hand (docs/architecture.md, conventions)."""
 
 import numpy as np
 import pytest
