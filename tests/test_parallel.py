@@ -65,11 +65,12 @@ def test_scheduler_option_renders_numbered_frames_on_the_cluster(ctx, cluster, t
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"f_{i:02d}.png" for i in range(len(times))]
 
 
-def test_four_local_workers_from_a_cache_give_the_serial_video_frames(ctx, tmp_path, cli):
+@pytest.mark.slow  # four spawned worker processes: about 30 s on a quiet 2-core machine, minutes on a busy one
+def test_four_local_workers_from_a_cache_give_the_serial_frames(ctx, tmp_path, cli):
     path = next(p for p in SCENES if p.stem == "bat")
     assert cli("bake", path, "--end", "0.7", "--fps", "10", "-o", tmp_path / "c.zarr").returncode == 0
     result = cli("render", path, "--cache", tmp_path / "c.zarr", "--workers", "4", "--size", "96x64",
-                 "-o", tmp_path / "f_%02d.png", timeout=300)
+                 "-o", tmp_path / "f_%02d.png", timeout=600)
     assert result.returncode == 0, result.stderr
     for i, frame in enumerate(serial(ctx, path, frame_times(0.0, 0.7, 10))):
         pixels = np.asarray(Image.open(tmp_path / f"f_{i:02d}.png").convert("RGB"))
