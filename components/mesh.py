@@ -20,8 +20,9 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
-from ecs_anim.registries import PRIMITIVES
+from ecs_anim import memory as _memory
 from ecs_anim.files import file_problem as _file_problem
+from ecs_anim.registries import PRIMITIVES
 from ecs_anim.schema import INVALID as _INVALID
 from ecs_anim.schema import child_node
 from ecs_anim.schema import AnyValue as _AnyValue
@@ -53,12 +54,17 @@ class Mesh:
     normals   : (V, 3) float32, unit length
     triangles : (F, 3) uint32, vertex indices, counter-clockwise seen from the front
     edges     : (E, 2) uint32, unique edges of the polygons (quad diagonals excluded), lo < hi
+    colors    : (V, 3) float32 linear RGB or None: per-vertex colours, drawn instead of the
+                Material's colour (a glTF file's base colour and texture)
+    uvs       : (V, 2) float32 or None: texture coordinates as the file gave them
     """
 
     vertices: _np.ndarray
     normals: _np.ndarray
     triangles: _np.ndarray
     edges: _np.ndarray
+    colors: _np.ndarray | None = None
+    uvs: _np.ndarray | None = None
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Mesh | None":
@@ -86,6 +92,8 @@ class Mesh:
             ctx.error(f"the mesh would have {count:,} vertices after subdivide: {levels}; at most {MAX_VERTICES:,} "
                       f"are allowed (use fewer levels or a coarser mesh)", child_node(ctx.node, "subdivide"),
                       key=f"{ctx.key}.subdivide")
+            return None
+        if not _memory.reserve(ctx, count * _memory.BYTES_PER_VERTEX, f"a mesh of {count:,} vertices"):
             return None
         if kind is not None and primitive.counts is not None:
             vertices, normals, tris, quads = primitive.build(**args)

@@ -116,8 +116,6 @@ def apply(app, frame: Frame) -> None:
     """Put a cached frame's state into the app's components, for drawing (no simulation):
     world matrices (and each bone's box matrix, world @ S(size), as BoneSystem makes it),
     particle pools and deformed skins. The clock shows the frame's time."""
-    import esper
-
     from .components.bone import Bone
     from .components.particles import Particles
     from .components.skin import Skin
@@ -125,8 +123,7 @@ def apply(app, frame: Frame) -> None:
     rows = _rows(app)
     app.transforms.world[rows[rows >= 0]] = frame.world[rows >= 0]
     index = {entity: i for i, entity in enumerate(app.names.values())}
-    app._activate()
-    for entity, bone in esper.get_component(Bone):
+    for entity, bone in app.query(Bone):
         m = frame.world[index[entity]].copy()
         m[:, :3] *= bone.size
         bone.m = m

@@ -207,7 +207,7 @@ def draw_skin(frame: Frame, entity: int, skin) -> None:
     positions, normals = skin.positions, skin.normals
     if len(positions) != len(mesh.vertices):  # not skinned yet: draw the rest pose
         positions, normals = mesh.vertices, mesh.normals
-    colors = None
+    colors = mesh.colors  # an imported glTF's vertex colours, else None
     if frame.view.bones and Bone is not None and len(bones) and skin.weights is not None:
         bone_colors = _bone_colors(frame, bones)
         colors = np.asarray(skin.weights, dtype=np.float32) @ bone_colors  # sum of colour x weight
@@ -235,7 +235,8 @@ def draw_mesh(frame: Frame, entity: int, mesh) -> None:
     transform = frame.app.try_component(entity, Transform)
     color, shininess = _material(frame.app, entity)
     frame.renderer.draw_mesh(("mesh", entity), mesh, mesh.vertices, mesh.normals, mesh.triangles,
-                             mesh.edges, transform.world, color=color, shininess=shininess, mode=frame.view.mode)
+                             mesh.edges, transform.world, color=color, colors=mesh.colors, shininess=shininess,
+                             mode=frame.view.mode)
 
 
 def mesh_bounds(app: App, entity: int, mesh) -> np.ndarray:
@@ -318,7 +319,7 @@ class RenderSystem(System):
         if target is None:
             return
         if self.renderer is None or self.renderer.ctx is not target.ctx:
-            self.renderer = gfx.Renderer(target.ctx)
+            self.renderer = gfx.Renderer(target.ctx, box=_BONE_BOX, sphere=_UNIT_SPHERE)
         r = self.renderer
         view = app.init_resource(ViewState)
         camera = ensure_camera(app)
@@ -347,6 +348,14 @@ def particle_shape(view: ViewState, style: ParticleStyle, has_geometry: bool) ->
 
 
 _DEFAULT_STYLE = ParticleStyle()
+
+if Mesh is not None:
+    from ecs_anim.components.mesh import box as _box, sphere as _sphere
+
+    _bone = _box((2.0, 1.0, 2.0))  # the box primitive, moved up so a bone's box starts at its joint
+    _BONE_BOX = (_bone.vertices + np.float32([0, 0.5, 0]), _bone.normals, _bone.triangles)
+    _unit = _sphere(1.0, segments=10, rings=6)  # instanced particles: its vertices are its normals
+    _UNIT_SPHERE = (_unit.vertices, _unit.triangles)
 
 
 class RenderPlugin(Plugin):
