@@ -55,6 +55,12 @@ def _positive(text: str) -> float:
     return value
 
 
+def _samples(text: str) -> int:
+    if text not in ("0", "1", "2", "4", "8", "16"):
+        raise argparse.ArgumentTypeError(f"expected 0 (off), 2, 4, 8 or 16 samples, got {text!r}")
+    return int(text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ecs-anim", description="Play, render and inspect ecs-anim scenes.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -64,6 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, default="960x540", help="window size WxH (default 960x540)")
     p.add_argument("--state-file", help="write the final state as JSON here on exit (for scripts and tests)")
     p.add_argument("--no-reload", action="store_true", help="do not watch the scene file for changes")
+    p.add_argument("--paused", action="store_true", help="open paused (default: start playing)")
+    p.add_argument("--samples", type=_samples, default=4, help="multisampling (MSAA) samples, 0 = off (default 4)")
+    p.add_argument("--no-shadows", action="store_true", help="no shadow from the key light (L toggles it)")
 
     p = sub.add_parser("render", help="render one frame (PNG) or a range (video or numbered PNGs), no screen needed")
     p.add_argument("scene")
@@ -74,6 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=_positive, default=30.0, help="frames per second of a range (default 30)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
+    p.add_argument("--samples", type=_samples, default=4, help="multisampling (MSAA) samples, 0 = off (default 4)")
+    p.add_argument("--overlay", action="store_true", help="draw play's overlay (time, timestep, view, timeline) into the frames")
+    p.add_argument("--no-shadows", action="store_true", help="no shadow from the key light")
 
     p = sub.add_parser("inspect", help="simulate to a time and print the state")
     p.add_argument("scene")

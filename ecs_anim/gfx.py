@@ -115,6 +115,19 @@ class Camera:
             [_math.cos(pitch) * _math.sin(yaw), _math.sin(pitch), _math.cos(pitch) * _math.cos(yaw)]
         )
 
+    def copy(self) -> "Camera":
+        return Camera(self.eye.copy(), self.target.copy(), self.fov)
+
+    def frame(self, low, high) -> None:
+        """Aim at the centre of the box (low, high) from the distance that shows all of it,
+        keeping the direction the camera looks from (Blender's View All)."""
+        framed = Camera.framing(low, high, self.fov)
+        direction = self.eye - self.target
+        norm = _np.linalg.norm(direction)
+        direction = direction / norm if norm > 1e-9 else framed.eye - framed.target
+        self.target = framed.target
+        self.eye = framed.target + framed.distance * direction / _np.linalg.norm(direction)
+
     def zoom(self, factor: float) -> None:
         """Move the eye towards (factor < 1) or away from (> 1) the target."""
         self.eye = self.target + (self.eye - self.target) * max(factor, 1e-3)
@@ -568,11 +581,17 @@ class Offscreen:
         )
         self._resolve = ctx.framebuffer(color_attachments=[ctx.renderbuffer(self.size, 4)]) if self.samples else None
 
-    def read(self) -> _np.ndarray:
-        source = self.fbo
-        if self._resolve is not None:
-            self.ctx.copy_framebuffer(self._resolve, self.fbo)
-            source = self._resolve
+    def resolve(self):
+        """The single-sample framebuffer holding the drawn image (multisampling resolved)."""
+        if self._resolve is None:
+            return self.fbo
+        self.ctx.copy_framebuffer(self._resolve, self.fbo)
+        return self._resolve
+
+    def read(self, resolve: bool = True) -> _np.ndarray:
+        """The image, top row first; ``resolve=False`` reads what resolve() left (an overlay
+        drawn over the resolved image)."""
+        source = self.resolve() if resolve else (self._resolve or self.fbo)
         data = source.read(components=3, alignment=1)
         w, h = self.size
         return _np.frombuffer(data, dtype=_np.uint8).reshape(h, w, 3)[::-1].copy()

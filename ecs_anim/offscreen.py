@@ -5,7 +5,7 @@ A range as video::          ecs-anim render scene.yaml --end 4 --fps 30 -o clip.
 A range as numbered PNGs::  ecs-anim render scene.yaml --end 4 -o frames_%04d.png
 
 A range renders the frames at start + i / fps for i = 0, 1, ... while the time is <= end, in
-order, each reached by fixed steps from time 0 (DESIGN §6), with a tqdm progress bar.
+order, each reached by fixed steps from time 0 (docs/architecture.md, Time), with a tqdm progress bar.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class HeadlessRenderer:
     """
 
     def __init__(self, app, size: tuple[int, int] = (960, 540), *, samples: int = DEFAULT_SAMPLES,
-                 view: str = "solid", ctx=None):
+                 view: str = "solid", ctx=None, overlay: bool = False, shadows: bool = True):
         from .systems.render import ensure_camera, view_state
 
         self.app = app
@@ -60,17 +60,33 @@ class HeadlessRenderer:
         state = view_state(app)
         state.bones = view == "bones"
         state.mode = "solid" if view == "bones" else view
+        state.shadows = shadows
         ensure_camera(app)
+        self.overlay = self.controls = None
+        if overlay:
+            from .overlay import Overlay
+            from .viewer import Controls
+
+            self.controls = Controls(app, out=lambda text: None)
+            self.overlay = Overlay(self.ctx, self.target.size)
 
     def frame(self, time: float | None = None) -> _np.ndarray:
+        """The image at ``time`` (seconds; None: now), (h, w, 3) uint8, top row first."""
         if time is not None:
             self.app.advance_to(time)
         self.app.render()
-        return self.target.read()
+        if self.overlay is None:
+            return self.target.read()
+        resolved = self.target.resolve()  # the overlay is drawn sharp over the resolved scene
+        resolved.viewport = (0, 0, *self.target.size)
+        self.overlay.draw(resolved, self.controls)
+        return self.target.read(resolve=False)
 
     def release(self) -> None:
         self.app.resources.pop("gl", None)
         self.app.resources.pop("target", None)
+        if self.overlay is not None:
+            self.overlay.release()
         self.target.release()
 
 
@@ -97,7 +113,9 @@ def render_command(args) -> int:
         print(refused, file=_sys.stderr)
         return 2
     try:
-        renderer = HeadlessRenderer(app, size, view=getattr(args, "view", "solid") or "solid")
+        renderer = HeadlessRenderer(app, size, view=getattr(args, "view", "solid") or "solid",
+                                    samples=getattr(args, "samples", DEFAULT_SAMPLES),
+                                    overlay=getattr(args, "overlay", False), shadows=not getattr(args, "no_shadows", False))
     except _gfx.HeadlessError as exc:
         print(f"render: {exc}", file=_sys.stderr)
         return 1

@@ -61,12 +61,14 @@ class ViewState:
                          spheres, streaks or geometry; a points style becomes the emitter's
                          ``geometry:`` if it has one, else spheres); False = GL points
     grid               : draw the ground grid
+    shadows            : the key light casts shadows (a shadow map)
     """
 
     mode: str = "solid"
     bones: bool = False
     particle_geometry: bool | None = None
     grid: bool = True
+    shadows: bool = True
 
     def cycle_mode(self) -> str:
         modes = gfx.VIEW_MODES
