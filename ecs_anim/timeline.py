@@ -79,6 +79,7 @@ class Timeline:
         app = self.app
         c = app.clock
         playing = c.playing
+        self.furthest = max(self.furthest, c.time)
         self._check_key()
         here = c.steps if self._fresh() else -1
         i = _bisect.bisect_right(self._steps, target) - 1
