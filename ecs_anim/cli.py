@@ -83,16 +83,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=_positive, default=None, help="frames per second of a range (default 30, or the cache's)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
-<<<<<<< HEAD
     p.add_argument("--samples", type=_samples, default=4, help="multisampling (MSAA) samples, 0 = off (default 4)")
     p.add_argument("--overlay", action="store_true", help="draw play's overlay (time, timestep, view, timeline) into the frames")
     p.add_argument("--no-shadows", action="store_true", help="no shadow from the key light")
-=======
     p.add_argument("--cache", help="draw the frames from this baked cache (ecs-anim bake) instead of simulating")
     p.add_argument("--workers", type=_workers, default=None,
                    help="render a range in N worker processes through Dask (bakes first unless --cache)")
     p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://HOST:8786) to render a range on")
->>>>>>> main
 
     p = sub.add_parser("inspect", help="simulate to a time and print the state")
     p.add_argument("scene")
