@@ -34,6 +34,9 @@ DEFAULT_POINT_SIZE = 0.04
 VIEW_MODES = ("solid", "wireframe", "points")
 """What V cycles through."""
 
+MESH_POINT_PIXELS = 4.0
+"""Point size of the points view of a mesh, in pixels (whatever the distance)."""
+
 
 def shader_source(name: str) -> str:
     """Text of ``ecs_anim/shaders/<name>`` with ``#include "file"`` lines expanded."""
@@ -282,11 +285,11 @@ class _GpuPoints:
         r = self.renderer
         self.vao = r.ctx.vertex_array(r.flat, [(self.positions.buffer, "3f", "in_position"),
                                                (self.colors.buffer, "3f", "in_color")], skip_errors=True)
-        self.vao_spheres = r.ctx.vertex_array(
-            r.lit,
-            [(r.sphere_vbo, "3f", "in_position"), (r.sphere_vbo, "3f", "in_normal"),
-             (self.positions.buffer, "3f/i", "in_offset"), (self.colors.buffer, "3f/i", "in_icolor")],
-            index_buffer=r.sphere_ibo, index_element_size=4, skip_errors=True,
+        self.vao_spheres = r.ctx.vertex_array(  # impostors: a 4-corner strip per instance
+            r.impostor,
+            [(r.quad_vbo, "2f", "in_corner"), (self.positions.buffer, "3f/i", "in_offset"),
+             (self.colors.buffer, "3f/i", "in_icolor")],
+            skip_errors=True,
         )
 
     def update(self, positions, colors) -> None:
@@ -386,12 +389,9 @@ class Renderer:
         self._mgl = moderngl
         self.lit = ctx.program(vertex_shader=shader_source("lit.vert"), fragment_shader=shader_source("lit.frag"))
         self.flat = ctx.program(vertex_shader=shader_source("flat.vert"), fragment_shader=shader_source("flat.frag"))
-        from .components.mesh import sphere
-
-        unit = sphere(1.0, segments=10, rings=6)  # instanced particles: its vertices are its normals
-        self.sphere_vbo = ctx.buffer(unit.vertices.astype("f4").tobytes())
-        self.sphere_ibo = ctx.buffer(unit.triangles.astype("u4").tobytes())
-        self.sphere_count = unit.triangles.size
+        self.impostor = ctx.program(vertex_shader=shader_source("impostor.vert"),
+                                    fragment_shader=shader_source("impostor.frag"))
+        self.quad_vbo = ctx.buffer(_np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4").tobytes())
         gv, gc = grid_lines()
         self._grid = _GpuPoints(self, "grid", gv, gc)
         bv, bn, bt = box_geometry()
@@ -417,13 +417,18 @@ class Renderer:
         self.view_proj = self.proj @ self.view
         self.eye = camera.eye
         positions, colors = pack_lights(camera, list(lights))
-        lit = self.lit
-        lit["u_view_proj"].write(self.view_proj.T.astype("f4").tobytes())
-        lit["u_eye"].value = tuple(camera.eye)
-        lit["u_ambient"].value = AMBIENT
-        lit["u_light_count"].value = 1 + min(len(lights), MAX_LIGHTS - 1)
-        lit["u_light_position"].write(positions.tobytes())
-        lit["u_light_color"].write(colors.tobytes())
+        self.lit["u_view_proj"].write(self.view_proj.T.astype("f4").tobytes())
+        for program in (self.lit, self.impostor):
+            program["u_eye"].value = tuple(camera.eye)
+            program["u_ambient"].value = AMBIENT
+            program["u_light_count"].value = 1 + min(len(lights), MAX_LIGHTS - 1)
+            program["u_light_position"].write(positions.tobytes())
+            program["u_light_color"].write(colors.tobytes())
+        imp = self.impostor
+        imp["u_view"].write(self.view.T.astype("f4").tobytes())
+        imp["u_proj"].write(self.proj.T.astype("f4").tobytes())
+        imp["u_view_inverse"].write(_np.linalg.inv(self.view).T.astype("f4").tobytes())
+        imp["u_shininess"].value = 16.0
         flat = self.flat
         flat["u_view"].write(self.view.T.astype("f4").tobytes())
         flat["u_proj"].write(self.proj.T.astype("f4").tobytes())
@@ -456,11 +461,12 @@ class Renderer:
         self.lit["u_normal_matrix"].write(_m.normal_matrix(model).T.astype("f4").tobytes())
         self.flat["u_model"].write(model.T.astype("f4").tobytes())
 
-    def _flat(self, color=None, point_size: float = 0.0, round_points: bool = False) -> None:
+    def _flat(self, color=None, point_size: float = 0.0, round_points: bool = False, point_pixels: float = 0.0) -> None:
         f = self.flat
         f["u_use_vertex_color"].value = 0.0 if color is not None else 1.0
         f["u_color"].value = tuple(float(c) for c in (color if color is not None else (1, 1, 1)))
         f["u_point_size"].value = float(point_size)
+        f["u_point_pixels"].value = float(point_pixels)
         f["u_round_points"].value = int(round_points)
 
     def _lit(self, color=None, shininess: float = 32.0, instanced: bool = False, radius: float = 1.0,
@@ -495,20 +501,21 @@ class Renderer:
             if entry.edge_count:
                 entry.vao_edges.render(self._mgl.LINES, vertices=entry.edge_count)
         else:
-            self._flat(color if colors is None else None, point_size=0.02, round_points=True)
+            self._flat(color if colors is None else None, round_points=True, point_pixels=MESH_POINT_PIXELS)
             entry.vao_points.render(self._mgl.POINTS, vertices=entry.count)
 
     def draw_points(self, key, source, positions, colors, size: float = DEFAULT_POINT_SIZE,
                     as_spheres: bool = False) -> None:
         """World-space points, rewritten every frame: discs ``size`` metres across (distance-
-        attenuated GL points) or lit instanced spheres of that diameter."""
+        attenuated GL points) or lit spheres of that diameter, drawn as impostors (one
+        camera-facing quad per point, the sphere's surface and depth found per pixel)."""
         entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
         if not entry.fresh:
             entry.update(positions, colors)
         self._set_model(_np.eye(4))
         if as_spheres:
-            self._lit(None, 16.0, instanced=True, radius=size / 2)
-            entry.vao_spheres.render(self._mgl.TRIANGLES, vertices=self.sphere_count, instances=entry.count)
+            self.impostor["u_radius"].value = float(size / 2)
+            entry.vao_spheres.render(self._mgl.TRIANGLE_STRIP, vertices=4, instances=entry.count)
         else:
             self._flat(None, point_size=size, round_points=True)
             entry.vao.render(self._mgl.POINTS, vertices=entry.count)
@@ -561,7 +568,7 @@ class Renderer:
         self._cache.clear()
         for thing in (self._grid, self._box, self._box_lines):
             thing.release()
-        for thing in (self.sphere_vbo, self.sphere_ibo, self.lit, self.flat):
+        for thing in (self.quad_vbo, self.lit, self.flat, self.impostor):
             thing.release()
 
 

@@ -228,8 +228,9 @@ def test_view_modes_draw_differently(ctx):
         app, r = headless(ctx, path, view)
         view_state(app).grid = False
         images[view] = ~background_mask(r.frame(1.0))
-    # the solid skin covers its silhouette; its wireframe covers less, its vertex points less still
-    assert images["solid"].sum() > images["wireframe"].sum() > images["points"].sum() > 20
+    # the solid skin covers its silhouette, its wireframe less; the points view draws its vertices
+    assert images["solid"].sum() > images["wireframe"].sum() and images["points"].sum() > 20
+    assert (images["points"] != images["wireframe"]).sum() > 20, "points and wireframe must differ"
     assert not (images["wireframe"] & ~images["solid"]).sum() > 0.1 * images["wireframe"].sum(), \
         "the wireframe should lie inside the solid silhouette"
 

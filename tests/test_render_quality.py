@@ -1,5 +1,5 @@
-"""What makes a frame read well, through a headless EGL context: multisampled edges, the
-overlay in headless frames."""
+"""What makes a frame read well, through a headless EGL context: multisampled edges, impostor
+spheres, visible points, the overlay in headless frames."""
 
 from __future__ import annotations
 
@@ -75,3 +75,69 @@ def test_overlay_goes_into_headless_frames_only_when_asked(ctx, write_scene):
     assert np.abs(bar - plain[-20:-10, 20:460]).max() > 10, "the timeline bar is along the bottom"
     middle = (slice(140, 220), slice(200, 280))
     np.testing.assert_array_equal(overlaid[middle], plain[middle], err_msg="the overlay leaves the scene alone")
+
+
+def _blobs(mask):
+    """Sizes (pixels) of the 4-connected blobs of a boolean image, largest first."""
+    from scipy import ndimage
+
+    labels, count = ndimage.label(mask)
+    return sorted(np.bincount(labels.ravel())[1:], reverse=True) if count else []
+
+
+@pytest.mark.parametrize("distance", [4, 12])
+def test_points_view_of_a_mesh_draws_points_of_a_fixed_pixel_size(ctx, write_scene, distance):
+    path = write_scene(f"""
+        camera: {{eye: [0, 0, {distance}], target: [0, 0, 0], fov: 40}}
+        entities:
+          - name: tri
+            mesh: {{vertices: [[-1, -1, 0], [1, -1, 0], [0, 1, 0]], faces: [[0, 1, 2]]}}
+    """)
+    app = App().load(path)
+    renderer = HeadlessRenderer(app, SIZE, samples=0, ctx=ctx, view="points")
+    view_state(app).grid = False
+    lit = ~np.all(np.abs(renderer.frame().astype(int) - np.round(255 * np.array(gfx.CLEAR_COLOR))) <= 2, axis=-1)
+    renderer.release()
+    sizes = _blobs(lit)
+    assert len(sizes) == 3, f"three vertices, three points: {sizes}"
+    side = gfx.MESH_POINT_PIXELS
+    assert all(0.6 * side**2 <= s <= side**2 for s in sizes), f"points of about {side} px across at any distance: {sizes}"
+
+
+SPHERE = """
+camera: {eye: [0, 0, 5], target: [0, 0, 0], fov: 30}
+entities:
+  - name: dots
+    emitter: {count: 1, position: [0, 0, 0], speed: [0, 0], age: [100, 100], mass: 1, color: [0.2, 0.9, 0.3]}
+    particle_style: {shape: spheres, size: 1.0}
+  - name: wall
+    mesh: {primitive: box, size: [3, 3, 0.02]}
+    transform: {translation: [0.5, 0, 0.2]}
+"""
+
+
+def test_impostor_spheres_are_round_lit_and_meet_a_surface_where_a_sphere_would(ctx, write_scene):
+    from ecs_anim import math3d
+
+    size = (200, 200)
+    app = App().load(write_scene(SPHERE))
+    renderer = HeadlessRenderer(app, size, samples=0, ctx=ctx)
+    view_state(app).grid = False
+    pixels = renderer.frame().astype(int)
+    renderer.release()
+    green = (pixels[..., 1] > pixels[..., 0] + 30) & (pixels[..., 1] > pixels[..., 2] + 30)
+    # a wall through z = 0.2 in front of the sphere's centre: the sphere (radius 0.5) pokes
+    # through it inside the circle x^2 + y^2 <= 0.5^2 - 0.2^2 on the wall's side (x > -1)
+    proj = math3d.perspective(30, 1.0, 0.1, 100.0) @ math3d.look_at([0, 0, 5], [0, 0, 0])
+    rows, cols = np.mgrid[0:200, 0:200]
+    ndc_x, ndc_y = (cols + 0.5) / 100 - 1, 1 - (rows + 0.5) / 100
+    # the pixel's ray meets the wall plane z = 0.2 + 0.01 at x, y (by similar triangles from the eye)
+    scale = (5 - 0.21) / proj[1, 1]
+    x, y = ndc_x * scale, ndc_y * scale
+    poke = x**2 + y**2 < 0.5**2 - 0.21**2
+    inside = poke[2:-2, 2:-2]
+    assert green[2:-2, 2:-2][inside].mean() > 0.97, "the sphere shows through the wall where it pokes out"
+    ring = (x**2 + y**2 > (0.5**2 - 0.21**2) * 1.3) & (np.abs(x) < 1.4) & (np.abs(y) < 1.4)
+    assert green[ring].mean() < 0.02, "elsewhere the wall hides the sphere: its depth is a sphere's, not a flat quad's"
+    grey = pixels[green].mean(axis=1)
+    assert grey.max() - grey.min() > 40, "shaded like a lit sphere, not one flat colour"

@@ -1,6 +1,6 @@
 #version 330
 // Lit surfaces: meshes, skins and bone boxes (one model matrix), or instanced particles
-// (u_instanced = 1: spheres or an emitter's geometry; each instance scales the mesh by
+// (u_instanced = 1: an emitter's geometry; each instance scales the mesh by
 // u_radius, turns its +y axis along in_ivelocity when u_align = 1, and adds in_offset).
 uniform mat4 u_model;
 uniform mat3 u_normal_matrix;
