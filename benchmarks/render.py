@@ -1,7 +1,9 @@
 """Render benchmark (headless EGL): a 100k-particle frame through the render system against a
-bare moderngl draw of the same points in the same run, and the per-frame skin upload cost.
+bare moderngl draw of the same points in the same run, and the per-frame skin upload cost;
+particles as impostor spheres against points (30k and 200k), the overlay's and the shadow
+map's cost per frame, each against the same run's bare moderngl draw.
 
-    .venv/bin/python benchmarks/render.py [--frames 60] [--size 960x540]
+    .venv/bin/python benchmarks/render.py [--frames 60] [--size 960x540] [--counts 30000,200000]
 
 Both particle paths draw into the same offscreen framebuffer with the same point shader and
 upload the same arrays every frame (orphan + write), then wait for the GPU (ctx.finish), so
@@ -115,6 +117,88 @@ def bench_particles(ctx, tmp: Path, size, frames: int) -> dict:
     return {"count": len(pool.position), "ours": min(ours, ours2), "bare": min(bare, bare2)}
 
 
+def _bare_points(ctx, fbo, app, pool, size):
+    """A frame function drawing ``pool`` as GL points with nothing else: clear, upload, one draw."""
+    import moderngl
+
+    program = ctx.program(vertex_shader=gfx.shader_source("flat.vert"), fragment_shader=gfx.shader_source("flat.frag"))
+    camera = app.resources["camera"]
+    view, proj = camera.view(), camera.projection(size[0] / size[1])
+    program["u_model"].write(np.eye(4, dtype="f4").tobytes())
+    program["u_view"].write(view.T.astype("f4").tobytes())
+    program["u_proj"].write(proj.T.astype("f4").tobytes())
+    program["u_point_size"].value = gfx.DEFAULT_POINT_SIZE
+    program["u_point_pixels"].value = 0.0
+    program["u_pixels_per_unit"].value = float(proj[1, 1] * size[1] / 2)
+    program["u_use_vertex_color"].value = 1.0
+    program["u_round_points"].value = 1
+    vbo_p = ctx.buffer(reserve=pool.position.nbytes, dynamic=True)
+    vbo_c = ctx.buffer(reserve=pool.color.nbytes, dynamic=True)
+    vao = ctx.vertex_array(program, [(vbo_p, "3f", "in_position"), (vbo_c, "3f", "in_color")])
+
+    def bare_frame():
+        fbo.use()
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.PROGRAM_POINT_SIZE)
+        fbo.clear(*gfx.CLEAR_COLOR, 1.0, depth=1.0)
+        vbo_p.orphan(pool.position.nbytes)
+        vbo_p.write(pool.position)
+        vbo_c.orphan(pool.color.nbytes)
+        vbo_c.write(pool.color)
+        vao.render(moderngl.POINTS)
+        ctx.finish()
+
+    return bare_frame
+
+
+SNOW = """
+seed: 21
+camera: {eye: [0, 2.5, 12], target: [0, 2.5, 0], fov: 55}
+entities:
+  - name: ground
+    mesh: {primitive: box, size: [16, 0.02, 10]}
+    transform: {translation: [0, -0.01, 0]}
+  - name: sky
+    transform: {translation: [0, 3.25, 0]}
+    emitter: {count: %d, shape: box, size: [14, 5.5, 8], speed: [0, 0.15], color: [0.9, 0.92, 1.0], age: [100, 100], mass: 1}
+    particle_style: {shape: spheres, size: 0.04}
+"""
+
+
+def bench_styles(ctx, tmp: Path, size, frames: int, count: int) -> dict:
+    """Medians of interleaved repeats: the snow frame with impostor spheres, with points (P),
+    with spheres and no shadows, with the overlay, and a bare moderngl draw of the points."""
+    from ecs_anim.components.particles import Particles
+    from ecs_anim.overlay import Overlay
+    from ecs_anim.systems.render import view_state
+    from ecs_anim.viewer import Controls
+
+    app = App().load(write(tmp, f"snow{count}.yaml", SNOW % count))
+    r = HeadlessRenderer(app, size, samples=0, ctx=ctx)
+    view = view_state(app)
+    pool = app.component("sky", Particles)
+    overlay, controls = Overlay(ctx, size), Controls(app, out=None)
+
+    def styled(geometry, shadows, with_overlay=False):
+        def frame():
+            view.particle_geometry, view.shadows = geometry, shadows
+            app.render()
+            if with_overlay:
+                overlay.draw(r.target.fbo, controls, fps=60.0)
+            ctx.finish()
+        return frame
+
+    runs = {"spheres": styled(True, True), "points": styled(False, True), "spheres_no_shadows": styled(True, False),
+            "points_no_shadows": styled(False, False), "overlay": styled(False, False, True),
+            "bare": _bare_points(ctx, r.target.fbo, app, pool, size)}
+    samples = {name: [] for name in runs}
+    for _ in range(3):  # interleaved, so drift in the machine's load shows up in every figure
+        for name, fn in runs.items():
+            samples[name].append(timed(fn, max(frames // 3, 1)))
+    overlay.release()
+    r.release()
+    return {name: statistics.median(values) for name, values in samples.items()}
+
+
 def bench_skin(ctx, tmp: Path, size, frames: int, subdivide: int) -> dict:
     from ecs_anim.components.skin import Skin
     from ecs_anim.systems.render import RenderSystem
@@ -159,6 +243,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--size", default="960x540")
+    parser.add_argument("--counts", default="30000,200000", help="particle counts of the impostor/points figures")
     args = parser.parse_args()
     size = parse_size(args.size)
     ctx = gfx.create_headless_context()
@@ -172,6 +257,19 @@ def main() -> None:
         print(f"| same points, bare moderngl draw | {p['bare'] * 1e3:.2f} ms |")
         print(f"| overhead (system / bare) | {p['ours'] / p['bare']:.2f}x (target <= 1.2x) |")
         print(f"| render system CPU per frame (a mesh, an emitter, the grid; GPU excluded) | {bench_cpu(ctx, tmp, args.frames) * 1e3:.2f} ms |")
+        for count in (int(c) for c in args.counts.split(",")):
+            f = bench_styles(ctx, tmp, size, args.frames, count)
+            k = f"{count // 1000}k" if count >= 1000 else str(count)
+            print(f"| {k} snow, impostor spheres (grid, floor, shadows) | {f['spheres'] * 1e3:.2f} ms |")
+            print(f"| {k} snow, points (grid, floor, shadows) | {f['points'] * 1e3:.2f} ms |")
+            print(f"| {k} impostors / points | {f['spheres'] / f['points']:.2f}x (target <= 1.5x) |")
+            print(f"| {k} impostors / points, no shadows | {f['spheres_no_shadows'] / f['points_no_shadows']:.2f}x |")
+            print(f"| {k} shadows' cost (points frame with / without) | "
+                  f"{(f['points'] - f['points_no_shadows']) * 1e3:.2f} ms ({f['points'] / f['points_no_shadows']:.2f}x) |")
+            print(f"| {k} overlay's cost (points, no shadows: with / without) | "
+                  f"{(f['overlay'] - f['points_no_shadows']) * 1e3:.2f} ms ({f['overlay'] / f['points_no_shadows']:.2f}x) |")
+            print(f"| {k} bare moderngl draw of the points | {f['bare'] * 1e3:.2f} ms "
+                  f"(impostors {f['spheres'] / f['bare']:.2f}x, points {f['points'] / f['bare']:.2f}x of it) |")
         for subdivide in (3, 5):
             s = bench_skin(ctx, tmp, size, args.frames, subdivide)
             print(f"| skin upload, {s['vertices']} vertices ({s['bytes'] / 1e6:.2f} MB) | "

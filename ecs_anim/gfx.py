@@ -285,12 +285,8 @@ class _GpuPoints:
         r = self.renderer
         self.vao = r.ctx.vertex_array(r.flat, [(self.positions.buffer, "3f", "in_position"),
                                                (self.colors.buffer, "3f", "in_color")], skip_errors=True)
-        self.vao_spheres = r.ctx.vertex_array(  # impostors: a 4-corner strip per instance
-            r.impostor,
-            [(r.quad_vbo, "2f", "in_corner"), (self.positions.buffer, "3f/i", "in_offset"),
-             (self.colors.buffer, "3f/i", "in_icolor")],
-            skip_errors=True,
-        )
+        self.vao_spheres = r.ctx.vertex_array(r.impostor, [(self.positions.buffer, "3f", "in_position"),
+                                                           (self.colors.buffer, "3f", "in_color")], skip_errors=True)
 
     def update(self, positions, colors) -> None:
         grown = self.positions.write(positions)
@@ -391,7 +387,6 @@ class Renderer:
         self.flat = ctx.program(vertex_shader=shader_source("flat.vert"), fragment_shader=shader_source("flat.frag"))
         self.impostor = ctx.program(vertex_shader=shader_source("impostor.vert"),
                                     fragment_shader=shader_source("impostor.frag"))
-        self.quad_vbo = ctx.buffer(_np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4").tobytes())
         gv, gc = grid_lines()
         self._grid = _GpuPoints(self, "grid", gv, gc)
         bv, bn, bt = box_geometry()
@@ -429,6 +424,8 @@ class Renderer:
         imp["u_proj"].write(self.proj.T.astype("f4").tobytes())
         imp["u_view_inverse"].write(_np.linalg.inv(self.view).T.astype("f4").tobytes())
         imp["u_shininess"].value = 16.0
+        imp["u_viewport"].value = (float(max(w, 1)), float(max(h, 1)))
+        imp["u_pixels_per_unit"].value = float(self.proj[1, 1] * self.viewport_height / 2)
         flat = self.flat
         flat["u_view"].write(self.view.T.astype("f4").tobytes())
         flat["u_proj"].write(self.proj.T.astype("f4").tobytes())
@@ -507,15 +504,16 @@ class Renderer:
     def draw_points(self, key, source, positions, colors, size: float = DEFAULT_POINT_SIZE,
                     as_spheres: bool = False) -> None:
         """World-space points, rewritten every frame: discs ``size`` metres across (distance-
-        attenuated GL points) or lit spheres of that diameter, drawn as impostors (one
-        camera-facing quad per point, the sphere's surface and depth found per pixel)."""
+        attenuated GL points) or lit spheres of that diameter, drawn as impostors (one point
+        sprite per point, covering its silhouette; the sphere's surface and depth are found
+        per pixel)."""
         entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
         if not entry.fresh:
             entry.update(positions, colors)
         self._set_model(_np.eye(4))
         if as_spheres:
             self.impostor["u_radius"].value = float(size / 2)
-            entry.vao_spheres.render(self._mgl.TRIANGLE_STRIP, vertices=4, instances=entry.count)
+            entry.vao_spheres.render(self._mgl.POINTS, vertices=entry.count)
         else:
             self._flat(None, point_size=size, round_points=True)
             entry.vao.render(self._mgl.POINTS, vertices=entry.count)
@@ -568,7 +566,7 @@ class Renderer:
         self._cache.clear()
         for thing in (self._grid, self._box, self._box_lines):
             thing.release()
-        for thing in (self.quad_vbo, self.lit, self.flat, self.impostor):
+        for thing in (self.lit, self.flat, self.impostor):
             thing.release()
 
 

@@ -20,7 +20,8 @@ RUNS = [
     (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
     (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
     (["skinning.py", "--smoke"], ["dense-3V ms", "topk/dense", "SkinningSystem"]),
-    pytest.param(["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"],
+    pytest.param(["render.py", "--frames", "2", "--size", "160x90", "--counts", "300"],
+                 ["bare moderngl draw", "overhead (system / bare)", "impostors / points", "overlay's cost", "shadows' cost"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
     (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive"]),
 ]
