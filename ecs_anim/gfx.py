@@ -136,6 +136,53 @@ class Camera:
         self.eye = self.target + (self.eye - self.target) * max(factor, 1e-3)
 
 
+SHADOW_MAP_SIZE = 2048
+"""Pixels per side of the key light's shadow map."""
+
+SHADOW_STRENGTH = 0.7
+"""Share of the key light a full shadow takes away (1 would leave shadowed ground ambient-black)."""
+
+SHADOW_OFFSET = (2.0, 4.0)
+"""glPolygonOffset (factor, units) of the shadow pass, so lit surfaces do not shadow themselves."""
+
+
+def key_light(lights: list[dict]) -> int:
+    """Index (in pack_lights' order) of the light that casts shadows: the scene's first sun
+    (a light with a direction), else light 0, the headlight."""
+    for i, light in enumerate(list(lights)[: MAX_LIGHTS - 1], start=1):
+        if light.get("direction") is not None:
+            return i
+    return 0
+
+
+def shadow_direction(camera: Camera, lights: list[dict]) -> _np.ndarray:
+    """(3,) unit vector towards the light whose shadows are drawn: the scene's first sun, else
+    a light high above the eye (mostly overhead, leaning a little towards the camera), so
+    shadows fall just below and behind what casts them and the sides the camera sees stay lit:
+    heights and landings read at a glance, as in Blender's solid view."""
+    key = key_light(lights)
+    if key:
+        return -_np.asarray(list(lights)[key - 1]["direction"], float)
+    towards_eye = camera.eye - camera.target
+    towards_eye = towards_eye / max(float(_np.linalg.norm(towards_eye)), 1e-9)
+    direction = towards_eye + _np.array([0.0, 4.0, 0.0])
+    return direction / _np.linalg.norm(direction)
+
+
+def shadow_view_proj(towards_light, low, high) -> tuple[_np.ndarray, _np.ndarray]:
+    """(view, projection) of an orthographic camera looking along a sun's light onto the box
+    (low, high) in world space, its square just holding the box's bounding sphere. The box is
+    stretched down to the ground (y = 0), where shadows are looked for."""
+    low, high = _np.minimum(_np.asarray(low, float), [_np.inf, 0.0, _np.inf]), _np.asarray(high, float)
+    center = (low + high) / 2
+    radius = max(float(_np.linalg.norm(high - low)) / 2, 0.5) * 1.05
+    direction = _np.asarray(towards_light, float) / max(float(_np.linalg.norm(towards_light)), 1e-9)
+    up = _np.array([0.0, 1.0, 0.0]) if abs(direction[1]) < 0.99 else _np.array([0.0, 0.0, 1.0])
+    view = _m.look_at(center + direction * 2 * radius, center, up)
+    proj = _m.orthographic(radius, radius, radius * 0.01, radius * 4)
+    return view, proj
+
+
 def pack_lights(camera: Camera, lights: list[dict]) -> tuple[_np.ndarray, _np.ndarray]:
     """(MAX_LIGHTS, 4) positions and (MAX_LIGHTS, 3) colours for the lit shader.
 
@@ -373,7 +420,9 @@ class _GpuInstances:
 class Renderer:
     """Draws arrays into a framebuffer with a moderngl context it is given.
 
-    Per frame: ``begin(target, camera, lights)``, then ``draw_*`` calls, then ``end()``.
+    Per frame: ``begin(target, camera, lights)``, then ``draw_*`` calls, then ``end()``. The
+    draws upload their buffers at once and are queued: end() runs the lit ones into the key
+    light's shadow map first (when shadows are on), then all of them into the target.
     Buffers are cached by a key the caller gives (e.g. an entity id) and rebuilt when the
     ``source`` object behind the key changes; keys not drawn in a frame are released at end().
     """
@@ -394,49 +443,121 @@ class Renderer:
         self._box_lines = _GpuMesh(self, "box-lines", BOX_VERTICES, None, _np.zeros((0, 3), "u4"), BOX_EDGES)
         self._cache: dict[_Hashable, _Any] = {}
         self._seen: set = set()
+        self._queue: list = []
+        self._shadow_map = self._shadow_fbo = None  # made on the first shadowed frame
+        self._no_shadow = ctx.depth_texture((1, 1), data=_np.ones(1, "f4").tobytes())  # bound when not sampling
+        self._no_shadow.compare_func = "<="
+        self._light_view_proj = None
         self.view = self.proj = self.view_proj = _np.eye(4)
         self.eye = _np.zeros(3)
 
     # ---- frame ------------------------------------------------------------------------
-    def begin(self, target, camera: Camera, lights: list[dict] = (), clear=CLEAR_COLOR) -> None:
-        """Bind ``target``, clear it and set the camera and lights for this frame."""
-        ctx = self.ctx
+    def begin(self, target, camera: Camera, lights: list[dict] = (), clear=CLEAR_COLOR, *,
+              shadows: bool = False, bounds=None) -> None:
+        """Start a frame into ``target`` with the camera and lights. ``shadows``: the key light
+        casts shadows onto lit surfaces, over the world box ``bounds`` (low, high) that holds
+        everything that casts or receives them. Draws are queued and run at end()."""
         target.use()
         x, y, w, h = target.viewport
+        self.target, self.clear = target, clear
         self.viewport_height = max(h, 1)
-        ctx.enable(self._mgl.DEPTH_TEST | self._mgl.PROGRAM_POINT_SIZE)
-        ctx.disable(self._mgl.CULL_FACE | self._mgl.BLEND)
-        target.clear(*clear, 1.0, depth=1.0)
         self.view = camera.view()
         self.proj = camera.projection(w / max(h, 1))
         self.view_proj = self.proj @ self.view
         self.eye = camera.eye
         positions, colors = pack_lights(camera, list(lights))
-        self.lit["u_view_proj"].write(self.view_proj.T.astype("f4").tobytes())
+        key = key_light(lights)
         for program in (self.lit, self.impostor):
             program["u_eye"].value = tuple(camera.eye)
             program["u_ambient"].value = AMBIENT
             program["u_light_count"].value = 1 + min(len(lights), MAX_LIGHTS - 1)
             program["u_light_position"].write(positions.tobytes())
             program["u_light_color"].write(colors.tobytes())
-        imp = self.impostor
-        imp["u_view"].write(self.view.T.astype("f4").tobytes())
-        imp["u_proj"].write(self.proj.T.astype("f4").tobytes())
-        imp["u_view_inverse"].write(_np.linalg.inv(self.view).T.astype("f4").tobytes())
-        imp["u_shininess"].value = 16.0
-        imp["u_viewport"].value = (float(max(w, 1)), float(max(h, 1)))
-        imp["u_pixels_per_unit"].value = float(self.proj[1, 1] * self.viewport_height / 2)
-        flat = self.flat
-        flat["u_view"].write(self.view.T.astype("f4").tobytes())
-        flat["u_proj"].write(self.proj.T.astype("f4").tobytes())
-        # pixels per metre at distance 1: the projection's y scale times half the height
-        flat["u_pixels_per_unit"].value = float(self.proj[1, 1] * self.viewport_height / 2)
+            program["u_key_light"].value = key
+        self._light_view_proj = None
+        self._shadow_texel_metres = 0.0
+        if shadows and bounds is not None:
+            self._light_view_proj = shadow_view_proj(shadow_direction(camera, lights), *bounds)
+            self._shadow_texel_metres = 2.0 / self._light_view_proj[1][0, 0] / SHADOW_MAP_SIZE
+        self._set_camera(self.view, self.proj, (w, h))
+        self._queue: list[tuple[_Any, bool]] = []
         self._seen = set()
 
+    def _set_camera(self, view, proj, viewport, ortho: bool = False) -> None:
+        """The matrices of the pass: the camera's, or the key light's (the shadow pass)."""
+        view_proj = proj @ view
+        self.lit["u_view_proj"].write(view_proj.T.astype("f4").tobytes())
+        imp = self.impostor
+        imp["u_view"].write(view.T.astype("f4").tobytes())
+        imp["u_proj"].write(proj.T.astype("f4").tobytes())
+        imp["u_view_inverse"].write(_np.linalg.inv(view).T.astype("f4").tobytes())
+        imp["u_shininess"].value = 16.0
+        imp["u_viewport"].value = (float(max(viewport[0], 1)), float(max(viewport[1], 1)))
+        # pixels per metre at distance 1 (orthographic: per metre): the y scale times half the height
+        imp["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
+        imp["u_ortho"].value = int(ortho)
+        flat = self.flat
+        flat["u_view"].write(view.T.astype("f4").tobytes())
+        flat["u_proj"].write(proj.T.astype("f4").tobytes())
+        flat["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
+
+    def _draw(self, run, casts_shadow: bool = False) -> None:
+        """Queue a draw for end(); ``casts_shadow``: it is run in the shadow pass too."""
+        self._queue.append((run, casts_shadow))
+
     def end(self) -> None:
-        """Release the buffers of keys not drawn this frame (entities gone after a reload)."""
+        """Run the frame: the shadow pass (the queued lit draws, depth only, from the key
+        light), then every queued draw into the target; then release the buffers of keys not
+        drawn this frame (entities gone after a reload)."""
+        ctx, mgl = self.ctx, self._mgl
+        ctx.disable(mgl.CULL_FACE | mgl.BLEND)
+        ctx.enable(mgl.DEPTH_TEST | mgl.PROGRAM_POINT_SIZE)
+        shadowed = self._light_view_proj is not None
+        if shadowed:
+            self._shadow_pass()
+        self.target.use()
+        self.target.clear(*self.clear, 1.0, depth=1.0)
+        x, y, w, h = self.target.viewport
+        self._set_camera(self.view, self.proj, (w, h))
+        for program in (self.lit, self.impostor):
+            program["u_depth_only"].value = 0
+            program["u_shadows"].value = int(shadowed)
+            program["u_shadow_map"].value = 1
+            program["u_shadow_strength"].value = SHADOW_STRENGTH
+            program["u_shadow_texel"].value = 1.0 / SHADOW_MAP_SIZE
+            program["u_shadow_offset"].value = 2.0 * self._shadow_texel_metres
+            if shadowed:
+                program["u_light_view_proj"].write(self._shadow_lookup().T.astype("f4").tobytes())
+        (self._shadow_map if shadowed else self._no_shadow).use(location=1)
+        for run, _ in self._queue:
+            run()
+        self._queue = []
         for key in [k for k in self._cache if k not in self._seen]:
             self._cache.pop(key).release()
+
+    def _shadow_pass(self) -> None:
+        if self._shadow_map is None:
+            self._shadow_map = self.ctx.depth_texture((SHADOW_MAP_SIZE, SHADOW_MAP_SIZE))
+            self._shadow_map.compare_func = "<="
+            self._shadow_map.repeat_x = self._shadow_map.repeat_y = False
+            self._shadow_fbo = self.ctx.framebuffer(depth_attachment=self._shadow_map)
+        self._no_shadow.use(location=1)  # never sample the map being drawn
+        self._shadow_fbo.use()
+        self._shadow_fbo.clear(depth=1.0)
+        view, proj = self._light_view_proj
+        self._set_camera(view, proj, (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE), ortho=True)
+        for program in (self.lit, self.impostor):
+            program["u_depth_only"].value = 1
+            program["u_shadows"].value = 0
+        self.ctx.polygon_offset = SHADOW_OFFSET
+        for run, casts in self._queue:
+            if casts:
+                run()
+        self.ctx.polygon_offset = (0.0, 0.0)
+
+    def _shadow_lookup(self) -> _np.ndarray:
+        view, proj = self._light_view_proj
+        return proj @ view
 
     def _cached(self, key, source, make):
         self._seen.add(key)
@@ -476,11 +597,14 @@ class Renderer:
         lit["u_instanced"].value = int(instanced)
         lit["u_radius"].value = float(radius)
 
-    # ---- draws --------------------------------------------------------------------------
+    # ---- draws (queued; run at end()) ----------------------------------------------------
     def draw_grid(self) -> None:
-        self._set_model(_np.eye(4))
-        self._flat(None)
-        self._grid.vao.render(self._mgl.LINES)
+        def run():
+            self._set_model(_np.eye(4))
+            self._flat(None)
+            self._grid.vao.render(self._mgl.LINES)
+
+        self._draw(run)
 
     def draw_mesh(self, key, source, vertices, normals, triangles, edges, model, *, color=None,
                   colors=None, shininess: float = 32.0, mode: str = "solid", dynamic: bool = False) -> None:
@@ -489,17 +613,22 @@ class Renderer:
         entry = self._cached(key, source, lambda: _GpuMesh(self, source, vertices, normals, triangles, edges, colors))
         if dynamic and not entry.fresh:
             entry.update(vertices, normals, colors)
-        self._set_model(model)
-        if mode == "solid":
-            self._lit(color if colors is None else None, shininess)
-            entry.vao_lit.render(self._mgl.TRIANGLES, vertices=entry.tri_count)
-        elif mode == "wireframe":
-            self._flat(color if colors is None else None)
-            if entry.edge_count:
-                entry.vao_edges.render(self._mgl.LINES, vertices=entry.edge_count)
-        else:
-            self._flat(color if colors is None else None, round_points=True, point_pixels=MESH_POINT_PIXELS)
-            entry.vao_points.render(self._mgl.POINTS, vertices=entry.count)
+        color = color if colors is None else None
+
+        def run():
+            self._set_model(model)
+            if mode == "solid":
+                self._lit(color, shininess)
+                entry.vao_lit.render(self._mgl.TRIANGLES, vertices=entry.tri_count)
+            elif mode == "wireframe":
+                self._flat(color)
+                if entry.edge_count:
+                    entry.vao_edges.render(self._mgl.LINES, vertices=entry.edge_count)
+            else:
+                self._flat(color, round_points=True, point_pixels=MESH_POINT_PIXELS)
+                entry.vao_points.render(self._mgl.POINTS, vertices=entry.count)
+
+        self._draw(run, casts_shadow=mode == "solid")
 
     def draw_points(self, key, source, positions, colors, size: float = DEFAULT_POINT_SIZE,
                     as_spheres: bool = False) -> None:
@@ -510,13 +639,17 @@ class Renderer:
         entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
         if not entry.fresh:
             entry.update(positions, colors)
-        self._set_model(_np.eye(4))
-        if as_spheres:
-            self.impostor["u_radius"].value = float(size / 2)
-            entry.vao_spheres.render(self._mgl.POINTS, vertices=entry.count)
-        else:
-            self._flat(None, point_size=size, round_points=True)
-            entry.vao.render(self._mgl.POINTS, vertices=entry.count)
+
+        def run():
+            self._set_model(_np.eye(4))
+            if as_spheres:
+                self.impostor["u_radius"].value = float(size / 2)
+                entry.vao_spheres.render(self._mgl.POINTS, vertices=entry.count)
+            else:
+                self._flat(None, point_size=size, round_points=True)
+                entry.vao.render(self._mgl.POINTS, vertices=entry.count)
+
+        self._draw(run, casts_shadow=as_spheres)
 
     def draw_instanced(self, key, source, mesh_source, vertices, normals, triangles, positions, colors,
                        velocities=None, *, scale: float = 1.0, shininess: float = 16.0) -> None:
@@ -532,33 +665,44 @@ class Renderer:
         entry = self._cached(key, source, lambda: _GpuInstances(self, source, geometry, positions, colors, velocities))
         if not entry.fresh:
             entry.update(geometry, positions, colors, velocities)
-        self._set_model(_np.eye(4))
-        self._lit(None, shininess, instanced=True, radius=scale, align=velocities is not None)
-        entry.vao.render(self._mgl.TRIANGLES, vertices=geometry.tri_count, instances=entry.count)
+
+        def run():
+            self._set_model(_np.eye(4))
+            self._lit(None, shininess, instanced=True, radius=scale, align=velocities is not None)
+            entry.vao.render(self._mgl.TRIANGLES, vertices=geometry.tri_count, instances=entry.count)
+
+        self._draw(run, casts_shadow=True)
 
     def draw_lines(self, key, source, positions, colors) -> None:
         """World-space line segments (pairs of rows), rewritten every frame."""
         entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
         if not entry.fresh:
             entry.update(positions, colors)
-        self._set_model(_np.eye(4))
-        self._flat(None)
-        entry.vao.render(self._mgl.LINES, vertices=entry.count)
+
+        def run():
+            self._set_model(_np.eye(4))
+            self._flat(None)
+            entry.vao.render(self._mgl.LINES, vertices=entry.count)
+
+        self._draw(run)
 
     def draw_box(self, model, color, *, outline: bool = False, on_top: bool = False) -> None:
         """The bone box (-1,0,-1)x(1,1,1) under ``model``: solid and lit, or as 12 edges
         (``on_top``: drawn over everything, so bones show through their skin)."""
-        self._set_model(model)
-        if outline:
-            if on_top:
-                self.ctx.disable(self._mgl.DEPTH_TEST)
-            self._flat(color)
-            self._box_lines.vao_edges.render(self._mgl.LINES, vertices=self._box_lines.edge_count)
-            if on_top:
-                self.ctx.enable(self._mgl.DEPTH_TEST)
-        else:
-            self._lit(color, 16.0)
-            self._box.vao_lit.render(self._mgl.TRIANGLES, vertices=self._box.tri_count)
+        def run():
+            self._set_model(model)
+            if outline:
+                if on_top:
+                    self.ctx.disable(self._mgl.DEPTH_TEST)
+                self._flat(color)
+                self._box_lines.vao_edges.render(self._mgl.LINES, vertices=self._box_lines.edge_count)
+                if on_top:
+                    self.ctx.enable(self._mgl.DEPTH_TEST)
+            else:
+                self._lit(color, 16.0)
+                self._box.vao_lit.render(self._mgl.TRIANGLES, vertices=self._box.tri_count)
+
+        self._draw(run, casts_shadow=not outline)
 
     def release(self) -> None:
         for entry in self._cache.values():
@@ -566,8 +710,9 @@ class Renderer:
         self._cache.clear()
         for thing in (self._grid, self._box, self._box_lines):
             thing.release()
-        for thing in (self.lit, self.flat, self.impostor):
-            thing.release()
+        for thing in (self.lit, self.flat, self.impostor, self._no_shadow, self._shadow_fbo, self._shadow_map):
+            if thing is not None:
+                thing.release()
 
 
 # ---- headless target ------------------------------------------------------------------------

@@ -179,6 +179,16 @@ def perspective(fov_y_degrees: float, aspect: float, near: float, far: float) ->
     return m
 
 
+def orthographic(half_width: float, half_height: float, near: float, far: float) -> _np.ndarray:
+    """OpenGL orthographic projection of the box [-w, w] x [-h, h] x [-near, -far] (eye space)."""
+    m = _np.eye(4)
+    m[0, 0] = 1.0 / half_width
+    m[1, 1] = 1.0 / half_height
+    m[2, 2] = -2.0 / (far - near)
+    m[2, 3] = -(far + near) / (far - near)
+    return m
+
+
 def euler_xyz(m: _np.ndarray) -> _np.ndarray:
     """Euler angles (..., 3) in degrees with Rx(a) @ Ry(b) @ Rz(c) equal to the rotation in
     m (..., 3+, 3+); b in [-90, 90]. At b = +-90 (gimbal lock) c is 0 and a carries the turn."""

@@ -289,7 +289,8 @@ class RenderSystem(System):
         view = view_state(app)
         camera = ensure_camera(app)
         self._shown_color: dict[int, np.ndarray] = {}
-        r.begin(target, camera, app.settings.get("lights") or [])
+        r.begin(target, camera, app.settings.get("lights") or [], shadows=view.shadows,
+                bounds=scene_bounds(app) if view.shadows else None)
         if view.grid:
             r.draw_grid()
         skinned_bones = self._draw_skins(view) if Skin is not None and Mesh is not None else set()

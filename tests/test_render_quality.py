@@ -141,3 +141,53 @@ def test_impostor_spheres_are_round_lit_and_meet_a_surface_where_a_sphere_would(
     assert green[ring].mean() < 0.02, "elsewhere the wall hides the sphere: its depth is a sphere's, not a flat quad's"
     grey = pixels[green].mean(axis=1)
     assert grey.max() - grey.min() > 40, "shaded like a lit sphere, not one flat colour"
+
+
+SHADOW = """
+camera: {eye: [0, 6, 6], target: [0, 0, 0], fov: 45}
+lights: [{direction: [0, -1, 0]}]
+entities:
+  - name: floor
+    mesh: {primitive: box, size: [8, 0.02, 8]}
+    transform: {translation: [0, -0.01, 0]}
+    material: {color: [0.5, 0.5, 0.5]}
+  - name: cube
+    mesh: {primitive: box, size: [1, 1, 1]}
+    transform: {translation: [1.5, 2, 0]}
+"""
+
+
+def test_a_sun_casts_the_shadow_of_a_cube_straight_down_onto_the_floor(ctx, write_scene):
+    path = write_scene(SHADOW)
+    size = (240, 180)
+    lit, plain = (_frame(ctx, path, 0, size, shadows=on).astype(int) for on in (True, False))
+    app = App().load(path)
+    view_proj = gfx.Camera.from_setting(app.settings["camera"]).projection(size[0] / size[1]) @ \
+        gfx.Camera.from_setting(app.settings["camera"]).view()
+    below = [int(round(v)) for v in gfx.project(view_proj, [1.5, 0.0, 0.3], size)]  # under the cube, seen past it
+    away = [int(round(v)) for v in gfx.project(view_proj, [-1.5, 0.0, 1.0], size)]
+    darker = plain[below[1], below[0]].sum() - lit[below[1], below[0]].sum()
+    assert darker > 60, f"the floor under the cube is in its shadow: {lit[below[1], below[0]]} vs {plain[below[1], below[0]]}"
+    np.testing.assert_array_equal(lit[away[1], away[0]], plain[away[1], away[0]],
+                                  err_msg="open floor is lit the same with or without shadows")
+    assert np.abs(lit - plain).max(axis=2).astype(bool).mean() < 0.15, "only the shadow changes"
+
+
+def test_without_shadows_and_samples_the_frame_is_as_lit_as_before(ctx, write_scene):
+    """--no-shadows --samples 0: the lit shader with the shadow term switched off gives what
+    Blinn-Phong alone gives: a flat face facing a sun straight on has the colour worked out
+    by hand (sRGB of ambient + headlight + sun)."""
+    path = write_scene("""
+        camera: {eye: [0, 0, 5], target: [0, 0, 0], fov: 40}
+        lights: [{direction: [0, 0, -1]}]
+        entities:
+          - name: wall
+            mesh: {primitive: box, size: [4, 4, 0.1]}
+            material: {color: [0.4, 0.4, 0.4], shininess: 0}
+    """)
+    pixels = _frame(ctx, path, 0, shadows=False).astype(int)
+    head = np.array([0.0, 0.6, 1.0])
+    head /= np.linalg.norm(head)  # the headlight leans 0.6 up from the view direction
+    linear = 0.4 * (gfx.AMBIENT + 0.45 * head[2] + 1.0)
+    expected = 255 * (1.055 * min(linear, 1.0) ** (1 / 2.4) - 0.055)
+    assert np.abs(pixels[60, 80] - expected).max() <= 1.0, f"{pixels[60, 80]} vs {expected:.1f}"

@@ -13,7 +13,16 @@ flat in int v_tiny;
 out vec4 f_color;
 #include "common.glsl"
 #include "lighting.glsl"
+#include "shadow.glsl"
+uniform int u_depth_only;          // the shadow pass: a disc at the centre's depth
 void main() {
+    if (u_depth_only == 1) {
+        vec2 p = gl_PointCoord * 2.0 - 1.0;
+        if (v_tiny == 0 && dot(p, p) > 1.0) discard;
+        f_color = vec4(0.0);
+        gl_FragDepth = gl_FragCoord.z;
+        return;
+    }
     vec2 ndc = gl_FragCoord.xy / u_viewport * 2.0 - 1.0;
     vec3 d = normalize(vec3(ndc.x / u_proj[0][0], ndc.y / u_proj[1][1], -1.0));
     float b = dot(d, v_center);
@@ -31,5 +40,5 @@ void main() {
     gl_FragDepth = 0.5 * (clip.z / clip.w) * gl_DepthRange.diff + 0.5 * (gl_DepthRange.near + gl_DepthRange.far);
     vec3 world = (u_view_inverse * vec4(hit, 1.0)).xyz;
     vec3 world_normal = mat3(u_view_inverse) * normal;
-    f_color = vec4(to_srgb(shade(v_color, world_normal, world, 1.0)), 1.0);
+    f_color = vec4(to_srgb(shade(v_color, world_normal, world, key_light_reaching(world, world_normal))), 1.0);
 }

@@ -8,7 +8,15 @@ in vec3 v_color;
 out vec4 f_color;
 #include "common.glsl"
 #include "lighting.glsl"
+#include "shadow.glsl"
+uniform int u_depth_only;   // the shadow pass: depth only
 void main() {
+    if (u_depth_only == 1) {
+        f_color = vec4(0.0);
+        return;
+    }
     vec3 base = mix(u_color, v_color, u_use_vertex_color);
-    f_color = vec4(to_srgb(shade(base, normalize(v_normal), v_world, 1.0)), 1.0);
+    vec3 n = normalize(v_normal);
+    if (dot(n, u_eye - v_world) < 0.0) n = -n;  // the side seen, as shade() lights it
+    f_color = vec4(to_srgb(shade(base, n, v_world, key_light_reaching(v_world, n))), 1.0);
 }
