@@ -5,6 +5,11 @@ timestep_ms: 10
 duration: 10
 camera: {eye: [0, 1.2, 6], target: [0, -0.3, 0], fov: 45}
 entities:
+  - name: floor                 # where the drops land: a collider and a slab to see it by
+    mesh: {primitive: box, size: [5, 0.04, 5]}
+    transform: {translation: [0, -1.02, 0]}
+    material: {color: [0.45, 0.47, 0.5]}
+    collider: {plane: {point: [0, 0.08, 0], normal: [0, 1, 0]}, restitution: 0.3, friction: 0.5}  # balls of 0.06 m rest on it
   - name: fountain
     transform: {translation: [0, 0, 0]}
     emitter:

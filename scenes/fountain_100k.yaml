@@ -5,6 +5,11 @@ timestep_ms: 10
 duration: 8
 camera: {eye: [0, 3, 16], target: [0, 0, 0], fov: 50}
 entities:
+  - name: floor                 # where the spray lands: a collider and a slab to see it by
+    mesh: {primitive: box, size: [16, 0.04, 16]}
+    transform: {translation: [0, -0.02, 0]}
+    material: {color: [0.4, 0.42, 0.45]}
+    collider: {plane: {point: [0, 0.02, 0], normal: [0, 1, 0]}, restitution: 0.2, friction: 0.5}
   - name: turntable
     variation:
       rotation:

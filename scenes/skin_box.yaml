@@ -4,9 +4,10 @@
 seed: 0
 timestep_ms: 10
 duration: 4
-camera: {eye: [0, 0.5, 9], target: [0, 0.5, 0], fov: 45}
+camera: {eye: [0, 2.5, 9], target: [0, 2.5, 0], fov: 45}
 entities:
   - name: body
+    transform: {translation: [0, 2, 0]}   # the box's foot (skin space y = -2) on the ground
     mesh: {primitive: box, size: [1, 4, 1], subdivide: 3}
     material: {color: [0.8, 0.55, 0.4]}
     skin: {bones: [lower, upper], max_distance: 1}

@@ -3,9 +3,10 @@
 seed: 0
 timestep_ms: 10
 duration: 4
-camera: {eye: [0, 1.5, 9], target: [1, 0, 0], fov: 45}
+camera: {eye: [0, 2.5, 9], target: [1, 1, 0], fov: 45}
 entities:
   - name: cube
+    transform: {translation: [0, 1, 0]}   # the 2 m cube standing on the ground
     mesh: {primitive: box, size: [2, 2, 2], subdivide: 3}
     material: {color: [0.35, 0.6, 0.85]}
     skin: {bones: [slider], max_distance: 1}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import warnings
 from pathlib import Path
 
@@ -222,8 +223,9 @@ def test_normals_stay_unit_length(scene, name):
 def test_skin_on_a_moved_entity_works_in_skin_space(tmp_path):
     # the same bend with the whole body placed elsewhere gives the same skin-space result
     plain = App().load(SCENES / "skin_box.yaml")
-    text = (SCENES / "skin_box.yaml").read_text().replace(
-        "  - name: body\n", "  - name: body\n    transform: {translation: [3, 1, -2], rotation: [20, 30, 40], scale: [1, 2, 1]}\n")
+    text = re.sub(r"  - name: body\n(    transform: .*\n)?",  # replace the body's placement, or add one
+                  "  - name: body\n    transform: {translation: [3, 1, -2], rotation: [20, 30, 40], scale: [1, 2, 1]}\n",
+                  (SCENES / "skin_box.yaml").read_text())
     moved = load(tmp_path, text)
     for app in (plain, moved):
         app.advance_to(1.5)
