@@ -136,7 +136,7 @@ class Camera:
         self.eye = self.target + (self.eye - self.target) * max(factor, 1e-3)
 
 
-SHADOW_MAP_SIZE = 2048
+SHADOW_MAP_SIZE = 1024
 """Pixels per side of the key light's shadow map."""
 
 SHADOW_STRENGTH = 0.7

@@ -40,6 +40,7 @@ class Overlay:
         self.renderer = ModernGLRenderer(ctx=ctx, display_size=self.size)
         self.ctx = ctx
         self._first = True
+        self._status_bottom = 0.0
         f = imgui.WindowFlags_
         self._flags = (f.no_decoration | f.always_auto_resize | f.no_inputs | f.no_saved_settings
                        | f.no_focus_on_appearing | f.no_nav)
@@ -105,16 +106,18 @@ class Overlay:
         imgui.begin("status", None, self._flags)
         for line in controls.status_lines(fps):
             imgui.text(line)
+        self._status_bottom = imgui.get_window_pos().y + imgui.get_window_size().y
         imgui.end()
 
     def _keys(self) -> None:
-        """The key map in two columns of (key, action), below the status panel at the right."""
+        """The key map in two columns of (key, action), right-aligned below the status panel."""
         from .viewer import keymap_lines
 
         imgui = self._imgui
         lines = [(label, text.split(" (")[0]) for label, text in keymap_lines()]
         rows = (len(lines) + 1) // 2
-        imgui.set_next_window_pos(imgui.ImVec2(self.size[0] - BAR_MARGIN, BAR_MARGIN), 0, imgui.ImVec2(1.0, 0.0))
+        top = self._status_bottom + BAR_MARGIN  # below the status panel, at the right
+        imgui.set_next_window_pos(imgui.ImVec2(self.size[0] - BAR_MARGIN, top), 0, imgui.ImVec2(1.0, 0.0))
         imgui.set_next_window_bg_alpha(0.8)
         imgui.begin("keys", None, self._flags)
         imgui.set_window_font_scale(0.85)

@@ -67,6 +67,9 @@ ACTION_HELP: dict[str, str] = {
     "quit": "quit",
 }
 
+MIN_FRAME_SECONDS = 1 / 120
+"""The window draws at most 120 frames a second."""
+
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
 """Playback speeds of [ and ]: simulated seconds per real second."""
 
@@ -421,6 +424,7 @@ class Viewer:
         self._mtime = self._scene_mtime()
         self._want_screenshot = False
         self._scrubbing = False
+        self._frame_time = None
         self.fps = None
 
     def _scene_mtime(self):
@@ -513,8 +517,9 @@ class Viewer:
             now = _time.perf_counter()
             elapsed = now - last
             last = now
-            if elapsed > 0:
-                self.fps = 1 / elapsed if self.fps is None else 0.9 * self.fps + 0.1 / elapsed
+            if elapsed > 0:  # the rate of a smoothed frame time (a mean of 1 / dt would be skewed)
+                self._frame_time = elapsed if self._frame_time is None else 0.9 * self._frame_time + 0.1 * elapsed
+                self.fps = 1 / self._frame_time
             self.controls.advance(elapsed)
             if self.reload and now - last_check > 0.5:
                 last_check = now
@@ -524,6 +529,9 @@ class Viewer:
             if text != title:
                 window.title = title = text
             window.swap_buffers()
+            spare = MIN_FRAME_SECONDS - (_time.perf_counter() - now)
+            if spare > 0:  # without vsync (Xvfb, some drivers) do not spin a core drawing unseen frames
+                _time.sleep(spare)
         self.write_state()
         self.overlay.release()
         window.destroy()
