@@ -146,6 +146,13 @@ SHADOW_OFFSET = (2.0, 4.0)
 """glPolygonOffset (factor, units) of the shadow pass, so lit surfaces do not shadow themselves."""
 
 
+def _set_uniforms(program, **values) -> None:
+    """Set the uniforms ``program`` has (a GLSL compiler drops those a shader never reads)."""
+    for name, value in values.items():
+        if name in program:
+            program[name].value = value
+
+
 def key_light(lights: list[dict]) -> int:
     """Index (in pack_lights' order) of the light that casts shadows: the scene's first sun
     (a light with a direction), else light 0, the headlight."""
@@ -468,12 +475,10 @@ class Renderer:
         positions, colors = pack_lights(camera, list(lights))
         key = key_light(lights)
         for program in (self.lit, self.impostor):
-            program["u_eye"].value = tuple(camera.eye)
-            program["u_ambient"].value = AMBIENT
-            program["u_light_count"].value = 1 + min(len(lights), MAX_LIGHTS - 1)
+            _set_uniforms(program, u_eye=tuple(camera.eye), u_ambient=AMBIENT,
+                          u_light_count=1 + min(len(lights), MAX_LIGHTS - 1), u_key_light=key)
             program["u_light_position"].write(positions.tobytes())
             program["u_light_color"].write(colors.tobytes())
-            program["u_key_light"].value = key
         self._light_view_proj = None
         self._shadow_texel_metres = 0.0
         if shadows and bounds is not None:
@@ -483,7 +488,7 @@ class Renderer:
         self._queue: list[tuple[_Any, bool]] = []
         self._seen = set()
 
-    def _set_camera(self, view, proj, viewport, ortho: bool = False) -> None:
+    def _set_camera(self, view, proj, viewport) -> None:
         """The matrices of the pass: the camera's, or the key light's (the shadow pass)."""
         view_proj = proj @ view
         self.lit["u_view_proj"].write(view_proj.T.astype("f4").tobytes())
@@ -492,18 +497,17 @@ class Renderer:
         imp["u_proj"].write(proj.T.astype("f4").tobytes())
         imp["u_view_inverse"].write(_np.linalg.inv(view).T.astype("f4").tobytes())
         imp["u_shininess"].value = 16.0
-        imp["u_viewport"].value = (float(max(viewport[0], 1)), float(max(viewport[1], 1)))
-        # pixels per metre at distance 1 (orthographic: per metre): the y scale times half the height
+        # pixels per metre at distance 1: the y scale times half the height
         imp["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
-        imp["u_ortho"].value = int(ortho)
         flat = self.flat
         flat["u_view"].write(view.T.astype("f4").tobytes())
         flat["u_proj"].write(proj.T.astype("f4").tobytes())
         flat["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
 
-    def _draw(self, run, casts_shadow: bool = False) -> None:
-        """Queue a draw for end(); ``casts_shadow``: it is run in the shadow pass too."""
-        self._queue.append((run, casts_shadow))
+    def _draw(self, run, casts_shadow: bool = False, cast=None) -> None:
+        """Queue a draw for end(); ``casts_shadow``: it is run in the shadow pass too (or
+        ``cast`` is, a cheaper draw of the same shape)."""
+        self._queue.append((run, cast or (run if casts_shadow else None)))
 
     def end(self) -> None:
         """Run the frame: the shadow pass (the queued lit draws, depth only, from the key
@@ -520,13 +524,10 @@ class Renderer:
         x, y, w, h = self.target.viewport
         self._set_camera(self.view, self.proj, (w, h))
         for program in (self.lit, self.impostor):
-            program["u_depth_only"].value = 0
-            program["u_shadows"].value = int(shadowed)
-            program["u_shadow_map"].value = 1
-            program["u_shadow_strength"].value = SHADOW_STRENGTH
-            program["u_shadow_texel"].value = 1.0 / SHADOW_MAP_SIZE
-            program["u_shadow_offset"].value = 2.0 * self._shadow_texel_metres
-            if shadowed:
+            _set_uniforms(program, u_depth_only=0, u_shadows=int(shadowed), u_shadow_map=1,
+                          u_shadow_strength=SHADOW_STRENGTH, u_shadow_texel=1.0 / SHADOW_MAP_SIZE,
+                          u_shadow_offset=2.0 * self._shadow_texel_metres)
+            if shadowed and "u_light_view_proj" in program:
                 program["u_light_view_proj"].write(self._shadow_lookup().T.astype("f4").tobytes())
         (self._shadow_map if shadowed else self._no_shadow).use(location=1)
         for run, _ in self._queue:
@@ -545,14 +546,14 @@ class Renderer:
         self._shadow_fbo.use()
         self._shadow_fbo.clear(depth=1.0)
         view, proj = self._light_view_proj
-        self._set_camera(view, proj, (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE), ortho=True)
+        self._set_camera(view, proj, (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE))
+        self._shadow_pixels_per_metre = proj[1, 1] * SHADOW_MAP_SIZE / 2
         for program in (self.lit, self.impostor):
-            program["u_depth_only"].value = 1
-            program["u_shadows"].value = 0
+            _set_uniforms(program, u_depth_only=1, u_shadows=0)
         self.ctx.polygon_offset = SHADOW_OFFSET
-        for run, casts in self._queue:
-            if casts:
-                run()
+        for _, cast in self._queue:
+            if cast is not None:
+                cast()
         self.ctx.polygon_offset = (0.0, 0.0)
 
     def _shadow_lookup(self) -> _np.ndarray:
@@ -649,7 +650,12 @@ class Renderer:
                 self._flat(None, point_size=size, round_points=True)
                 entry.vao.render(self._mgl.POINTS, vertices=entry.count)
 
-        self._draw(run, casts_shadow=as_spheres)
+        def cast():  # a sphere's shadow is its disc: round points of its diameter in the map
+            self._set_model(_np.eye(4))
+            self._flat(None, round_points=True, point_pixels=max(size * self._shadow_pixels_per_metre, 1.0))
+            entry.vao.render(self._mgl.POINTS, vertices=entry.count)
+
+        self._draw(run, cast=cast if as_spheres else None)
 
     def draw_instanced(self, key, source, mesh_source, vertices, normals, triangles, positions, colors,
                        velocities=None, *, scale: float = 1.0, shininess: float = 16.0) -> None:

@@ -18,5 +18,5 @@ void main() {
     vec3 base = mix(u_color, v_color, u_use_vertex_color);
     vec3 n = normalize(v_normal);
     if (dot(n, u_eye - v_world) < 0.0) n = -n;  // the side seen, as shade() lights it
-    f_color = vec4(to_srgb(shade(base, n, v_world, key_light_reaching(v_world, n))), 1.0);
+    f_color = vec4(to_srgb(shade(base, n, v_world, key_light_reaching(v_world, n, 4))), 1.0);
 }
