@@ -85,7 +85,7 @@ def bench_particles(ctx, tmp: Path, size, frames: int) -> dict:
     import moderngl
 
     program = ctx.program(vertex_shader=gfx.shader_source("flat.vert"), fragment_shader=gfx.shader_source("flat.frag"))
-    camera = app.resources["camera"]
+    camera = app.resource(gfx.Camera)
     view, proj = camera.view(), camera.projection(size[0] / size[1])
     program["u_model"].write(np.eye(4, dtype="f4").tobytes())
     program["u_view"].write(view.T.astype("f4").tobytes())
@@ -122,7 +122,7 @@ def _bare_points(ctx, fbo, app, pool, size):
     import moderngl
 
     program = ctx.program(vertex_shader=gfx.shader_source("flat.vert"), fragment_shader=gfx.shader_source("flat.frag"))
-    camera = app.resources["camera"]
+    camera = app.get_resource(gfx.Camera)
     view, proj = camera.view(), camera.projection(size[0] / size[1])
     program["u_model"].write(np.eye(4, dtype="f4").tobytes())
     program["u_view"].write(view.T.astype("f4").tobytes())
@@ -169,12 +169,12 @@ def bench_styles(ctx, tmp: Path, size, frames: int, count: int) -> dict:
     with spheres and no shadows, with the overlay, and a bare moderngl draw of the points."""
     from ecs_anim.components.particles import Particles
     from ecs_anim.overlay import Overlay
-    from ecs_anim.systems.render import view_state
+    from ecs_anim.view import ViewState
     from ecs_anim.viewer import Controls
 
     app = App().load(write(tmp, f"snow{count}.yaml", SNOW % count))
     r = HeadlessRenderer(app, size, samples=0, ctx=ctx)
-    view = view_state(app)
+    view = app.init_resource(ViewState)
     pool = app.component("sky", Particles)
     overlay, controls = Overlay(ctx, size), Controls(app, out=None)
 

@@ -111,11 +111,11 @@ class Controls:
     """
 
     def __init__(self, app, *, screenshot=None, quit=None, out=print, playing: bool = False):
-        from .systems.render import ensure_camera, view_state
         from .timeline import Timeline
+        from .view import ViewState, ensure_camera
 
         self.app = app
-        self.view = view_state(app)
+        self.view = app.init_resource(ViewState)
         self.timeline = Timeline(app)
         self._screenshot = screenshot
         self._quit = quit
@@ -203,17 +203,14 @@ class Controls:
 
     def particles_as_geometry(self) -> bool:
         """Whether particles are drawn as geometry now (P's state, else every emitter's style)."""
-        from .systems.render import ParticleStyle
-
         if self.view.particle_geometry is not None:
             return self.view.particle_geometry
-        styles = [s for _, s in _query(self.app, ParticleStyle)]
-        return bool(styles) and all(s.shape != "points" for s in styles)
+        return self.view.styles_geometry
 
     # ---- camera -------------------------------------------------------------------------
     def frame_all(self) -> None:
         """Frame everything drawn now, looking from the same direction (Blender's View All)."""
-        from .systems.render import ensure_camera, scene_bounds
+        from .view import ensure_camera, scene_bounds
 
         bounds = scene_bounds(self.app)
         if bounds is not None:
@@ -224,8 +221,7 @@ class Controls:
         from . import gfx
 
         setting = self.app.settings.get("camera")
-        camera = gfx.Camera.from_setting(setting) if setting else self._home_camera.copy()
-        self.app.resources["camera"] = camera
+        self.app.insert_resource(gfx.Camera.from_setting(setting) if setting else self._home_camera.copy())
 
     # ---- window -------------------------------------------------------------------------
     def screenshot(self) -> None:
@@ -276,13 +272,6 @@ class Controls:
                 "particle_geometry": self.view.particle_geometry, "shadows": self.view.shadows,
                 "show_keys": self.show_keys, "reload_error": self.reload_error, "title": self.title(),
                 "digest": world_digest(self.app)}
-
-
-def _query(app, component):
-    import esper
-
-    app._activate()
-    return esper.get_component(component)
 
 
 class ReloadFailure:
@@ -418,7 +407,6 @@ class Viewer:
         window.mouse_release_event_func = self._on_release
         window.mouse_drag_event_func = self._on_drag
         window.mouse_scroll_event_func = self._on_scroll
-        app.resources["gl"] = window.ctx
         self.overlay = Overlay(window.ctx, window.buffer_size)
         self._target = None
         self._mtime = self._scene_mtime()
@@ -459,7 +447,7 @@ class Viewer:
         self.controls.seek(self.overlay.time_at(px, self.controls.end_time()))
 
     def _on_drag(self, x, y, dx, dy) -> None:
-        from .systems.render import ensure_camera
+        from .view import ensure_camera
 
         if self._scrubbing:
             self._scrub(self._pixels(x, y)[0])
@@ -467,7 +455,7 @@ class Viewer:
             ensure_camera(self.app).orbit(-0.4 * dx, 0.4 * dy)
 
     def _on_scroll(self, x_offset, y_offset) -> None:
-        from .systems.render import ensure_camera
+        from .view import ensure_camera
 
         ensure_camera(self.app).zoom(0.9 ** y_offset)
 
@@ -489,11 +477,12 @@ class Viewer:
         """One frame: the scene into the multisampled target, resolved onto the window, then
         the overlay."""
         from . import gfx
+        from .view import RenderTarget
 
         window, app = self.window, self.app
         w, h = window.buffer_size
         target = self._offscreen((w, h))
-        app.resources["target"] = target.fbo
+        app.insert_resource(RenderTarget(window.ctx, target.fbo))
         app.render()
         resolved = target.resolve()
         window.ctx.copy_framebuffer(window.fbo, resolved)
@@ -544,8 +533,19 @@ class Viewer:
             self.controls.reload_error = None if result else result.banner()
 
     def write_state(self) -> None:
+        """Write ``--state-file`` under a temporary name, moved into place when complete (so a
+        hard link to the scene is never written through); OSError if its folder went away."""
         if self.state_file:
-            _Path(self.state_file).write_text(_json.dumps(self.controls.state(), indent=1), encoding="utf-8")
+            from .output import write_text
+
+            try:
+                write_text(self.state_file, _json.dumps(self.controls.state(), indent=1))
+            except OSError as exc:
+                raise StateFileError(f"play: cannot write --state-file {self.state_file!r}: {exc.strerror or exc}") from exc
+
+
+class StateFileError(Exception):
+    """``--state-file`` could not be written when the window closed; the message says why."""
 
 
 def play_command(args) -> int:
@@ -566,5 +566,9 @@ def play_command(args) -> int:
     except Exception as exc:  # noqa: BLE001 - a window that cannot open gets one line, not a traceback
         print(f"play: cannot open a window: {type(exc).__name__}: {exc}", file=_sys.stderr)
         return 1
-    viewer.run()
+    try:
+        viewer.run()
+    except StateFileError as exc:  # its folder was removed or made read-only during play
+        print(exc, file=_sys.stderr)
+        return 2
     return 0

@@ -8,7 +8,7 @@ import pytest
 
 from ecs_anim import App, gfx
 from ecs_anim.offscreen import HeadlessRenderer
-from ecs_anim.systems.render import view_state
+from ecs_anim.view import ViewState
 
 pytestmark = pytest.mark.gl
 
@@ -37,7 +37,7 @@ def ctx():
 def _frame(ctx, path, samples, size=SIZE, **options):
     app = App().load(path)
     renderer = HeadlessRenderer(app, size, samples=samples, ctx=ctx, **options)
-    view_state(app).grid = False
+    app.init_resource(ViewState).grid = False
     pixels = renderer.frame()
     renderer.release()
     return pixels
@@ -95,7 +95,7 @@ def test_points_view_of_a_mesh_draws_points_of_a_fixed_pixel_size(ctx, write_sce
     """)
     app = App().load(path)
     renderer = HeadlessRenderer(app, SIZE, samples=0, ctx=ctx, view="points")
-    view_state(app).grid = False
+    app.init_resource(ViewState).grid = False
     lit = ~np.all(np.abs(renderer.frame().astype(int) - np.round(255 * np.array(gfx.CLEAR_COLOR))) <= 2, axis=-1)
     renderer.release()
     sizes = _blobs(lit)
@@ -122,7 +122,7 @@ def test_impostor_spheres_are_round_lit_and_meet_a_surface_where_a_sphere_would(
     size = (200, 200)
     app = App().load(write_scene(SPHERE))
     renderer = HeadlessRenderer(app, size, samples=0, ctx=ctx)
-    view_state(app).grid = False
+    app.init_resource(ViewState).grid = False
     pixels = renderer.frame().astype(int)
     renderer.release()
     green = (pixels[..., 1] > pixels[..., 0] + 30) & (pixels[..., 1] > pixels[..., 2] + 30)
