@@ -142,6 +142,10 @@ SHADOW_MAP_SIZE = 1024
 SHADOW_STRENGTH = 0.7
 """Share of the key light a full shadow takes away (1 would leave shadowed ground ambient-black)."""
 
+SHADOW_CASTING_PARTICLES = 10_000
+"""Sphere particle pools up to this many cast shadows (a fountain's drops); larger ones (snow,
+spray) only receive them: their shadows are a speckle that would draw the pool a second time."""
+
 SHADOW_OFFSET = (2.0, 4.0)
 """glPolygonOffset (factor, units) of the shadow pass, so lit surfaces do not shadow themselves."""
 
@@ -655,7 +659,7 @@ class Renderer:
             self._flat(None, round_points=True, point_pixels=max(size * self._shadow_pixels_per_metre, 1.0))
             entry.vao.render(self._mgl.POINTS, vertices=entry.count)
 
-        self._draw(run, cast=cast if as_spheres else None)
+        self._draw(run, cast=cast if as_spheres and entry.count <= SHADOW_CASTING_PARTICLES else None)
 
     def draw_instanced(self, key, source, mesh_source, vertices, normals, triangles, positions, colors,
                        velocities=None, *, scale: float = 1.0, shininess: float = 16.0) -> None:
