@@ -227,15 +227,6 @@ BOX_EDGES = _np.array(
 )
 
 
-def box_geometry() -> tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
-    """The bone box (-1,0,-1) x (1,1,1) with flat normals: vertices, normals, triangles
-    (the Mesh box primitive, moved up so the box starts at the joint)."""
-    from .components.mesh import box
-
-    mesh = box((2.0, 1.0, 2.0))
-    return mesh.vertices + _np.float32([0, 0.5, 0]), mesh.normals, mesh.triangles
-
-
 def grid_lines(half_size: int = 10, spacing: float = 1.0) -> tuple[_np.ndarray, _np.ndarray]:
     """Ground grid on y = 0: positions (L*2, 3) and colours; the x axis red, z axis blue."""
     ticks = _np.arange(-half_size, half_size + 1) * spacing
@@ -438,7 +429,10 @@ class Renderer:
     ``source`` object behind the key changes; keys not drawn in a frame are released at end().
     """
 
-    def __init__(self, ctx):
+    def __init__(self, ctx, *, box):
+        """``box``: the bone box (-1,0,-1) x (1,1,1) as (vertices, normals, triangles), given by
+        the render plugin (the mesh primitives are a plugin's, not the engine's). Sphere
+        particles need no mesh: they are impostors (draw_points)."""
         import moderngl
 
         self.ctx = ctx
@@ -449,7 +443,7 @@ class Renderer:
                                     fragment_shader=shader_source("impostor.frag"))
         gv, gc = grid_lines()
         self._grid = _GpuPoints(self, "grid", gv, gc)
-        bv, bn, bt = box_geometry()
+        bv, bn, bt = box
         self._box = _GpuMesh(self, "box", bv, bn, bt, _np.zeros((0, 2), "u4"))
         self._box_lines = _GpuMesh(self, "box-lines", BOX_VERTICES, None, _np.zeros((0, 3), "u4"), BOX_EDGES)
         self._cache: dict[_Hashable, _Any] = {}

@@ -83,7 +83,7 @@ class Overlay:
             imgui.new_frame()
             self._status(controls, fps)
             if controls.show_keys:
-                self._keys()
+                self._keys(controls)
             if controls.reload_error:
                 self._banner(controls.reload_error)
             self._timeline(controls)
@@ -109,12 +109,10 @@ class Overlay:
         self._status_bottom = imgui.get_window_pos().y + imgui.get_window_size().y
         imgui.end()
 
-    def _keys(self) -> None:
+    def _keys(self, controls) -> None:
         """The key map in two columns of (key, action), right-aligned below the status panel."""
-        from .viewer import keymap_lines
-
         imgui = self._imgui
-        lines = [(label, text.split(" (")[0]) for label, text in keymap_lines()]
+        lines = [(label, text.split(" (")[0]) for label, text in controls.key_lines()]
         rows = (len(lines) + 1) // 2
         top = self._status_bottom + BAR_MARGIN  # below the status panel, at the right
         imgui.set_next_window_pos(imgui.ImVec2(self.size[0] - BAR_MARGIN, top), 0, imgui.ImVec2(1.0, 0.0))

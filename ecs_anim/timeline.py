@@ -110,7 +110,6 @@ def world_digest(app) -> str:
     A system's other attributes (scratch buffers, caches) are not state and are left out."""
     import hashlib
 
-    import esper
     import numpy as np
 
     digest = hashlib.sha256()
@@ -144,11 +143,10 @@ def world_digest(app) -> str:
                 if name != "app" and hasattr(value, name):
                     add(getattr(value, name), depth + 1, generators_only)
 
-    app._activate()
     add((app.clock.time, app.clock.steps))
     for name in sorted(app.names):
         digest.update(name.encode())
-        for component in sorted(esper.components_for_entity(app.names[name]), key=lambda c: type(c).__name__):
+        for component in sorted(app.components_of(app.names[name]), key=lambda c: type(c).__name__):
             add(component)
     for system in app.systems:
         add(system, generators_only=True)

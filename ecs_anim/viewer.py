@@ -239,6 +239,11 @@ class Controls:
             self._quit()
 
     # ---- display ------------------------------------------------------------------------
+    @staticmethod
+    def key_lines() -> list[tuple[str, str]]:
+        """(key, what it does) for the overlay's key map."""
+        return keymap_lines()
+
     def particle_mode(self) -> str:
         return "geometry" if self.particles_as_geometry() and self.view.mode != "points" else "points"
 
@@ -368,9 +373,11 @@ def report_key_codes(pyglet_window) -> bool:
 
 
 def _parse_size(text) -> tuple[int, int]:
-    from .offscreen import parse_size
-
-    return parse_size(text)
+    """``"WxH"`` (checked by the CLI) -> (w, h); None -> 960x540."""
+    if text is None:
+        return 960, 540
+    w, _, h = str(text).lower().partition("x")
+    return int(w), int(h)
 
 
 class Viewer:

@@ -319,7 +319,7 @@ class RenderSystem(System):
         if target is None:
             return
         if self.renderer is None or self.renderer.ctx is not target.ctx:
-            self.renderer = gfx.Renderer(target.ctx)
+            self.renderer = gfx.Renderer(target.ctx, box=_BONE_BOX)
         r = self.renderer
         view = app.init_resource(ViewState)
         camera = ensure_camera(app)
@@ -349,6 +349,12 @@ def particle_shape(view: ViewState, style: ParticleStyle, has_geometry: bool) ->
 
 
 _DEFAULT_STYLE = ParticleStyle()
+
+if Mesh is not None:
+    from ecs_anim.components.mesh import box as _box
+
+    _bone = _box((2.0, 1.0, 2.0))  # the box primitive, moved up so a bone's box starts at its joint
+    _BONE_BOX = (_bone.vertices + np.float32([0, 0.5, 0]), _bone.normals, _bone.triangles)
 
 
 class RenderPlugin(Plugin):

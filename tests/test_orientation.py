@@ -62,6 +62,19 @@ def test_cycle_and_constant_keys():
     assert np.array_equal(step.evaluate(0.99), rotations[0]) and np.allclose(step.evaluate(1.5), rotations[1])
 
 
+def test_cycle_offset_keeps_turning_by_the_keys_rotation():
+    # a wheel keyed through a quarter turn about z in 1 s: at 2.5 s it has turned 225 degrees
+    wheel = spline([0, 1], Rotation.from_euler("z", [[0], [90]], degrees=True).as_quat(), "linear", "cycle_offset")
+    for t, degrees in [(2.5, 225), (-0.5, -45), (7.25, 652.5)]:
+        expected = Rotation.from_euler("z", degrees, degrees=True).as_matrix()
+        assert np.abs(math3d.quaternion_matrix(wheel.evaluate(t)) - expected).max() < 1e-12, f"t={t}"
+    many = wheel.evaluate(np.array([2.5, -0.5, 7.25]))
+    assert np.allclose(np.abs(np.sum(many * np.array([wheel.evaluate(x) for x in (2.5, -0.5, 7.25)]), axis=1)), 1)
+    [(group, _)] = SplineGroup.of([wheel, spline([0, 1], Rotation.random(2, random_state=3).as_quat(), "linear",
+                                                 "cycle_offset")])
+    assert np.allclose(group.evaluate(2.5)[0], wheel.evaluate(2.5), atol=1e-15)
+
+
 def test_a_group_gives_each_curve_its_own_values():
     rng = np.random.default_rng(2)
     curves = [spline([0, 1, 2], Rotation.random(3, random_state=i).as_quat(), kind)
@@ -131,7 +144,7 @@ BAD = [
      "transform: has an orientation"),
     ("variation: {orientation: {keys: [[0, [0, 0, 0, 0]], [1, [0, 0, 0, 1]]]}}", "length 0 is no rotation"),
     ("variation: {orientation: {keys: [[0, [0, 0, 0, 1]], [1, [0, 0, 0, 1]]], extrapolate: linear}}",
-     "an orientation extrapolates as constant or cycle"),
+     "an orientation extrapolates as constant, cycle, cycle_offset"),
     ("variation: {orientation: {keys: [[0, [0, 0, 1]], [1, [0, 0, 0, 1]]]}}", "expected a list of 4 numbers"),
 ]
 
@@ -185,3 +198,21 @@ def test_a_skin_bends_the_same_under_quaternion_and_euler_bones(write_scene):
         a, b = euler.component("arm", Skin).positions, quat.component("arm", Skin).positions
         assert np.abs(a - b).max() < 1e-5, f"skinned positions differ at the key t={t} (float32)"
     assert np.abs(a - euler.component("arm", Skin).rest_positions).max() > 0.3, "the bones did bend the skin"
+
+
+def test_gltf_cubicspline_rotation_is_the_normalised_hermite_of_the_components():
+    from scipy.interpolate import BPoly
+
+    rng = np.random.default_rng(21)
+    times = np.array([0.0, 0.5, 1.25])
+    values = Rotation.random(3, random_state=5).as_quat()
+    a, b = rng.normal(scale=0.5, size=(2, 3, 4))  # glTF in- and out-tangents, per second
+    ours = OrientationSpline.from_hermite(times, values, a, b, ["bezier", "bezier"])
+    for k in range(2):
+        t = np.linspace(times[k], times[k + 1], 40, endpoint=False)
+        raw = np.stack([BPoly.from_derivatives(times[k:k + 2], [[values[k, d], b[k, d]], [values[k + 1, d], a[k + 1, d]]])(t)
+                        for d in range(4)], axis=1)
+        expected = raw / np.linalg.norm(raw, axis=1, keepdims=True)
+        assert np.allclose(ours.evaluate(t), expected, rtol=0, atol=1e-12), f"segment {k}"
+    step = OrientationSpline.from_hermite(times, values, a, b, ["constant", "linear"])
+    assert np.allclose(step.evaluate(0.49), values[0]) and np.allclose(step.evaluate(1.25), values[2])

@@ -160,7 +160,7 @@ def test_translating_bone_moves_vertices_rigidly():
 
 
 def _loop_skinning(rest, rest_normals, sizes, pose, now, max_distance):
-    """Independent per-vertex LBS with general inverses: weights by DESIGN §4, then
+    """Independent per-vertex LBS with general inverses: weights by the falloff of docs/architecture.md, then
     P = sum w_b M_b M0_b^-1 P0 and N = normalise(sum w_b (M_b M0_b^-1)^-T N0)."""
     positions, normals, weights = [], [], []
     for p, n in zip(rest.astype(float), rest_normals.astype(float)):

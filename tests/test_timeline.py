@@ -3,7 +3,6 @@ a fresh run to that time, on every shipped scene; snapshots bound a seek's cost.
 
 from __future__ import annotations
 
-import esper
 import numpy as np
 import pytest
 
@@ -21,10 +20,9 @@ def _fresh(path, time):
 def _arrays(app) -> dict:
     """Every array of every component, by (entity name, component, field): an independent
     check beside the digest."""
-    app._activate()
     out = {}
     for name, entity in app.names.items():
-        for component in esper.components_for_entity(entity):
+        for component in app.components_of(entity):
             for field in getattr(type(component), "__slots__", ()):
                 value = getattr(component, field, None)
                 if isinstance(value, np.ndarray):
