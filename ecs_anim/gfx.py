@@ -34,6 +34,9 @@ DEFAULT_POINT_SIZE = 0.04
 VIEW_MODES = ("solid", "wireframe", "points")
 """What V cycles through."""
 
+MESH_POINT_PIXELS = 4.0
+"""Point size of the points view of a mesh, in pixels (whatever the distance)."""
+
 
 def shader_source(name: str) -> str:
     """Text of ``ecs_anim/shaders/<name>`` with ``#include "file"`` lines expanded."""
@@ -115,9 +118,80 @@ class Camera:
             [_math.cos(pitch) * _math.sin(yaw), _math.sin(pitch), _math.cos(pitch) * _math.cos(yaw)]
         )
 
+    def copy(self) -> "Camera":
+        return Camera(self.eye.copy(), self.target.copy(), self.fov)
+
+    def frame(self, low, high) -> None:
+        """Aim at the centre of the box (low, high) from the distance that shows all of it,
+        keeping the direction the camera looks from (Blender's View All)."""
+        framed = Camera.framing(low, high, self.fov)
+        direction = self.eye - self.target
+        norm = _np.linalg.norm(direction)
+        direction = direction / norm if norm > 1e-9 else framed.eye - framed.target
+        self.target = framed.target
+        self.eye = framed.target + framed.distance * direction / _np.linalg.norm(direction)
+
     def zoom(self, factor: float) -> None:
         """Move the eye towards (factor < 1) or away from (> 1) the target."""
         self.eye = self.target + (self.eye - self.target) * max(factor, 1e-3)
+
+
+SHADOW_MAP_SIZE = 1024
+"""Pixels per side of the key light's shadow map."""
+
+SHADOW_STRENGTH = 0.7
+"""Share of the key light a full shadow takes away (1 would leave shadowed ground ambient-black)."""
+
+SHADOW_CASTING_PARTICLES = 10_000
+"""Sphere particle pools up to this many cast shadows (a fountain's drops); larger ones (snow,
+spray) only receive them: their shadows are a speckle that would draw the pool a second time."""
+
+SHADOW_OFFSET = (2.0, 4.0)
+"""glPolygonOffset (factor, units) of the shadow pass, so lit surfaces do not shadow themselves."""
+
+
+def _set_uniforms(program, **values) -> None:
+    """Set the uniforms ``program`` has (a GLSL compiler drops those a shader never reads)."""
+    for name, value in values.items():
+        if name in program:
+            program[name].value = value
+
+
+def key_light(lights: list[dict]) -> int:
+    """Index (in pack_lights' order) of the light that casts shadows: the scene's first sun
+    (a light with a direction), else light 0, the headlight."""
+    for i, light in enumerate(list(lights)[: MAX_LIGHTS - 1], start=1):
+        if light.get("direction") is not None:
+            return i
+    return 0
+
+
+def shadow_direction(camera: Camera, lights: list[dict]) -> _np.ndarray:
+    """(3,) unit vector towards the light whose shadows are drawn: the scene's first sun, else
+    a light high above the eye (mostly overhead, leaning a little towards the camera), so
+    shadows fall just below and behind what casts them and the sides the camera sees stay lit:
+    heights and landings read at a glance, as in Blender's solid view."""
+    key = key_light(lights)
+    if key:
+        return -_np.asarray(list(lights)[key - 1]["direction"], float)
+    towards_eye = camera.eye - camera.target
+    towards_eye = towards_eye / max(float(_np.linalg.norm(towards_eye)), 1e-9)
+    direction = towards_eye + _np.array([0.0, 4.0, 0.0])
+    return direction / _np.linalg.norm(direction)
+
+
+def shadow_view_proj(towards_light, low, high) -> tuple[_np.ndarray, _np.ndarray]:
+    """(view, projection) of an orthographic camera looking along a sun's light onto the box
+    (low, high) in world space, its square just holding the box's bounding sphere. The box is
+    stretched down to the ground (y = 0), where shadows are looked for."""
+    low, high = _np.minimum(_np.asarray(low, float), [_np.inf, 0.0, _np.inf]), _np.asarray(high, float)
+    center = (low + high) / 2
+    radius = max(float(_np.linalg.norm(high - low)) / 2, 0.5) * 1.05
+    direction = _np.asarray(towards_light, float) / max(float(_np.linalg.norm(towards_light)), 1e-9)
+    up = _np.array([0.0, 1.0, 0.0]) if abs(direction[1]) < 0.99 else _np.array([0.0, 0.0, 1.0])
+    view = _m.look_at(center + direction * 2 * radius, center, up)
+    proj = _m.orthographic(radius, radius, radius * 0.01, radius * 4)
+    return view, proj
 
 
 def pack_lights(camera: Camera, lights: list[dict]) -> tuple[_np.ndarray, _np.ndarray]:
@@ -260,12 +334,8 @@ class _GpuPoints:
         r = self.renderer
         self.vao = r.ctx.vertex_array(r.flat, [(self.positions.buffer, "3f", "in_position"),
                                                (self.colors.buffer, "3f", "in_color")], skip_errors=True)
-        self.vao_spheres = r.ctx.vertex_array(
-            r.lit,
-            [(r.sphere_vbo, "3f", "in_position"), (r.sphere_vbo, "3f", "in_normal"),
-             (self.positions.buffer, "3f/i", "in_offset"), (self.colors.buffer, "3f/i", "in_icolor")],
-            index_buffer=r.sphere_ibo, index_element_size=4, skip_errors=True,
-        )
+        self.vao_spheres = r.ctx.vertex_array(r.impostor, [(self.positions.buffer, "3f", "in_position"),
+                                                           (self.colors.buffer, "3f", "in_color")], skip_errors=True)
 
     def update(self, positions, colors) -> None:
         grown = self.positions.write(positions)
@@ -352,25 +422,25 @@ class _GpuInstances:
 class Renderer:
     """Draws arrays into a framebuffer with a moderngl context it is given.
 
-    Per frame: ``begin(target, camera, lights)``, then ``draw_*`` calls, then ``end()``.
+    Per frame: ``begin(target, camera, lights)``, then ``draw_*`` calls, then ``end()``. The
+    draws upload their buffers at once and are queued: end() runs the lit ones into the key
+    light's shadow map first (when shadows are on), then all of them into the target.
     Buffers are cached by a key the caller gives (e.g. an entity id) and rebuilt when the
     ``source`` object behind the key changes; keys not drawn in a frame are released at end().
     """
 
-    def __init__(self, ctx, *, box, sphere):
-        """``box``: the bone box (-1,0,-1) x (1,1,1) as (vertices, normals, triangles); ``sphere``:
-        a unit sphere as (vertices, triangles), its vertices its normals (instanced particles).
-        The render plugin gives them (the mesh primitives are a plugin's, not the engine's)."""
+    def __init__(self, ctx, *, box):
+        """``box``: the bone box (-1,0,-1) x (1,1,1) as (vertices, normals, triangles), given by
+        the render plugin (the mesh primitives are a plugin's, not the engine's). Sphere
+        particles need no mesh: they are impostors (draw_points)."""
         import moderngl
 
         self.ctx = ctx
         self._mgl = moderngl
         self.lit = ctx.program(vertex_shader=shader_source("lit.vert"), fragment_shader=shader_source("lit.frag"))
         self.flat = ctx.program(vertex_shader=shader_source("flat.vert"), fragment_shader=shader_source("flat.frag"))
-        sphere_vertices, sphere_triangles = sphere
-        self.sphere_vbo = ctx.buffer(sphere_vertices.astype("f4").tobytes())
-        self.sphere_ibo = ctx.buffer(sphere_triangles.astype("u4").tobytes())
-        self.sphere_count = sphere_triangles.size
+        self.impostor = ctx.program(vertex_shader=shader_source("impostor.vert"),
+                                    fragment_shader=shader_source("impostor.frag"))
         gv, gc = grid_lines()
         self._grid = _GpuPoints(self, "grid", gv, gc)
         bv, bn, bt = box
@@ -378,42 +448,115 @@ class Renderer:
         self._box_lines = _GpuMesh(self, "box-lines", BOX_VERTICES, None, _np.zeros((0, 3), "u4"), BOX_EDGES)
         self._cache: dict[_Hashable, _Any] = {}
         self._seen: set = set()
+        self._queue: list = []
+        self._shadow_map = self._shadow_fbo = None  # made on the first shadowed frame
+        self._no_shadow = ctx.depth_texture((1, 1), data=_np.ones(1, "f4").tobytes())  # bound when not sampling
+        self._no_shadow.compare_func = "<="
+        self._light_view_proj = None
         self.view = self.proj = self.view_proj = _np.eye(4)
         self.eye = _np.zeros(3)
 
     # ---- frame ------------------------------------------------------------------------
-    def begin(self, target, camera: Camera, lights: list[dict] = (), clear=CLEAR_COLOR) -> None:
-        """Bind ``target``, clear it and set the camera and lights for this frame."""
-        ctx = self.ctx
+    def begin(self, target, camera: Camera, lights: list[dict] = (), clear=CLEAR_COLOR, *,
+              shadows: bool = False, bounds=None) -> None:
+        """Start a frame into ``target`` with the camera and lights. ``shadows``: the key light
+        casts shadows onto lit surfaces, over the world box ``bounds`` (low, high) that holds
+        everything that casts or receives them. Draws are queued and run at end()."""
         target.use()
         x, y, w, h = target.viewport
+        self.target, self.clear = target, clear
         self.viewport_height = max(h, 1)
-        ctx.enable(self._mgl.DEPTH_TEST | self._mgl.PROGRAM_POINT_SIZE)
-        ctx.disable(self._mgl.CULL_FACE | self._mgl.BLEND)
-        target.clear(*clear, 1.0, depth=1.0)
         self.view = camera.view()
         self.proj = camera.projection(w / max(h, 1))
         self.view_proj = self.proj @ self.view
         self.eye = camera.eye
         positions, colors = pack_lights(camera, list(lights))
-        lit = self.lit
-        lit["u_view_proj"].write(self.view_proj.T.astype("f4").tobytes())
-        lit["u_eye"].value = tuple(camera.eye)
-        lit["u_ambient"].value = AMBIENT
-        lit["u_light_count"].value = 1 + min(len(lights), MAX_LIGHTS - 1)
-        lit["u_light_position"].write(positions.tobytes())
-        lit["u_light_color"].write(colors.tobytes())
-        flat = self.flat
-        flat["u_view"].write(self.view.T.astype("f4").tobytes())
-        flat["u_proj"].write(self.proj.T.astype("f4").tobytes())
-        # pixels per metre at distance 1: the projection's y scale times half the height
-        flat["u_pixels_per_unit"].value = float(self.proj[1, 1] * self.viewport_height / 2)
+        key = key_light(lights)
+        for program in (self.lit, self.impostor):
+            _set_uniforms(program, u_eye=tuple(camera.eye), u_ambient=AMBIENT,
+                          u_light_count=1 + min(len(lights), MAX_LIGHTS - 1), u_key_light=key)
+            program["u_light_position"].write(positions.tobytes())
+            program["u_light_color"].write(colors.tobytes())
+        self._light_view_proj = None
+        self._shadow_texel_metres = 0.0
+        if shadows and bounds is not None:
+            self._light_view_proj = shadow_view_proj(shadow_direction(camera, lights), *bounds)
+            self._shadow_texel_metres = 2.0 / self._light_view_proj[1][0, 0] / SHADOW_MAP_SIZE
+        self._set_camera(self.view, self.proj, (w, h))
+        self._queue: list[tuple[_Any, bool]] = []
         self._seen = set()
 
+    def _set_camera(self, view, proj, viewport) -> None:
+        """The matrices of the pass: the camera's, or the key light's (the shadow pass)."""
+        view_proj = proj @ view
+        self.lit["u_view_proj"].write(view_proj.T.astype("f4").tobytes())
+        imp = self.impostor
+        imp["u_view"].write(view.T.astype("f4").tobytes())
+        imp["u_proj"].write(proj.T.astype("f4").tobytes())
+        imp["u_view_inverse"].write(_np.linalg.inv(view).T.astype("f4").tobytes())
+        imp["u_shininess"].value = 16.0
+        # pixels per metre at distance 1: the y scale times half the height
+        imp["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
+        flat = self.flat
+        flat["u_view"].write(view.T.astype("f4").tobytes())
+        flat["u_proj"].write(proj.T.astype("f4").tobytes())
+        flat["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
+
+    def _draw(self, run, casts_shadow: bool = False, cast=None) -> None:
+        """Queue a draw for end(); ``casts_shadow``: it is run in the shadow pass too (or
+        ``cast`` is, a cheaper draw of the same shape)."""
+        self._queue.append((run, cast or (run if casts_shadow else None)))
+
     def end(self) -> None:
-        """Release the buffers of keys not drawn this frame (entities gone after a reload)."""
+        """Run the frame: the shadow pass (the queued lit draws, depth only, from the key
+        light), then every queued draw into the target; then release the buffers of keys not
+        drawn this frame (entities gone after a reload)."""
+        ctx, mgl = self.ctx, self._mgl
+        ctx.disable(mgl.CULL_FACE | mgl.BLEND)
+        ctx.enable(mgl.DEPTH_TEST | mgl.PROGRAM_POINT_SIZE)
+        shadowed = self._light_view_proj is not None
+        if shadowed:
+            self._shadow_pass()
+        self.target.use()
+        self.target.clear(*self.clear, 1.0, depth=1.0)
+        x, y, w, h = self.target.viewport
+        self._set_camera(self.view, self.proj, (w, h))
+        for program in (self.lit, self.impostor):
+            _set_uniforms(program, u_depth_only=0, u_shadows=int(shadowed), u_shadow_map=1,
+                          u_shadow_strength=SHADOW_STRENGTH, u_shadow_texel=1.0 / SHADOW_MAP_SIZE,
+                          u_shadow_offset=2.0 * self._shadow_texel_metres)
+            if shadowed and "u_light_view_proj" in program:
+                program["u_light_view_proj"].write(self._shadow_lookup().T.astype("f4").tobytes())
+        (self._shadow_map if shadowed else self._no_shadow).use(location=1)
+        for run, _ in self._queue:
+            run()
+        self._queue = []
         for key in [k for k in self._cache if k not in self._seen]:
             self._cache.pop(key).release()
+
+    def _shadow_pass(self) -> None:
+        if self._shadow_map is None:
+            self._shadow_map = self.ctx.depth_texture((SHADOW_MAP_SIZE, SHADOW_MAP_SIZE))
+            self._shadow_map.compare_func = "<="
+            self._shadow_map.repeat_x = self._shadow_map.repeat_y = False
+            self._shadow_fbo = self.ctx.framebuffer(depth_attachment=self._shadow_map)
+        self._no_shadow.use(location=1)  # never sample the map being drawn
+        self._shadow_fbo.use()
+        self._shadow_fbo.clear(depth=1.0)
+        view, proj = self._light_view_proj
+        self._set_camera(view, proj, (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE))
+        self._shadow_pixels_per_metre = proj[1, 1] * SHADOW_MAP_SIZE / 2
+        for program in (self.lit, self.impostor):
+            _set_uniforms(program, u_depth_only=1, u_shadows=0)
+        self.ctx.polygon_offset = SHADOW_OFFSET
+        for _, cast in self._queue:
+            if cast is not None:
+                cast()
+        self.ctx.polygon_offset = (0.0, 0.0)
+
+    def _shadow_lookup(self) -> _np.ndarray:
+        view, proj = self._light_view_proj
+        return proj @ view
 
     def _cached(self, key, source, make):
         self._seen.add(key)
@@ -435,11 +578,12 @@ class Renderer:
         self.lit["u_normal_matrix"].write(_m.normal_matrix(model).T.astype("f4").tobytes())
         self.flat["u_model"].write(model.T.astype("f4").tobytes())
 
-    def _flat(self, color=None, point_size: float = 0.0, round_points: bool = False) -> None:
+    def _flat(self, color=None, point_size: float = 0.0, round_points: bool = False, point_pixels: float = 0.0) -> None:
         f = self.flat
         f["u_use_vertex_color"].value = 0.0 if color is not None else 1.0
         f["u_color"].value = tuple(float(c) for c in (color if color is not None else (1, 1, 1)))
         f["u_point_size"].value = float(point_size)
+        f["u_point_pixels"].value = float(point_pixels)
         f["u_round_points"].value = int(round_points)
 
     def _lit(self, color=None, shininess: float = 32.0, instanced: bool = False, radius: float = 1.0,
@@ -452,11 +596,14 @@ class Renderer:
         lit["u_instanced"].value = int(instanced)
         lit["u_radius"].value = float(radius)
 
-    # ---- draws --------------------------------------------------------------------------
+    # ---- draws (queued; run at end()) ----------------------------------------------------
     def draw_grid(self) -> None:
-        self._set_model(_np.eye(4))
-        self._flat(None)
-        self._grid.vao.render(self._mgl.LINES)
+        def run():
+            self._set_model(_np.eye(4))
+            self._flat(None)
+            self._grid.vao.render(self._mgl.LINES)
+
+        self._draw(run)
 
     def draw_mesh(self, key, source, vertices, normals, triangles, edges, model, *, color=None,
                   colors=None, shininess: float = 32.0, mode: str = "solid", dynamic: bool = False) -> None:
@@ -465,32 +612,48 @@ class Renderer:
         entry = self._cached(key, source, lambda: _GpuMesh(self, source, vertices, normals, triangles, edges, colors))
         if dynamic and not entry.fresh:
             entry.update(vertices, normals, colors)
-        self._set_model(model)
-        if mode == "solid":
-            self._lit(color if colors is None else None, shininess)
-            entry.vao_lit.render(self._mgl.TRIANGLES, vertices=entry.tri_count)
-        elif mode == "wireframe":
-            self._flat(color if colors is None else None)
-            if entry.edge_count:
-                entry.vao_edges.render(self._mgl.LINES, vertices=entry.edge_count)
-        else:
-            self._flat(color if colors is None else None, point_size=0.02, round_points=True)
-            entry.vao_points.render(self._mgl.POINTS, vertices=entry.count)
+        color = color if colors is None else None
+
+        def run():
+            self._set_model(model)
+            if mode == "solid":
+                self._lit(color, shininess)
+                entry.vao_lit.render(self._mgl.TRIANGLES, vertices=entry.tri_count)
+            elif mode == "wireframe":
+                self._flat(color)
+                if entry.edge_count:
+                    entry.vao_edges.render(self._mgl.LINES, vertices=entry.edge_count)
+            else:
+                self._flat(color, round_points=True, point_pixels=MESH_POINT_PIXELS)
+                entry.vao_points.render(self._mgl.POINTS, vertices=entry.count)
+
+        self._draw(run, casts_shadow=mode == "solid")
 
     def draw_points(self, key, source, positions, colors, size: float = DEFAULT_POINT_SIZE,
                     as_spheres: bool = False) -> None:
         """World-space points, rewritten every frame: discs ``size`` metres across (distance-
-        attenuated GL points) or lit instanced spheres of that diameter."""
+        attenuated GL points) or lit spheres of that diameter, drawn as impostors (one point
+        sprite per point, covering its silhouette; the sphere's surface and depth are found
+        per pixel)."""
         entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
         if not entry.fresh:
             entry.update(positions, colors)
-        self._set_model(_np.eye(4))
-        if as_spheres:
-            self._lit(None, 16.0, instanced=True, radius=size / 2)
-            entry.vao_spheres.render(self._mgl.TRIANGLES, vertices=self.sphere_count, instances=entry.count)
-        else:
-            self._flat(None, point_size=size, round_points=True)
+
+        def run():
+            self._set_model(_np.eye(4))
+            if as_spheres:
+                self.impostor["u_radius"].value = float(size / 2)
+                entry.vao_spheres.render(self._mgl.POINTS, vertices=entry.count)
+            else:
+                self._flat(None, point_size=size, round_points=True)
+                entry.vao.render(self._mgl.POINTS, vertices=entry.count)
+
+        def cast():  # a sphere's shadow is its disc: round points of its diameter in the map
+            self._set_model(_np.eye(4))
+            self._flat(None, round_points=True, point_pixels=max(size * self._shadow_pixels_per_metre, 1.0))
             entry.vao.render(self._mgl.POINTS, vertices=entry.count)
+
+        self._draw(run, cast=cast if as_spheres and entry.count <= SHADOW_CASTING_PARTICLES else None)
 
     def draw_instanced(self, key, source, mesh_source, vertices, normals, triangles, positions, colors,
                        velocities=None, *, scale: float = 1.0, shininess: float = 16.0) -> None:
@@ -506,33 +669,44 @@ class Renderer:
         entry = self._cached(key, source, lambda: _GpuInstances(self, source, geometry, positions, colors, velocities))
         if not entry.fresh:
             entry.update(geometry, positions, colors, velocities)
-        self._set_model(_np.eye(4))
-        self._lit(None, shininess, instanced=True, radius=scale, align=velocities is not None)
-        entry.vao.render(self._mgl.TRIANGLES, vertices=geometry.tri_count, instances=entry.count)
+
+        def run():
+            self._set_model(_np.eye(4))
+            self._lit(None, shininess, instanced=True, radius=scale, align=velocities is not None)
+            entry.vao.render(self._mgl.TRIANGLES, vertices=geometry.tri_count, instances=entry.count)
+
+        self._draw(run, casts_shadow=True)
 
     def draw_lines(self, key, source, positions, colors) -> None:
         """World-space line segments (pairs of rows), rewritten every frame."""
         entry = self._cached(key, source, lambda: _GpuPoints(self, source, positions, colors))
         if not entry.fresh:
             entry.update(positions, colors)
-        self._set_model(_np.eye(4))
-        self._flat(None)
-        entry.vao.render(self._mgl.LINES, vertices=entry.count)
+
+        def run():
+            self._set_model(_np.eye(4))
+            self._flat(None)
+            entry.vao.render(self._mgl.LINES, vertices=entry.count)
+
+        self._draw(run)
 
     def draw_box(self, model, color, *, outline: bool = False, on_top: bool = False) -> None:
         """The bone box (-1,0,-1)x(1,1,1) under ``model``: solid and lit, or as 12 edges
         (``on_top``: drawn over everything, so bones show through their skin)."""
-        self._set_model(model)
-        if outline:
-            if on_top:
-                self.ctx.disable(self._mgl.DEPTH_TEST)
-            self._flat(color)
-            self._box_lines.vao_edges.render(self._mgl.LINES, vertices=self._box_lines.edge_count)
-            if on_top:
-                self.ctx.enable(self._mgl.DEPTH_TEST)
-        else:
-            self._lit(color, 16.0)
-            self._box.vao_lit.render(self._mgl.TRIANGLES, vertices=self._box.tri_count)
+        def run():
+            self._set_model(model)
+            if outline:
+                if on_top:
+                    self.ctx.disable(self._mgl.DEPTH_TEST)
+                self._flat(color)
+                self._box_lines.vao_edges.render(self._mgl.LINES, vertices=self._box_lines.edge_count)
+                if on_top:
+                    self.ctx.enable(self._mgl.DEPTH_TEST)
+            else:
+                self._lit(color, 16.0)
+                self._box.vao_lit.render(self._mgl.TRIANGLES, vertices=self._box.tri_count)
+
+        self._draw(run, casts_shadow=not outline)
 
     def release(self) -> None:
         for entry in self._cache.values():
@@ -540,8 +714,9 @@ class Renderer:
         self._cache.clear()
         for thing in (self._grid, self._box, self._box_lines):
             thing.release()
-        for thing in (self.sphere_vbo, self.sphere_ibo, self.lit, self.flat):
-            thing.release()
+        for thing in (self.lit, self.flat, self.impostor, self._no_shadow, self._shadow_fbo, self._shadow_map):
+            if thing is not None:
+                thing.release()
 
 
 # ---- headless target ------------------------------------------------------------------------
@@ -560,11 +735,17 @@ class Offscreen:
         )
         self._resolve = ctx.framebuffer(color_attachments=[ctx.renderbuffer(self.size, 4)]) if self.samples else None
 
-    def read(self) -> _np.ndarray:
-        source = self.fbo
-        if self._resolve is not None:
-            self.ctx.copy_framebuffer(self._resolve, self.fbo)
-            source = self._resolve
+    def resolve(self):
+        """The single-sample framebuffer holding the drawn image (multisampling resolved)."""
+        if self._resolve is None:
+            return self.fbo
+        self.ctx.copy_framebuffer(self._resolve, self.fbo)
+        return self._resolve
+
+    def read(self, resolve: bool = True) -> _np.ndarray:
+        """The image, top row first; ``resolve=False`` reads what resolve() left (an overlay
+        drawn over the resolved image)."""
+        source = self.resolve() if resolve else (self._resolve or self.fbo)
         data = source.read(components=3, alignment=1)
         w, h = self.size
         return _np.frombuffer(data, dtype=_np.uint8).reshape(h, w, 3)[::-1].copy()

@@ -83,7 +83,9 @@ def render_command(args) -> int:
             renderer = ParallelRenderer(app, times, size, view, cache=getattr(args, "cache", None), fps=fps,
                                         workers=args.workers, scheduler=args.scheduler, scratch=_Path(output).parent)
         else:
-            renderer = HeadlessRenderer(app, size, view=view, seek=seek)
+            renderer = HeadlessRenderer(app, size, view=view, seek=seek, samples=getattr(args, "samples", DEFAULT_SAMPLES),
+                                        overlay=getattr(args, "overlay", False),
+                                        shadows=not getattr(args, "no_shadows", False))
     except _gfx.HeadlessError as exc:
         print(f"render: {exc}", file=_sys.stderr)
         return 1
