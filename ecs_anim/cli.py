@@ -398,7 +398,7 @@ def cmd_export(args) -> int:
     from .export import EXPORTERS as USD_EXPORTERS, export_command
 
     if suffix not in USD_EXPORTERS:
-        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; expected one of "
+        print(f"export: cannot write {args.output!r}: known formats are "
               f"{', '.join([*GLTF_EXPORTERS, *USD_EXPORTERS])}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

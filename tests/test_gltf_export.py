@@ -138,7 +138,7 @@ def test_exported_files_pass_the_khronos_validator(tmp_path):
 def test_cli_export_refuses_what_it_cannot_write(tmp_path, capsys):
     scene = SCENES / "skin_box.yaml"
     assert main(["export", str(scene), "-o", str(tmp_path / "x.fbx")]) == 2
-    assert "unknown suffix '.fbx'; expected one of .glb, .gltf, .usd, .usda, .usdc" in capsys.readouterr().err
+    assert "cannot write" in (err := capsys.readouterr().err) and "known formats are .glb, .gltf, .usd, .usda, .usdc" in err
     assert main(["export", str(scene), "-o", str(tmp_path / "missing" / "x.glb")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert main(["export", str(scene), "-o", str(tmp_path / "x.glb")]) == 0

@@ -94,4 +94,4 @@ def test_without_usd_core_the_message_says_what_to_install(tmp_path):
 
 def test_an_unknown_format_is_refused(tmp_path, cli):
     result = cli("export", scene("bounce"), "--end", "1", "-o", tmp_path / "b.fbx")
-    assert result.returncode == 2 and "known formats are .usd, .usda, .usdc" in result.stderr
+    assert result.returncode == 2 and "known formats are .glb, .gltf, .usd, .usda, .usdc" in result.stderr
