@@ -15,7 +15,6 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import esper as _esper
 import numpy as np
 
 from ecs_anim.components.bone import Bone
@@ -23,7 +22,7 @@ from ecs_anim.components.material import Material
 from ecs_anim.components.mesh import Mesh, _unique_edges
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
-from ecs_anim.files import file_problem
+from ecs_anim.files import read_once
 import yaml as _yaml
 
 from ecs_anim.schema import AnyValue, Float, Record, Str, did_you_mean, python_value
@@ -76,7 +75,7 @@ class GltfModel:
         if not value["file"].strip():
             raise ValueError("the file path is empty; give a .gltf or .glb file, relative to the scene file")
         path = Path(os.path.abspath(Path(ctx.scene_dir) / value["file"]))  # resolve() raises on a symlink loop
-        asset = _cached_asset(ctx.app, path, value["file"], gltf_module)
+        asset = _cached_asset(ctx, path, value["file"], gltf_module)
         choice = value["animation"]
         choice = python_value(choice) if isinstance(choice, _yaml.Node) else choice
         if isinstance(choice, dict):  # another file's clip on this skeleton, matched by node names
@@ -99,7 +98,7 @@ class GltfModel:
             track = animated.setdefault(node, NodeAnimation(factor=value["scale"] if asset.nodes[node].parent < 0 else 1.0))
             track.samplers[path_name] = sampler
         for node, track in animated.items():
-            _esper.add_component(model.nodes[node], track)
+            ctx.app.insert(model.nodes[node], track)
         return model
 
 
@@ -111,7 +110,7 @@ def _animation_from(choice: dict, asset, ctx, gltf_module):
         raise ValueError("animation: expected a name, an index, null, or {file: other.glb, name: Clip} "
                          f"(keys file, name, index), got {choice!r}")
     other_path = Path(os.path.abspath(Path(ctx.scene_dir) / choice["file"]))
-    other = _cached_asset(ctx.app, other_path, choice["file"], gltf_module)
+    other = _cached_asset(ctx, other_path, choice["file"], gltf_module)
     picked = _choose_animation(other, choice.get("name", choice.get("index", 0)))
     if picked is None:
         return None
@@ -152,19 +151,9 @@ def _choose_animation(asset, choice):
     return animations[names.index(choice)]
 
 
-def _cached_asset(app, path: Path, label: str, gltf_module):
-    # restart rebuilds the world from the scene: read each file once per change
-    cache = app.resources.setdefault("gltf.assets", {})
-    try:
-        stamp = path.stat().st_mtime_ns
-    except FileNotFoundError:
-        raise ValueError(f"glTF file not found: {path.name} (looked for {path})") from None
-    except OSError:  # a symlink loop, a folder without permission
-        raise ValueError(file_problem(path, "glTF")) from None
-    key = (str(path), stamp, label)
-    if key not in cache:
-        cache[key] = gltf_module.read_gltf(path, label)
-    return cache[key]
+def _cached_asset(ctx, path: Path, label: str, gltf_module):
+    """The file read once per scene load (restarts reuse it)."""
+    return read_once(ctx, path, "glTF", lambda: gltf_module.read_gltf(path, label), label)
 
 
 def _entity_names(asset, prefix: str) -> list[str]:
@@ -229,8 +218,7 @@ def _add_mesh(model: GltfModel, asset, node: int, ctx) -> None:
     mesh = Mesh(vertices, np.concatenate([p.normals for p in primitives]), triangles, edges,
                 colors=colors, uvs=uvs)
     entity = model.nodes[node]
-    _esper.add_component(entity, mesh)
-    _esper.add_component(entity, Material(color=np.ones(3), shininess=32.0))
+    ctx.app.insert(entity, mesh, Material(color=np.ones(3), shininess=32.0))
     if n.skin is None:
         return
     skin = asset.skins[n.skin]
@@ -246,7 +234,7 @@ def _add_mesh(model: GltfModel, asset, node: int, ctx) -> None:
         ctx.error(f"{asset.path.name}: mesh {n.mesh}: vertex {int(np.argmax(empty))} has no positive weight "
                   f"(WEIGHTS_0 sums to 0)")
         return
-    _esper.add_component(entity, Skin(
+    ctx.app.insert(entity, Skin(
         bones=[model.nodes[j] for j in skin.joints], bone_names=[model.node_names[j] for j in skin.joints],
         weights=weights, explicit_weights=True, bind_inverse=skin.inverse_bind.copy(),
         rest_positions=vertices, rest_normals=mesh.normals, positions=vertices.copy(), normals=mesh.normals.copy()))

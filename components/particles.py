@@ -21,7 +21,8 @@ class Particles:
     position : (N, 3) float32, metres, world space
     velocity : (N, 3) float32, metres per second, world space
     color    : (N, 3) float32, linear RGB (color + u * color_variation, may exceed 1)
-    age      : (N,)   float32, seconds since birth
+    age      : (N,)   float32, seconds since birth (time - birth, set by AgingSystem each step)
+    birth    : (N,)   float64, seconds, the clock time each particle was born (before 0 while prewarming)
     mass     : (N,)   float32, kilograms
     dying    : (N,)   bool, marked by AgingSystem at the end of a step: the particle is dead at
                the next step's time and EmissionSystem replaces it at the start of that step
@@ -38,6 +39,7 @@ class Particles:
     velocity: np.ndarray = None
     color: np.ndarray = None
     age: np.ndarray = None
+    birth: np.ndarray = None
     mass: np.ndarray = None
     dying: np.ndarray = None
     born: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -52,6 +54,8 @@ class Particles:
         for name, shape in (("position", (n, 3)), ("velocity", (n, 3)), ("color", (n, 3)), ("age", (n,)), ("mass", (n,))):
             if getattr(self, name) is None:
                 setattr(self, name, _f32(*shape))
+        if self.birth is None:
+            self.birth = np.zeros(n, dtype=np.float64)
         if self.dying is None:
             self.dying = np.zeros(n, dtype=bool)
 
@@ -82,11 +86,6 @@ def rows(array: np.ndarray) -> np.ndarray:
     return array.view(_ROW).reshape(len(array))
 
 
-def take_rows(array: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """``array[index]`` for an (N, 3) float32 array, as a new (k, 3) array."""
-    return np.take(rows(array), index).view(np.float32).reshape(len(index), 3)
-
-
 def put_rows(array: np.ndarray, index: np.ndarray, values) -> None:
     """``array[index] = values`` for an (N, 3) float32 array; ``values`` is (k, 3) or one (3,) row."""
     values = np.ascontiguousarray(values, dtype=np.float32).reshape(-1, 3)
@@ -100,7 +99,7 @@ def block_bounds(index: np.ndarray, n: int, chunk: int) -> np.ndarray:
 
 
 def to_json(pool: Particles) -> dict:
-    """The pool for ``inspect --json`` (DESIGN §6), in pool order, as plain Python floats."""
+    """The pool for ``inspect --json`` (docs/cli.md), in pool order, as plain Python floats."""
     return {
         "position": pool.position.tolist(),
         "velocity": pool.velocity.tolist(),

@@ -67,6 +67,21 @@ class TransformTable:
             self.extra[name] = (grown, shape, fill)
 
     @property
+    def translation(self) -> np.ndarray:
+        """(C, 3) view of trs[:, 0], metres."""
+        return self.trs[:, TRANSLATION]
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(C, 3) view of trs[:, 1], degrees."""
+        return self.trs[:, ROTATION]
+
+    @property
+    def scale(self) -> np.ndarray:
+        """(C, 3) view of trs[:, 2], factors."""
+        return self.trs[:, SCALE]
+
+    @property
     def capacity(self) -> int:
         return len(self.entity)
 

@@ -5,7 +5,7 @@ A range as video::          ecs-anim render scene.yaml --end 4 --fps 30 -o clip.
 A range as numbered PNGs::  ecs-anim render scene.yaml --end 4 -o frames_%04d.png
 
 A range renders the frames at start + i / fps for i = 0, 1, ... while the time is <= end, in
-order, each reached by fixed steps from time 0 (DESIGN §6), with a tqdm progress bar.
+order, each reached by fixed steps from time 0 (docs/cli.md), with a tqdm progress bar.
 """
 
 from __future__ import annotations
@@ -19,25 +19,8 @@ import numpy as _np
 
 from . import gfx as _gfx
 from . import output as _output
-
-_H264 = {"codec": "libx264", "pix_fmt_out": "yuv420p", "quality": 8}
-VIDEO_FORMATS = {
-    ".mp4": _H264, ".mkv": _H264, ".mov": _H264, ".avi": _H264,
-    # VP9 at constant quality; "realtime" keeps its encoder about as fast as x264's default
-    ".webm": {"codec": "libvpx-vp9", "pix_fmt_out": "yuv420p", "quality": None,
-              "output_params": ["-crf", "32", "-b:v", "0", "-deadline", "realtime", "-cpu-used", "8"]},
-    # a palette made from the whole clip, then used for every frame: GIF's 256 colours, well chosen
-    ".gif": {"codec": "gif", "pix_fmt_out": "pal8", "quality": None,
-             "output_params": ["-filter_complex", "split[a][b];[a]palettegen=stats_mode=full[p];[b][p]paletteuse"]},
-}
-"""The encoder of each video container written through imageio-ffmpeg's ffmpeg."""
-
-VIDEO_SUFFIXES = tuple(VIDEO_FORMATS)
-"""Outputs written through imageio-ffmpeg."""
-
-DEFAULT_SAMPLES = 4
-"""Multisampling of rendered images (edges without staircases)."""
-
+from .headless import DEFAULT_SAMPLES, HeadlessRenderer
+from .frames import MAX_FRAMES, VIDEO_FORMATS, VIDEO_SUFFIXES, check_steps, frame_times
 
 def parse_size(text: str | tuple | None, default=(960, 540)) -> tuple[int, int]:
     """``"WxH"`` -> (w, h)."""
@@ -47,47 +30,6 @@ def parse_size(text: str | tuple | None, default=(960, 540)) -> tuple[int, int]:
         return int(text[0]), int(text[1])
     w, _, h = str(text).lower().partition("x")
     return int(w), int(h)
-
-
-def frame_times(start: float, end: float, fps: float) -> _np.ndarray:
-    """start + i / fps for every i with a time <= end (with a hair of tolerance)."""
-    count = int(_np.floor((end - start) * fps + 1e-6)) + 1
-    return start + _np.arange(max(count, 0)) / fps
-
-
-class HeadlessRenderer:
-    """An App drawn into an offscreen framebuffer: ``frame(t)`` -> (h, w, 3) uint8 pixels.
-
-    ``view`` is a draw mode ("solid", "wireframe", "points") or "bones" (solid, skins
-    coloured by bone weight). The camera is fixed when the scene is loaded, at time 0, so all
-    frames of a range (and renders at different times) share it.
-    """
-
-    def __init__(self, app, size: tuple[int, int] = (960, 540), *, samples: int = DEFAULT_SAMPLES,
-                 view: str = "solid", ctx=None, seek=None):
-        from .view import RenderTarget, ViewState, ensure_camera
-
-        self.app = app
-        self.seek = seek or app.advance_to  #: seek(t) puts the app in its state at time t
-        self.ctx = ctx or _gfx.create_headless_context()
-        self.target = _gfx.Offscreen(self.ctx, size, samples)
-        app.insert_resource(RenderTarget(self.ctx, self.target.fbo))
-        state = app.init_resource(ViewState)
-        state.bones = view == "bones"
-        state.mode = "solid" if view == "bones" else view
-        ensure_camera(app)
-
-    def frame(self, time: float | None = None) -> _np.ndarray:
-        if time is not None:
-            self.seek(time)
-        self.app.render()
-        return self.target.read()
-
-    def release(self) -> None:
-        from .view import RenderTarget
-
-        self.app.remove_resource(RenderTarget)
-        self.target.release()
 
 
 def render_command(args) -> int:
@@ -117,7 +59,6 @@ def render_command(args) -> int:
     start = float(getattr(args, "start", 0.0) or 0.0)
 
     app = App().load(args.scene)
-    from .cli import check_steps
 
     last = float(args.end) if ranged else float(args.time or 0.0)
     refused = check_steps("render", "--end" if ranged else "--time", last, app.clock.timestep)
@@ -171,10 +112,6 @@ def _os_reason(exc: OSError) -> str:
         return exc.strerror
     lines = [line.strip() for line in str(exc).splitlines() if line.strip() and not line.startswith(("  ", "FFMPEG COMMAND"))]
     return lines[-1] if lines else type(exc).__name__
-
-
-MAX_FRAMES = 1_000_000
-"""Most frames one range may have (over 9 hours at 30 fps)."""
 
 
 def _check_output(args, output: str, ranged: bool) -> str | None:

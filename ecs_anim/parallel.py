@@ -44,7 +44,7 @@ def prepare(scene: str, size: tuple[int, int], view: str) -> None:
     key = (scene, tuple(size), view)
     if key not in _RENDERERS:
         from .app import App
-        from .offscreen import HeadlessRenderer
+        from .headless import HeadlessRenderer
 
         _RENDERERS[key] = HeadlessRenderer(App().load(scene), tuple(size), view=view)
 

@@ -8,13 +8,13 @@ from ecs_anim import Stage, System
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
-from ecs_anim.systems.bones import BoneSystem
+from ecs_anim.systems.bones import BoneSpaces
 
 
 def capsule_distance(local_points: np.ndarray, size) -> np.ndarray:
     """Distance in metres from points in a bone's box space (V, 3) to the bone's axis segment.
 
-    DESIGN §4: d = sqrt(sx^2 x^2 + sz^2 z^2 + sy^2 e^2) with e = y - clamp(y, 0, 1): the
+    The weight falloff (docs/architecture.md): d = sqrt(sx^2 x^2 + sz^2 z^2 + sy^2 e^2) with e = y - clamp(y, 0, 1): the
     radial distance where 0 <= y <= 1, and to the nearer end below 0 or above 1.
     """
     p = np.asarray(local_points, dtype=np.float64)
@@ -25,7 +25,7 @@ def capsule_distance(local_points: np.ndarray, size) -> np.ndarray:
 
 def automatic_weights(rest_positions: np.ndarray, pose_inverses: np.ndarray, sizes: np.ndarray,
                       max_distance: float) -> np.ndarray:
-    """Weights (V, B) float32 of DESIGN §4: w_b = max_distance - d_b where d_b < max_distance,
+    """Weights (V, B) float32 of the weight falloff (docs/architecture.md): w_b = max_distance - d_b where d_b < max_distance,
     else 0, rows normalised; a vertex beyond reach of every bone goes wholly to the nearest.
 
     rest_positions : (V, 3) in skin space at time 0
@@ -120,7 +120,7 @@ def blend(skinning: np.ndarray, normal_skinning: np.ndarray, weights_t: np.ndarr
 class SkinningSystem(System):
     """Deforms every Skin with linear blend skinning of its bones.
 
-    Stage SKINNING, after BoneSystem. Reads Bone matrices and the skin entity's Transform,
+    Stage SKINNING, set SKINNING, after BONES. Reads Bone matrices, the BoneSpaces resource and the skin entity's Transform,
     writes Skin.positions/normals (skin space). On the first evaluation after each (re)build
     it captures the pose and, unless weights were given, computes automatic weights.
     """
@@ -131,9 +131,8 @@ class SkinningSystem(System):
         self._buffers: dict[int, BlendBuffers] = {}
 
     def process(self, dt: float) -> None:
-        bone_system = self.app.get_system(BoneSystem)
-        world_inverse = bone_system.world_inverse if bone_system is not None else {}
-        skin_space = bone_system.skin_space if bone_system is not None else {}
+        spaces = self.app.get_resource(BoneSpaces) or BoneSpaces()
+        world_inverse, skin_space = spaces.world_inverse, spaces.skin_space
         try_component = self.app.try_component
         for entity, (skin, transform) in self.query(Skin, Transform):
             if not skin.bones or len(skin.rest_positions) == 0:

@@ -23,10 +23,13 @@ RUNS = [
     pytest.param(["render.py", "--frames", "2", "--size", "160x90"], ["bare moderngl draw", "overhead (system / bare)"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
     (["keyframes.py"], ["64-bone pose", "vectorised speed-up over naive", "ratio to BPoly"]),
+    (["entities.py", "--sizes", "200", "400", "--steps", "3", "--loads", "1"],
+     ["chains of 4", "flat", "x the yardstick", "per-entity cost ratio", "x the parse", "bytes per entity"]),
     pytest.param(["bake.py", "--clip", "0.2", "--size", "64x36", "--repeats", "1", "--bake-clip", "0.1",
                   "--scenes", "showcase", "--no-single-thread"],
                  ["frames/s, ", "MB per frame", "speed-up 2 workers / 1", "2-worker frames"],
                  marks=pytest.mark.gl, id="bake.py"),  # headless EGL, Dask workers
+    (["aging.py", "--sizes", "10000", "--repeats", "3"], ["birth-time ms", "running-sum ms", "ratio"]),
     (["gltf.py", "--smoke"], ["60 joints", "import (App.load) ms", "step ms", "glTF/BVH"]),
 ]
 
