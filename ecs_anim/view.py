@@ -37,6 +37,7 @@ class ViewState:
     styles_geometry    : whether every emitter's own style draws geometry (kept by the render
                          plugin at each load), so P flips from what is drawn now
     grid               : draw the ground grid
+    shadows            : the key light casts shadows (a shadow map; L in the viewer)
     """
 
     mode: str = "solid"
@@ -44,6 +45,7 @@ class ViewState:
     particle_geometry: bool | None = None
     styles_geometry: bool = False
     grid: bool = True
+    shadows: bool = True
 
     def cycle_mode(self) -> str:
         modes = _gfx.VIEW_MODES

@@ -18,7 +18,7 @@ import numpy as np
 from ecs_anim import App, Plugin, Stage, System
 from ecs_anim import gfx
 from ecs_anim.registries import DRAWABLES
-from ecs_anim.view import Frame, RenderTarget, ViewState, ensure_camera
+from ecs_anim.view import Frame, RenderTarget, ViewState, ensure_camera, scene_bounds
 from ecs_anim.components.material import Material
 from ecs_anim.components.transform import Transform
 from ecs_anim.schema import Enum, Float, List, Record, Vec, child_node
@@ -327,11 +327,12 @@ class RenderSystem(System):
         if target is None:
             return
         if self.renderer is None or self.renderer.ctx is not target.ctx:
-            self.renderer = gfx.Renderer(target.ctx, box=_BONE_BOX, sphere=_UNIT_SPHERE)
+            self.renderer = gfx.Renderer(target.ctx, box=_BONE_BOX)
         r = self.renderer
         view = app.init_resource(ViewState)
         camera = ensure_camera(app)
-        r.begin(target.framebuffer or target.ctx.screen, camera, app.settings.get("lights") or [])
+        r.begin(target.framebuffer or target.ctx.screen, camera, app.settings.get("lights") or [],
+                shadows=view.shadows, bounds=scene_bounds(app) if view.shadows else None)
         if view.grid:
             r.draw_grid()
         frame = Frame(app, r, view)
@@ -358,12 +359,10 @@ def particle_shape(view: ViewState, style: ParticleStyle, has_geometry: bool) ->
 _DEFAULT_STYLE = ParticleStyle()
 
 if Mesh is not None:
-    from ecs_anim.components.mesh import box as _box, sphere as _sphere
+    from ecs_anim.components.mesh import box as _box
 
     _bone = _box((2.0, 1.0, 2.0))  # the box primitive, moved up so a bone's box starts at its joint
     _BONE_BOX = (_bone.vertices + np.float32([0, 0.5, 0]), _bone.normals, _bone.triangles)
-    _unit = _sphere(1.0, segments=10, rings=6)  # instanced particles: its vertices are its normals
-    _UNIT_SPHERE = (_unit.vertices, _unit.triangles)
 
 
 class RenderPlugin(Plugin):
