@@ -45,6 +45,12 @@ def _positive(text: str) -> float:
     return value
 
 
+def _samples(text: str) -> int:
+    if text not in ("0", "1", "2", "4", "8", "16"):
+        raise argparse.ArgumentTypeError(f"expected 0 (off), 2, 4, 8 or 16 samples, got {text!r}")
+    return int(text)
+
+
 def _fps(text: str) -> float:
     value = _nonnegative(text)
     if not MIN_FPS <= value <= MAX_FPS:
@@ -65,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, default="960x540", help="window size WxH (default 960x540)")
     p.add_argument("--state-file", help="write the final state as JSON here on exit (for scripts and tests)")
     p.add_argument("--no-reload", action="store_true", help="do not watch the scene file for changes")
+    p.add_argument("--paused", action="store_true", help="open paused (default: start playing)")
+    p.add_argument("--samples", type=_samples, default=4, help="multisampling (MSAA) samples, 0 = off (default 4)")
+    p.add_argument("--no-shadows", action="store_true", help="no shadow from the key light (L toggles it)")
 
     p = sub.add_parser("render", help="render one frame (PNG) or a range (video or numbered PNGs), no screen needed")
     p.add_argument("scene")
@@ -75,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=_fps, default=None, help="frames per second of a range (default 30, or the cache's)")
     p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
     p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
+    p.add_argument("--samples", type=_samples, default=4, help="multisampling (MSAA) samples, 0 = off (default 4)")
+    p.add_argument("--overlay", action="store_true", help="draw play's overlay (time, timestep, view, timeline) into the frames")
+    p.add_argument("--no-shadows", action="store_true", help="no shadow from the key light")
     p.add_argument("--cache", help="draw the frames from this baked cache (ecs-anim bake) instead of simulating")
     p.add_argument("--workers", type=_workers, default=None,
                    help="render a range in N worker processes through Dask (bakes first unless --cache)")
@@ -367,7 +379,7 @@ def cmd_export(args) -> int:
     from .export import EXPORTERS as USD_EXPORTERS, export_command
 
     if suffix not in USD_EXPORTERS:
-        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; expected one of "
+        print(f"export: cannot write {args.output!r}: known formats are "
               f"{', '.join([*GLTF_EXPORTERS, *USD_EXPORTERS])}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
