@@ -81,7 +81,9 @@ def render_command(args) -> int:
             from .parallel import ParallelRenderer
 
             renderer = ParallelRenderer(app, times, size, view, cache=getattr(args, "cache", None), fps=fps,
-                                        workers=args.workers, scheduler=args.scheduler, scratch=_Path(output).parent)
+                                        workers=args.workers, scheduler=args.scheduler, scratch=_Path(output).parent,
+                                        samples=getattr(args, "samples", DEFAULT_SAMPLES),
+                                        shadows=not getattr(args, "no_shadows", False))
         else:
             renderer = HeadlessRenderer(app, size, view=view, seek=seek, samples=getattr(args, "samples", DEFAULT_SAMPLES),
                                         overlay=getattr(args, "overlay", False),

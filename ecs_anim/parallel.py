@@ -31,30 +31,34 @@ IN_FLIGHT_PER_WORKER = 3
 many batches of pixels per worker are held before the client writes them."""
 
 _RENDERERS: dict = {}
-"""In a worker process: (scene, size, view) -> HeadlessRenderer of that scene (its App loaded
+"""In a worker process: (scene, size, look) -> HeadlessRenderer of that scene (its App loaded
 at time 0, its own EGL context), made by the worker's first task of that render."""
 
 _CACHES: dict = {}
 """In a worker process: cache path -> Cache, opened by its first batch."""
 
 
-def prepare(scene: str, size: tuple[int, int], view: str) -> None:
+def prepare(scene: str, size: tuple[int, int], look: tuple) -> None:
     """Load the scene and open the EGL context in this worker (a Dask task sent to each worker
-    while the client bakes, so the workers are ready when the cache is)."""
-    key = (scene, tuple(size), view)
+    while the client bakes, so the workers are ready when the cache is). ``look``: (view,
+    samples, shadows), as render's --view, --samples and --no-shadows ask, so the workers'
+    frames are the serial render's."""
+    key = (scene, tuple(size), tuple(look))
     if key not in _RENDERERS:
         from .app import App
         from .headless import HeadlessRenderer
 
-        _RENDERERS[key] = HeadlessRenderer(App().load(scene), tuple(size), view=view)
+        view, samples, shadows = look
+        _RENDERERS[key] = HeadlessRenderer(App().load(scene), tuple(size), view=view, samples=samples,
+                                           shadows=shadows)
 
 
-def render_batch(scene: str, cache: str, times: list[float], size: tuple[int, int], view: str) -> _np.ndarray:
+def render_batch(scene: str, cache: str, times: list[float], size: tuple[int, int], look: tuple) -> _np.ndarray:
     """(k, h, w, 3) uint8: the frames at ``times`` drawn from ``cache`` (a Dask task)."""
     from .bake import Cache, apply
 
-    prepare(scene, size, view)
-    renderer = _RENDERERS[(scene, tuple(size), view)]
+    prepare(scene, size, look)
+    renderer = _RENDERERS[(scene, tuple(size), tuple(look))]
     if cache not in _CACHES:
         _CACHES[cache] = Cache(cache)
         _CACHES[cache].check(renderer.app)
@@ -65,6 +69,9 @@ def render_batch(scene: str, cache: str, times: list[float], size: tuple[int, in
 
 def parallel_problem(args, ranged: bool) -> str | None:
     """Why --workers / --scheduler cannot be used as given (or None)."""
+    if getattr(args, "overlay", False):
+        return ("--overlay is drawn by one process (it shows that process's clock and controls); "
+                "render with it without --workers / --scheduler")
     if args.workers and args.scheduler:
         return ("give --workers N for a pool of local processes or --scheduler ADDRESS for a Dask cluster, "
                 "not both (a cluster has its own workers)")
@@ -80,7 +87,8 @@ class ParallelRenderer:
     ``times`` (in order) as drawn by the Dask workers."""
 
     def __init__(self, app, times, size: tuple[int, int], view: str, *, cache: str | None = None,
-                 workers: int | None = None, scheduler: str | None = None, fps: float = 30.0, scratch="."):
+                 workers: int | None = None, scheduler: str | None = None, fps: float = 30.0, scratch=".",
+                 samples: int | None = None, shadows: bool = True):
         from dask.distributed import Client, LocalCluster
 
         self.app, self.times, self._next = app, [float(t) for t in times], 0
@@ -93,14 +101,17 @@ class ParallelRenderer:
             self.client = Client(self._cluster)
         scene = str(_Path(app.scene.path).resolve())
         addresses = list(self.client.scheduler_info(n_workers=-1)["workers"])
-        ready = [self.client.submit(prepare, scene, tuple(size), view, workers=[a], pure=False) for a in addresses]
+        from .headless import DEFAULT_SAMPLES
+
+        look = (view, DEFAULT_SAMPLES if samples is None else samples, shadows)
+        ready = [self.client.submit(prepare, scene, tuple(size), look, workers=[a], pure=False) for a in addresses]
         if cache is None:
             cache = self._bake(fps, scratch)
         self.client.gather(ready)  # a worker without EGL says so here, before any frame
         workers = max(1, len(addresses))
         batch = max(1, min(BATCH_FRAMES, _math.ceil(len(self.times) / (workers * IN_FLIGHT_PER_WORKER))))
         self._batches = _deque(self.times[i:i + batch] for i in range(0, len(self.times), batch))
-        self._task = (scene, str(_Path(cache).resolve()), tuple(size), view)
+        self._task = (scene, str(_Path(cache).resolve()), tuple(size), look)
         self._limit = workers * IN_FLIGHT_PER_WORKER
         self._futures: _deque = _deque()
         self._frames: _deque = _deque()

@@ -83,3 +83,27 @@ def test_workers_and_scheduler_together_are_refused(tmp_path, cli):
                  "-o", tmp_path / "clip.mp4")
     assert result.returncode == 2 and "not both" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "clip.mp4").exists()
+
+
+def test_workers_draw_with_the_samples_and_shadows_asked_for(ctx, cluster, tmp_path):
+    """--samples 0 --no-shadows on the workers gives the serial frame made with the same options,
+    which differs from the default (4 samples, shadows): the options reach the workers."""
+    path = next(p for p in SCENES if p.stem == "bounce")
+    times = frame_times(0.5, 0.5, 10)
+    plain = HeadlessRenderer(App().load(path), SIZE, ctx=ctx, samples=0, shadows=False)
+    expected = plain.frame(0.5)
+    plain.release()
+    default = serial(ctx, path, times)[0]
+    assert expected.tobytes() != default.tobytes(), "the test needs options that change the picture"
+    renderer = ParallelRenderer(App().load(path), times, SIZE, "solid", scheduler=cluster.scheduler_address,
+                                fps=10, scratch=tmp_path, samples=0, shadows=False)
+    try:
+        assert renderer.frame(0.5).tobytes() == expected.tobytes(), "the workers ignored --samples / --no-shadows"
+    finally:
+        renderer.release()
+
+
+def test_overlay_with_workers_is_refused(tmp_path, cli):
+    result = cli("render", SCENES[0], "--end", "0.2", "--workers", "2", "--overlay", "-o", tmp_path / "c.mp4")
+    assert result.returncode == 2 and "--overlay" in result.stderr, result.stderr
+    assert not any(tmp_path.iterdir())
