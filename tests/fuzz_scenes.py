@@ -36,9 +36,10 @@ SCENES = sorted((ROOT / "scenes").glob("*.yaml"))
 SIDE_FILES = sorted(p for p in (ROOT / "scenes").iterdir() if p.suffix != ".yaml")
 
 EXTREME_NUMBERS = ("0", "-1", "-0.0", "1e308", "-1e308", "5e-324", "1e-300", "1e-306", "1e9", "2e30", "-2e30",
-                   "1e-30", "50000000", "4096", "9223372036854775808", "1.5", "1e5", "-1e5", "0.001")
+                   "1e-30", "50000000", "4096", "9223372036854775808", "1.5", "1e5", "-1e5")
 """Numbers a scene may hold that the systems may not be able to compute with: most mutants
-should pass the schema and reach the systems."""
+should pass the schema and reach the systems. Not 0.001: as a timestep (1 us, the smallest
+allowed) a render at 0.3 s is 300,000 steps, a long job within the documented limits, not a hang."""
 HOSTILE_NUMBERS = EXTREME_NUMBERS * 3 + (".nan", ".inf", "-.inf", "0x10", "1_000", "1:30", "007", "abc", "''",
                                          "~", "true", "[]", "{}", "[1, 2]", "!!int x")
 HOSTILE_VALUES = ("[]", "{}", "~", "[[1, 2, 3]]", "{a: 1}", "''", "-1", "1e308", "*nope", "!!binary AAAA",

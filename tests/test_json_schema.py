@@ -128,7 +128,7 @@ def test_keys_carry_type_range_default_and_a_docs_link(validator):
     assert (speed["minItems"], speed["maxItems"], speed["default"]) == (2, 2, [0.0, 1.0])
     assert "min <= max" in speed["description"], "what JSON Schema cannot check is said in the description"
     timestep = validator.schema["properties"]["timestep_ms"]
-    assert (timestep["exclusiveMinimum"], timestep["maximum"]) == (0, 60_000)
+    assert (timestep["minimum"], timestep["maximum"]) == (0.001, 60_000), "1 us to 1 min (docs/scene-format.md)"
 
 
 def test_an_installed_plugin_key_appears_in_the_schema():
