@@ -10,8 +10,13 @@ time and a dozen array passes: about 4x scipy's BPoly time at 1M times, this abo
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from ecs_anim.numba_cache import ensure_cache_dir
+
+ensure_cache_dir()  # before numba decorates a cache=True kernel: it refuses without a writable place
+
+import numba  # noqa: E402 - after the cache place is settled
 
 
 @numba.njit(cache=True, nogil=True)

@@ -5,10 +5,6 @@ The public API, used by the built-in systems and by third-party plugins alike::
     from ecs_anim import App, Plugin, Stage, System
 """
 
-from .numba_cache import ensure_cache_dir as _ensure_cache_dir
-
-_ensure_cache_dir()  # before any kernel is compiled: a read-only install and home must still run
-
 from .app import TIMESTEPS_MS, App, BuildContext, Clock, Plugin, PluginError
 from .errors import Problem, SceneError
 from .schedule import ScheduleError, Stage, System, SystemSet

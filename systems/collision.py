@@ -51,11 +51,19 @@ from ecs_anim import App, Plugin, Stage, System, SystemSet
 from ecs_anim.components.collider import Collider, ColliderSchema, Plane, Sphere, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
-from ecs_anim.systems.collision_kernels import marks, pack, resolve, resolve_block, scratch, warm_up  # noqa: F401 - warm_up: benchmarks
 from ecs_anim.systems.dynamics import CHUNK, DynamicsSystem, add_block_hook
 from ecs_anim.systems.particles import INTEGRATION
 
 _EYE = np.eye(4)
+
+
+def kernels():
+    """The compiled collision kernels (collision_kernels.py), imported on first use: numba's
+    import alone costs a second or two, which a scene without colliders should not pay. Each
+    kernel compiles (or loads from numba's cache) on its first call, for the shapes it is given."""
+    from ecs_anim.systems import collision_kernels
+
+    return collision_kernels
 
 
 def collide_others(colliders, x1: np.ndarray, v: np.ndarray, x0: np.ndarray) -> int:
@@ -92,7 +100,7 @@ class CollisionStep:
         self.hits = 0
         self.done: set[int] = set()
         self.previous: dict[int, np.ndarray] = {}
-        self.scratch = scratch(CHUNK)
+        self.scratch: tuple | None = None  # the kernel's scratch, made with the first colliders
 
     def clear(self) -> None:
         self.colliders, self.packed, self.others, self.hits = [], {}, {}, 0
@@ -109,7 +117,7 @@ class CollisionStep:
             x1, v = pool.position[start:stop], pool.velocity[start:stop]
             others = self.others.get(id(pool))
             x0 = x1 - moved if others else None
-            self.hits += resolve_block(x1, v, moved, *self.packed[id(pool)], *self.scratch, True)
+            self.hits += kernels().resolve_block(x1, v, moved, *self.packed[id(pool)], *self.scratch, True)
             if others:
                 self.hits += collide_others(others, x1, v, x0)
             return
@@ -148,12 +156,15 @@ class ColliderPlacement(System):
         self._worlds = worlds
         if not step.colliders:
             return
+        k = kernels()
+        if step.scratch is None:
+            step.scratch = k.scratch(CHUNK)
         by_set: dict[tuple, tuple] = {}  # the colliders' indices -> their packing
         for entity, pool in self.query(Particles):
             acting = tuple(i for i, c in enumerate(step.colliders) if c.acts_on(entity))
             if acting and acting not in by_set:
-                planes, spheres = pack([step.colliders[i] for i in acting], dt)
-                by_set[acting] = planes, spheres, marks(planes, spheres)
+                planes, spheres = k.pack([step.colliders[i] for i in acting], dt)
+                by_set[acting] = planes, spheres, k.marks(planes, spheres)
             if acting:
                 step.packed[id(pool)] = by_set[acting]
                 others = [step.colliders[i] for i in acting if step.colliders[i].surface.kernel is None]
@@ -200,7 +211,7 @@ class CollisionSystem(System):
                 previous = step.previous[key]
             others = step.others.get(key)
             x0 = previous.copy() if others else None
-            self.contacts += resolve(pool.position, pool.velocity, previous, *step.packed[key], *step.scratch)
+            self.contacts += kernels().resolve(pool.position, pool.velocity, previous, *step.packed[key], *step.scratch)
             if others:
                 self.contacts += collide_others(others, pool.position, pool.velocity, x0)
 

@@ -10,8 +10,13 @@ from __future__ import annotations
 
 import time
 
-import numba
 import numpy as np
+
+from ecs_anim.numba_cache import ensure_cache_dir
+
+ensure_cache_dir()  # before numba decorates a cache=True kernel: it refuses without a writable place
+
+import numba  # noqa: E402 - after the cache place is settled
 
 # ---- the packed collider row (planes (P, ROW), spheres (S, ROW)) ----------------------------
 NX, NY, NZ = 0, 1, 2  #: plane: unit normal; sphere: centre (CX, CY, CZ)

@@ -29,8 +29,8 @@ def _run(*args, env=None):
 
 def test_without_a_writable_cache_place_a_command_runs_with_a_note(tmp_path):
     """numba refused at import (decorating a cache=True kernel), before compiling anything."""
-    scene = tmp_path / "scene.yaml"
-    scene.write_text("entities: [{name: a, transform: {translation: [1, 2, 3]}}]\n")
+    scene = tmp_path / "scene.yaml"  # a collider: the collision kernels are imported (numba with them)
+    scene.write_text("entities: [{name: a, collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}}}]\n")
     result = _run("validate", scene, env={"TMPDIR": str(tmp_path)})
     assert result.returncode == 0, result.stderr
     assert "no locator available" not in result.stderr and "Traceback" not in result.stderr
