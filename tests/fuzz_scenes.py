@@ -200,6 +200,15 @@ def check(result: dict, scene: Path, before: bytes) -> str | None:
     return None
 
 
+def _warm_up() -> None:
+    """Compile the numba kernels (collisions, splines) before any alarm is set: on a fresh
+    checkout their first compile takes seconds of CPU, which is not a mutant's doing."""
+    from ecs_anim import App
+
+    for name in ("collisions.yaml", "mocap.yaml"):
+        App().load(ROOT / "scenes" / name).advance_to(0.05)
+
+
 def run(count: int, seed: int, work: Path, commands=COMMANDS, report=print) -> int:
     """Run ``count`` mutants seeded by ``seed`` in folder ``work``; returns how many broke."""
     def hang(signum, frame):
@@ -209,6 +218,7 @@ def run(count: int, seed: int, work: Path, commands=COMMANDS, report=print) -> i
     signal.signal(signal.SIGPROF, hang)
     for side in SIDE_FILES:
         shutil.copy(side, work / side.name)
+    _warm_up()
     rng = random.Random(seed)
     broken = 0
     for i in range(count):
