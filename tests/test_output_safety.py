@@ -100,7 +100,7 @@ def test_a_state_file_whose_folder_went_away_during_play_is_one_line(tmp_path, m
     args = types.SimpleNamespace(scene=str(write_scene(RED_BOX)), state_file=str(folder / "state.json"), size=None)
 
     class Closing:  # the viewer as play_command sees it: it runs, the folder is removed, the window closes
-        def __init__(self, app, scene, size, reload, state_file):
+        def __init__(self, app, scene, size, *, state_file, **options):
             self.state_file, self.controls = state_file, types.SimpleNamespace(state=lambda: {"time": 0})
 
         def run(self):
