@@ -72,13 +72,13 @@ def start_cluster(workers: int, scene: Path, size):
     """(cluster, seconds to start it and have every worker load the scene and open EGL)."""
     from dask.distributed import Client, LocalCluster
 
-    from ecs_anim.parallel import prepare
+    from ecs_anim.parallel import look_of, prepare
 
     start = time.perf_counter()
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=40)
     with Client(cluster) as client:
-        client.gather([client.submit(prepare, str(scene), tuple(size), "solid", workers=[a], pure=False)
+        client.gather([client.submit(prepare, str(scene), tuple(size), look_of("solid"), workers=[a], pure=False)
                        for a in client.scheduler_info(n_workers=-1)["workers"]])
     return cluster, time.perf_counter() - start
 

@@ -38,6 +38,14 @@ _CACHES: dict = {}
 """In a worker process: cache path -> Cache, opened by its first batch."""
 
 
+def look_of(view: str = "solid", samples: int | None = None, shadows: bool = True) -> tuple:
+    """What the workers draw with, as render's --view, --samples (None: the default) and
+    --no-shadows ask: (view, samples, shadows)."""
+    from .headless import DEFAULT_SAMPLES
+
+    return (view, DEFAULT_SAMPLES if samples is None else int(samples), bool(shadows))
+
+
 def prepare(scene: str, size: tuple[int, int], look: tuple) -> None:
     """Load the scene and open the EGL context in this worker (a Dask task sent to each worker
     while the client bakes, so the workers are ready when the cache is). ``look``: (view,
@@ -101,9 +109,7 @@ class ParallelRenderer:
             self.client = Client(self._cluster)
         scene = str(_Path(app.scene.path).resolve())
         addresses = list(self.client.scheduler_info(n_workers=-1)["workers"])
-        from .headless import DEFAULT_SAMPLES
-
-        look = (view, DEFAULT_SAMPLES if samples is None else samples, shadows)
+        look = look_of(view, samples, shadows)
         ready = [self.client.submit(prepare, scene, tuple(size), look, workers=[a], pure=False) for a in addresses]
         if cache is None:
             cache = self._bake(fps, scratch)
