@@ -15,12 +15,15 @@ import shutil
 import subprocess
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
 from conftest import ROOT, SCENES
 
-SERVER = os.environ.get("ECS_ANIM_YAML_LANGUAGE_SERVER") or shutil.which("yaml-language-server")
+_LOCAL = Path(__file__).resolve().parent.parent / ".ci" / "node" / "node_modules" / ".bin" / "yaml-language-server"
+SERVER = (os.environ.get("ECS_ANIM_YAML_LANGUAGE_SERVER") or shutil.which("yaml-language-server")
+          or (str(_LOCAL) if _LOCAL.exists() else None))  # .ci/run installs it there
 pytestmark = pytest.mark.skipif(SERVER is None, reason="yaml-language-server is not installed "
                                 "(npm install -g yaml-language-server, or set ECS_ANIM_YAML_LANGUAGE_SERVER)")
 
