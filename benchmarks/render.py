@@ -82,34 +82,7 @@ def bench_particles(ctx, tmp: Path, size, frames: int) -> dict:
     ours = timed(system_frame, frames)
 
     # bare moderngl: same target, same shader, same uploads, one draw call
-    import moderngl
-
-    program = ctx.program(vertex_shader=gfx.shader_source("flat.vert"), fragment_shader=gfx.shader_source("flat.frag"))
-    camera = app.resource(gfx.Camera)
-    view, proj = camera.view(), camera.projection(size[0] / size[1])
-    program["u_model"].write(np.eye(4, dtype="f4").tobytes())
-    program["u_view"].write(view.T.astype("f4").tobytes())
-    program["u_proj"].write(proj.T.astype("f4").tobytes())
-    program["u_point_size"].value = gfx.DEFAULT_POINT_SIZE
-    program["u_pixels_per_unit"].value = float(proj[1, 1] * size[1] / 2)
-    program["u_use_vertex_color"].value = 1.0
-    program["u_round_points"].value = 1
-    vbo_p = ctx.buffer(reserve=pool.position.nbytes, dynamic=True)
-    vbo_c = ctx.buffer(reserve=pool.color.nbytes, dynamic=True)
-    vao = ctx.vertex_array(program, [(vbo_p, "3f", "in_position"), (vbo_c, "3f", "in_color")])
-    fbo = r.target.fbo
-
-    def bare_frame():
-        fbo.use()
-        ctx.enable(moderngl.DEPTH_TEST | moderngl.PROGRAM_POINT_SIZE)
-        fbo.clear(*gfx.CLEAR_COLOR, 1.0, depth=1.0)
-        vbo_p.orphan(pool.position.nbytes)
-        vbo_p.write(pool.position)
-        vbo_c.orphan(pool.color.nbytes)
-        vbo_c.write(pool.color)
-        vao.render(moderngl.POINTS)
-        ctx.finish()
-
+    bare_frame = _bare_points(ctx, r.target.fbo, app, pool, size)
     bare = timed(bare_frame, frames)
     # interleave a second pass so drift in machine load shows up in both
     ours2, bare2 = timed(system_frame, frames), timed(bare_frame, frames)

@@ -24,16 +24,6 @@ entities:
 """
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    try:
-        context = gfx.create_headless_context()
-    except gfx.HeadlessError as exc:
-        pytest.skip(str(exc))
-    yield context
-    context.release()
-
-
 def _frame(ctx, path, samples, size=SIZE, **options):
     app = App().load(path)
     renderer = HeadlessRenderer(app, size, samples=samples, ctx=ctx, **options)
