@@ -182,3 +182,25 @@ def test_without_shadows_and_samples_the_frame_is_as_lit_as_before(ctx, write_sc
     linear = 0.4 * (gfx.AMBIENT + 0.45 * head[2] + 1.0)
     expected = 255 * (1.055 * min(linear, 1.0) ** (1 / 2.4) - 0.055)
     assert np.abs(pixels[60, 80] - expected).max() <= 1.0, f"{pixels[60, 80]} vs {expected:.1f}"
+
+
+@pytest.mark.parametrize("samples", [0, 4])
+@pytest.mark.parametrize("scene", ["collisions", "mocap", "showcase"])
+def test_without_shadows_a_scene_renders_as_it_did_before_the_viewer_work(ctx, scene, samples):
+    """``--no-shadows`` with ``--samples 0`` (or 4) reproduces the frames of the renderer before
+    the overlay, impostors and shadows were added, pixel for pixel. The references in
+    tests/data/before_viewer were rendered by commit a3b87aa (the last before that work) at
+    t = 1, 320x180, from these same scene files (their simulated state did not change since);
+    samples 4 was that renderer's default."""
+    from pathlib import Path
+
+    from PIL import Image
+
+    root = Path(__file__).resolve().parents[1]
+    reference = np.asarray(Image.open(root / "tests/data/before_viewer" / f"{scene}_samples{samples}.png").convert("RGB"))
+    app = App().load(root / "scenes" / f"{scene}.yaml")
+    renderer = HeadlessRenderer(app, (320, 180), samples=samples, ctx=ctx, shadows=False)
+    pixels = renderer.frame(1.0)
+    renderer.release()
+    differ = np.abs(pixels.astype(int) - reference).max(axis=2) > 0
+    assert not differ.any(), f"{differ.sum()} pixels differ from the renderer before the viewer work"
