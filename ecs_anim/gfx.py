@@ -38,8 +38,9 @@ MESH_POINT_PIXELS = 4.0
 """Point size of the points view of a mesh, in pixels (whatever the distance)."""
 
 
-def shader_source(name: str) -> str:
-    """Text of ``ecs_anim/shaders/<name>`` with ``#include "file"`` lines expanded."""
+def shader_source(name: str, defines: tuple[str, ...] = ()) -> str:
+    """Text of ``ecs_anim/shaders/<name>`` with ``#include "file"`` lines expanded and a
+    ``#define`` of each of ``defines`` after its ``#version`` line."""
     text = _resources.files("ecs_anim").joinpath("shaders", name).read_text(encoding="utf-8")
     out = []
     for line in text.splitlines():
@@ -47,6 +48,8 @@ def shader_source(name: str) -> str:
             out.append(shader_source(line.split('"')[1]))
         else:
             out.append(line)
+            if line.startswith("#version"):
+                out.extend(f"#define {name}" for name in defines)
     return "\n".join(out) + "\n"
 
 
@@ -334,21 +337,24 @@ class _GpuPoints:
         r = self.renderer
         self.vao = r.ctx.vertex_array(r.flat, [(self.positions.buffer, "3f", "in_position"),
                                                (self.colors.buffer, "3f", "in_color")], skip_errors=True)
-        self.vao_spheres = r.ctx.vertex_array(r.impostor, [(self.positions.buffer, "3f", "in_position"),
-                                                           (self.colors.buffer, "3f", "in_color")], skip_errors=True)
+        self.vao_spheres = [r.ctx.vertex_array(program, [(self.positions.buffer, "3f", "in_position"),
+                                                         (self.colors.buffer, "3f", "in_color")], skip_errors=True)
+                            for program in r.impostors]
 
     def update(self, positions, colors) -> None:
         grown = self.positions.write(positions)
         grown |= self.colors.write(colors)
         self.count = len(positions)
         if grown:
-            self.vao.release()
-            self.vao_spheres.release()
+            self._release_arrays()
             self._build()
 
+    def _release_arrays(self) -> None:
+        for vao in (self.vao, *self.vao_spheres):
+            vao.release()
+
     def release(self) -> None:
-        self.vao.release()
-        self.vao_spheres.release()
+        self._release_arrays()
         self.positions.release()
         self.colors.release()
 
@@ -439,8 +445,10 @@ class Renderer:
         self._mgl = moderngl
         self.lit = ctx.program(vertex_shader=shader_source("lit.vert"), fragment_shader=shader_source("lit.frag"))
         self.flat = ctx.program(vertex_shader=shader_source("flat.vert"), fragment_shader=shader_source("flat.frag"))
-        self.impostor = ctx.program(vertex_shader=shader_source("impostor.vert"),
-                                    fragment_shader=shader_source("impostor.frag"))
+        # impostor spheres in two passes (impostor.vert): those lit per pixel, those of a few pixels
+        self.impostors = tuple(ctx.program(vertex_shader=shader_source("impostor.vert", defines),
+                                           fragment_shader=shader_source("impostor.frag", defines))
+                               for defines in ((), ("SMALL_SPRITES",)))
         gv, gc = grid_lines()
         self._grid = _GpuPoints(self, "grid", gv, gc)
         bv, bn, bt = box
@@ -472,7 +480,7 @@ class Renderer:
         self.eye = camera.eye
         positions, colors = pack_lights(camera, list(lights))
         key = key_light(lights)
-        for program in (self.lit, self.impostor):
+        for program in (self.lit, *self.impostors):
             _set_uniforms(program, u_eye=tuple(camera.eye), u_ambient=AMBIENT,
                           u_light_count=1 + min(len(lights), MAX_LIGHTS - 1), u_key_light=key)
             program["u_light_position"].write(positions.tobytes())
@@ -490,13 +498,13 @@ class Renderer:
         """The matrices of the pass: the camera's, or the key light's (the shadow pass)."""
         view_proj = proj @ view
         self.lit["u_view_proj"].write(view_proj.T.astype("f4").tobytes())
-        imp = self.impostor
-        imp["u_view"].write(view.T.astype("f4").tobytes())
-        imp["u_proj"].write(proj.T.astype("f4").tobytes())
-        imp["u_view_inverse"].write(_np.linalg.inv(view).T.astype("f4").tobytes())
-        imp["u_shininess"].value = 16.0
-        # pixels per metre at distance 1: the y scale times half the height
-        imp["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
+        for imp in self.impostors:
+            imp["u_view"].write(view.T.astype("f4").tobytes())
+            imp["u_proj"].write(proj.T.astype("f4").tobytes())
+            imp["u_view_inverse"].write(_np.linalg.inv(view).T.astype("f4").tobytes())
+            imp["u_shininess"].value = 16.0
+            # pixels per metre at distance 1: the y scale times half the height
+            imp["u_pixels_per_unit"].value = float(proj[1, 1] * max(viewport[1], 1) / 2)
         flat = self.flat
         flat["u_view"].write(view.T.astype("f4").tobytes())
         flat["u_proj"].write(proj.T.astype("f4").tobytes())
@@ -521,7 +529,7 @@ class Renderer:
         self.target.clear(*self.clear, 1.0, depth=1.0)
         x, y, w, h = self.target.viewport
         self._set_camera(self.view, self.proj, (w, h))
-        for program in (self.lit, self.impostor):
+        for program in (self.lit, *self.impostors):
             _set_uniforms(program, u_depth_only=0, u_shadows=int(shadowed), u_shadow_map=1,
                           u_shadow_strength=SHADOW_STRENGTH, u_shadow_texel=1.0 / SHADOW_MAP_SIZE,
                           u_shadow_offset=2.0 * self._shadow_texel_metres)
@@ -546,7 +554,7 @@ class Renderer:
         view, proj = self._light_view_proj
         self._set_camera(view, proj, (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE))
         self._shadow_pixels_per_metre = proj[1, 1] * SHADOW_MAP_SIZE / 2
-        for program in (self.lit, self.impostor):
+        for program in (self.lit, *self.impostors):
             _set_uniforms(program, u_depth_only=1, u_shadows=0)
         self.ctx.polygon_offset = SHADOW_OFFSET
         for _, cast in self._queue:
@@ -642,8 +650,9 @@ class Renderer:
         def run():
             self._set_model(_np.eye(4))
             if as_spheres:
-                self.impostor["u_radius"].value = float(size / 2)
-                entry.vao_spheres.render(self._mgl.POINTS, vertices=entry.count)
+                for program, vao in zip(self.impostors, entry.vao_spheres):
+                    program["u_radius"].value = float(size / 2)
+                    vao.render(self._mgl.POINTS, vertices=entry.count)
             else:
                 self._flat(None, point_size=size, round_points=True)
                 entry.vao.render(self._mgl.POINTS, vertices=entry.count)
@@ -714,7 +723,7 @@ class Renderer:
         self._cache.clear()
         for thing in (self._grid, self._box, self._box_lines):
             thing.release()
-        for thing in (self.lit, self.flat, self.impostor, self._no_shadow, self._shadow_fbo, self._shadow_map):
+        for thing in (self.lit, self.flat, *self.impostors, self._no_shadow, self._shadow_fbo, self._shadow_map):
             if thing is not None:
                 thing.release()
 

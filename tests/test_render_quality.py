@@ -134,6 +134,36 @@ def test_impostor_spheres_are_round_lit_and_meet_a_surface_where_a_sphere_would(
     assert grey.max() - grey.min() > 40, "shaded like a lit sphere, not one flat colour"
 
 
+TINY = """
+camera: {eye: [0, 0, 20], target: [0, 0, 0], fov: 30}
+entities:
+  - name: dot
+    emitter: {count: 1, position: [0, 0, 0], speed: [0, 0], age: [100, 100], mass: 1, color: [0.2, 0.9, 0.3]}
+    particle_style: {shape: spheres, size: %s}
+"""
+
+
+def test_a_sphere_of_a_few_pixels_has_the_colour_a_large_one_has_facing_the_eye(ctx, write_scene):
+    """Sprites of at most 3 pixels are lit once, at the sphere's point facing the eye, by a
+    second program; larger ones per pixel. On the view axis both see that point with the
+    same normal and light, so the tiny sphere's one pixel is the big sphere's middle pixel."""
+    size = (201, 201)  # the axis through the middle of pixel (100, 100)
+    frames = {}
+    for diameter in (0.1, 1.0):  # 1.9 and 19 pixels across at 20 m
+        app = App().load(write_scene(TINY % diameter))
+        renderer = HeadlessRenderer(app, size, samples=0, ctx=ctx)
+        app.init_resource(ViewState).grid = False
+        frames[diameter] = renderer.frame().astype(int)
+        renderer.release()
+    background = np.round(255 * np.array(gfx.CLEAR_COLOR))
+    covered = {d: int((np.abs(f - background).max(axis=2) > 2).sum()) for d, f in frames.items()}
+    assert 1 <= covered[0.1] <= 4, f"a 1.9-pixel sprite covers a pixel or so: {covered[0.1]}"
+    assert abs(covered[1.0] - np.pi * 9.35**2) < 40, f"a 19-pixel sphere covers its disc: {covered[1.0]}"
+    tiny, big = frames[0.1][100, 100], frames[1.0][100, 100]
+    assert tiny[1] > tiny[0] + 60, f"the tiny sphere is drawn in its lit colour: {tiny}"
+    assert np.abs(tiny - big).max() <= 2, f"tiny {tiny} vs the big one's middle {big}"
+
+
 SHADOW = """
 camera: {eye: [0, 6, 6], target: [0, 0, 0], fov: 45}
 lights: [{direction: [0, -1, 0]}]

@@ -11,6 +11,16 @@ uniform float u_radius;
 flat in vec3 v_center;
 flat in vec3 v_color;
 out vec4 f_color;
+#ifdef SMALL_SPRITES
+// a sprite of a few pixels, lit in impostor.vert: a disc of its colour at its front depth
+flat in float v_depth;
+void main() {
+    vec2 p = vec2(gl_PointCoord.x * 2.0 - 1.0, 1.0 - gl_PointCoord.y * 2.0);
+    if (dot(p, p) > 1.0) discard;
+    gl_FragDepth = v_depth;
+    f_color = vec4(v_color, 1.0);
+}
+#else
 #include "common.glsl"
 #include "lighting.glsl"
 #include "shadow.glsl"
@@ -30,3 +40,4 @@ void main() {
     vec3 world_normal = mat3(u_view_inverse) * normal;
     f_color = vec4(to_srgb(shade(v_color, world_normal, world, key_light_reaching(world, world_normal, 1))), 1.0);
 }
+#endif
