@@ -204,6 +204,28 @@ class App:
         self._register(_registries.DRAWABLES, component, _registries.Drawable(component, draw, bounds),
                        f"a drawable for {component.__name__}")
 
+    def register_exporter(self, suffixes, export: _Callable, available: _Callable | None = None,
+                          doc: str = "") -> None:
+        """Make ``ecs-anim export -o OUT`` write outputs ending in each of ``suffixes`` (".glb")
+        with ``export(app, args)`` (``ecs_anim.registries.Exporter``)."""
+        entry = _registries.Exporter(export, available, doc)
+        for suffix in _as_tuple(suffixes):
+            self._register(_registries.EXPORTERS, suffix.lower(), entry, f"an exporter of {suffix!r}")
+
+    def register_bake_channel(self, kind: str, component: type, fields: dict | None = None, *,
+                              count: _Callable | None = None, include: _Callable | None = None,
+                              replace: bool = False, derive: _Callable | None = None) -> None:
+        """Store ``fields`` of every entity with ``component`` in baked caches, under
+        ``kind/<i>/<field>`` (``ecs_anim.registries.BakeChannel``)."""
+        self._register(_registries.BAKE_CHANNELS, kind,
+                       _registries.BakeChannel(component, dict(fields or {}), count, include, replace, derive),
+                       f"bake channel {kind!r}")
+
+    def register_curves(self, component: type, curves: _Callable) -> None:
+        """``curves(component) -> {channel: curve}``: the animation curves ``ecs-anim plot``
+        draws of an entity with ``component`` (a curve has ``evaluate(t)``, see ecs_anim/plot.py)."""
+        self._register(_registries.CURVES, component, curves, f"curves of {component.__name__}")
+
     def add_inspector(self, component: type, key: str | None, to_json: _Callable, summary: _Callable | None = None) -> None:
         """Show ``component`` in ``inspect``: ``to_json(c)`` goes under ``key`` of the entity's
         object (merged into it when key is None); ``summary(c)`` is one line for people."""

@@ -13,7 +13,10 @@ Layout of ``cache.zarr`` (one frame per chunk along time, Blosc-zstd compressed)
     skins/<i>/positions       (F, V, 3)     float32, metres, the skin entity's space
     skins/<i>/normals         (F, V, 3)     float32, unit
 
-``particles/<i>`` and ``skins/<i>`` carry their entity's name in ``attrs["entity"]``. The root's
+Each group under a kind is a channel registered by a plugin (``app.register_bake_channel``: the
+particles plugin stores pools as ``particles``, the skin plugin skins as ``skins``, and a
+plugin's own component the same way); ``attrs["channels"]`` lists the kinds and
+``attrs[kind]`` their entities. ``particles/<i>`` and ``skins/<i>`` carry their entity's name in ``attrs["entity"]``. The root's
 attributes hold the scene file's sha256, seed, timestep, frame times (start, end, fps), the
 ecs-anim version and how many frames are done. A bake writes a checkpoint (an App snapshot
 after a frame) into the store every few seconds; run the same command again after an
@@ -32,9 +35,10 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
+from .registries import BAKE_CHANNELS as _BAKE_CHANNELS
 from .snapshot import scene_hash as _scene_hash
 
-FORMAT = 1
+FORMAT = 2
 """Version of the cache layout; another is refused."""
 
 CHECKPOINT_FILE = "checkpoint.pickle"
@@ -56,18 +60,26 @@ class CacheError(ValueError):
 
 @_dataclass(slots=True)
 class Frame:
-    """What one frame draws, as stored in the cache.
+    """One cached frame: what is drawn at ``time``.
 
-    time      : seconds
-    world     : (E, 4, 4) float64, world matrices, entities in ``Cache.entities`` order
-    particles : entity name -> {"position", "velocity", "color": (N, 3), "age": (N,)} float32
-    skins     : entity name -> {"positions", "normals": (V, 3)} float32, skin space
+    time     : seconds
+    world    : (E, 4, 4) float64, world matrices, entities in ``Cache.entities`` order
+    channels : kind -> entity name -> field -> array, float32 (the bake channels': for the
+               built-ins, ``particles``: {"position", "velocity", "color": (N, 3), "age": (N,)},
+               world space; ``skins``: {"positions", "normals": (V, 3)}, skin space)
     """
 
     time: float
     world: _np.ndarray
-    particles: dict
-    skins: dict
+    channels: dict
+
+    @property
+    def particles(self) -> dict:
+        return self.channels.get("particles", {})
+
+    @property
+    def skins(self) -> dict:
+        return self.channels.get("skins", {})
 
 
 def _compressors():
@@ -76,20 +88,19 @@ def _compressors():
     return (BloscCodec(cname="zstd", clevel=1, shuffle="shuffle"),)  # level 3: 5x the time for 1.21 vs 1.18x
 
 
-def _layout(app) -> tuple[list, list, list]:
-    """(entity names, [(name, Particles)], [(name, Skin)]) of the app, in scene order."""
-    from .components.particles import Particles
-    from .components.skin import Skin
-
-    pools, skins = [], []
-    for name, entity in app.names.items():
-        pool = app.try_component(entity, Particles)
-        if pool is not None:
-            pools.append((name, pool))
-        skin = app.try_component(entity, Skin)
-        if skin is not None and len(skin.rest_positions):
-            skins.append((name, skin))
-    return list(app.names), pools, skins
+def _stored(app) -> dict:
+    """kind -> (BakeChannel, [(name, component)] in scene order), the channels that store fields."""
+    out = {}
+    for kind, channel in app.registry(_BAKE_CHANNELS).items():
+        if not channel.fields:
+            continue
+        items = []
+        for name, entity in app.names.items():
+            component = app.try_component(entity, channel.component)
+            if component is not None and (channel.include is None or channel.include(component)):
+                items.append((name, component))
+        out[kind] = channel, items
+    return out
 
 
 def _rows(app) -> _np.ndarray:
@@ -102,38 +113,36 @@ def _rows(app) -> _np.ndarray:
 
 def frame_of(app) -> Frame:
     """The app's drawn state now."""
-    names, pools, skins = _layout(app)
     rows = _rows(app)
-    world = _np.broadcast_to(_np.eye(4), (len(names), 4, 4)).copy()
+    world = _np.broadcast_to(_np.eye(4), (len(app.names), 4, 4)).copy()
     world[rows >= 0] = app.transforms.world[rows[rows >= 0]]
     return Frame(app.clock.time, world,
-                 {name: {"position": p.position, "velocity": p.velocity, "color": p.color, "age": p.age}
-                  for name, p in pools},
-                 {name: {"positions": s.positions, "normals": s.normals} for name, s in skins})
+                 {kind: {name: {f: getattr(c, f) for f in channel.fields} for name, c in items}
+                  for kind, (channel, items) in _stored(app).items()})
 
 
 def apply(app, frame: Frame) -> None:
     """Put a cached frame's state into the app's components, for drawing (no simulation):
-    world matrices (and each bone's box matrix, world @ S(size), as BoneSystem makes it),
-    particle pools and deformed skins. The clock shows the frame's time."""
-    from .components.bone import Bone
-    from .components.particles import Particles
-    from .components.skin import Skin
-
+    world matrices, each channel's fields (particle pools and deformed skins for the
+    built-ins), then what channels derive from the world matrices (each bone's box matrix,
+    world @ S(size), as BoneSystem makes it). The clock shows the frame's time."""
     rows = _rows(app)
     app.transforms.world[rows[rows >= 0]] = frame.world[rows >= 0]
+    channels = app.registry(_BAKE_CHANNELS)
+    for kind, entities in frame.channels.items():
+        channel = channels[kind]
+        for name, fields in entities.items():
+            component = app.component(name, channel.component)
+            for field, value in fields.items():
+                if channel.replace:
+                    setattr(component, field, value)
+                else:
+                    getattr(component, field)[...] = value
     index = {entity: i for i, entity in enumerate(app.names.values())}
-    for entity, bone in app.query(Bone):
-        m = frame.world[index[entity]].copy()
-        m[:, :3] *= bone.size
-        bone.m = m
-    for name, fields in frame.particles.items():
-        pool = app.component(name, Particles)
-        for field, value in fields.items():
-            getattr(pool, field)[...] = value
-    for name, fields in frame.skins.items():
-        skin = app.component(name, Skin)
-        skin.positions, skin.normals = fields["positions"], fields["normals"]
+    for channel in channels.values():
+        if channel.derive is not None:
+            for entity, component in app.query(channel.component):
+                channel.derive(component, frame.world[index[entity]])
     app.clock.time = frame.time
 
 
@@ -141,6 +150,12 @@ def _version() -> str:
     from . import __version__
 
     return __version__
+
+
+def _groups(root) -> dict:
+    """kind -> entity name -> its group's path in the store (``kind/<i>``)."""
+    return {kind: {root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}" for i in range(len(root.attrs[kind]))}
+            for kind in root.attrs["channels"]}
 
 
 class Cache:
@@ -160,13 +175,12 @@ class Cache:
                              f"(found {self.attrs.get('ecs_anim_cache')!r}); bake it again")
         self.entities: list[str] = list(self.attrs["entities"])
         self.times = self.root["time"][:]
-        self.groups = {kind: {self.root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}"
-                              for i in range(len(self.attrs[kind]))} for kind in ("particles", "skins")}
+        self.groups = _groups(self.root)
         self._block_start, self._block = 0, ((), {})  # the frames read last (see frame)
         self._world = self.root["world"]  # array handles opened once: each lookup reads metadata
-        self._fields = {kind: {name: {f: self.root[f"{group}/{f}"] for f in fields} for name, group in self.groups[kind].items()}
-                        for kind, fields in (("particles", ("position", "velocity", "color", "age")),
-                                             ("skins", ("positions", "normals")))}
+        self._fields = {kind: {name: {f: self.root[f"{group}/{f}"] for f in sorted(self.root[group].array_keys())}
+                               for name, group in groups.items()}
+                        for kind, groups in self.groups.items()}
 
     @property
     def done(self) -> int:
@@ -211,14 +225,14 @@ class Cache:
         world, read = self._block
         pick = {kind: {name: {f: block[k] for f, block in fields.items()} for name, fields in entities.items()}
                 for kind, entities in read.items()}
-        return Frame(float(self.times[i]), world[k], pick["particles"], pick["skins"])
+        return Frame(float(self.times[i]), world[k], pick)
 
 
 def _create(path: _Path, app, times: _np.ndarray, fps: float):
     """A new, empty store for ``times`` of ``app``'s scene."""
     import zarr
 
-    names, pools, skins = _layout(app)
+    names, stored = list(app.names), _stored(app)
     frames = len(times)
     root = zarr.open_group(str(path), mode="w")
     compressors = _compressors()
@@ -229,15 +243,14 @@ def _create(path: _Path, app, times: _np.ndarray, fps: float):
 
     root.create_array("time", shape=(frames,), chunks=(max(1, frames),), dtype="f8")[:] = times
     array("world", (len(names), 4, 4), "f8")
-    for kind, items, fields in (("particles", pools, {"position": 3, "velocity": 3, "color": 3, "age": 0}),
-                                ("skins", skins, {"positions": 3, "normals": 3})):
+    for kind, (channel, items) in stored.items():
         for i, (name, component) in enumerate(items):
             root.require_group(f"{kind}/{i}").attrs["entity"] = name
-            count = len(component.position) if kind == "particles" else len(component.rest_positions)
-            for field, width in fields.items():
+            count = channel.count(component)
+            for field, width in channel.fields.items():
                 array(f"{kind}/{i}/{field}", (count, width) if width else (count,), "f4")
     root.attrs.update(_metadata(app, times, fps) | {
-        "entities": names, "particles": [n for n, _ in pools], "skins": [n for n, _ in skins],
+        "entities": names, "channels": list(stored), **{kind: [n for n, _ in items] for kind, (_, items) in stored.items()},
         "frames_done": 0, "complete": False})
     return root
 
@@ -256,8 +269,8 @@ class _Writer:
 
     def __init__(self, root, groups: dict):
         self.arrays = {("world",): root["world"]}
-        for kind in ("particles", "skins"):
-            for name, group in groups[kind].items():
+        for kind, entities in groups.items():
+            for name, group in entities.items():
                 for field in root[group].array_keys():
                     self.arrays[kind, name, field] = root[f"{group}/{field}"]
         self.buffers = {key: _np.empty((BATCH_FRAMES, *a.shape[1:]), dtype=a.dtype) for key, a in self.arrays.items()}
@@ -267,7 +280,7 @@ class _Writer:
         if self.count == 0:
             self.first = i
         for key, buffer in self.buffers.items():
-            buffer[self.count] = frame.world if key[0] == "world" else getattr(frame, key[0])[key[1]][key[2]]
+            buffer[self.count] = frame.world if key[0] == "world" else frame.channels[key[0]][key[1]][key[2]]
         self.count += 1
         if self.count == BATCH_FRAMES:
             self.flush()
@@ -337,9 +350,7 @@ def bake(app, path, times: _np.ndarray, fps: float, *, progress=None,
             app.restore(snapshot)
     else:
         root = _create(path, app, times, fps)
-    groups = {kind: {root[f"{kind}/{i}"].attrs["entity"]: f"{kind}/{i}" for i in range(len(root.attrs[kind]))}
-              for kind in ("particles", "skins")}
-    writer = _Writer(root, groups)
+    writer = _Writer(root, _groups(root))
     last_checkpoint = _time.monotonic()
     for i in range(start, len(times)):
         app.advance_to(float(times[i]))

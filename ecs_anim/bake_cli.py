@@ -88,16 +88,20 @@ def bake_command(args) -> int:
     return 0
 
 
+JSON_KEYS = {"skins": "skin"}
+"""A channel kind -> its key in an entity's JSON, where it is not the kind (``inspect``'s ``skin``)."""
+
+
 def frame_json(cache, i: int) -> dict:
     """Frame i of a cache in the shape of ``inspect --json``: per entity its ``world``, and
-    ``particles`` (position, velocity, color, age) or ``skin`` (positions, normals) where
-    cached; ``cache`` gives the bake's metadata."""
+    cached fields under its channel's key (``particles``: position, velocity, color, age;
+    ``skin``: positions, normals; a plugin's channel under its kind); ``cache`` gives the
+    bake's metadata."""
     frame = cache.frame(i)
     entities = {name: {"world": frame.world[k].tolist()} for k, name in enumerate(cache.entities)}
-    for name, fields in frame.particles.items():
-        entities[name]["particles"] = {f: v.tolist() for f, v in fields.items()}
-    for name, fields in frame.skins.items():
-        entities[name]["skin"] = {f: v.tolist() for f, v in fields.items()}
+    for kind, stored in frame.channels.items():
+        for name, fields in stored.items():
+            entities[name][JSON_KEYS.get(kind, kind)] = {f: v.tolist() for f, v in fields.items()}
     meta = {k: cache.attrs[k] for k in ("scene_hash", "seed", "timestep", "fps", "start", "end", "frames",
                                         "frames_done", "ecs_anim_version")}
     return {"time": frame.time, "frame": i, "cache": meta, "entities": entities}

@@ -9,5 +9,6 @@ BUILTIN_PLUGINS = [
     "ecs_anim.systems.box_source:BoxSourcePlugin",
     "ecs_anim.systems.skin_plugin:SkinPlugin",
     "ecs_anim.systems.gltf_plugin:GltfPlugin",
+    "ecs_anim.systems.usd_export:UsdExportPlugin",
     "ecs_anim.systems.render:RenderPlugin",
 ]

@@ -334,59 +334,10 @@ def cmd_bake(args) -> int:
     return bake_command(args)
 
 
-GLTF_EXPORTERS = {".glb": "ecs_anim.gltf_export:export_gltf", ".gltf": "ecs_anim.gltf_export:export_gltf"}
-"""Output suffix -> the exporter's "module:function" (called with app, path, fps, end)."""
-
-
-def _export_gltf(args) -> int:
-    """``export -o out.glb|.gltf``: the scene's animation as glTF 2.0 (docs/cli.md, export to glTF)."""
-    import importlib
-    from pathlib import Path
-
-    from .offscreen import output_problem
-
-    suffix = Path(args.output).suffix.lower()
-    if suffix not in GLTF_EXPORTERS:
-        print(f"export: cannot write {args.output!r}: unknown suffix {suffix or '(none)'!r}; "
-              f"expected one of {', '.join(GLTF_EXPORTERS)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    problem = output_problem(args.output, args.scene, "the output")
-    if problem:
-        print(f"export: {problem}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    app = _load(args.scene)
-    if args.end is not None:
-        refused = check_steps("export", "--end", args.end, app.clock.timestep)
-        if refused:
-            print(refused, file=sys.stderr)
-            return EXIT_BAD_INPUT
-    module, _, function = GLTF_EXPORTERS[suffix].partition(":")
-    report = getattr(importlib.import_module(module), function)(app, args.output, args.fps, args.end)
-    print(f"wrote {args.output}: {report.nodes} nodes, {report.meshes} meshes, {report.skins} skins, "
-          f"{report.exact} exact and {report.sampled} sampled channels over {report.frames} frames"
-          + "".join(f"; {s}" for s in report.skipped))
-    return 0
-
-
 def cmd_export(args) -> int:
-    """The suffix of -o picks the exporter: glTF (.glb, .gltf) here, USD (.usd, .usda, .usdc) in
-    ecs_anim/export.py."""
-    from pathlib import Path
+    """The suffix of -o picks the exporter a plugin registered (ecs_anim/export.py)."""
+    from .export import export_command
 
-    suffix = Path(args.output).suffix.lower()
-    if suffix in GLTF_EXPORTERS:
-        return _export_gltf(args)
-    from .export import EXPORTERS as USD_EXPORTERS, export_command
-
-    if suffix not in USD_EXPORTERS:
-        print(f"export: cannot write {args.output!r}: known formats are "
-              f"{', '.join([*GLTF_EXPORTERS, *USD_EXPORTERS])}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-
-    if args.end is None:
-        print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
     return export_command(args)
 
 

@@ -77,17 +77,25 @@ def draw(figure, panels, span: tuple[float, float], marked: float | None) -> Non
 
 def _panels(app, entities: list[str], channels: list[str] | None) -> tuple[list, str | None]:
     """(panels, None) or ([], why) for the named entities and channels."""
-    from .components.variation import Variation
+    from .registries import CURVES
     from .schema import did_you_mean
+
+    def curves_of(entity) -> dict:
+        """channel -> curve of the entity, from every component with registered curves."""
+        found = {}
+        for component, curves in app.registry(CURVES).items():
+            value = app.try_component(entity, component)
+            if value is not None:
+                found.update(curves(value))
+        return found
 
     panels = []
     for name in entities:
         if name not in app.names:
             return [], f"no entity {name!r} in {app.scene.path}{did_you_mean(name, app.names)}"
-        variation = app.try_component(app.names[name], Variation)
-        curves = {} if variation is None else variation.splines
+        curves = curves_of(app.names[name])
         if not curves:
-            animated = [n for n, e in app.names.items() if app.try_component(e, Variation) is not None]
+            animated = [n for n, e in app.names.items() if curves_of(e)]
             return [], (f"entity {name!r} has no curves (no variation:); entities with curves: "
                         f"{', '.join(animated) or 'none'}")
         wanted = [c for c in CHANNELS if c in curves and (not channels or c in channels)]

@@ -12,6 +12,9 @@ see each other's entries.
 | COLLIDER_SHAPES | the shape's class | ``app.register_collider_shape(name, cls)`` |
 | PRIMITIVES      | Primitive     | ``app.register_primitive(name, build, fields, counts)`` |
 | DRAWABLES       | Drawable      | ``app.register_drawable(component, draw, bounds)`` |
+| EXPORTERS       | Exporter      | ``app.register_exporter(suffixes, export, available)`` |
+| BAKE_CHANNELS   | BakeChannel   | ``app.register_bake_channel(kind, component, fields, ...)`` |
+| CURVES          | the getter    | ``app.register_curves(component, curves)`` |
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ EMITTER_SHAPES = "emitter_shapes"
 COLLIDER_SHAPES = "collider_shapes"
 PRIMITIVES = "mesh_primitives"
 DRAWABLES = "drawables"
+EXPORTERS = "exporters"
+BAKE_CHANNELS = "bake_channels"
+CURVES = "curves"
 
 
 @_dataclass(slots=True)
@@ -86,3 +92,43 @@ class Drawable:
     component: type
     draw: _Callable
     bounds: _Callable | None = None
+
+
+@_dataclass(slots=True)
+class Exporter:
+    """How ``ecs-anim export -o OUT`` writes an output of one suffix (ecs_anim/export.py).
+
+    export    : ``export(app, args) -> exit status``: the scene (loaded, at time 0) written to
+                ``args.output`` over what ``args.start``, ``args.end``, ``args.fps`` ask (each
+                exporter checks the range it needs, writes atomically and prints what it wrote,
+                or a located message and 2)
+    available : ``available() -> None`` or why it cannot run here (a missing package: the
+                command then exits 1 before simulating anything); None: always available
+    """
+
+    export: _Callable
+    available: _Callable[[], str | None] | None = None
+    doc: str = ""
+
+
+@_dataclass(slots=True)
+class BakeChannel:
+    """What ``ecs-anim bake`` stores of each entity with ``component`` (ecs_anim/bake.py).
+
+    fields  : array field name -> row width (3 for (n, 3), 0 for (n,)), float32 in the cache,
+              read from and written back to the component's attributes of those names
+    count   : ``count(component) -> n``, the rows each field has
+    include : ``include(component) -> bool``: stored at all (None: always)
+    replace : write a cached frame back by rebinding the attributes (True) or into the
+              component's arrays in place (False)
+    derive  : ``derive(component, world)`` after a frame is put back: state drawn from the
+              entity's world matrix (4, 4), not stored (a bone's box); with no fields, the
+              channel stores nothing
+    """
+
+    component: type
+    fields: dict = _field(default_factory=dict)
+    count: _Callable | None = None
+    include: _Callable | None = None
+    replace: bool = False
+    derive: _Callable | None = None

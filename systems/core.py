@@ -51,6 +51,7 @@ class CorePlugin(Plugin):
         app.transforms = TransformTable()  # the columns every Transform is a row of
         app.add_component("transform", Transform, always=True)
         app.add_component("variation", Variation)
+        app.register_curves(Variation, lambda variation: variation.splines)
         app.add_component("material", Material)
         for name, (build, fields, counts) in BUILT_IN_PRIMITIVES.items():
             app.register_primitive(name, build, fields, counts)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ecs_anim import App, Plugin
 from ecs_anim.components.gltf import GltfModel
+from ecs_anim.systems.gltf_export import export_command
 from ecs_anim.systems.gltf_animation import GltfAnimationSystem
 from ecs_anim.systems.keyframing import KeyframingSystem
 from ecs_anim.systems.transform_propagation import TransformPropagationSystem
@@ -22,3 +23,5 @@ class GltfPlugin(Plugin):
         app.add_component("gltf", GltfModel)
         app.add_system(GltfAnimationSystem(), after=KeyframingSystem, before=TransformPropagationSystem)
         app.add_inspector(GltfModel, None, lambda m: {}, _summary)
+        app.register_exporter((".glb", ".gltf"), export_command,
+                              doc="glTF 2.0: nodes, meshes, skins and their animation (--end: default the scene's duration)")

@@ -47,3 +47,5 @@ class ParticlesPlugin(Plugin):
         app.add_system(AgingSystem(), in_set=AGING)
         app.add_system(PrewarmSystem(), after=AgingSystem)
         app.add_inspector(Particles, "particles", to_json, summary)
+        app.register_bake_channel("particles", Particles, {"position": 3, "velocity": 3, "color": 3, "age": 0},
+                                  count=lambda pool: len(pool.position))

@@ -36,6 +36,13 @@ SKINNING = SystemSet("skinning")
 """Stage SKINNING, after BONES: skinned vertices and normals (SkinningSystem)."""
 
 
+def _bone_box(bone: Bone, world) -> None:
+    """A cached frame's bone box matrix from its world matrix, as BoneSystem makes it."""
+    m = world.copy()
+    m[:, :3] *= bone.size
+    bone.m = m
+
+
 class SkinPlugin(Plugin):
     name = "skin"
 
@@ -46,4 +53,7 @@ class SkinPlugin(Plugin):
         app.add_system(BoneSystem(), in_set=BONES, before=SKINNING)
         app.add_system(SkinningSystem(), in_set=SKINNING, after=BONES)
         app.add_inspector(Skin, "skin", skin_json, skin_summary)
+        app.register_bake_channel("skins", Skin, {"positions": 3, "normals": 3}, count=lambda skin: len(skin.rest_positions),
+                                  include=lambda skin: len(skin.rest_positions) > 0, replace=True)
+        app.register_bake_channel("bones", Bone, derive=_bone_box)
         app.add_inspector(Skeleton, None, lambda s: {}, skeleton_summary)

@@ -12,16 +12,6 @@ from conftest import ROOT
 
 ENGINE = sorted((ROOT / "ecs_anim").glob("*.py"))
 
-NEEDS_BUILT_INS = {
-    "bake.py": "the bake cache stores the built-in Particles, Skin and Bone",
-    "gltf_export.py": "glTF export writes the built-in meshes, skins, bones and animations",
-    "usd_export.py": "USD export writes the built-in meshes, materials, particles and skins",
-    "plot.py": "the curve plot reads Variation's splines",
-}
-"""Engine modules that still name built-in components, with why (each should become a plugin's,
-through a registry of cached channels or exporters); everything else must not."""
-
-
 def _imports(path):
     """(line, dotted module) of every import in the file, at any depth (lazy ones count: a
     cycle through a function-level import is still two modules that need each other)."""
@@ -109,9 +99,7 @@ def test_every_engine_module_imports_first_in_a_fresh_interpreter():
 
 def test_the_engine_imports_no_plugin():
     found = []
-    for path in ENGINE:
-        if path.name in NEEDS_BUILT_INS or path.name == "builtins.py":  # builtins names them by dotted path only
-            continue
+    for path in ENGINE:  # builtins.py names the built-in plugins by dotted path only, like an entry point
         for line, module in _imports(path):
             if module.startswith(("ecs_anim.systems", "ecs_anim.components")):
                 found.append(f"ecs_anim/{path.name}:{line}: imports {module}")

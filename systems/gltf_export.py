@@ -30,7 +30,7 @@ from pathlib import Path as _Path
 
 import numpy as np
 
-from . import math3d as _math3d
+from ecs_anim import math3d as _math3d
 
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
 FLOAT, UNSIGNED_SHORT, UNSIGNED_INT = 5126, 5123, 5125
@@ -369,3 +369,22 @@ def _write(doc, buffer: _Buffer, path: _Path) -> None:
     except BaseException:
         _os.unlink(temporary)
         raise
+
+
+def export_command(app, args) -> int:
+    """``export -o out.glb|.gltf``: the scene's animation as glTF 2.0 (docs/cli.md, export to
+    glTF; the registered exporter: ``app.register_exporter``)."""
+    import sys
+
+    from ecs_anim.frames import check_steps
+
+    if args.end is not None:
+        refused = check_steps("export", "--end", args.end, app.clock.timestep)
+        if refused:
+            print(refused, file=sys.stderr)
+            return 2
+    report = export_gltf(app, args.output, args.fps, args.end)
+    print(f"wrote {args.output}: {report.nodes} nodes, {report.meshes} meshes, {report.skins} skins, "
+          f"{report.exact} exact and {report.sampled} sampled channels over {report.frames} frames"
+          + "".join(f"; {s}" for s in report.skipped))
+    return 0

@@ -28,6 +28,8 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
+from ecs_anim import App, Plugin
+
 SUFFIXES = (".usd", ".usda", ".usdc")
 """Outputs written as USD (``.usd`` is the binary crate format, like ``.usdc``)."""
 
@@ -93,11 +95,11 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
     ``progress(i)`` is called after frame i. Returns counts: {"xforms", "meshes", "points", "frames"}."""
     from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
-    from .components.material import Material
-    from .components.mesh import Mesh
-    from .components.particles import Particles
-    from .components.skin import Skin
-    from .systems.render import ParticleStyle, _DEFAULT_STYLE
+    from ecs_anim.components.material import Material
+    from ecs_anim.components.mesh import Mesh
+    from ecs_anim.components.particles import Particles
+    from ecs_anim.components.skin import Skin
+    from ecs_anim.systems.render import ParticleStyle, _DEFAULT_STYLE
 
     output = _Path(output)
     handle, temporary = _tempfile.mkstemp(prefix=f".{output.stem}-", suffix=output.suffix, dir=output.parent)
@@ -170,3 +172,53 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
             _os.unlink(temporary)
     return {"xforms": len(xforms), "meshes": meshes, "points": len(pools), "frames": len(times)}
 
+
+def usd_available() -> str | None:
+    """None when pxr (usd-core) imports, else how to install it."""
+    try:
+        import pxr  # noqa: F401
+    except ImportError:
+        return MISSING
+    return None
+
+
+def export_command(app, args) -> int:
+    """``export -o out.usd|.usda|.usdc``: the frames start + i / fps <= end as a stage (the
+    registered exporter: ``app.register_exporter``)."""
+    import sys
+
+    from tqdm import tqdm
+
+    from ecs_anim.frames import check_frames, check_steps, frame_times
+
+    if args.end is None:
+        print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)", file=sys.stderr)
+        return 2
+    start = float(args.start or 0.0)
+    problem = check_frames("export", start, args.end, args.fps) or check_steps("export", "--end", args.end,
+                                                                               app.clock.timestep)
+    if problem:
+        print(problem, file=sys.stderr)
+        return 2
+    times = frame_times(start, args.end, args.fps)
+    bar = tqdm(total=len(times), desc="export", unit="frame", file=sys.stderr)
+    try:
+        counts = export_usd(app, args.output, times, args.fps, progress=lambda i: bar.update(1))
+    except OSError as exc:
+        print(f"export: cannot write {args.output!r}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    finally:
+        bar.close()
+    print(f"wrote {args.output}: {counts['frames']} frames at {args.fps:g} fps, {counts['xforms']} xforms, "
+          f"{counts['meshes']} meshes, {counts['points']} particle pools")
+    return 0
+
+
+class UsdExportPlugin(Plugin):
+    """``ecs-anim export -o scene.usd|.usda|.usdc`` (needs the ``usd`` extra)."""
+
+    name = "usd_export"
+
+    def build(self, app: App) -> None:
+        app.register_exporter((".usd", ".usda", ".usdc"), export_command, usd_available,
+                              doc="a USD stage of the frames (--end required)")
