@@ -171,3 +171,93 @@ def test_a_bake_stopped_by_sigterm_resumes_from_the_command_line(tmp_path):
     whole = subprocess.run([*command, str(tmp_path / "whole.zarr")], cwd=ROOT, capture_output=True, text=True)
     assert whole.returncode == 0, whole.stderr
     assert arrays(tmp_path / "part.zarr") == arrays(tmp_path / "whole.zarr")
+
+
+def _meter_plugin():
+    """A third-party component with an array, a system that changes it every step, a bake
+    channel and an exporter: all through the public API."""
+    from dataclasses import dataclass
+
+    from ecs_anim import Plugin, Stage, System
+    from ecs_anim.schema import Int, Record
+
+    @dataclass(slots=True)
+    class Meter:
+        """``count`` readings; reading k grows by k per second."""
+
+        readings: np.ndarray
+        schema = Record({"count": Int(default=4, min=1)})
+
+        @classmethod
+        def from_yaml(cls, value, ctx):
+            return cls(np.zeros(value["count"], np.float32))
+
+    class MeterSystem(System):
+        stage = Stage.DYNAMICS
+
+        def process(self, dt):
+            for _, meter in self.query(Meter):
+                meter.readings += np.arange(len(meter.readings), dtype=np.float32) * np.float32(dt)
+
+    def export(app, args):
+        app.advance_to(float(args.end))
+        with open(args.output, "w", encoding="utf-8") as file:
+            file.write(" ".join(f"{x:g}" for x in app.component("gauge", Meter).readings))
+        print(f"wrote {args.output}")
+        return 0
+
+    class MeterPlugin(Plugin):
+        name = "meter"
+
+        def build(self, app):
+            app.add_component("meter", Meter)
+            app.add_system(MeterSystem())
+            app.register_bake_channel("meters", Meter, {"readings": 0}, count=lambda m: len(m.readings))
+            app.register_exporter(".meter", export)
+
+    return Meter, MeterPlugin
+
+
+METER_SCENE = "entities:\n  - name: gauge\n    meter: {count: 3}\n"
+
+
+def test_a_plugin_bake_channel_is_stored_put_back_and_inspected(tmp_path):
+    from ecs_anim.bake_cli import frame_json
+    from ecs_anim.builtins import BUILTIN_PLUGINS
+
+    Meter, MeterPlugin = _meter_plugin()
+    (tmp_path / "m.yaml").write_text(METER_SCENE, encoding="utf-8")
+    app = App(plugins=[*BUILTIN_PLUGINS, MeterPlugin], entry_points=False).load(tmp_path / "m.yaml")
+    bake(app, tmp_path / "m.zarr", frame_times(0.0, 1.0, 2), 2)
+    cache = Cache(tmp_path / "m.zarr")
+    assert cache.attrs["meters"] == ["gauge"]
+    # reading k after t seconds is k t (100 steps of 10 ms, float32 sums)
+    np.testing.assert_allclose(cache.frame(2).channels["meters"]["gauge"]["readings"], [0, 1, 2], rtol=1e-5)
+    np.testing.assert_allclose(frame_json(cache, 1)["entities"]["gauge"]["meters"]["readings"], [0, 0.5, 1], rtol=1e-5)
+    fresh = App(plugins=[*BUILTIN_PLUGINS, MeterPlugin], entry_points=False).load(tmp_path / "m.yaml")
+    apply(fresh, cache.frame(1))
+    np.testing.assert_array_equal(fresh.component("gauge", Meter).readings, cache.frame(1).channels["meters"]["gauge"]["readings"])
+
+
+def test_export_uses_the_exporter_a_plugin_registered_for_the_suffix(tmp_path, capsys):
+    from argparse import Namespace
+
+    from ecs_anim import export
+    from ecs_anim.builtins import BUILTIN_PLUGINS
+
+    _, MeterPlugin = _meter_plugin()
+    (tmp_path / "m.yaml").write_text(METER_SCENE, encoding="utf-8")
+    original = App.__init__
+
+    def with_meter(self, plugins=None, **options):  # the plugin as a scene's installed one would be
+        original(self, [*BUILTIN_PLUGINS, MeterPlugin], entry_points=False)
+
+    args = Namespace(scene=str(tmp_path / "m.yaml"), output=str(tmp_path / "out.meter"), start=0.0, end=2.0, fps=30.0)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(App, "__init__", with_meter)
+        assert export.export_command(args) == 0
+        assert [float(x) for x in (tmp_path / "out.meter").read_text().split()] == pytest.approx([0, 2, 4], rel=1e-5)
+        args.output = str(tmp_path / "out.nope")
+        assert export.export_command(args) == 2
+    message = capsys.readouterr().err
+    assert "unknown suffix '.nope'" in message and ".meter" in message and ".glb" in message and ".usdc" in message
