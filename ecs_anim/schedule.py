@@ -3,20 +3,37 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import IntEnum
+from functools import total_ordering
 from typing import ClassVar, Iterable
 
 
-class Stage(IntEnum):
-    """Where a system runs in a tick. Simulation stages run every fixed step in this order;
-    RENDER runs once per drawn frame."""
+@total_ordering
+@dataclass(frozen=True, slots=True)
+class Stage:
+    """A phase of a tick: every system names its ``stage``, and stages run in ``rank`` order
+    (inside one, systems order by before/after and named sets). The list is open: the engine
+    defines only RENDER (drawing, once per drawn frame, never in a simulation step); the
+    simulation's stages belong to the plugins that fill them (systems/stages.py: keyframing 0,
+    emission 1, dynamics 2, aging 3, skinning 4), and a plugin adds its own anywhere between
+    them with ``Stage("cloth", 2.5)``. Stages compare by rank; two of one rank are one stage."""
 
-    KEYFRAMING = 0  #: splines to transform values, then world matrices
-    EMISSION = 1  #: particles born (all at time 0, replacements after)
-    DYNAMICS = 2  #: forces summed, particles integrated, collisions resolved
-    AGING = 3  #: ages advanced and the death rule drawn
-    SKINNING = 4  #: bone matrices, then skinned vertices
-    RENDER = 5  #: drawing; not part of a simulation step
+    name: str
+    rank: float
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Stage) and self.rank == other.rank
+
+    def __lt__(self, other: "Stage") -> bool:
+        return self.rank < other.rank
+
+    def __hash__(self) -> int:
+        return hash(self.rank)
+
+    def __repr__(self) -> str:
+        return f"Stage({self.name!r}, {self.rank:g})"
+
+
+Stage.RENDER = Stage("render", float("inf"))
 
 
 class System:
@@ -125,6 +142,6 @@ def sort_systems(entries: Iterable[tuple[System, tuple, tuple, tuple]]) -> list[
 def _check_same_stage(a: System, b: System, relation: str) -> None:
     if a.stage != b.stage:
         raise ScheduleError(
-            f"{type(a).__name__} (stage {a.stage.name}) cannot run {relation} {type(b).__name__} "
-            f"(stage {b.stage.name}): before/after only order systems inside one stage"
+            f"{type(a).__name__} (stage {a.stage.name.upper()}) cannot run {relation} {type(b).__name__} "
+            f"(stage {b.stage.name.upper()}): before/after only order systems inside one stage"
         )

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import Stage, System
+from ecs_anim import System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles
+from ecs_anim.systems import stages
 
 CHUNK = 1 << 16
 """Particles per block, so the rule's temporaries stay in cache."""
@@ -31,7 +32,7 @@ class AgingSystem(System):
     the draw was made for the old step's next time.
     """
 
-    stage = Stage.AGING
+    stage = stages.AGING
 
     def __init__(self) -> None:
         self._block = np.zeros(CHUNK, dtype=np.float64)

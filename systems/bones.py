@@ -6,10 +6,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecs_anim import Stage, System, math3d
+from ecs_anim import System, math3d
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import ORIENTATION, Transform
+from ecs_anim.systems import stages
 
 
 @dataclass(slots=True)
@@ -46,7 +47,7 @@ class BoneSystem(System):
     so it stays finite when the skin (or an ancestor) is scaled to 0, where W_s^-1 M_b is not.
     """
 
-    stage = Stage.SKINNING
+    stage = stages.SKINNING
 
     def reset(self) -> None:
         try_component = self.app.try_component

@@ -47,12 +47,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import App, Plugin, Stage, System, SystemSet
+from ecs_anim import App, Plugin, System, SystemSet
 from ecs_anim.components.collider import Collider, ColliderSchema, Plane, Sphere, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.dynamics import CHUNK, DynamicsSystem, add_block_hook
 from ecs_anim.systems.particles import INTEGRATION
+from ecs_anim.systems import stages
 
 _EYE = np.eye(4)
 
@@ -135,7 +136,7 @@ class ColliderPlacement(System):
     CollisionStep resource (which the dynamics block hook reads).
     """
 
-    stage = Stage.DYNAMICS
+    stage = stages.DYNAMICS
 
     def reset(self) -> None:
         step = self.app.resource(CollisionStep)
@@ -185,7 +186,7 @@ class CollisionSystem(System):
     born, no Emitter) has not moved: only its particles inside a collider are pushed out.
     """
 
-    stage = Stage.DYNAMICS
+    stage = stages.DYNAMICS
 
     def __init__(self) -> None:
         self.contacts = 0

@@ -7,10 +7,11 @@ from typing import Callable
 
 import numpy as np
 
-from ecs_anim import Stage, System
+from ecs_anim import System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
 from ecs_anim.components.particles import Particles, block_bounds, rows
+from ecs_anim.systems import stages
 
 CHUNK = 1 << 14
 """Particles per block of the integration loop: the block's temporaries stay in cache, so a
@@ -76,7 +77,7 @@ class DynamicsSystem(System):
     Particles.position/velocity.
     """
 
-    stage = Stage.DYNAMICS
+    stage = stages.DYNAMICS
 
     def __init__(self) -> None:
         self._blocks = Blocks()

@@ -7,11 +7,12 @@ from typing import Callable
 
 import numpy as np
 
-from ecs_anim import Stage, System
+from ecs_anim import System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles, put_rows
 from ecs_anim.components.transform import Transform
 from ecs_anim.registries import EMITTER_SHAPES
+from ecs_anim.systems import stages
 
 _TWO_PI = 2.0 * math.pi
 
@@ -93,7 +94,7 @@ class EmissionSystem(System):
     leaves un-integrated). Generators: ``app.rng("emitter:" + name)``, made in reset().
     """
 
-    stage = Stage.EMISSION
+    stage = stages.EMISSION
 
     def reset(self) -> None:
         for entity, (_, pool) in self.query(Emitter, Particles):

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import Stage, System
+from ecs_anim import System
 from ecs_anim.components.gltf import NodeAnimation
 from ecs_anim.components.transform import ORIENTATION, Transform
 from ecs_anim.components.transform_table import PROPERTY_INDEX
 from ecs_anim.gltf import sample
 from ecs_anim.systems.keyframing import KeyframingSystem
 from ecs_anim.systems.transform_propagation import TransformPropagationSystem
+from ecs_anim.systems import stages
 
 
 class GltfAnimationSystem(System):
@@ -25,7 +26,7 @@ class GltfAnimationSystem(System):
     one array expression per step.
     """
 
-    stage = Stage.KEYFRAMING
+    stage = stages.KEYFRAMING
 
     def __init__(self) -> None:
         self._groups: list[tuple] = []  # (times, values, interpolation, path, entities (m,))

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import Stage, System
+from ecs_anim import System
 from ecs_anim.components.spline_bank import SplineBank
 from ecs_anim.components.transform import ORIENTATION, Transform
 from ecs_anim.components.transform_table import PROPERTY_INDEX
 from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, Variation
+from ecs_anim.systems import stages
 
 
 GROUP_MIN = 32
@@ -33,7 +34,7 @@ class KeyframingSystem(System):
     spline each) the scatter is a plain strided slice copy.
     """
 
-    stage = Stage.KEYFRAMING
+    stage = stages.KEYFRAMING
 
     def __init__(self) -> None:
         self._channels = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), [])

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import Stage, System
+from ecs_anim import System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles
+from ecs_anim.systems import stages
 
-PARTICLE_STAGES = (Stage.EMISSION, Stage.DYNAMICS, Stage.AGING)
+PARTICLE_STAGES = (stages.EMISSION, stages.DYNAMICS, stages.AGING)
 """The stages a prewarm runs: births, forces and collisions, aging."""
 
 
@@ -31,7 +32,7 @@ class PrewarmSystem(System):
     writes Particles (through the particle systems).
     """
 
-    stage = Stage.AGING
+    stage = stages.AGING
 
     def reset(self) -> None:
         app, clock = self.app, self.app.clock
@@ -47,7 +48,7 @@ class PrewarmSystem(System):
             return
         waiting = {entity: app.remove(entity, Particles) for entity, n in steps.items() if n < total}
         for system in app.systems:
-            if system.stage == Stage.KEYFRAMING:  # worlds at t = 0: where the emitters are
+            if system.stage == stages.KEYFRAMING:  # worlds at t = 0: where the emitters are
                 system.process(0.0)
         steppers = [s for s in app.systems if s.stage in PARTICLE_STAGES and s is not self]
         for k in range(total + 1):

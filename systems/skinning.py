@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import Stage, System
+from ecs_anim import System
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.bones import BoneSpaces
+from ecs_anim.systems import stages
 
 
 def capsule_distance(local_points: np.ndarray, size) -> np.ndarray:
@@ -125,7 +126,7 @@ class SkinningSystem(System):
     it captures the pose and, unless weights were given, computes automatic weights.
     """
 
-    stage = Stage.SKINNING
+    stage = stages.SKINNING
 
     def reset(self) -> None:
         self._buffers: dict[int, BlendBuffers] = {}

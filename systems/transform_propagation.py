@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import Stage, System, math3d
+from ecs_anim import System, math3d
 from ecs_anim.components.transform import ORIENTATION, Transform
+from ecs_anim.systems import stages
 
 
 class TransformPropagationSystem(System):
@@ -22,7 +23,7 @@ class TransformPropagationSystem(System):
     step (copy it to keep a step's value).
     """
 
-    stage = Stage.KEYFRAMING
+    stage = stages.KEYFRAMING
 
     def __init__(self) -> None:
         self._version = -1  # the table version the plan below was made for

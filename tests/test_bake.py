@@ -12,6 +12,7 @@ import pytest
 from conftest import SCENES
 from ecs_anim import App, gfx, inspect
 from ecs_anim.offscreen import HeadlessRenderer, frame_times
+from ecs_anim.systems import stages
 
 zarr = pytest.importorskip("zarr", reason="caches need zarr: pip install -e '.[bake]'")
 from ecs_anim.bake import Cache, CacheError, apply, bake  # noqa: E402
@@ -193,7 +194,7 @@ def _meter_plugin():
             return cls(np.zeros(value["count"], np.float32))
 
     class MeterSystem(System):
-        stage = Stage.DYNAMICS
+        stage = stages.DYNAMICS
 
         def process(self, dt):
             for _, meter in self.query(Meter):

@@ -3,6 +3,7 @@
 import pytest
 
 from ecs_anim import App, Plugin, ScheduleError, Stage, System
+from ecs_anim.systems import stages
 
 
 class Log(list):
@@ -16,8 +17,8 @@ def make(name, stage):
 def test_stages_run_in_order_whatever_the_registration_order():
     app = App(plugins=[])
     app.insert_resource(Log())
-    for name, stage in [("Skin", Stage.SKINNING), ("Age", Stage.AGING), ("Key", Stage.KEYFRAMING),
-                        ("Dyn", Stage.DYNAMICS), ("Emit", Stage.EMISSION), ("Draw", Stage.RENDER)]:
+    for name, stage in [("Skin", stages.SKINNING), ("Age", stages.AGING), ("Key", stages.KEYFRAMING),
+                        ("Dyn", stages.DYNAMICS), ("Emit", stages.EMISSION), ("Draw", Stage.RENDER)]:
         app.add_system(make(name, stage)())
     app.step()
     assert app.resource(Log) == ["Key", "Emit", "Dyn", "Age", "Skin"], "RENDER is not part of a step"
@@ -27,7 +28,7 @@ def test_stages_run_in_order_whatever_the_registration_order():
 
 
 def test_before_and_after_inside_a_stage():
-    A, B, C = (make(n, Stage.DYNAMICS) for n in "ABC")
+    A, B, C = (make(n, stages.DYNAMICS) for n in "ABC")
     app = App(plugins=[])
     app.insert_resource(Log())
     app.add_system(A(), after=C)
@@ -38,7 +39,7 @@ def test_before_and_after_inside_a_stage():
 
 
 def test_cycle_is_rejected_with_the_names():
-    A, B = make("Alpha", Stage.DYNAMICS), make("Beta", Stage.DYNAMICS)
+    A, B = make("Alpha", stages.DYNAMICS), make("Beta", stages.DYNAMICS)
     app = App(plugins=[])
     app.add_system(A(), before=B)
     app.add_system(B(), before=A)
@@ -47,7 +48,7 @@ def test_cycle_is_rejected_with_the_names():
 
 
 def test_ordering_across_stages_is_an_error():
-    A, B = make("Early", Stage.KEYFRAMING), make("Late", Stage.SKINNING)
+    A, B = make("Early", stages.KEYFRAMING), make("Late", stages.SKINNING)
     app = App(plugins=[])
     app.add_system(A(), after=B)
     app.add_system(B())
@@ -56,7 +57,7 @@ def test_ordering_across_stages_is_an_error():
 
 
 def test_one_instance_per_system_class():
-    A = make("Once", Stage.DYNAMICS)
+    A = make("Once", stages.DYNAMICS)
     app = App(plugins=[])
     app.add_system(A())
     with pytest.raises(Exception, match="added twice"):
@@ -67,7 +68,7 @@ def test_first_evaluation_has_dt_zero_and_steps_have_the_timestep():
     seen = []
 
     class Probe(System):
-        stage = Stage.DYNAMICS
+        stage = stages.DYNAMICS
 
         def process(self, dt):
             seen.append((self.app.clock.time, dt))
@@ -111,7 +112,7 @@ def test_a_system_orders_against_a_named_set_whatever_its_members():
     from ecs_anim import SystemSet
 
     S = SystemSet("s")
-    A, B, C, D = (make(n, Stage.DYNAMICS) for n in "ABCD")
+    A, B, C, D = (make(n, stages.DYNAMICS) for n in "ABCD")
     app = App(plugins=[])
     app.insert_resource(Log())
     app.add_system(D(), after=S)
@@ -127,7 +128,7 @@ def test_the_built_in_sets_order_a_plugin_between_integration_and_collision():
     from ecs_anim.systems.dynamics import DynamicsSystem
     from ecs_anim.systems.particles import INTEGRATION
 
-    Between = make("Between", Stage.DYNAMICS)
+    Between = make("Between", stages.DYNAMICS)
     app = App()
     app.add_system(Between(), after=INTEGRATION, before=COLLISION)
     kinds = [type(s) for s in app.systems]
@@ -138,8 +139,8 @@ def test_a_set_across_stages_is_an_error_naming_both():
     from ecs_anim import SystemSet
 
     app = App(plugins=[])
-    app.add_system(make("Early", Stage.KEYFRAMING)(), in_set=SystemSet("x"))
-    app.add_system(make("Late", Stage.AGING)(), after=SystemSet("x"))
+    app.add_system(make("Early", stages.KEYFRAMING)(), in_set=SystemSet("x"))
+    app.add_system(make("Late", stages.AGING)(), after=SystemSet("x"))
     with pytest.raises(ScheduleError, match="Late .*AGING.* after Early .*KEYFRAMING"):
         app.step()
 
@@ -151,3 +152,30 @@ def test_a_resource_is_found_by_its_type_and_a_missing_one_says_how_to_add_it():
     assert app.get_resource(int) is None
     with pytest.raises(LookupError, match="no int resource.*insert_resource"):
         app.resource(int)
+
+
+def test_a_plugin_stage_runs_between_the_built_in_stages_by_its_rank():
+    """The stage list is open: a stage of a plugin's own, ranked 2.5, runs after every DYNAMICS
+    system and before every AGING one, in each step."""
+    from ecs_anim.builtins import BUILTIN_PLUGINS
+    from ecs_anim.systems.aging import AgingSystem
+    from ecs_anim.systems.dynamics import DynamicsSystem
+
+    cloth = Stage("cloth", 2.5)
+
+    class Cloth(System):
+        stage = cloth
+
+        def process(self, dt):
+            pass
+
+    class ClothPlugin(Plugin):
+        name = "cloth"
+
+        def build(self, app):
+            app.add_system(Cloth())
+
+    app = App(plugins=[*BUILTIN_PLUGINS, ClothPlugin], entry_points=False)
+    kinds = [type(s) for s in app.systems]
+    assert kinds.index(DynamicsSystem) < kinds.index(Cloth) < kinds.index(AgingSystem)
+    assert stages.DYNAMICS < cloth < stages.AGING < Stage.RENDER

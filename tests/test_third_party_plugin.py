@@ -62,8 +62,9 @@ def test_entry_points_can_be_turned_off():
 
 
 ORDER_MODULE = '''
-from ecs_anim import Plugin, Stage, System
+from ecs_anim import Plugin, System
 from ecs_anim.components.particles import Particles
+from ecs_anim.systems import stages
 from ecs_anim.systems.collision import CollisionSystem
 from ecs_anim.systems.dynamics import DynamicsSystem
 
@@ -71,7 +72,7 @@ SEEN = []
 
 
 class Look(System):
-    stage = Stage.DYNAMICS
+    stage = stages.DYNAMICS
 
     def process(self, dt):
         for _, pool in self.query(Particles):
