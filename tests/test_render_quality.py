@@ -215,20 +215,22 @@ def test_without_shadows_and_samples_the_frame_is_as_lit_as_before(ctx, write_sc
 
 
 @pytest.mark.parametrize("samples", [0, 4])
-@pytest.mark.parametrize("scene", ["collisions", "mocap", "showcase"])
+@pytest.mark.parametrize("scene", ["tests/data/before_viewer/robot_arm.yaml", "tests/data/before_viewer/skin_box.yaml",
+                                   "scenes/mocap.yaml"])
 def test_without_shadows_a_scene_renders_as_it_did_before_the_viewer_work(ctx, scene, samples):
     """``--no-shadows`` with ``--samples 0`` (or 4) reproduces the frames of the renderer before
     the overlay, impostors and shadows were added, pixel for pixel. The references in
     tests/data/before_viewer were rendered by commit a3b87aa (the last before that work) at
-    t = 1, 320x180, from these same scene files (their simulated state did not change since);
-    samples 4 was that renderer's default."""
+    t = 1, 320x180, from these scene files (robot_arm and skin_box as they were then: the
+    shipped ones were since rewritten with keys and stood on the ground); samples 4 was that
+    renderer's default. Scenes with particles are left out: their random draws changed since."""
     from pathlib import Path
 
     from PIL import Image
 
     root = Path(__file__).resolve().parents[1]
-    reference = np.asarray(Image.open(root / "tests/data/before_viewer" / f"{scene}_samples{samples}.png").convert("RGB"))
-    app = App().load(root / "scenes" / f"{scene}.yaml")
+    reference = np.asarray(Image.open(root / "tests/data/before_viewer" / f"{Path(scene).stem}_samples{samples}.png").convert("RGB"))
+    app = App().load(root / scene)
     renderer = HeadlessRenderer(app, (320, 180), samples=samples, ctx=ctx, shadows=False)
     pixels = renderer.frame(1.0)
     renderer.release()
