@@ -34,6 +34,13 @@ The force API (all a kind must provide):
   instead of calling ``accumulate``, so a pool under only uniform forces is integrated in two
   memory passes. ``accumulate`` must still be correct for uniform forces.
 
+- ``linear_drag``: class or instance attribute, kg/s, for a force that is exactly
+  F = -linear_drag * v (the built-in drag): the fused particle step (systems/fused_step.py)
+  compiles it. A non-uniform force without it (None, the default) sends its pool down the block
+  path: EmissionSystem, DynamicsSystem's numpy blocks calling ``accumulate``, AgingSystem.
+  Both paths give the same results for the built-in forces; the block path is slower (about
+  3x at 1M particles, benchmarks/README.md).
+
 Forces are summed inside ``DynamicsSystem`` (stage DYNAMICS) at the start of each step; there
 is no separate accumulation system. Systems that change velocities (collisions) run
 ``after=DynamicsSystem``.
@@ -58,6 +65,7 @@ class Force:
     """Base of force objects: the force on every particle of a pool (see the module docstring)."""
 
     uniform: bool = False  #: True when the same (3,) vector acts on every particle; see total()
+    linear_drag: float | None = None  #: kg/s when the force is -linear_drag * v (compiled by the fused step)
 
     def accumulate(self, pool, t: float, out: np.ndarray) -> None:
         """Add this force at time ``t`` on each particle of ``pool`` into ``out`` (N, 3) newtons."""

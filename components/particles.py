@@ -31,7 +31,9 @@ class Particles:
     emitted  : whether the initial ``count`` particles exist (False until the time-0 evaluation)
     uniform_mass : the one mass of every particle (kg), or None if masses differ; DynamicsSystem
                uses the scalar path when set, so a plugin writing ``mass`` per particle sets None
-    rng      : the emitter's generator ``app.rng("emitter:" + name)``, set by EmissionSystem.reset
+    stream   : the 64-bit key of the emitter's draws (components/draws.py), set by EmissionSystem.reset
+    deferred : EmissionSystem left this step's births to DynamicsSystem's fused step (systems/fused_step.py)
+    aged     : the fused step aged the pool this step, so AgingSystem leaves it
     """
 
     count: int
@@ -45,7 +47,9 @@ class Particles:
     born: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     emitted: bool = False
     uniform_mass: float | None = None
-    rng: np.random.Generator | None = None
+    stream: int = 0
+    deferred: bool = False
+    aged: bool = False
     _scratch: np.ndarray | None = None
     _force: np.ndarray | None = None
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import Stage, System
+from ecs_anim.components.draws import DEATH, raw32, step_key
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles
 
@@ -24,14 +25,16 @@ class AgingSystem(System):
     float32 sum, so ``age: [0.5, 0.5]`` at 10 ms dies at exactly 0.5 s. Then with a = the age at
     the next step's time and u uniform in [0, 1) per particle, dying = a >= age_max, or
     (a - age_min) > u (age_max - age_min), so a < age_min never dies (the death rule, docs/architecture.md). u = k / 2^32
-    from the 32-bit halves of the emitter's generator's raw output, blockwise: faster than
-    Generator.random and as uniform. EmissionSystem replaces the dying at the start of the next
+    with k the particle's 32-bit draw of the step, column DEATH (components/draws.py), so it
+    does not depend on blocks or on which others die. A pool the fused step aged this step
+    (``Particles.aged``; systems/fused_step.py) is left as it is. EmissionSystem replaces the dying at the start of the next
     step, so the state at time t holds no particle the rule killed at t. Reads Emitter, clock;
     writes Particles.birth (newborns), age, dying. If the timestep changes between two steps,
     the draw was made for the old step's next time.
     """
 
     stage = Stage.AGING
+    fused_safe = True  #: a built-in particle system (systems/fused_step.py)
 
     def __init__(self) -> None:
         self._block = np.zeros(CHUNK, dtype=np.float64)
@@ -41,17 +44,26 @@ class AgingSystem(System):
         c = self.app.clock
         next_time = c.origin_time + (c.steps + 1 - c.origin_steps) * c.timestep  # as App.step counts it
         for _, (emitter, pool) in self.query(Emitter, Particles):
+            if pool.aged:
+                pool.aged = False
+                continue
             age_and_mark(pool, emitter.age_min, emitter.age_max, c.time, next_time, self._block, self._draws)
+
+
+def death_scale(age_min: float, age_max: float) -> float:
+    """The float64 factor of the 32-bit draw k in the death rule's u (age_max - age_min): u < 1 times
+    the float below the width is < width <= a - age_min + tolerance whenever a reaches age_max, so
+    one comparison does all three cases of the rule; 0 when age_min == age_max (dies when a >= age_min)."""
+    width = float(age_max) - float(age_min)
+    return np.nextafter(width, 0.0) * 2.0**-32 if width > 0 else 0.0
 
 
 def age_and_mark(pool: Particles, age_min: float, age_max: float, time: float, next_time: float,
                  block_work: np.ndarray, draws: np.ndarray) -> None:
     """Newborns' birth = ``time``; age = time - birth; ``pool.dying`` drawn for the age at ``next_time``."""
-    width = float(age_max) - float(age_min)
-    # u < 1 times the float below width is < width <= a - age_min + tolerance whenever a reaches
-    # age_max, so one comparison does all three cases of the rule
-    scale = np.nextafter(width, 0.0) * 2.0**-32 if width > 0 else 0.0
-    birth, age, dying, rng, n, born = pool.birth, pool.age, pool.dying, pool.rng, pool.count, pool.born
+    scale = death_scale(age_min, age_max)
+    key = step_key(pool.stream, time)
+    birth, age, dying, n, born = pool.birth, pool.age, pool.dying, pool.count, pool.born
     if len(born):
         birth[born] = time
     for s in range(0, n, CHUNK):
@@ -61,14 +73,9 @@ def age_and_mark(pool: Particles, age_min: float, age_max: float, time: float, n
         age[s:e] = tmp
         np.subtract(next_time, b, out=tmp)
         tmp -= age_min - AGE_TOLERANCE
-        if width > 0:
+        if scale > 0:
             u = draws[: e - s]
-            np.multiply(_raw_uint32(rng, e - s), scale, out=u)
+            np.multiply(raw32(key, np.arange(s, e), DEATH), scale, out=u)
             np.greater(tmp, u, out=dying[s:e])
         else:
             np.greater(tmp, 0.0, out=dying[s:e])
-
-
-def _raw_uint32(rng: np.random.Generator, k: int) -> np.ndarray:
-    """k uniform 32-bit integers from the generator's raw 64-bit stream (the first k halves)."""
-    return rng.bit_generator.random_raw((k + 1) // 2).view(np.uint32)[:k]

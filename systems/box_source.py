@@ -10,7 +10,7 @@ from ecs_anim.components.emitter import Emitter
 from ecs_anim.systems.emission import unit_directions
 
 
-def box_source(emitter: Emitter, world: np.ndarray, rng: np.random.Generator, k: int):
+def box_source(emitter: Emitter, world: np.ndarray, rng, k: int):
     """Birth state of ``k`` particles from a box: float32 (position, velocity, color), each (k, 3).
 
     position = world @ (position + (u - 1/2) * size), u uniform in [0, 1)^3 per particle;

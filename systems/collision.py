@@ -11,6 +11,8 @@ Two systems in stage DYNAMICS bracket DynamicsSystem, and the work runs inside i
   exact in float64 up to the float32 rounding of that addition, so dynamics copies no old
   positions) are in cache: one compiled pass (numba, ``_block``) finds and resolves the
   block's collisions in place.
+- On the fused step (systems/fused_step.py) the hook's ``fuse`` hands the same kernel to the
+  compiled pass, which resolves each block right after stepping it (``record`` counts the hits).
 - ``CollisionSystem`` (after DynamicsSystem) handles what the hook did not see: a pool not
   integrated this step (time 0, every particle born this step) has not moved, so only
   push-out; and the fallback below. It also sums the hits of the step (``contacts``).
@@ -109,6 +111,19 @@ class CollisionStep:
     def wants(self, pool: Particles) -> bool:
         return pool.emitted and id(pool) in self.packed
 
+    def fuse(self, pool: Particles):
+        """The hook's compiled form for the fused step: (planes, spheres, marks) of ``pool``, or
+        None when the fused step cannot take it (a shape without a kernel acts on the pool, or
+        a system runs between DynamicsSystem and CollisionSystem)."""
+        if not self.fused or id(pool) in self.others:
+            return None
+        return self.packed[id(pool)]
+
+    def record(self, pool: Particles, hits: int) -> None:
+        """The fused step resolved ``pool``'s collisions: ``hits`` of them."""
+        self.hits += hits
+        self.done.add(id(pool))
+
     def block(self, pool: Particles, start: int, stop: int, moved: np.ndarray, dt: float, t: float) -> None:
         """The dynamics block hook (it takes the displacement ``moved`` = x1 - x0): rows
         [start, stop) resolved, or their x0 kept."""
@@ -136,6 +151,7 @@ class ColliderPlacement(System):
     """
 
     stage = Stage.DYNAMICS
+    fused_safe = True  #: moves no particle: the fused step may run (systems/fused_step.py)
 
     def reset(self) -> None:
         step = self.app.resource(CollisionStep)
@@ -186,6 +202,7 @@ class CollisionSystem(System):
     """
 
     stage = Stage.DYNAMICS
+    fused_safe = True  #: a built-in particle system (systems/fused_step.py)
 
     def __init__(self) -> None:
         self.contacts = 0
@@ -235,5 +252,5 @@ class CollisionPlugin(Plugin):
         step = app.insert_resource(CollisionStep())
         app.add_system(ColliderPlacement(), before=INTEGRATION)
         app.add_system(CollisionSystem(), in_set=COLLISION, after=INTEGRATION)
-        add_block_hook(app, "collision", step.block, step.wants, displacement=True)
+        add_block_hook(app, "collision", step.block, step.wants, displacement=True, fuse=step.fuse, record=step.record)
         app.add_inspector(Collider, "collider", to_json, summary)

@@ -28,6 +28,7 @@ class Drag(Force):
 
     def __init__(self, k: float):
         self.k = float(k)
+        self.linear_drag = self.k  # the fused step compiles F = -k v
 
     def accumulate(self, pool, t: float, out: np.ndarray) -> None:
         if self.k == 0.0:

@@ -11,6 +11,9 @@ from ecs_anim import Stage, System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
 from ecs_anim.components.particles import Particles, block_bounds, rows
+from ecs_anim.components.transform import Transform
+from ecs_anim.systems import fused_step
+from ecs_anim.systems.emission import emit_pool
 
 CHUNK = 1 << 14
 """Particles per block of the integration loop: the block's temporaries stay in cache, so a
@@ -40,6 +43,11 @@ class BlockHook:
             rows of the block [start, stop) of the pool.
     wants : ``wants(pool) -> bool``, asked once per pool per step; when no hook wants a pool, it is
             integrated without the copy or the calls. None: every pool.
+    fuse  : ``fuse(pool) -> (planes, spheres, marks) | None``: the hook's work as the fused step's
+            compiled collision pass (collision_kernels.resolve_block on each block's
+            displacement, systems/fused_step.py); None (the default, or returned) sends the pool
+            down the block path, where ``call`` runs
+    record : ``record(pool, hits)``, called after a fused step ran the hook's pass on ``pool``
     displacement : the hook takes the block's displacement over the step instead of its old
             positions: ``call(pool, start, stop, displacement, dt, t)`` with the (stop - start, 3)
             float32 ``x1 - x0`` as the integration added it (v dt; 0 for newborns), so
@@ -52,12 +60,14 @@ class BlockHook:
     call: Callable
     wants: Callable | None = None
     displacement: bool = False
+    fuse: Callable | None = None
+    record: Callable | None = None
 
 
 def add_block_hook(app, name: str, call: Callable, wants: Callable | None = None, *,
-                   displacement: bool = False) -> None:
+                   displacement: bool = False, fuse: Callable | None = None, record: Callable | None = None) -> None:
     """Register ``call`` (see BlockHook) under ``name`` (replacing one of that name)."""
-    app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants, displacement)
+    app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants, displacement, fuse, record)
 
 
 class DynamicsSystem(System):
@@ -72,25 +82,56 @@ class DynamicsSystem(System):
     (``add_block_hook``, registry ``dynamics.block_hooks``) run on each block right after it is
     integrated, with the block's start-of-step positions or its displacement (the collision
     search runs there).
+    A pool EmissionSystem deferred (``Particles.deferred``) takes the fused step instead: births,
+    forces, Euler, the hooks' compiled collision pass and aging in one compiled pass
+    (systems/fused_step.py), also at dt = 0 (births and aging only); when a hook wanting the pool
+    has no compiled form, its births are made here in numpy and it takes the blocks.
     Other velocity fixes run ``after=DynamicsSystem``. Reads Emitter, Forces; writes
     Particles.position/velocity.
     """
 
     stage = Stage.DYNAMICS
+    fused_safe = True  #: a built-in particle system (systems/fused_step.py)
 
     def __init__(self) -> None:
         self._blocks = Blocks()
 
     def process(self, dt: float) -> None:
-        if dt <= 0.0:
-            return
-        t = self.app.clock.time - dt
-        hooks = tuple(self.app.registries.get(BLOCK_HOOKS, {}).values())
+        app, clock = self.app, self.app.clock
+        t = clock.time - dt
+        next_time = clock.origin_time + (clock.steps + 1 - clock.origin_steps) * clock.timestep  # as AgingSystem
+        hooks = tuple(app.registries.get(BLOCK_HOOKS, {}).values())
         for entity, (emitter, pool) in self.query(Emitter, Particles):
-            forces = self.app.try_component(entity, Forces)
-            wanted = tuple(h for h in hooks if h.wants is None or h.wants(pool))
-            integrate(pool, forces.forces if forces is not None else (), t, dt,
-                      semi_implicit=emitter.integrator == "semi_implicit", blocks=self._blocks, hooks=wanted)
+            component = app.try_component(entity, Forces)
+            forces = component.forces if component is not None else ()
+            wanted = tuple(h for h in hooks if h.wants is None or h.wants(pool)) if dt > 0.0 else ()
+            if pool.deferred:
+                pool.deferred = False
+                colliders = _fused_colliders(wanted, pool)
+                if colliders is not False:
+                    transform = app.try_component(entity, Transform)
+                    world = transform.world if transform is not None else np.eye(4)
+                    hits = fused_step.run(app.resource(fused_step.FusedStep), emitter, pool, forces, world, t, dt,
+                                          clock.time, next_time, colliders)
+                    if colliders is not None:
+                        wanted[0].record(pool, hits)
+                    pool.aged = True
+                    continue
+                emit_pool(app, entity, emitter, pool)
+            if dt > 0.0:
+                integrate(pool, forces, t, dt, semi_implicit=emitter.integrator == "semi_implicit",
+                          blocks=self._blocks, hooks=wanted)
+
+
+def _fused_colliders(hooks, pool):
+    """The compiled collision pass of the hooks that want ``pool``: None with no hook, the one
+    hook's (planes, spheres, marks), or False when a hook has no compiled form (or several want it)."""
+    if not hooks:
+        return None
+    if len(hooks) > 1 or hooks[0].fuse is None:
+        return False
+    packed = hooks[0].fuse(pool)
+    return False if packed is None else packed
 
 
 class Blocks:

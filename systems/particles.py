@@ -9,6 +9,7 @@ from ecs_anim.components.particles import Particles, summary, to_json
 from ecs_anim.systems.aging import AgingSystem
 from ecs_anim.systems.dynamics import DynamicsSystem
 from ecs_anim.systems.emission import EmissionSystem, point_source
+from ecs_anim.systems.fused_step import FusedStep
 from ecs_anim.systems.prewarm import PrewarmSystem
 
 
@@ -40,6 +41,7 @@ class ParticlesPlugin(Plugin):
         app.register_force("constant", CONSTANT_SCHEMA, lambda value, ctx: ConstantForce(value),
                        doc="[x, y, z] newtons on every particle")
         app.register_emitter_shape("point", point_source)
+        app.insert_resource(FusedStep())
         app.add_component("emitter", Emitter, schema=EmitterSchema(app))
         app.add_component("forces", Forces, schema=forces_schema(app))
         app.add_system(EmissionSystem(), in_set=EMISSION)

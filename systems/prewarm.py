@@ -32,6 +32,7 @@ class PrewarmSystem(System):
     """
 
     stage = Stage.AGING
+    fused_safe = True  #: steps the particle systems themselves (systems/fused_step.py)
 
     def reset(self) -> None:
         app, clock = self.app, self.app.clock

@@ -1,0 +1,33 @@
+"""The fused step with collisions (numba): each block of systems/fused_kernel.py's pass is
+resolved against the planes and spheres right after it is stepped, while it is in cache, by the
+collision kernel the block hook uses (collision_kernels.resolve_block, from the block's
+displacement). Its own module so that a scene without colliders never compiles the collision
+kernels."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs_anim.numba_cache import ensure_cache_dir
+
+ensure_cache_dir()
+
+import numba  # noqa: E402
+
+from ecs_anim.systems.collision_kernels import resolve_block  # noqa: E402
+from ecs_anim.systems.fused_kernel import fused_block  # noqa: E402
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def step_range(start, stop, block, x, v, c, age, birth, dying, born, p, key, moved, planes, spheres, marks,
+               mask, index, h):
+    """fused_kernel.step_range, then the collisions of each block; ``moved`` (block, 3) float32
+    and (mask, index, h) are this range's scratch. Returns (newborns, hits)."""
+    k = 0
+    hits = 0
+    for s in range(start, stop, block):
+        e = min(s + block, stop)
+        shift = moved[: e - s]
+        k += fused_block(s, e, x, v, c, age, birth, dying, born, p, key, shift, start + k)
+        hits += resolve_block(x[s:e], v[s:e], shift, planes, spheres, marks, mask, index, h, True)
+    return k, hits

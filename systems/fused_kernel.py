@@ -1,0 +1,155 @@
+"""The compiled fused particle step (numba): emission of the dead, forces, Euler and aging in one
+pass over a range of a pool. The Python side (which pools, the parameters, the threads) is
+systems/fused_step.py; the draws are components/draws.py's, with the same arithmetic.
+
+The layout below names every entry of the step's parameter row ``p`` (float64; the float32
+entries hold float32 values, so reading them back is exact).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs_anim.components.draws import COLUMNS, COS, DEATH, GAMMA, MIX1, MIX2, SIN
+from ecs_anim.numba_cache import ensure_cache_dir
+
+ensure_cache_dir()  # before numba decorates a cache=True kernel: it refuses without a writable place
+
+import numba  # noqa: E402 - after the cache place is settled
+
+# ---- the parameter row ``p`` (PARAMS float64) --------------------------------------------------
+SOURCE = 0  #: 0, 1, 2: the birth position, world space (float32 values)
+SPEED_MIN = 3  #: float32(speed_min)
+SPEED_SPAN = 4  #: float32(speed_max - speed_min)
+COLOR = 5  #: 5, 6, 7: float32 colour at birth
+VARIATION = 8  #: 8, 9, 10: float32 colour variation
+KICK = 11  #: 11, 12, 13: float32 uniform forces times dt / m (m/s)
+DT = 14  #: float32 step (s)
+DRAG = 15  #: float32 -k of the linear drag (kg/s), 0 without
+SCALE = 16  #: float32 dt / m
+TIME = 17  #: float64 clock time at the end of the step (births, ages)
+NEXT_TIME = 18  #: float64 the next step's time (the death rule's age)
+AGE_FLOOR = 19  #: float64 age_min - AGE_TOLERANCE
+DEATH_SCALE = 20  #: float64 the u32 scale of the death rule (0: age_min == age_max)
+MODE = 21  #: 0 no force, 1 uniform only (v += kick), 2 drag (v += (f dt / m + kick), f = 0 + v (-k))
+SEMI_IMPLICIT = 22  #: 1: v first, then x with the new v
+ALL_BORN = 23  #: 1 at the pool's first evaluation: every particle is born
+INTEGRATE = 24  #: 1 when dt > 0
+PARAMS = 25
+
+_GAMMA, _MIX1, _MIX2 = np.uint64(GAMMA), np.uint64(MIX1), np.uint64(MIX2)
+
+_FLAGS = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _draw(key, i, column):
+    """splitmix64(key + (i COLUMNS + column + 1) GAMMA) (components/draws.py)."""
+    z = key + (np.uint64(i) * np.uint64(COLUMNS) + np.uint64(column + 1)) * _GAMMA
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _uniform32(key, i, column):
+    return np.float32(_draw(key, i, column) >> np.uint64(40)) * np.float32(2.0**-24)
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _turn_cos_sin(u):
+    """(cos 2 pi u, sin 2 pi u), float32, as components/draws.turn_cos_sin computes them."""
+    q = np.float64(u) * 8.0
+    octant = np.floor(q)
+    f = q - octant
+    o = np.int64(octant)
+    odd = (o & 1) == 1
+    a = ((1.0 - f) if odd else f) * (np.pi / 2 / 2)
+    a2 = a * a
+    s = SIN[6]
+    for k in range(5, -1, -1):
+        s = s * a2 + SIN[k]
+    s = s * a
+    c = COS[7]
+    for k in range(6, -1, -1):
+        c = c * a2 + COS[k]
+    c0, s0 = (s, c) if odd else (c, s)
+    quarter = o >> 1
+    if quarter == 0:
+        return np.float32(c0), np.float32(s0)
+    if quarter == 1:
+        return np.float32(-s0), np.float32(c0)
+    if quarter == 2:
+        return np.float32(-c0), np.float32(-s0)
+    return np.float32(s0), np.float32(-c0)
+
+
+@numba.njit(**_FLAGS)
+def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, first) -> int:
+    """One block [start, stop) of the step; writes this step's newborns' indices from
+    ``born[first]`` on and returns how many. ``moved`` (stop - start, 3) float32, or (0, 3):
+    each particle's displacement x1 - x0 (0 for a newborn), for the collision pass."""
+    f32 = np.float32
+    sx, sy, sz = f32(p[SOURCE]), f32(p[SOURCE + 1]), f32(p[SOURCE + 2])
+    speed_min, speed_span = f32(p[SPEED_MIN]), f32(p[SPEED_SPAN])
+    cr, cg, cb = f32(p[COLOR]), f32(p[COLOR + 1]), f32(p[COLOR + 2])
+    vr, vg, vb = f32(p[VARIATION]), f32(p[VARIATION + 1]), f32(p[VARIATION + 2])
+    kx, ky, kz = f32(p[KICK]), f32(p[KICK + 1]), f32(p[KICK + 2])
+    dt, drag, scale = f32(p[DT]), f32(p[DRAG]), f32(p[SCALE])
+    time, next_time, age_floor, death_scale = p[TIME], p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE]
+    mode, semi, everyone, integrate = int(p[MODE]), p[SEMI_IMPLICIT] != 0.0, p[ALL_BORN] != 0.0, p[INTEGRATE] != 0.0
+    keep_moved = moved.shape[0] > 0
+    zero, one, two = f32(0.0), f32(1.0), f32(2.0)
+    k = first
+    for i in range(start, stop):
+        if everyone or dying[i]:  # the point source: speed, direction (z, azimuth), colour
+            speed = _uniform32(key, i, 0) * speed_span + speed_min
+            z = _uniform32(key, i, 1) * two - one
+            cos, sin = _turn_cos_sin(_uniform32(key, i, 2))
+            r = np.sqrt(max(zero, one - z * z)) * speed
+            v[i, 0], v[i, 1], v[i, 2] = r * cos, r * sin, z * speed
+            x[i, 0], x[i, 1], x[i, 2] = sx, sy, sz
+            c[i, 0] = _uniform32(key, i, 3) * vr + cr
+            c[i, 1] = _uniform32(key, i, 4) * vg + cg
+            c[i, 2] = _uniform32(key, i, 5) * vb + cb
+            birth[i] = time
+            born[k] = i
+            k += 1
+            if keep_moved:
+                moved[i - start, 0] = moved[i - start, 1] = moved[i - start, 2] = zero
+        elif integrate:
+            ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
+            ax, ay, az = zero, zero, zero
+            if mode == 1:
+                ax, ay, az = kx, ky, kz
+            elif mode == 2:  # as the block path sums it: force = 0 + v (-k); v += force dt/m + kick
+                ax, ay, az = (zero + ux * drag) * scale + kx, (zero + uy * drag) * scale + ky, (zero + uz * drag) * scale + kz
+            if semi and mode != 0:
+                ux, uy, uz = ux + ax, uy + ay, uz + az
+            dx, dy, dz = ux * dt, uy * dt, uz * dt
+            x[i, 0] += dx
+            x[i, 1] += dy
+            x[i, 2] += dz
+            if not semi and mode != 0:
+                ux, uy, uz = ux + ax, uy + ay, uz + az
+            v[i, 0], v[i, 1], v[i, 2] = ux, uy, uz
+            if keep_moved:
+                moved[i - start, 0], moved[i - start, 1], moved[i - start, 2] = dx, dy, dz
+        elif keep_moved:
+            moved[i - start, 0] = moved[i - start, 1] = moved[i - start, 2] = zero
+        b = birth[i]
+        age[i] = time - b
+        u = np.float64(np.uint32(_draw(key, i, DEATH) >> np.uint64(32))) * death_scale
+        dying[i] = (next_time - b) - age_floor > u
+    return k - first
+
+
+@numba.njit(**_FLAGS)
+def step_range(start, stop, block, x, v, c, age, birth, dying, born, p, key) -> int:
+    """The step over rows [start, stop) in blocks of ``block``, no collisions; returns the
+    newborns, whose indices it wrote to born[start:start + returned]."""
+    moved = np.zeros((0, 3), dtype=np.float32)
+    k = 0
+    for s in range(start, stop, block):
+        k += fused_block(s, min(s + block, stop), x, v, c, age, birth, dying, born, p, key, moved, start + k)
+    return k

@@ -1,0 +1,182 @@
+"""The fused particle step: a pool's births, forces, Euler, collisions and aging in one pass.
+
+A pool takes the fused step when everything its step needs has a compiled form: the point
+source (systems/emission.point_source), forces that are uniform (``Force.uniform``, summed to one
+vector per step) or linear in velocity (``Force.linear_drag``: the built-in drag), one mass for
+all particles, and the only systems of the particle stages (EMISSION, DYNAMICS, AGING) are the
+built-in ones (``fused_safe``: EmissionSystem, ColliderPlacement, DynamicsSystem,
+CollisionSystem, AgingSystem, PrewarmSystem). Any other pool takes the block path: the three
+stages in numpy (EmissionSystem, DynamicsSystem's blocks with their hooks, AgingSystem). Both
+draw the same counter-based numbers (components/draws.py) with the same float32 arithmetic, so
+a pool steps to the same bits on either path (tests/test_fused_step.py).
+
+How it runs: EmissionSystem leaves a fused pool's births to DynamicsSystem (``Particles.
+deferred``); DynamicsSystem runs the compiled pass (systems/fused_kernel.py) over the pool in
+blocks of ``FusedStep.block`` particles, each block born, integrated and aged in one visit;
+with colliders (the collision hook's ``fuse``) each block's collisions are resolved right
+after it, while it is in cache (systems/fused_collide.py); AgingSystem then skips the pool
+(``Particles.aged``). When the collision hook cannot take the compiled pass (a plugin collider
+shape acts on the pool, or a system runs between DynamicsSystem and CollisionSystem) the births
+are made in numpy there and the pool takes the block path for that step.
+
+Threads: a pool of at least ``2 * PARALLEL_MIN`` particles is cut into ``FusedStep.threads``
+contiguous ranges of whole blocks, stepped at once (the kernels release the GIL). Every
+particle's step depends only on its own state and its own draws, so the result is the same bits
+for any block size and thread count.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ecs_anim import Stage
+from ecs_anim.components.draws import step_key
+from ecs_anim.registries import EMITTER_SHAPES
+
+BLOCK = 1 << 14
+"""Particles per block of the fused pass (the collision pass's scratch is sized by it)."""
+
+PARALLEL_MIN = 1 << 18
+"""Particles per thread below which a pool is stepped on one thread (a thread hand-off costs
+tens of microseconds; 256k particles take about a millisecond)."""
+
+PARTICLE_STAGES = (Stage.EMISSION, Stage.DYNAMICS, Stage.AGING)
+
+_EXECUTOR: ThreadPoolExecutor | None = None
+
+
+def _executor(threads: int) -> ThreadPoolExecutor:
+    global _EXECUTOR
+    if _EXECUTOR is None or _EXECUTOR._max_workers < threads - 1:
+        _EXECUTOR = ThreadPoolExecutor(max(1, threads - 1), thread_name_prefix="ecs-anim-fused")
+    return _EXECUTOR
+
+
+class FusedStep:
+    """The fused step's settings and scratch (an App resource, inserted by ParticlesPlugin; not
+    part of a snapshot: it holds no state across steps).
+
+    enabled : False sends every pool down the block path (tests compare the two)
+    block   : particles per block
+    threads : ranges a large pool is cut into (default: up to 2, the cores that pay here)
+    """
+
+    def __init__(self) -> None:
+        self.enabled = True
+        self.block = BLOCK
+        self.threads = min(2, os.cpu_count() or 1)
+        self._born: dict[int, np.ndarray] = {}
+        self._collide: dict[tuple, tuple] = {}  # (lanes, block) -> per-lane displacement and kernel scratch
+
+    def lanes(self, n: int) -> list[tuple[int, int]]:
+        """The contiguous ranges of whole blocks the pool of ``n`` is stepped in, one per thread."""
+        count = max(1, min(self.threads, n // PARALLEL_MIN))
+        blocks = -(-n // self.block)
+        per = -(-blocks // count) * self.block  # whole blocks per lane
+        return [(s, min(s + per, n)) for s in range(0, n, per)] or [(0, 0)]
+
+    def born_buffer(self, pool) -> np.ndarray:
+        buffer = self._born.get(id(pool))
+        if buffer is None or len(buffer) != pool.count:
+            buffer = self._born[id(pool)] = np.empty(pool.count, dtype=np.int64)
+        return buffer
+
+    def collide_scratch(self, lanes: int, scratch) -> tuple:
+        """Per lane: a (block, 3) float32 displacement and the collision kernel's scratch."""
+        key = (lanes, self.block)
+        if key not in self._collide:
+            parts = [scratch(-(-self.block // 8) * 8) for _ in range(lanes)]  # the mask is read 8 bytes at a time
+            moved = np.zeros((lanes, self.block, 3), dtype=np.float32)
+            self._collide[key] = (moved, *(np.stack([p[j] for p in parts]) for j in range(len(parts[0]))))
+        return self._collide[key]
+
+
+def schedule_fusable(app) -> bool:
+    """Whether the particle stages run only the built-in particle systems (``fused_safe``) and
+    all three of EmissionSystem, DynamicsSystem and AgingSystem."""
+    settings = app.get_resource(FusedStep)
+    if settings is None or not settings.enabled:
+        return False
+    staged = [s for s in app.systems if s.stage in PARTICLE_STAGES]
+    if not all(getattr(s, "fused_safe", False) for s in staged):
+        return False
+    names = {type(s).__name__ for s in staged}
+    return {"EmissionSystem", "DynamicsSystem", "AgingSystem"} <= names
+
+
+def pool_fusable(app, emitter, pool, forces) -> bool:
+    """Whether this pool's step has a compiled form (see the module docstring)."""
+    from ecs_anim.systems.emission import point_source
+
+    if pool.uniform_mass is None or app.registry(EMITTER_SHAPES)[emitter.shape].source is not point_source:
+        return False
+    field = [f for f in forces if not f.uniform]
+    return len(field) <= 1 and all(getattr(f, "linear_drag", None) is not None for f in field)
+
+
+def parameters(emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float):
+    """The kernel's parameter row (systems/fused_kernel.py names its entries) for one step."""
+    from ecs_anim.systems import fused_kernel as k
+    from ecs_anim.systems.aging import AGE_TOLERANCE, death_scale
+
+    p = np.zeros(k.PARAMS)
+    f32 = lambda value: np.float64(np.float32(value))  # noqa: E731
+    p[k.SOURCE:k.SOURCE + 3] = (world[:3, :3] @ emitter.position + world[:3, 3]).astype(np.float32)
+    p[k.SPEED_MIN], p[k.SPEED_SPAN] = f32(emitter.speed_min), f32(emitter.speed_max - emitter.speed_min)
+    p[k.COLOR:k.COLOR + 3] = emitter.color.astype(np.float32)
+    p[k.VARIATION:k.VARIATION + 3] = emitter.color_variation.astype(np.float32)
+    total = np.zeros(3, dtype=np.float64)
+    drag = [f for f in forces if not f.uniform]
+    for force in forces:
+        if force.uniform:
+            total += force.total(t)
+    mass = pool.uniform_mass
+    kick = (total * dt / mass).astype(np.float32)  # as DynamicsSystem's block path rounds it
+    p[k.KICK:k.KICK + 3] = kick
+    p[k.DT], p[k.SCALE] = f32(dt), f32(dt / mass)
+    if drag:
+        p[k.DRAG], p[k.MODE] = (f32(-drag[0].linear_drag) if drag[0].linear_drag != 0.0 else 0.0), 2
+    else:
+        p[k.MODE] = 1 if kick.any() else 0
+    p[k.TIME], p[k.NEXT_TIME] = time, next_time
+    p[k.AGE_FLOOR] = emitter.age_min - AGE_TOLERANCE
+    p[k.DEATH_SCALE] = death_scale(emitter.age_min, emitter.age_max)
+    p[k.SEMI_IMPLICIT] = emitter.integrator == "semi_implicit"
+    p[k.ALL_BORN] = not pool.emitted
+    p[k.INTEGRATE] = dt > 0.0 and pool.emitted
+    return p
+
+
+def run(settings: FusedStep, emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float,
+        colliders: tuple | None = None) -> int:
+    """One fused step of ``pool`` (births at ``time``, forces at ``t``, ages at ``time``, the death
+    rule for ``next_time``); ``colliders``: (planes, spheres, marks) of the collision kernels, or
+    None. Sets ``pool.born``; returns the collision hits."""
+    from ecs_anim.systems import fused_kernel as k
+
+    p = parameters(emitter, pool, forces, world, t, dt, time, next_time)
+    key = np.uint64(step_key(pool.stream, time))
+    born = settings.born_buffer(pool)
+    lanes = settings.lanes(pool.count)
+    arrays = (pool.position, pool.velocity, pool.color, pool.age, pool.birth, pool.dying, born, p, key)
+    if colliders is None or not p[k.INTEGRATE]:
+        calls = [lambda s=s, e=e: (k.step_range(s, e, settings.block, *arrays), 0) for s, e in lanes]
+    else:
+        from ecs_anim.systems import collision_kernels, fused_collide
+
+        moved, *scratch = settings.collide_scratch(len(lanes), collision_kernels.scratch)
+        calls = [lambda j=j, s=s, e=e: fused_collide.step_range(s, e, settings.block, *arrays, moved[j], *colliders,
+                                                                  *(a[j] for a in scratch))
+                 for j, (s, e) in enumerate(lanes)]
+    if len(calls) == 1:
+        results = [calls[0]()]
+    else:
+        futures = [_executor(len(calls)).submit(call) for call in calls[1:]]
+        results = [calls[0]()] + [f.result() for f in futures]
+    pool.born = np.concatenate([born[s:s + r[0]] for (s, _), r in zip(lanes, results)]) if len(lanes) > 1 \
+        else born[:results[0][0]].copy()
+    pool.emitted = True
+    return sum(int(r[1]) for r in results)
