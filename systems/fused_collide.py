@@ -21,13 +21,14 @@ from ecs_anim.systems.fused_kernel import fused_block  # noqa: E402
 @numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 def step_range(start, stop, block, x, v, c, age, birth, dying, born, p, key, moved, planes, spheres, marks,
                mask, index, h):
-    """fused_kernel.step_range, then the collisions of each block; ``moved`` (block, 3) float32
+    """fused_kernel.step_range, then the collisions of each block; ``moved`` (3 block,) float32
     and (mask, index, h) are this range's scratch. Returns (newborns, hits)."""
     k = 0
     hits = 0
     for s in range(start, stop, block):
         e = min(s + block, stop)
-        shift = moved[: e - s]
+        shift = moved[: 3 * (e - s)]
         k += fused_block(s, e, x, v, c, age, birth, dying, born, p, key, shift, start + k)
-        hits += resolve_block(x[s:e], v[s:e], shift, planes, spheres, marks, mask, index, h, True)
+        hits += resolve_block(x[3 * s:3 * e].reshape((e - s, 3)), v[3 * s:3 * e].reshape((e - s, 3)),
+                              shift.reshape((e - s, 3)), planes, spheres, marks, mask, index, h, True)
     return k, hits

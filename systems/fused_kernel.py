@@ -39,6 +39,9 @@ PARAMS = 25
 
 _GAMMA, _MIX1, _MIX2 = np.uint64(GAMMA), np.uint64(MIX1), np.uint64(MIX2)
 
+_S0, _S1, _S2, _S3, _S4, _S5, _S6 = SIN
+_C0, _C1, _C2, _C3, _C4, _C5, _C6, _C7 = COS
+
 _FLAGS = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 
 
@@ -66,13 +69,8 @@ def _turn_cos_sin(u):
     odd = (o & 1) == 1
     a = ((1.0 - f) if odd else f) * (np.pi / 2 / 2)
     a2 = a * a
-    s = SIN[6]
-    for k in range(5, -1, -1):
-        s = s * a2 + SIN[k]
-    s = s * a
-    c = COS[7]
-    for k in range(6, -1, -1):
-        c = c * a2 + COS[k]
+    s = ((((((_S6 * a2 + _S5) * a2 + _S4) * a2 + _S3) * a2 + _S2) * a2 + _S1) * a2 + _S0) * a
+    c = (((((((_C7 * a2 + _C6) * a2 + _C5) * a2 + _C4) * a2 + _C3) * a2 + _C2) * a2 + _C1) * a2 + _C0)
     c0, s0 = (s, c) if odd else (c, s)
     quarter = o >> 1
     if quarter == 0:
@@ -87,8 +85,10 @@ def _turn_cos_sin(u):
 @numba.njit(**_FLAGS)
 def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, first) -> int:
     """One block [start, stop) of the step; writes this step's newborns' indices from
-    ``born[first]`` on and returns how many. ``moved`` (stop - start, 3) float32, or (0, 3):
-    each particle's displacement x1 - x0 (0 for a newborn), for the collision pass."""
+    ``born[first]`` on and returns how many. ``x``, ``v``, ``c``: the pool's (N, 3) float32
+    position, velocity and colour seen flat, (3N,): numba indexes a flat array several times
+    faster than rows of a 2-d one. ``moved`` (3 (stop - start),) float32, or empty: each
+    particle's displacement x1 - x0 (0 for a newborn), for the collision pass."""
     f32 = np.float32
     sx, sy, sz = f32(p[SOURCE]), f32(p[SOURCE + 1]), f32(p[SOURCE + 2])
     speed_min, speed_span = f32(p[SPEED_MIN]), f32(p[SPEED_SPAN])
@@ -102,41 +102,41 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
     zero, one, two = f32(0.0), f32(1.0), f32(2.0)
     k = first
     for i in range(start, stop):
+        j = 3 * i
+        m = 3 * (i - start)
         if everyone or dying[i]:  # the point source: speed, direction (z, azimuth), colour
             speed = _uniform32(key, i, 0) * speed_span + speed_min
             z = _uniform32(key, i, 1) * two - one
             cos, sin = _turn_cos_sin(_uniform32(key, i, 2))
             r = np.sqrt(max(zero, one - z * z)) * speed
-            v[i, 0], v[i, 1], v[i, 2] = r * cos, r * sin, z * speed
-            x[i, 0], x[i, 1], x[i, 2] = sx, sy, sz
-            c[i, 0] = _uniform32(key, i, 3) * vr + cr
-            c[i, 1] = _uniform32(key, i, 4) * vg + cg
-            c[i, 2] = _uniform32(key, i, 5) * vb + cb
+            v[j], v[j + 1], v[j + 2] = r * cos, r * sin, z * speed
+            x[j], x[j + 1], x[j + 2] = sx, sy, sz
+            c[j] = _uniform32(key, i, 3) * vr + cr
+            c[j + 1] = _uniform32(key, i, 4) * vg + cg
+            c[j + 2] = _uniform32(key, i, 5) * vb + cb
             birth[i] = time
             born[k] = i
             k += 1
             if keep_moved:
-                moved[i - start, 0] = moved[i - start, 1] = moved[i - start, 2] = zero
+                moved[m] = moved[m + 1] = moved[m + 2] = zero
         elif integrate:
-            ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
-            ax, ay, az = zero, zero, zero
-            if mode == 1:
-                ax, ay, az = kx, ky, kz
-            elif mode == 2:  # as the block path sums it: force = 0 + v (-k); v += force dt/m + kick
+            ux, uy, uz = v[j], v[j + 1], v[j + 2]
+            ax, ay, az = kx, ky, kz
+            if mode == 2:  # as the block path sums it: force = 0 + v (-k); v += force dt/m + kick
                 ax, ay, az = (zero + ux * drag) * scale + kx, (zero + uy * drag) * scale + ky, (zero + uz * drag) * scale + kz
             if semi and mode != 0:
                 ux, uy, uz = ux + ax, uy + ay, uz + az
             dx, dy, dz = ux * dt, uy * dt, uz * dt
-            x[i, 0] += dx
-            x[i, 1] += dy
-            x[i, 2] += dz
+            x[j] += dx
+            x[j + 1] += dy
+            x[j + 2] += dz
             if not semi and mode != 0:
                 ux, uy, uz = ux + ax, uy + ay, uz + az
-            v[i, 0], v[i, 1], v[i, 2] = ux, uy, uz
+            v[j], v[j + 1], v[j + 2] = ux, uy, uz
             if keep_moved:
-                moved[i - start, 0], moved[i - start, 1], moved[i - start, 2] = dx, dy, dz
+                moved[m], moved[m + 1], moved[m + 2] = dx, dy, dz
         elif keep_moved:
-            moved[i - start, 0] = moved[i - start, 1] = moved[i - start, 2] = zero
+            moved[m] = moved[m + 1] = moved[m + 2] = zero
         b = birth[i]
         age[i] = time - b
         u = np.float64(np.uint32(_draw(key, i, DEATH) >> np.uint64(32))) * death_scale
@@ -146,9 +146,10 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
 
 @numba.njit(**_FLAGS)
 def step_range(start, stop, block, x, v, c, age, birth, dying, born, p, key) -> int:
-    """The step over rows [start, stop) in blocks of ``block``, no collisions; returns the
-    newborns, whose indices it wrote to born[start:start + returned]."""
-    moved = np.zeros((0, 3), dtype=np.float32)
+    """The step over rows [start, stop) in blocks of ``block``, no collisions (x, v, c flat, as
+    ``fused_block`` takes them); returns the newborns, whose indices it wrote to
+    born[start:start + returned]."""
+    moved = np.zeros(0, dtype=np.float32)
     k = 0
     for s in range(start, stop, block):
         k += fused_block(s, min(s + block, stop), x, v, c, age, birth, dying, born, p, key, moved, start + k)

@@ -85,11 +85,11 @@ class FusedStep:
         return buffer
 
     def collide_scratch(self, lanes: int, scratch) -> tuple:
-        """Per lane: a (block, 3) float32 displacement and the collision kernel's scratch."""
+        """Per lane: a (3 block,) float32 displacement and the collision kernel's scratch."""
         key = (lanes, self.block)
         if key not in self._collide:
             parts = [scratch(-(-self.block // 8) * 8) for _ in range(lanes)]  # the mask is read 8 bytes at a time
-            moved = np.zeros((lanes, self.block, 3), dtype=np.float32)
+            moved = np.zeros((lanes, 3 * self.block), dtype=np.float32)
             self._collide[key] = (moved, *(np.stack([p[j] for p in parts]) for j in range(len(parts[0]))))
         return self._collide[key]
 
@@ -161,7 +161,8 @@ def run(settings: FusedStep, emitter, pool, forces, world, t: float, dt: float, 
     key = np.uint64(step_key(pool.stream, time))
     born = settings.born_buffer(pool)
     lanes = settings.lanes(pool.count)
-    arrays = (pool.position, pool.velocity, pool.color, pool.age, pool.birth, pool.dying, born, p, key)
+    flat = (pool.position.reshape(-1), pool.velocity.reshape(-1), pool.color.reshape(-1))
+    arrays = (*flat, pool.age, pool.birth, pool.dying, born, p, key)
     if colliders is None or not p[k.INTEGRATE]:
         calls = [lambda s=s, e=e: (k.step_range(s, e, settings.block, *arrays), 0) for s, e in lanes]
     else:
