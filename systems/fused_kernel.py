@@ -88,60 +88,122 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
     ``born[first]`` on and returns how many. ``x``, ``v``, ``c``: the pool's (N, 3) float32
     position, velocity and colour seen flat, (3N,): numba indexes a flat array several times
     faster than rows of a 2-d one. ``moved`` (3 (stop - start),) float32, or empty: each
-    particle's displacement x1 - x0 (0 for a newborn), for the collision pass."""
+    particle's displacement x1 - x0 (0 for a newborn), for the collision pass.
+
+    Four loops over the block, which stays in cache, each without a per-particle branch so
+    the compiler can vectorise them: the newborns listed (the dying flags read 8 at a time when the block starts at a multiple of 8),
+    everyone integrated, the newborns' birth state written over theirs, every age and death
+    drawn. A particle's numbers are those of the one-particle-at-a-time rule."""
     f32 = np.float32
+    everyone, integrate = p[ALL_BORN] != 0.0, p[INTEGRATE] != 0.0
+    k = first
+    if everyone:
+        for i in range(start, stop):
+            born[k] = i
+            k += 1
+    elif (start & 7) == 0:  # 8 flags at a time: most words are 0
+        words = dying[start:start + ((stop - start) >> 3 << 3)].view(np.uint64)
+        for w in range(words.shape[0]):
+            if words[w]:
+                for i in range(start + 8 * w, start + 8 * w + 8):
+                    born[k] = i
+                    k += dying[i]
+        for i in range(start + 8 * words.shape[0], stop):
+            born[k] = i
+            k += dying[i]
+    else:
+        for i in range(start, stop):
+            born[k] = i
+            k += dying[i]
+    n = stop - start
+    xs, vs, cs = x[3 * start:3 * stop], v[3 * start:3 * stop], c[3 * start:3 * stop]  # views from 0: see step_range
+    if integrate:
+        _integrate(n, xs, vs, moved, p)
+    time = p[TIME]
     sx, sy, sz = f32(p[SOURCE]), f32(p[SOURCE + 1]), f32(p[SOURCE + 2])
     speed_min, speed_span = f32(p[SPEED_MIN]), f32(p[SPEED_SPAN])
     cr, cg, cb = f32(p[COLOR]), f32(p[COLOR + 1]), f32(p[COLOR + 2])
     vr, vg, vb = f32(p[VARIATION]), f32(p[VARIATION + 1]), f32(p[VARIATION + 2])
+    zero, one, two = f32(0.0), f32(1.0), f32(2.0)
+    keep_moved = moved.shape[0] > 0
+    births = birth[start:stop]
+    for q in range(first, k):  # the point source: speed, direction (z, azimuth), colour
+        i = born[q]
+        j = 3 * (i - start)
+        speed = _uniform32(key, i, 0) * speed_span + speed_min
+        z = _uniform32(key, i, 1) * two - one
+        cos, sin = _turn_cos_sin(_uniform32(key, i, 2))
+        r = np.sqrt(max(zero, one - z * z)) * speed
+        vs[j], vs[j + 1], vs[j + 2] = r * cos, r * sin, z * speed
+        xs[j], xs[j + 1], xs[j + 2] = sx, sy, sz
+        cs[j] = _uniform32(key, i, 3) * vr + cr
+        cs[j + 1] = _uniform32(key, i, 4) * vg + cg
+        cs[j + 2] = _uniform32(key, i, 5) * vb + cb
+        births[i - start] = time
+        if keep_moved:
+            moved[j] = moved[j + 1] = moved[j + 2] = zero
+    if keep_moved and not integrate:
+        moved[:] = zero
+    next_time, age_floor, death_scale = p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE]
+    ages, flags = age[start:stop], dying[start:stop]
+    for i in range(n):
+        b = births[i]
+        ages[i] = time - b
+        u = np.float64(np.uint32(_draw(key, start + i, DEATH) >> np.uint64(32))) * death_scale
+        flags[i] = (next_time - b) - age_floor > u
+    return k - first
+
+
+@numba.njit(**_FLAGS)
+def _integrate(n, x, v, moved, p) -> None:
+    """Euler over the n particles of a block (``x``, ``v``: its flat views; newborns too: their
+    state is written after),
+    one loop per force mode and integrator; ``moved`` gets v dt when it is not empty. The sums
+    are the block path's: force = 0 + v (-k), v += force dt / m + kick."""
+    f32 = np.float32
     kx, ky, kz = f32(p[KICK]), f32(p[KICK + 1]), f32(p[KICK + 2])
     dt, drag, scale = f32(p[DT]), f32(p[DRAG]), f32(p[SCALE])
-    time, next_time, age_floor, death_scale = p[TIME], p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE]
-    mode, semi, everyone, integrate = int(p[MODE]), p[SEMI_IMPLICIT] != 0.0, p[ALL_BORN] != 0.0, p[INTEGRATE] != 0.0
-    keep_moved = moved.shape[0] > 0
-    zero, one, two = f32(0.0), f32(1.0), f32(2.0)
-    k = first
-    for i in range(start, stop):
+    mode, semi = int(p[MODE]), p[SEMI_IMPLICIT] != 0.0
+    zero = f32(0.0)
+    if mode == 0:
+        kx = ky = kz = zero
+    keep = moved.shape[0] > 0
+    if mode == 2:
+        if semi:
+            _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, True, True, keep)
+        else:
+            _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, True, False, keep)
+    elif semi:
+        _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, False, True, keep)
+    else:
+        _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, False, False, keep)
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, dragged, semi, keep):
+    """The Euler loop; ``dragged``, ``semi`` and ``keep`` are constants where it is inlined,
+    so each of its forms is a loop without branches (a kick of 0 adds 0: exact, as the block
+    path leaves v alone, except that -0 becomes +0)."""
+    zero = np.float32(0.0)
+    for i in range(n):
         j = 3 * i
-        m = 3 * (i - start)
-        if everyone or dying[i]:  # the point source: speed, direction (z, azimuth), colour
-            speed = _uniform32(key, i, 0) * speed_span + speed_min
-            z = _uniform32(key, i, 1) * two - one
-            cos, sin = _turn_cos_sin(_uniform32(key, i, 2))
-            r = np.sqrt(max(zero, one - z * z)) * speed
-            v[j], v[j + 1], v[j + 2] = r * cos, r * sin, z * speed
-            x[j], x[j + 1], x[j + 2] = sx, sy, sz
-            c[j] = _uniform32(key, i, 3) * vr + cr
-            c[j + 1] = _uniform32(key, i, 4) * vg + cg
-            c[j + 2] = _uniform32(key, i, 5) * vb + cb
-            birth[i] = time
-            born[k] = i
-            k += 1
-            if keep_moved:
-                moved[m] = moved[m + 1] = moved[m + 2] = zero
-        elif integrate:
-            ux, uy, uz = v[j], v[j + 1], v[j + 2]
+        ux, uy, uz = v[j], v[j + 1], v[j + 2]
+        if dragged:
+            ax, ay, az = (zero + ux * drag) * scale + kx, (zero + uy * drag) * scale + ky, (zero + uz * drag) * scale + kz
+        else:
             ax, ay, az = kx, ky, kz
-            if mode == 2:  # as the block path sums it: force = 0 + v (-k); v += force dt/m + kick
-                ax, ay, az = (zero + ux * drag) * scale + kx, (zero + uy * drag) * scale + ky, (zero + uz * drag) * scale + kz
-            if semi and mode != 0:
-                ux, uy, uz = ux + ax, uy + ay, uz + az
-            dx, dy, dz = ux * dt, uy * dt, uz * dt
-            x[j] += dx
-            x[j + 1] += dy
-            x[j + 2] += dz
-            if not semi and mode != 0:
-                ux, uy, uz = ux + ax, uy + ay, uz + az
+        if semi:
+            ux, uy, uz = ux + ax, uy + ay, uz + az
+        dx, dy, dz = ux * dt, uy * dt, uz * dt
+        x[j] += dx
+        x[j + 1] += dy
+        x[j + 2] += dz
+        if semi:
             v[j], v[j + 1], v[j + 2] = ux, uy, uz
-            if keep_moved:
-                moved[m], moved[m + 1], moved[m + 2] = dx, dy, dz
-        elif keep_moved:
-            moved[m] = moved[m + 1] = moved[m + 2] = zero
-        b = birth[i]
-        age[i] = time - b
-        u = np.float64(np.uint32(_draw(key, i, DEATH) >> np.uint64(32))) * death_scale
-        dying[i] = (next_time - b) - age_floor > u
-    return k - first
+        else:
+            v[j], v[j + 1], v[j + 2] = ux + ax, uy + ay, uz + az
+        if keep:
+            moved[j], moved[j + 1], moved[j + 2] = dx, dy, dz
 
 
 @numba.njit(**_FLAGS)
