@@ -20,13 +20,16 @@ from ecs_anim.components.particles import Particles, block_bounds
 from ecs_anim.systems.aging import CHUNK, age_and_mark
 
 
+_RNG = np.random.default_rng(1)
+
+
 def running_sum(pool, age_min, age_max, dt, next_dt, block_work, draws):
     """The previous aging: float32 age += dt, the rule in float32 (one step late at age_max)."""
     dt32, next32 = np.float32(dt), np.float32(next_dt)
     amin, amax = np.float32(age_min), np.float32(age_max)
     width = amax - amin
     scale = np.float32(np.nextafter(width, np.float32(0)) * np.float32(2.0**-32)) if width > 0 else np.float32(0)
-    age, dying, rng, n, born = pool.age, pool.dying, pool.rng, pool.count, pool.born
+    age, dying, rng, n, born = pool.age, pool.dying, _RNG, pool.count, pool.born  # the old generator's draws
     bounds = block_bounds(born, n, CHUNK) if dt32 != 0 and len(born) else None
     for block, s in enumerate(range(0, n, CHUNK)):
         e = min(s + CHUNK, n)
@@ -44,7 +47,7 @@ def running_sum(pool, age_min, age_max, dt, next_dt, block_work, draws):
 
 def pool_of(n: int) -> Particles:
     pool = Particles(n)
-    pool.rng = np.random.default_rng(1)
+    pool.stream = 1
     pool.born = np.flatnonzero(np.random.default_rng(2).random(n) < 0.01)  # a step's newborns, 1 %
     return pool
 

@@ -116,6 +116,52 @@ def evicted_step_ms(count: int, directory: Path, steps: int = 30) -> float:
     return statistics.median(times)
 
 
+# ---- colliders on the fused step ----------------------------------------------------------------
+
+COLLIDED_FOUNTAIN = """
+seed: 1
+timestep_ms: 10
+entities:
+  - name: fountain0
+    transform: {{translation: [0, 0.3, 0]}}
+    emitter: {{count: {count}, speed: [{speed}], age: [{age}], mass: 1}}
+    forces: [{{constant: [0, -10, 0]}}]
+"""
+COLLIDERS = """
+  - name: ground
+    transform: {{translation: [0, {ground}, 0]}}
+    collider: {{plane: {{point: [0, 0, 0], normal: [0, 1, 0]}}, restitution: 0.2, friction: 0.5}}
+  - name: ball
+    transform: {{translation: [3, {ground}, 0]}}
+    collider: {{sphere: {{center: [0, 0, 0], radius: 0.5}}}}
+"""
+
+
+def collider_ratios(count: int, directory: Path, repeats: int = 7) -> dict[str, float]:
+    """The step with a plane and a sphere / the same step without them, median of interleaved
+    batches: "in flight" (the colliders 100 m below: every path is tested, none is near) and
+    "resting" (the ground under the source, slow particles living 20 s: most lie on it)."""
+    out = {}
+    for case, ground, speed, age in (("in flight", -100, "0, 3", "0.5, 4"), ("resting", 0, "0, 0.5", "10, 30")):
+        apps = []
+        for colliders in (True, False):
+            text = COLLIDED_FOUNTAIN.format(count=count, speed=speed, age=age)
+            text += COLLIDERS.format(ground=ground) if colliders else ""
+            path = directory / f"collided_{case.replace(' ', '_')}_{colliders}.yaml"
+            path.write_text(text)
+            app = App().load(path)
+            app.step(300)
+            apps.append(app)
+        steps = max(5, min(100, int(1e7 / count)))
+        times = [[], []]
+        for _ in range(repeats):
+            for j, app in enumerate(apps):
+                times[j].append(_timed(lambda: app.step(steps)) / steps * 1e3)
+        with_ms, without_ms = statistics.median(times[0]), statistics.median(times[1])
+        out[case] = (with_ms, without_ms, with_ms / without_ms)
+    return out
+
+
 # ---- the naive way: one esper entity per particle --------------------------------------------
 
 @dataclass(slots=True)
@@ -180,6 +226,7 @@ def esper_step_ms(count: int) -> float:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sizes", default="10000,100000,1000000,4000000")
+    parser.add_argument("--colliders", type=int, default=1_000_000, help="particles for the colliders' cost (0: skip)")
     parser.add_argument("--esper", type=int, default=10_000, help="particles for the one-entity-each comparison")
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
@@ -210,6 +257,11 @@ def main(argv: list[str] | None = None) -> int:
             one, big = (evicted_step_ms(n, Path(directory)) for n in (1_000_000, 4_000_000))
         print(f"caches evicted before every step: 1M {one:.2f} ms ({one / (1e6 * BYTES_PER_PARTICLE / bandwidth * 1e3):.2f}x "
               f"the 256MB bound), 4M {big:.2f} ms; 4M / 1M = {big / one:.2f}")
+    if args.colliders:
+        with tempfile.TemporaryDirectory() as directory:
+            for case, (with_ms, without_ms, ratio) in collider_ratios(args.colliders, Path(directory)).items():
+                print(f"plane + sphere, {args.colliders} particles {case}: {with_ms:.3f} ms vs {without_ms:.3f} ms "
+                      f"without colliders = {ratio:.2f}x")
     if args.esper:
         naive = esper_step_ms(args.esper)
         pool = results.get(args.esper)

@@ -15,8 +15,8 @@ from conftest import ROOT
 
 RUNS = [
     # script and tiny arguments, then text each run must print
-    (["particles.py", "--sizes", "10000", "--esper", "2000"],
-     ["copy bandwidth", "ratio 256MB", "x stream", "one esper entity per particle at 2000"]),
+    (["particles.py", "--sizes", "10000", "--esper", "2000", "--colliders", "5000"],
+     ["copy bandwidth", "ratio 256MB", "x stream", "one esper entity per particle at 2000", "in flight", "resting"]),
     (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
     (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
     (["skinning.py", "--smoke"], ["dense-3V ms", "topk/dense", "SkinningSystem"]),
@@ -46,3 +46,20 @@ def test_benchmark_runs_and_prints_its_figures(args, expected):
     for text in expected:
         assert text in result.stdout, f"{args[0]} did not print {text!r}:\n{result.stdout}"
     assert "nan" not in result.stdout.lower().split(), result.stdout
+
+
+def test_peer_particles_agree_at_a_tiny_size():
+    """The peers (benchmarks/peer_particles.py) run the same step and agree; Warp is optional."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import peer_particles
+    finally:
+        sys.path.pop(0)
+    for colliders in (False, True):
+        rows = peer_particles.run([3000], repeats=1, colliders=colliders)
+        assert all(r["agree"] for r in rows), f"the peers disagree: {rows}"
+        assert rows[0]["numpy_ms"] > 0
+    reason = peer_particles.warp_reason()
+    if reason is not None:
+        pytest.skip(f"Warp part skipped: {reason}")
+    assert rows[0]["warp_ms"] > 0 and rows[0]["warp_ratio"] > 0
