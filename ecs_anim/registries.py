@@ -44,6 +44,8 @@ class EmitterShape:
     """One ``shape:`` of ``emitter:``.
 
     source : ``source(emitter, world, rng, k) -> (position, velocity, color)``, float32, each
+             (``rng``: the step's counter-based draws of the k newborns, components/draws.Draws,
+             with Generator's ``random`` and ``uniform``)
              (k, 3) or one (3,) row: the birth state of k particles; ``world`` (4, 4) is the
              emitter entity's world matrix, ``emitter.params[key]`` the values of ``fields``
     fields : the keys only this shape takes (name -> schema with a default); on an emitter of
