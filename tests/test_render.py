@@ -389,11 +389,25 @@ def test_p_toggles_points_and_the_emitters_geometry(ctx, write_scene):
     assert 0 < small and _greenish(r.frame()).sum() > 50 * small
 
 
+def _sideways_seed() -> int:
+    """The first scene seed whose spark is born moving mostly sideways (|v.y| < 0.3, |v.z| < 0.5), from
+    the point source's draws at t = 0 (components/draws.py): the test needs a velocity off +y."""
+    from ecs_anim.components import draws
+
+    for seed in range(1, 1000):
+        key = draws.step_key(draws.stream_key(seed, "emitter:spark"), 0.0)
+        z = float(draws.uniform32(key, np.zeros(1, np.int64), 1)[0]) * 2 - 1
+        _, sin = draws.turn_cos_sin(draws.uniform32(key, np.zeros(1, np.int64), 2))
+        if abs(np.sqrt(1 - z * z) * float(sin[0])) < 0.3 and abs(z) < 0.5:
+            return seed
+    raise AssertionError("no seed below 1000 gives a sideways spark")
+
+
 def test_geometry_aligned_with_the_velocity(ctx, write_scene):
     from ecs_anim.components.particles import Particles
 
     def long_axis(style):
-        scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.08, 1.2, 0.08]}", style)
+        scene = GEOMETRY_SCENE.replace("seed: 3", f"seed: {_sideways_seed()}") % ("{primitive: box, size: [0.08, 1.2, 0.08]}", style)
         app, r = headless(ctx, write_scene(scene, f"{len(style)}.yaml"), size=GEOMETRY_SIZE)
         app.init_resource(ViewState).grid = False
         rows, cols = np.nonzero(_greenish(r.frame(0.5)))
