@@ -85,9 +85,13 @@ class Skin:
     bind_inverse: np.ndarray | None = None
     # derived state of SkinningSystem (re-made on every rebuild of the world)
     posed: bool = False  #: pose captured and weights ready
-    rest_h: np.ndarray | None = None  #: (4, V) float32, rest positions by coordinate, then ones
-    rest_n: np.ndarray | None = None  #: (3, V) float32, rest normals by coordinate
-    weights_t: np.ndarray | None = None  #: (B, V) float32, C-contiguous transpose of weights
+    #: (V, k) int32, each vertex's bones with a non-zero weight (columns of weights, in order; k <= 4,
+    #: a shorter row padded with its last bone), or None: some vertex has more (the dense layout below)
+    influence_bones: np.ndarray | None = None
+    influence_weights: np.ndarray | None = None  #: (V, k) float32, their weights (0 in the padding)
+    rest_h: np.ndarray | None = None  #: dense layout: (4, V) float32, rest positions by coordinate, then ones
+    rest_n: np.ndarray | None = None  #: dense layout: (3, V) float32, rest normals by coordinate
+    weights_t: np.ndarray | None = None  #: dense layout: (B, V) float32, C-contiguous transpose of weights
     skin_pose: np.ndarray | None = None  #: (4, 4) skin entity world at time 0
     skin_pose_inv: np.ndarray | None = None  #: (4, 4) its inverse from the inverse factors
     bind_box_inverse: np.ndarray | None = None  #: (B, 4, 4) S(size)^-1 bind_inverse: skin space to box

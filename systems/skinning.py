@@ -60,20 +60,104 @@ def keep_largest(weights: np.ndarray, k: int) -> np.ndarray:
     return kept / kept.sum(axis=1, keepdims=True)
 
 
-def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None) -> np.ndarray:
-    """Stack per-bone matrices into a (12, B) or (21, B) float32 table for :func:`blend`.
+SPARSE_INFLUENCES = 4
+"""A skin whose vertices have at most this many non-zero weights each (glTF's one JOINTS_0 set,
+every ``max_influences`` up to 4) is skinned from (V, k) bone indices and weights; one with more
+takes the dense (B, V) product, which reads every weight but runs on BLAS."""
+
+COMPILED_FROM = 20_000
+"""Vertices of a top-k skin from which it runs the compiled loop (systems/skinning_kernel.py);
+below, numpy's array expressions of the same arithmetic give the same bits without importing
+numba (a command on a small skin would pay more for the import than it saves)."""
+
+
+def top_influences(weights: np.ndarray, k: int = SPARSE_INFLUENCES) -> tuple[np.ndarray, np.ndarray] | None:
+    """The non-zero weights of each row of ``weights`` (V, B), in bone order: (V, n) int32 bone
+    columns and (V, n) float32 weights, n the most any row has (at least 1); a shorter row is
+    padded with its own last bone at weight 0. None when some row has more than ``k``."""
+    weights = np.asarray(weights, dtype=np.float32)
+    nonzero = weights != 0
+    counts = nonzero.sum(axis=1)
+    n = max(1, int(counts.max(initial=0)))
+    if n > k:
+        return None
+    # a stable sort of "is zero" puts each row's non-zero columns first, in bone order
+    bones = np.argsort(~nonzero, axis=1, kind="stable")[:, :n]
+    padding = np.arange(n)[None, :] >= np.maximum(counts, 1)[:, None]
+    last = np.take_along_axis(bones, np.maximum(counts - 1, 0)[:, None], axis=1)
+    bones = np.where(padding, last, bones).astype(np.int32)
+    kept = np.where(padding, np.float32(0.0), np.take_along_axis(weights, bones, axis=1))
+    return bones, np.ascontiguousarray(kept, dtype=np.float32)
+
+
+def normal_matrices(skinning: np.ndarray, normal_skinning: np.ndarray) -> np.ndarray | None:
+    """``normal_skinning``, or None when every bone's equals its rotation part (rigid bones, the
+    usual case: the normals then reuse the blended rotation)."""
+    rigid = np.allclose(normal_skinning, skinning[:, :3, :3], rtol=0.0, atol=1e-9)
+    return None if rigid else normal_skinning
+
+
+def bone_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None) -> np.ndarray:
+    """One (12,) or (21,) float32 row per bone, (B, 12) or (B, 21), for the top-k blend.
 
     skinning        : (B, 4, 4) K_b = M_b(t) M_b(0)^-1 in skin space
     normal_skinning : (B, 3, 3) its inverse transpose, or None when it equals K_b's upper 3x3
-    Row 3j + i is K_b[i, j]: the x, y, z and translation columns of the upper 3x4, then
-    (when given) the columns of ``normal_skinning`` in rows 12-20.
+    Column 3j + i is K_b[i, j]: the x, y, z and translation columns of the upper 3x4, then
+    (when given) the columns of ``normal_skinning`` in 12-20.
     """
     count = len(skinning)
-    points = np.transpose(skinning[:, :3, :4], (2, 1, 0)).reshape(12, count)
+    points = np.transpose(skinning[:, :3, :4], (0, 2, 1)).reshape(count, 12)
     if normal_skinning is None:
         return np.ascontiguousarray(points, dtype=np.float32)
-    normals = np.transpose(normal_skinning, (2, 1, 0)).reshape(9, count)
-    return np.ascontiguousarray(np.concatenate([points, normals]), dtype=np.float32)
+    normals = np.transpose(normal_skinning, (0, 2, 1)).reshape(count, 9)
+    return np.ascontiguousarray(np.concatenate([points, normals], axis=1), dtype=np.float32)
+
+
+def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None) -> np.ndarray:
+    """The same table by rows, (12, B) or (21, B) float32, for the dense :func:`blend`: row 3j + i
+    is K_b[i, j]."""
+    return np.ascontiguousarray(bone_coefficients(skinning, normal_skinning).T)
+
+
+def blend_top_k_numpy(coefficients: np.ndarray, bones: np.ndarray, weights: np.ndarray, rest: np.ndarray,
+                      rest_normals: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
+    """systems/skinning_kernel.py's ``blend_top_k`` in numpy array expressions: the same float32
+    operations in the same order, so the same bits (its docstring gives the arguments)."""
+    a = coefficients[bones[:, 0]] * weights[:, 0:1]
+    for j in range(1, bones.shape[1]):
+        a += coefficients[bones[:, j]] * weights[:, j:j + 1]
+    x, y, z = rest[:, 0], rest[:, 1], rest[:, 2]
+    for i in range(3):  # column i of K's 3x4: x in a[:, i], y in a[:, 3 + i], z in 6 + i, translation 9 + i
+        positions[:, i] = a[:, i] * x + a[:, 3 + i] * y + a[:, 6 + i] * z + a[:, 9 + i]
+    n = a[:, :9] if coefficients.shape[1] == 12 else a[:, 12:21]
+    x, y, z = rest_normals[:, 0], rest_normals[:, 1], rest_normals[:, 2]
+    for i in range(3):
+        normals[:, i] = n[:, i] * x + n[:, 3 + i] * y + n[:, 6 + i] * z
+    length = np.sqrt(normals[:, 0] * normals[:, 0] + normals[:, 1] * normals[:, 1] + normals[:, 2] * normals[:, 2])
+    np.maximum(length, np.float32(1e-30), out=length)
+    normals /= length[:, None]
+
+
+def blend_top_k(skinning: np.ndarray, normal_skinning: np.ndarray, bones: np.ndarray, weights: np.ndarray,
+                rest: np.ndarray, rest_normals: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
+    """Linear blend skinning from k influences per vertex, written into (V, 3) positions and normals.
+
+    P = sum_j w_j K_j P0 and N = normalise(sum_j w_j N_j N0): each vertex blends its bones'
+    matrices in the order of its columns, then transforms its rest point and normal, all in
+    float32. From COMPILED_FROM vertices one compiled pass (systems/skinning_kernel.py), below
+    it numpy; both give the same bits.
+
+    skinning, normal_skinning : (B, 4, 4) and (B, 3, 3) float64, skin space
+    bones : (V, k) int32; weights : (V, k) float32 (:func:`top_influences`)
+    rest, rest_normals : (V, 3) float32. Writes positions, normals (V, 3) float32, C-contiguous.
+    """
+    coefficients = bone_coefficients(skinning, normal_matrices(skinning, normal_skinning))
+    if len(bones) >= COMPILED_FROM:
+        from ecs_anim.systems.skinning_kernel import blend_top_k as compiled
+
+        compiled(coefficients, bones, weights, rest, rest_normals, positions, normals)
+    else:
+        blend_top_k_numpy(coefficients, bones, weights, rest, rest_normals, positions, normals)
 
 
 class BlendBuffers:
@@ -102,8 +186,9 @@ def blend(skinning: np.ndarray, normal_skinning: np.ndarray, weights_t: np.ndarr
     rest_n : (3, V) float32 rest normals. Writes positions_out, normals_out (V, 3) float32.
     """
     vertices = rest_h.shape[1]
-    rigid = np.allclose(normal_skinning, skinning[:, :3, :3], rtol=0.0, atol=1e-9)
-    coefficients = blend_coefficients(skinning, None if rigid else normal_skinning)
+    normal_skinning = normal_matrices(skinning, normal_skinning)
+    rigid = normal_skinning is None
+    coefficients = blend_coefficients(skinning, normal_skinning)
     a = buffers.blended[: len(coefficients)]
     np.matmul(coefficients, weights_t, out=a)
     p, n, length = buffers.points, buffers.normals, buffers.length
@@ -157,6 +242,10 @@ class SkinningSystem(System):
                 nm0_inv = np.array([b.nm0_inv for b in bones])
                 k = g @ m0_inv @ skin.skin_pose
                 nk = g_normal @ nm0_inv @ skin.skin_pose_inv[:3, :3].T
+            if skin.influence_bones is not None:
+                blend_top_k(k, nk, skin.influence_bones, skin.influence_weights, skin.rest_positions,
+                            skin.rest_normals, skin.positions, skin.normals)
+                continue
             buffers = self._buffers.get(entity)
             if buffers is None:
                 buffers = self._buffers[entity] = BlendBuffers(len(skin.rest_positions))
@@ -182,8 +271,13 @@ class SkinningSystem(System):
             skin.weights = (skin.weights / skin.weights.sum(axis=1, keepdims=True)).astype(np.float32)
         if skin.max_influences is not None:
             skin.weights = keep_largest(skin.weights, skin.max_influences)
-        skin.weights_t = np.ascontiguousarray(skin.weights.T)
-        skin.rest_h = np.ones((4, len(skin.rest_positions)), np.float32)
-        skin.rest_h[:3] = skin.rest_positions.T
-        skin.rest_n = np.ascontiguousarray(skin.rest_normals.T)
+        skin.rest_positions = np.ascontiguousarray(skin.rest_positions, dtype=np.float32)
+        skin.rest_normals = np.ascontiguousarray(skin.rest_normals, dtype=np.float32)
+        influences = top_influences(skin.weights)
+        skin.influence_bones, skin.influence_weights = influences if influences is not None else (None, None)
+        if influences is None:  # more than SPARSE_INFLUENCES on some vertex: the dense layout
+            skin.weights_t = np.ascontiguousarray(skin.weights.T)
+            skin.rest_h = np.ones((4, len(skin.rest_positions)), np.float32)
+            skin.rest_h[:3] = skin.rest_positions.T
+            skin.rest_n = np.ascontiguousarray(skin.rest_normals.T)
         skin.posed = True
