@@ -67,8 +67,9 @@ takes the dense (B, V) product, which reads every weight but runs on BLAS."""
 
 COMPILED_FROM = 20_000
 """Vertices of a top-k skin from which it runs the compiled loop (systems/skinning_kernel.py);
-below, numpy's array expressions of the same arithmetic give the same bits without importing
-numba (a command on a small skin would pay more for the import than it saves)."""
+below, numpy's array expressions of the same arithmetic, without importing numba: a command on
+a small skin (every shipped scene's) would pay more for the import and first compile than it
+saves. The two agree to a few float32 ulps (the loop fuses its multiply-adds)."""
 
 
 def top_influences(weights: np.ndarray, k: int = SPARSE_INFLUENCES) -> tuple[np.ndarray, np.ndarray] | None:
@@ -122,7 +123,8 @@ def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None)
 def blend_top_k_numpy(coefficients: np.ndarray, bones: np.ndarray, weights: np.ndarray, rest: np.ndarray,
                       rest_normals: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
     """systems/skinning_kernel.py's ``blend_top_k`` in numpy array expressions: the same float32
-    operations in the same order, so the same bits (its docstring gives the arguments)."""
+    operations in the same order, each product rounded before its sum (its docstring gives the
+    arguments)."""
     a = coefficients[bones[:, 0]] * weights[:, 0:1]
     for j in range(1, bones.shape[1]):
         a += coefficients[bones[:, j]] * weights[:, j:j + 1]
@@ -145,7 +147,7 @@ def blend_top_k(skinning: np.ndarray, normal_skinning: np.ndarray, bones: np.nda
     P = sum_j w_j K_j P0 and N = normalise(sum_j w_j N_j N0): each vertex blends its bones'
     matrices in the order of its columns, then transforms its rest point and normal, all in
     float32. From COMPILED_FROM vertices one compiled pass (systems/skinning_kernel.py), below
-    it numpy; both give the same bits.
+    it numpy; they agree to a few float32 ulps, and each gives the same bits on every run.
 
     skinning, normal_skinning : (B, 4, 4) and (B, 3, 3) float64, skin space
     bones : (V, k) int32; weights : (V, k) float32 (:func:`top_influences`)

@@ -287,6 +287,9 @@ def test_the_shipped_character_plays_its_own_animation():
     assert model.animation == "scene" and model.duration == pytest.approx(2.0)
     foot = app.component("robot/left_foot", Skin)
     assert foot.bind_inverse is not None and np.count_nonzero(foot.weights, axis=1).max() <= 4
+    torso = app.component("robot/torso", Skin)
+    assert torso.influence_bones.shape == (len(torso.rest_positions), 4) and torso.weights_t is None, \
+        "the file's 4 influences are skinned from the top-k layout, not the dense one"
     rest = foot.positions.copy()
     ref = Evaluator(ROOT / "scenes" / "character.glb")
     names = [n["name"] for n in ref.doc["nodes"]]

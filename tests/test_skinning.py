@@ -1,10 +1,15 @@
-"""Skinning: capsule distance, automatic weights, pose inverses, rigid and bending motion, hierarchies."""
+"""Skinning: capsule distance, automatic weights, pose inverses, rigid and bending motion, hierarchies,
+the top-k layout against the dense formula."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import os
 import re
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -14,7 +19,9 @@ import pytest
 from ecs_anim import App, SceneError
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
-from ecs_anim.systems.skinning import capsule_distance, keep_largest
+from ecs_anim import math3d
+from ecs_anim.systems import skinning
+from ecs_anim.systems.skinning import capsule_distance, keep_largest, top_influences
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 
@@ -102,6 +109,140 @@ def test_explicit_weights_are_used_and_normalised(tmp_path):
                          extra=", weights: [[1, 1], [0, 2], [3, 1]]")
     w = app.component("body", Skin).weights
     np.testing.assert_allclose(w, [[0.5, 0.5], [0, 1], [0.75, 0.25]], atol=1e-6)
+
+
+# ---- the top-k layout ------------------------------------------------------------------------
+def test_top_influences_are_the_non_zero_bones_in_order_padded_with_the_last():
+    w = np.array([[0.0, 0.5, 0.0, 0.5], [1.0, 0.0, 0.0, 0.0], [0.1, 0.2, 0.3, 0.4]], np.float32)
+    bones, weights = top_influences(w)
+    assert bones.dtype == np.int32 and weights.dtype == np.float32 and bones.shape == (3, 4)
+    np.testing.assert_array_equal(bones, [[1, 3, 3, 3], [0, 0, 0, 0], [0, 1, 2, 3]])
+    np.testing.assert_array_equal(weights, np.array([[0.5, 0.5, 0, 0], [1, 0, 0, 0], [0.1, 0.2, 0.3, 0.4]], np.float32))
+    assert top_influences(w[:2])[0].shape == (2, 2), "k is the most any row has"
+    assert top_influences(np.full((2, 5), 0.2, np.float32)) is None, "5 influences take the dense layout"
+
+
+def _random_skin(vertices, bones, influences, general, seed=1):
+    """Rest points and normals, (V, k) bones and weights, and (B, 4, 4) K with its normal matrices
+    (scaled bones when ``general``: their inverse transposes differ from the rotations)."""
+    rng = np.random.default_rng(seed)
+    rest = rng.uniform(-1, 1, (vertices, 3)).astype(np.float32)
+    normals = rng.normal(size=(vertices, 3)).astype(np.float32)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    columns = np.sort(np.argsort(rng.random((vertices, bones)), axis=1)[:, :influences], axis=1).astype(np.int32)
+    weights = rng.random((vertices, influences)).astype(np.float32) + np.float32(0.05)
+    weights /= weights.sum(axis=1, keepdims=True)
+    scale = rng.uniform(0.5, 2.0, (bones, 3)) if general else np.ones((bones, 3))
+    k = math3d.compose(rng.uniform(-1, 1, (bones, 3)), rng.uniform(-90, 90, (bones, 3)), scale)
+    nk = np.linalg.inv(k[:, :3, :3]).transpose(0, 2, 1)
+    return rest, normals, columns, weights, k, nk
+
+
+def _dense_formula(rest, normals, columns, weights, k, nk):
+    """P = sum_b w_b K_b P0, N = normalise(sum_b w_b N_b N0) with dense (V, B) weights, in float64."""
+    dense = np.zeros((len(rest), len(k)))
+    np.add.at(dense, (np.arange(len(rest))[:, None], columns), weights.astype(np.float64))
+    p = np.einsum("vb,bij,vj->vi", dense, k[:, :3, :3], rest.astype(np.float64)) + dense @ k[:, :3, 3]
+    n = np.einsum("vb,bij,vj->vi", dense, nk, normals.astype(np.float64))
+    return p, n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def _blend(data, compiled_from):
+    rest, normals, columns, weights, k, nk = data
+    positions, out_normals = np.empty_like(rest), np.empty_like(normals)
+    old, skinning.COMPILED_FROM = skinning.COMPILED_FROM, compiled_from
+    try:
+        skinning.blend_top_k(k, nk, columns, weights, rest, normals, positions, out_normals)
+    finally:
+        skinning.COMPILED_FROM = old
+    return positions, out_normals
+
+
+@pytest.mark.parametrize("path", ["numpy", "compiled"])
+@pytest.mark.parametrize("general", [False, True], ids=["rigid", "scaled"])
+@pytest.mark.parametrize("influences", [1, 2, 4])
+def test_top_k_blend_matches_the_dense_formula(path, general, influences):
+    data = _random_skin(3000, 16, influences, general)
+    positions, normals = _blend(data, 10**9 if path == "numpy" else 0)
+    expected_positions, expected_normals = _dense_formula(*data)
+    np.testing.assert_allclose(positions, expected_positions, atol=2e-6, err_msg=f"{path} positions")
+    np.testing.assert_allclose(normals, expected_normals, atol=2e-6, err_msg=f"{path} normals")
+
+
+def test_the_compiled_loop_and_numpy_agree_to_a_few_ulps():
+    data = _random_skin(5000, 16, 4, general=True)
+    (p1, n1), (p2, n2) = _blend(data, 10**9), _blend(data, 0)
+    for a, b, what in ((p1, p2, "positions"), (n1, n2, "normals")):
+        # the loop fuses its multiply-adds: a few roundings of the largest term apart
+        np.testing.assert_allclose(a, b, rtol=0, atol=4 * np.finfo(np.float32).eps * 3, err_msg=what)
+
+
+HASH_BLEND = """
+import hashlib, sys
+sys.path.insert(0, {tests!r})
+from test_skinning import _blend, _random_skin
+p, n = _blend(_random_skin(30_000, 16, 4, general=True), 0)
+print(hashlib.sha256(p.tobytes() + n.tobytes()).hexdigest())
+"""
+
+
+def test_the_compiled_loop_is_bit_identical_across_runs_and_thread_counts():
+    p, n = _blend(_random_skin(30_000, 16, 4, general=True), 0)
+    here = hashlib.sha256(p.tobytes() + n.tobytes()).hexdigest()
+    code = HASH_BLEND.format(tests=str(Path(__file__).resolve().parent))
+    for threads in ("1", "2"):
+        env = {**os.environ, "NUMBA_NUM_THREADS": threads, "OMP_NUM_THREADS": threads,
+               "OPENBLAS_NUM_THREADS": threads}
+        result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert result.returncode == 0, result.stderr
+        assert result.stdout.split()[-1] == here, f"{threads} thread(s) gave other bits than this process"
+
+
+FIVE_BONES = """
+entities:
+  - name: body
+    mesh: {{vertices: [[0.1, 0.2, 0.0], [0.0, 0.5, 0.3], [-0.2, 0.1, 0.1]], faces: [[0, 1, 2]]}}
+    skin: {{bones: [a, b, c, d, e], weights: [[1, 2, 3, 4, 5], [5, 4, 3, 2, 1], [1, 0, 0, 0, 1]] {extra}}}
+    children:
+      - {{name: a, bone: {{}}, variation: {{rotation: {{times: [0, 1], points: [[0, 0, 0], [0, 0, 0], [0, 0, 40], [0, 0, 40]]}}}}}}
+      - {{name: b, bone: {{}}, transform: {{translation: [0.2, 0, 0]}}}}
+      - {{name: c, bone: {{}}, variation: {{translation: {{times: [0, 1], points: [[0, 0, 0], [0, 0, 0], [0, 1, 0], [0, 1, 0]]}}}}}}
+      - {{name: d, bone: {{}}, variation: {{rotation: {{times: [0, 1], points: [[0, 0, 0], [0, 0, 0], [30, 0, 0], [30, 0, 0]]}}}}}}
+      - {{name: e, bone: {{}}, variation: {{scale: {{times: [0, 1], points: [[1, 1, 1], [1, 1, 1], [2, 1, 1], [2, 1, 1]]}}}}}}
+"""
+
+
+@pytest.mark.parametrize("extra, layout", [("", "dense"), (", max_influences: 4", "top-k")])
+def test_a_skin_with_more_than_four_influences_takes_the_dense_path(tmp_path, extra, layout):
+    app = load(tmp_path, FIVE_BONES.format(extra=extra))
+    skin = app.component("body", Skin)
+    app.advance_to(1.0)
+    assert (skin.influence_bones is None) == (layout == "dense"), f"expected the {layout} layout"
+    if layout == "top-k":
+        assert skin.influence_bones.shape == (3, 4) and skin.weights_t is None
+    # the same deformation from the dense formula of the skin's (normalised, kept) weights
+    bones = [app.component(name, Bone) for name in "abcde"]
+    k = np.array([b.m @ b.m0_inv for b in bones])
+    nk = np.linalg.inv(k[:, :3, :3]).transpose(0, 2, 1)
+    columns = np.tile(np.arange(5, dtype=np.int32), (3, 1))
+    positions, normals = _dense_formula(skin.rest_positions, skin.rest_normals, columns, skin.weights, k, nk)
+    np.testing.assert_allclose(skin.positions, positions, atol=1e-5)
+    np.testing.assert_allclose(skin.normals, normals, atol=1e-5)
+    assert np.abs(skin.positions - skin.rest_positions).max() > 0.1, "the bones should have moved the skin"
+
+
+def test_a_skin_takes_the_compiled_loop_from_compiled_from_vertices(monkeypatch):
+    small = App().load(SCENES / "mocap.yaml")
+    small.advance_to(1.3)
+    monkeypatch.setattr(skinning, "COMPILED_FROM", 0)
+    compiled = App().load(SCENES / "mocap.yaml")
+    compiled.advance_to(1.3)
+    assert "ecs_anim.systems.skinning_kernel" in sys.modules
+    for name in ("torso", "left_leg", "head"):
+        a, b = small.component(name, Skin), compiled.component(name, Skin)
+        assert a.influence_bones is not None, f"{name}: mocap's skins have at most 4 influences"
+        np.testing.assert_allclose(a.positions, b.positions, rtol=0, atol=1e-6, err_msg=name)
+        np.testing.assert_allclose(a.normals, b.normals, rtol=0, atol=1e-6, err_msg=name)
 
 
 # ---- pose and bone matrices -------------------------------------------------------------------
