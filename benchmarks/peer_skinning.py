@@ -7,8 +7,9 @@
 Each vertex has 4 (bone, weight) influences; the bones are random rigid transforms. Every
 peer writes (V, 3) positions and unit normals of P = sum_j w_j K_j P0, N = normalise(sum_j
 w_j R_j N0) from (V, 4) int32 bones and (V, 4) float32 weights:
-  ecs-anim : ``systems.skinning.blend_top_k`` (the compiled loop at this size, with the bone
-             table built from the float64 matrices each call, as SkinningSystem does)
+  ecs-anim : ``systems.skinning.blend_top_k``, the compiled loop a skin of COMPILED_FROM
+             vertices or more runs, with its bone table built from the float64 matrices each
+             call, as SkinningSystem does
   warp     : a Warp kernel, one thread per vertex blending four mat44 and applying
              ``transform_point`` / ``transform_vector`` (Warp's CPU backend: one thread)
   numpy    : gathers of the bones' 3x4 and einsum, the plain array formulation
@@ -82,7 +83,7 @@ def warp_peer(data: dict):
         return "warp is not installed (pip install ecs-anim[peers])"
     if data["bones"].shape[1] != INFLUENCES:
         return f"the Warp kernel is written for {INFLUENCES} influences, the data has {data['bones'].shape[1]}"
-    wp.config.quiet = True
+    wp.config.log_level = 30  # warnings only: no start-up banner or module-load lines in the table
     wp.init()
 
     @wp.kernel

@@ -4,26 +4,31 @@
     python benchmarks/skinning.py --quick    # 10k and 100k only
     python benchmarks/skinning.py --smoke    # 2k vertices, one round: a quick check that it runs
 
-Layouts, all measured in the same run on the same data:
-  dense-3V  : the shipped one: (12, B) @ (B, V) blended matrices (rigid bones: the normals
-              reuse the blended rotation), one einsum pass per output in a (3, V) layout,
-              results copied into (V, 3) positions and normals.
-  general   : the same with separate normal matrices, a (21, B) product (scaled bones).
-  rows-V3   : the same dense product but per-vertex (V, 21) rows and (V, 3) arithmetic.
-  topk-3V   : k = 4 (index, weight) pairs per vertex gathered in the (3, V) layout.
-The engine's systems also pay a few bone-matrix products per skin and step; the last table
-gives BoneSystem and SkinningSystem per step on scenes/mocap.yaml (mean of the faster half).
+Layouts, all measured in the same run on the same data (4 influences a vertex):
+  topk-compiled : the shipped one from COMPILED_FROM vertices: (V, 4) bones and weights, one
+                  compiled pass writing the (V, 3) positions and normals (systems/skinning_kernel.py)
+  topk-numpy    : the same layout in numpy: k gathers of the bones' rows in a (3, V) layout
+  dense-3V      : the shipped one below COMPILED_FROM vertices or past 4 influences: (12, B) @ (B, V)
+                  blended matrices, one einsum pass per output in a (3, V) layout, copied to (V, 3)
+  general       : dense-3V with separate normal matrices, a (21, B) product (scaled bones)
+The compile line is the compiled loop's first call in a fresh process with an empty numba
+cache, and with the cache it left. The last table gives BoneSystem and SkinningSystem per step
+on scenes/mocap.yaml (mean of the faster half).
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 
 from ecs_anim import math3d
-from ecs_anim.systems.skinning import BlendBuffers, blend, blend_coefficients, keep_largest
+from ecs_anim.systems.skinning import BlendBuffers, blend, blend_coefficients, bone_coefficients, keep_largest
+from ecs_anim.systems.skinning import top_influences
 
 TOP_K = 4
 
@@ -61,19 +66,20 @@ def general_3v(rest, normals, weights, k, nk):
     return dense_3v(rest, normals, weights, k, nk, general=True)
 
 
-def rows_v3(rest, normals, weights, k, nk):
-    def run():
-        c = np.concatenate([blend_coefficients(k, None), blend_coefficients(k, nk)[12:]])  # (21, B)
-        a = weights @ c.T  # (V, 21)
-        p = a[:, 0:3] * rest[:, 0:1] + a[:, 3:6] * rest[:, 1:2] + a[:, 6:9] * rest[:, 2:3] + a[:, 9:12]
-        n = a[:, 12:15] * normals[:, 0:1] + a[:, 15:18] * normals[:, 1:2] + a[:, 18:21] * normals[:, 2:3]
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
-        return p, n
+def topk_compiled(rest, normals, weights, k, nk):
+    from ecs_anim.systems.skinning_kernel import blend_top_k
+
+    bones, kept = top_influences(weights)
+    positions, out_normals = np.empty_like(rest), np.empty_like(normals)
+
+    def run():  # the bone table is rebuilt every frame, as SkinningSystem does
+        blend_top_k(bone_coefficients(k, None), bones, kept, rest, normals, positions, out_normals)
+        return positions, out_normals
 
     return run
 
 
-def topk_3v(rest, normals, weights, k, nk):
+def topk_numpy(rest, normals, weights, k, nk):
     kk = min(TOP_K, weights.shape[1])
     index = np.argsort(-weights, axis=1, kind="stable")[:, :kk]
     top = np.take_along_axis(weights, index, axis=1)
@@ -81,14 +87,14 @@ def topk_3v(rest, normals, weights, k, nk):
     rest_xyz, rest_nxyz = np.ascontiguousarray(rest.T), np.ascontiguousarray(normals.T)
 
     def run():
-        c = np.concatenate([blend_coefficients(k, None), blend_coefficients(k, nk)[12:]])
+        c = blend_coefficients(k, None)
         a = c[:, index_t[0]] * top_t[0]
         for j in range(1, kk):
             a += c[:, index_t[j]] * top_t[j]
         x, y, z = rest_xyz
         p = a[0:3] * x + a[3:6] * y + a[6:9] * z + a[9:12]
         nx, ny, nz = rest_nxyz
-        n = a[12:15] * nx + a[15:18] * ny + a[18:21] * nz
+        n = a[0:3] * nx + a[3:6] * ny + a[6:9] * nz
         n /= np.sqrt((n * n).sum(axis=0))
         return p.T.copy(), n.T.copy()
 
@@ -102,38 +108,64 @@ def reference(rest, normals, weights, k, nk):
     return p, n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def timed(run, repeats: int, rounds: int = 7) -> float:
-    """Best mean over ``rounds`` rounds: the machine is shared, the minimum is the stable figure."""
-    run()  # warm up (allocations, BLAS threads)
-    best = float("inf")
+COMPILE_PROBE = """
+import time
+start = time.perf_counter()
+import numpy as np
+from ecs_anim.systems.skinning_kernel import blend_top_k
+imported = time.perf_counter()
+z = np.zeros((8, 3), np.float32)
+blend_top_k(np.zeros((2, 12), np.float32), np.zeros((8, 4), np.int32), np.zeros((8, 4), np.float32), z, z, z.copy(), z.copy())
+print(imported - start, time.perf_counter() - imported)
+"""
+
+
+def compile_seconds() -> list[tuple[float, float]]:
+    """(import numba and the module, first call) seconds in fresh processes: an empty cache, then the one it left."""
+    with tempfile.TemporaryDirectory(prefix="skinning-numba-") as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        runs = [subprocess.run([sys.executable, "-c", COMPILE_PROBE], capture_output=True, text=True, env=env,
+                               check=True).stdout.split() for _ in range(2)]
+    return [(float(a), float(b)) for a, b in runs]
+
+
+def interleaved(runs: dict, repeats: int, rounds: int = 7) -> dict:
+    """Median over ``rounds`` of the mean ms of ``repeats`` calls, the layouts taking turns in each
+    round: the machine is shared, so each round's load falls on every layout alike."""
+    samples = {name: [] for name in runs}
     for _ in range(rounds):
-        start = time.perf_counter()
-        for _ in range(repeats):
-            run()
-        best = min(best, (time.perf_counter() - start) / repeats)
-    return best * 1e3
+        for name, run in runs.items():
+            start = time.perf_counter()
+            for _ in range(repeats):
+                run()
+            samples[name].append((time.perf_counter() - start) / repeats * 1e3)
+    return {name: float(np.median(times)) for name, times in samples.items()}
 
 
 def main(argv: list[str]) -> None:
     smoke = "--smoke" in argv
     sizes = (2_000,) if smoke else (10_000, 100_000) if "--quick" in argv else (10_000, 100_000, 1_000_000)
-    layouts = {"dense-3V": dense_3v, "general": general_3v, "rows-V3": rows_v3, "topk-3V": topk_3v}
-    print(f"{'vertices':>9} {'bones':>5} " + " ".join(f"{name + ' ms':>12}" for name in layouts)
-          + f" {'dense Mvert/s':>13} {'rows/dense':>10} {'topk/dense':>10}")
+    layouts = {"topk-compiled": topk_compiled, "topk-numpy": topk_numpy, "dense-3V": dense_3v, "general": general_3v}
+    (cold_import, cold_call), (warm_import, warm_call) = compile_seconds()
+    print(f"compiled loop, fresh process: empty cache {cold_import:.2f} s import + {cold_call:.2f} s compile; "
+          f"cached {warm_import:.2f} s + {warm_call:.2f} s")
+    print(f"{'vertices':>9} {'bones':>5} " + " ".join(f"{name + ' ms':>16}" for name in layouts)
+          + f" {'topk Mvert/s':>12} {'numpy/topk':>10} {'dense/topk':>10}")
     for vertices in sizes:
         for bones in (2, 16, 64):
             data = setup(vertices, bones)
             expected = reference(*data)
             repeats = 1 if smoke else max(2, int(1_000_000 / vertices))
-            ms = {}
+            runs = {}
             for name, make in layouts.items():
-                run = make(*data)
-                p, n = run()
+                runs[name] = make(*data)
+                p, n = runs[name]()
                 assert np.allclose(p, expected[0], atol=1e-4) and np.allclose(n, expected[1], atol=1e-4), name
-                ms[name] = timed(run, repeats, rounds=1 if smoke else 7)
-            rate = vertices / (ms["dense-3V"] * 1e-3) / 1e6
-            print(f"{vertices:>9} {bones:>5} " + " ".join(f"{ms[name]:>12.3f}" for name in layouts)
-                  + f" {rate:>13.1f} {ms['rows-V3'] / ms['dense-3V']:>10.2f} {ms['topk-3V'] / ms['dense-3V']:>10.2f}")
+            ms = interleaved(runs, repeats, rounds=1 if smoke else 7)
+            rate = vertices / (ms["topk-compiled"] * 1e-3) / 1e6
+            print(f"{vertices:>9} {bones:>5} " + " ".join(f"{ms[name]:>16.3f}" for name in layouts)
+                  + f" {rate:>12.1f} {ms['topk-numpy'] / ms['topk-compiled']:>10.2f}"
+                  + f" {ms['dense-3V'] / ms['topk-compiled']:>10.2f}")
     engine_step(20 if smoke else 400)
 
 

@@ -61,15 +61,17 @@ def keep_largest(weights: np.ndarray, k: int) -> np.ndarray:
 
 
 SPARSE_INFLUENCES = 4
-"""A skin whose vertices have at most this many non-zero weights each (glTF's one JOINTS_0 set,
-every ``max_influences`` up to 4) is skinned from (V, k) bone indices and weights; one with more
-takes the dense (B, V) product, which reads every weight but runs on BLAS."""
+"""A skin of COMPILED_FROM vertices or more whose vertices have at most this many non-zero
+weights each (glTF's one JOINTS_0 set, every ``max_influences`` up to 4) is skinned from (V, k)
+bone indices and weights by the compiled loop; one with more takes the dense (B, V) product,
+which reads every weight but runs on BLAS."""
 
 COMPILED_FROM = 20_000
-"""Vertices of a top-k skin from which it runs the compiled loop (systems/skinning_kernel.py);
-below, numpy's array expressions of the same arithmetic, without importing numba: a command on
-a small skin (every shipped scene's) would pay more for the import and first compile than it
-saves. The two agree to a few float32 ulps (the loop fuses its multiply-adds)."""
+"""Vertices of a skin from which it runs the compiled top-k loop (systems/skinning_kernel.py).
+Below, the dense product: at a few thousand vertices it costs about 1.2x the loop (mocap's 8
+skins: 0.63 against 0.51 ms a step) but needs no numba, whose import and first compile (0.4 s
+and 1.3 s) a command on a small skin (every shipped scene's) would pay for a few seconds saved
+in an hour of frames; numpy's own gathers of the top-k layout are slower than both (1.0 ms)."""
 
 
 def top_influences(weights: np.ndarray, k: int = SPARSE_INFLUENCES) -> tuple[np.ndarray, np.ndarray] | None:
@@ -120,46 +122,24 @@ def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None)
     return np.ascontiguousarray(bone_coefficients(skinning, normal_skinning).T)
 
 
-def blend_top_k_numpy(coefficients: np.ndarray, bones: np.ndarray, weights: np.ndarray, rest: np.ndarray,
-                      rest_normals: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
-    """systems/skinning_kernel.py's ``blend_top_k`` in numpy array expressions: the same float32
-    operations in the same order, each product rounded before its sum (its docstring gives the
-    arguments)."""
-    a = coefficients[bones[:, 0]] * weights[:, 0:1]
-    for j in range(1, bones.shape[1]):
-        a += coefficients[bones[:, j]] * weights[:, j:j + 1]
-    x, y, z = rest[:, 0], rest[:, 1], rest[:, 2]
-    for i in range(3):  # column i of K's 3x4: x in a[:, i], y in a[:, 3 + i], z in 6 + i, translation 9 + i
-        positions[:, i] = a[:, i] * x + a[:, 3 + i] * y + a[:, 6 + i] * z + a[:, 9 + i]
-    n = a[:, :9] if coefficients.shape[1] == 12 else a[:, 12:21]
-    x, y, z = rest_normals[:, 0], rest_normals[:, 1], rest_normals[:, 2]
-    for i in range(3):
-        normals[:, i] = n[:, i] * x + n[:, 3 + i] * y + n[:, 6 + i] * z
-    length = np.sqrt(normals[:, 0] * normals[:, 0] + normals[:, 1] * normals[:, 1] + normals[:, 2] * normals[:, 2])
-    np.maximum(length, np.float32(1e-30), out=length)
-    normals /= length[:, None]
-
-
 def blend_top_k(skinning: np.ndarray, normal_skinning: np.ndarray, bones: np.ndarray, weights: np.ndarray,
                 rest: np.ndarray, rest_normals: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
     """Linear blend skinning from k influences per vertex, written into (V, 3) positions and normals.
 
     P = sum_j w_j K_j P0 and N = normalise(sum_j w_j N_j N0): each vertex blends its bones'
     matrices in the order of its columns, then transforms its rest point and normal, all in
-    float32. From COMPILED_FROM vertices one compiled pass (systems/skinning_kernel.py), below
-    it numpy; they agree to a few float32 ulps, and each gives the same bits on every run.
+    float32, in one compiled pass (systems/skinning_kernel.py). It agrees with the dense
+    :func:`blend` to a few float32 ulps (other sums, fused multiply-adds) and gives the same bits
+    on every run.
 
     skinning, normal_skinning : (B, 4, 4) and (B, 3, 3) float64, skin space
     bones : (V, k) int32; weights : (V, k) float32 (:func:`top_influences`)
     rest, rest_normals : (V, 3) float32. Writes positions, normals (V, 3) float32, C-contiguous.
     """
-    coefficients = bone_coefficients(skinning, normal_matrices(skinning, normal_skinning))
-    if len(bones) >= COMPILED_FROM:
-        from ecs_anim.systems.skinning_kernel import blend_top_k as compiled
+    from ecs_anim.systems.skinning_kernel import blend_top_k as compiled  # numba: imported on first use
 
-        compiled(coefficients, bones, weights, rest, rest_normals, positions, normals)
-    else:
-        blend_top_k_numpy(coefficients, bones, weights, rest, rest_normals, positions, normals)
+    compiled(bone_coefficients(skinning, normal_matrices(skinning, normal_skinning)), bones, weights, rest,
+             rest_normals, positions, normals)
 
 
 class BlendBuffers:
@@ -275,9 +255,9 @@ class SkinningSystem(System):
             skin.weights = keep_largest(skin.weights, skin.max_influences)
         skin.rest_positions = np.ascontiguousarray(skin.rest_positions, dtype=np.float32)
         skin.rest_normals = np.ascontiguousarray(skin.rest_normals, dtype=np.float32)
-        influences = top_influences(skin.weights)
+        influences = top_influences(skin.weights) if len(skin.rest_positions) >= COMPILED_FROM else None
         skin.influence_bones, skin.influence_weights = influences if influences is not None else (None, None)
-        if influences is None:  # more than SPARSE_INFLUENCES on some vertex: the dense layout
+        if influences is None:  # a small skin, or more than SPARSE_INFLUENCES on some vertex: the dense layout
             skin.weights_t = np.ascontiguousarray(skin.weights.T)
             skin.rest_h = np.ones((4, len(skin.rest_positions)), np.float32)
             skin.rest_h[:3] = skin.rest_positions.T

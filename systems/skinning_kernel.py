@@ -1,12 +1,11 @@
 """The compiled top-k skinning loop (numba): each vertex blends its k bone matrices and writes
 its skinned position and normal, in one pass, straight into the (V, 3) arrays the renderer uploads.
 
-The arithmetic is that of ``skinning.blend_top_k_numpy``, in float32 and in the same order,
-except that each multiply-add is fused (one rounding instead of two: the only fast-math flag,
+All in float32, each multiply-add fused (one rounding instead of two: the only fast-math flag,
 ``contract``; no reassociation), which is most of why it is faster than Warp's kernel
-(benchmarks/README.md, skinning). So the two paths agree to a few float32 ulps, not bit for bit;
-each is deterministic, and one thread does every vertex in order, so runs and thread counts
-give the same bits. One specialization (float32 tables, int32 bone indices, C-contiguous),
+(benchmarks/README.md, skinning); it agrees with the dense ``skinning.blend`` to a few float32
+ulps. One thread does every vertex in order, so runs and thread counts give the same bits
+(prange over blocks paid nothing on 2 shared cores and doubled the compile). One specialization (float32 tables, int32 bone indices, C-contiguous),
 compiled on first use (about 1 s) and cached in ``__pycache__`` after (``numba_cache.ensure_cache_dir``).
 
 The coefficient table's columns (``skinning.bone_coefficients``): 3j + i is K[i, j] for the
@@ -48,7 +47,7 @@ def blend_top_k(coefficients, bones, weights, rest, rest_normals, positions, nor
         if not rigid:
             n0, n1, n2, n3, n4 = w * c[b, m], w * c[b, m + 1], w * c[b, m + 2], w * c[b, m + 3], w * c[b, m + 4]
             n5, n6, n7, n8 = w * c[b, m + 5], w * c[b, m + 6], w * c[b, m + 7], w * c[b, m + 8]
-        for j in range(1, bones.shape[1]):  # in column order, as numpy's path sums them
+        for j in range(1, bones.shape[1]):  # in column order: bone order
             w, b = weights[v, j], bones[v, j]
             a0 += w * c[b, 0]
             a1 += w * c[b, 1]

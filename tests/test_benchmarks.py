@@ -19,7 +19,7 @@ RUNS = [
      ["copy bandwidth", "ratio 256MB", "x stream", "one esper entity per particle at 2000"]),
     (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
     (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
-    (["skinning.py", "--smoke"], ["dense-3V ms", "topk/dense", "SkinningSystem"]),
+    (["skinning.py", "--smoke"], ["topk-compiled ms", "dense/topk", "empty cache", "SkinningSystem"]),
     pytest.param(["render.py", "--frames", "2", "--size", "160x90", "--counts", "300"],
                  ["bare moderngl draw", "overhead (system / bare)", "impostors / points", "overlay's cost", "shadows' cost"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
@@ -34,6 +34,7 @@ RUNS = [
     (["cold_start.py", "--scene", "scenes/robot_arm.yaml", "--time", "0.1", "--repeats", "1"],
      ["render scenes/robot_arm.yaml: cold", "validate scenes/robot_arm.yaml: cold", "cold - warm"]),  # no kernels: fast
     (["gltf.py", "--smoke"], ["60 joints", "import (App.load) ms", "step ms", "glTF/BVH"]),
+    (["peer_skinning.py", "--smoke"], ["ecs-anim ms", "warp ms", "numpy ms", "/warp", "agree"]),
 ]
 
 
@@ -46,3 +47,19 @@ def test_benchmark_runs_and_prints_its_figures(args, expected):
     for text in expected:
         assert text in result.stdout, f"{args[0]} did not print {text!r}:\n{result.stdout}"
     assert "nan" not in result.stdout.lower().split(), result.stdout
+
+
+def test_peer_skinning_agrees_with_warp_and_numpy():
+    """benchmarks/peer_skinning.py's rows at a tiny size: every peer's result agrees with ecs-anim's;
+    without Warp the row says why, and the Warp part is skipped."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import peer_skinning
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    (row,) = peer_skinning.run(vertices=500, bones=8, repeats=1, rounds=1)
+    assert row["agree"], f"the peers' skinned points or normals differ by more than {row['tolerance']}: {row}"
+    assert row["numpy_ms"] > 0 and row["ecs_anim_over_numpy"] > 0
+    if row["warp_ms"] is None:
+        pytest.skip(f"the Warp part: {row['warp_reason']}")
+    assert row["ecs_anim_over_warp"] > 0 and "warp_reason" not in row

@@ -287,9 +287,6 @@ def test_the_shipped_character_plays_its_own_animation():
     assert model.animation == "scene" and model.duration == pytest.approx(2.0)
     foot = app.component("robot/left_foot", Skin)
     assert foot.bind_inverse is not None and np.count_nonzero(foot.weights, axis=1).max() <= 4
-    torso = app.component("robot/torso", Skin)
-    assert torso.influence_bones.shape == (len(torso.rest_positions), 4) and torso.weights_t is None, \
-        "the file's 4 influences are skinned from the top-k layout, not the dense one"
     rest = foot.positions.copy()
     ref = Evaluator(ROOT / "scenes" / "character.glb")
     names = [n["name"] for n in ref.doc["nodes"]]
@@ -301,6 +298,25 @@ def test_the_shipped_character_plays_its_own_animation():
     lift[0, 3] = 0.55  # the robot entity's translation
     expected = ref.skinned(names.index("left_foot"), 0.9) @ lift[:3, :3].T + lift[:3, 3]
     np.testing.assert_allclose(ours, expected, atol=1e-5)
+
+
+def test_a_gltf_skins_four_influences_take_the_top_k_loop(monkeypatch):
+    """The character's skins (JOINTS_0/WEIGHTS_0) on the layout of a skin of COMPILED_FROM vertices:
+    the file's 4 influences as (V, 4) bones and weights, skinned as the dense product skins them."""
+    from conftest import ROOT
+    from ecs_anim.systems import skinning
+
+    dense = App().load(ROOT / "scenes" / "gltf_character.yaml")
+    monkeypatch.setattr(skinning, "COMPILED_FROM", 0)
+    top_k = App().load(ROOT / "scenes" / "gltf_character.yaml")
+    for app in (dense, top_k):
+        app.advance_to(0.9)
+    torso = top_k.component("robot/torso", Skin)
+    assert torso.influence_bones.shape == (len(torso.rest_positions), 4) and torso.weights_t is None
+    for name in ("robot/torso", "robot/left_foot", "robot/head"):
+        a, b = dense.component(name, Skin), top_k.component(name, Skin)
+        np.testing.assert_allclose(b.positions, a.positions, rtol=0, atol=1e-6, err_msg=name)
+        np.testing.assert_allclose(b.normals, a.normals, rtol=0, atol=1e-6, err_msg=name)
 
 
 def test_the_shipped_character_is_what_its_generator_makes(tmp_path):

@@ -147,33 +147,43 @@ def _dense_formula(rest, normals, columns, weights, k, nk):
     return p, n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def _blend(data, compiled_from):
+def _blend(data):
+    """The compiled top-k loop's positions and normals (systems/skinning.py's blend_top_k)."""
     rest, normals, columns, weights, k, nk = data
     positions, out_normals = np.empty_like(rest), np.empty_like(normals)
-    old, skinning.COMPILED_FROM = skinning.COMPILED_FROM, compiled_from
-    try:
-        skinning.blend_top_k(k, nk, columns, weights, rest, normals, positions, out_normals)
-    finally:
-        skinning.COMPILED_FROM = old
+    skinning.blend_top_k(k, nk, columns, weights, rest, normals, positions, out_normals)
     return positions, out_normals
 
 
-@pytest.mark.parametrize("path", ["numpy", "compiled"])
+def _dense_blend(data):
+    """The same through the dense product, skinning.blend."""
+    rest, normals, columns, weights, k, nk = data
+    dense = np.zeros((len(rest), len(k)), np.float32)
+    dense[np.arange(len(rest))[:, None], columns] = weights
+    rest_h = np.ones((4, len(rest)), np.float32)
+    rest_h[:3] = rest.T
+    positions, out_normals = np.empty_like(rest), np.empty_like(normals)
+    skinning.blend(k, nk, np.ascontiguousarray(dense.T), rest_h, np.ascontiguousarray(normals.T),
+                   skinning.BlendBuffers(len(rest)), positions, out_normals)
+    return positions, out_normals
+
+
 @pytest.mark.parametrize("general", [False, True], ids=["rigid", "scaled"])
 @pytest.mark.parametrize("influences", [1, 2, 4])
-def test_top_k_blend_matches_the_dense_formula(path, general, influences):
+def test_top_k_blend_matches_the_dense_formula(general, influences):
     data = _random_skin(3000, 16, influences, general)
-    positions, normals = _blend(data, 10**9 if path == "numpy" else 0)
+    positions, normals = _blend(data)
     expected_positions, expected_normals = _dense_formula(*data)
-    np.testing.assert_allclose(positions, expected_positions, atol=2e-6, err_msg=f"{path} positions")
-    np.testing.assert_allclose(normals, expected_normals, atol=2e-6, err_msg=f"{path} normals")
+    np.testing.assert_allclose(positions, expected_positions, atol=2e-6, err_msg="positions")
+    np.testing.assert_allclose(normals, expected_normals, atol=2e-6, err_msg="normals")
 
 
-def test_the_compiled_loop_and_numpy_agree_to_a_few_ulps():
-    data = _random_skin(5000, 16, 4, general=True)
-    (p1, n1), (p2, n2) = _blend(data, 10**9), _blend(data, 0)
+@pytest.mark.parametrize("general", [False, True], ids=["rigid", "scaled"])
+def test_the_compiled_loop_and_the_dense_product_agree_to_a_few_ulps(general):
+    data = _random_skin(5000, 16, 4, general)
+    (p1, n1), (p2, n2) = _dense_blend(data), _blend(data)
     for a, b, what in ((p1, p2, "positions"), (n1, n2, "normals")):
-        # the loop fuses its multiply-adds: a few roundings of the largest term apart
+        # other sums and fused multiply-adds: a few roundings of the largest term (|P| < 3 m) apart
         np.testing.assert_allclose(a, b, rtol=0, atol=4 * np.finfo(np.float32).eps * 3, err_msg=what)
 
 
@@ -181,13 +191,13 @@ HASH_BLEND = """
 import hashlib, sys
 sys.path.insert(0, {tests!r})
 from test_skinning import _blend, _random_skin
-p, n = _blend(_random_skin(30_000, 16, 4, general=True), 0)
+p, n = _blend(_random_skin(30_000, 16, 4, general=True))
 print(hashlib.sha256(p.tobytes() + n.tobytes()).hexdigest())
 """
 
 
 def test_the_compiled_loop_is_bit_identical_across_runs_and_thread_counts():
-    p, n = _blend(_random_skin(30_000, 16, 4, general=True), 0)
+    p, n = _blend(_random_skin(30_000, 16, 4, general=True))
     here = hashlib.sha256(p.tobytes() + n.tobytes()).hexdigest()
     code = HASH_BLEND.format(tests=str(Path(__file__).resolve().parent))
     for threads in ("1", "2"):
@@ -213,7 +223,8 @@ entities:
 
 
 @pytest.mark.parametrize("extra, layout", [("", "dense"), (", max_influences: 4", "top-k")])
-def test_a_skin_with_more_than_four_influences_takes_the_dense_path(tmp_path, extra, layout):
+def test_a_skin_with_more_than_four_influences_takes_the_dense_path(tmp_path, monkeypatch, extra, layout):
+    monkeypatch.setattr(skinning, "COMPILED_FROM", 0)  # a big skin's choice, on 3 vertices
     app = load(tmp_path, FIVE_BONES.format(extra=extra))
     skin = app.component("body", Skin)
     app.advance_to(1.0)
@@ -237,10 +248,10 @@ def test_a_skin_takes_the_compiled_loop_from_compiled_from_vertices(monkeypatch)
     monkeypatch.setattr(skinning, "COMPILED_FROM", 0)
     compiled = App().load(SCENES / "mocap.yaml")
     compiled.advance_to(1.3)
-    assert "ecs_anim.systems.skinning_kernel" in sys.modules
     for name in ("torso", "left_leg", "head"):
         a, b = small.component(name, Skin), compiled.component(name, Skin)
-        assert a.influence_bones is not None, f"{name}: mocap's skins have at most 4 influences"
+        assert a.influence_bones is None and a.weights_t is not None, f"{name}: a small skin keeps the dense product"
+        assert b.influence_bones is not None and b.weights_t is None, f"{name}: at most 4 influences: the top-k loop"
         np.testing.assert_allclose(a.positions, b.positions, rtol=0, atol=1e-6, err_msg=name)
         np.testing.assert_allclose(a.normals, b.normals, rtol=0, atol=1e-6, err_msg=name)
 
