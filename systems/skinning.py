@@ -253,8 +253,9 @@ class SkinningSystem(System):
             skin.weights = (skin.weights / skin.weights.sum(axis=1, keepdims=True)).astype(np.float32)
         if skin.max_influences is not None:
             skin.weights = keep_largest(skin.weights, skin.max_influences)
-        skin.rest_positions = np.ascontiguousarray(skin.rest_positions, dtype=np.float32)
-        skin.rest_normals = np.ascontiguousarray(skin.rest_normals, dtype=np.float32)
+        # the compiled loop's one specialization: C-contiguous float32 (V, 3) in and out
+        for name in ("rest_positions", "rest_normals", "positions", "normals"):
+            setattr(skin, name, np.ascontiguousarray(getattr(skin, name), dtype=np.float32))
         influences = top_influences(skin.weights) if len(skin.rest_positions) >= COMPILED_FROM else None
         skin.influence_bones, skin.influence_weights = influences if influences is not None else (None, None)
         if influences is None:  # a small skin, or more than SPARSE_INFLUENCES on some vertex: the dense layout

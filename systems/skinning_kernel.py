@@ -2,11 +2,15 @@
 its skinned position and normal, in one pass, straight into the (V, 3) arrays the renderer uploads.
 
 All in float32, each multiply-add fused (one rounding instead of two: the only fast-math flag,
-``contract``; no reassociation), which is most of why it is faster than Warp's kernel
-(benchmarks/README.md, skinning); it agrees with the dense ``skinning.blend`` to a few float32
+``contract``; no reassociation) and each influence's row packed into vector instructions (LLVM's
+SLP vectorizer, ``_compile_with_slp``): the two changes that put it under Warp's kernel
+(benchmarks/README.md, skinning). It agrees with the dense ``skinning.blend`` to a few float32
 ulps. One thread does every vertex in order, so runs and thread counts give the same bits
-(prange over blocks paid nothing on 2 shared cores and doubled the compile). One specialization (float32 tables, int32 bone indices, C-contiguous),
-compiled on first use (about 1 s) and cached in ``__pycache__`` after (``numba_cache.ensure_cache_dir``).
+(a prange over vertices ran slower on 2 shared cores and doubled the compile).
+
+One specialization (``SIGNATURE``), compiled when this module is first imported (about 1.3 s;
+SkinningSystem imports it for the first skin of COMPILED_FROM vertices), cached in
+``__pycache__`` after (``numba_cache.ensure_cache_dir``).
 
 The coefficient table's columns (``skinning.bone_coefficients``): 3j + i is K[i, j] for the
 x, y, z and translation columns j of each bone's 3x4, then (when the bones are not rigid) the
@@ -28,8 +32,7 @@ NORMAL_COLUMNS = 12  #: 12-20: a general normal matrix's columns, when the table
 TINY_LENGTH = np.float32(1e-30)  #: a normal shorter than this is divided by it instead (no NaN from 0 / 0)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def blend_top_k(coefficients, bones, weights, rest, rest_normals, positions, normals):
+def _blend_top_k(coefficients, bones, weights, rest, rest_normals, positions, normals):
     """Write P = sum_j w_j K_j P0 and N = normalise(sum_j w_j N_j N0) of every vertex.
 
     coefficients : (B, 12) or (B, 21) float32, a row per bone (12: rigid, the normals use the
@@ -87,3 +90,23 @@ def blend_top_k(coefficients, bones, weights, rest, rest_normals, positions, nor
         normals[v, 0] = nx / length
         normals[v, 1] = ny / length
         normals[v, 2] = nz / length
+
+
+SIGNATURE = "void(f4[:, ::1], i4[:, ::1], f4[:, ::1], f4[:, ::1], f4[:, ::1], f4[:, ::1], f4[:, ::1])"
+"""The one specialization: C-contiguous float32 tables and int32 bones."""
+
+
+def _compile_with_slp(function):
+    """``function`` compiled now (or loaded from the cache) with LLVM's SLP vectorizer on, which
+    numba leaves off by default: it packs each influence's 12 multiply-adds into vector
+    instructions (about 0.75x Warp's kernel instead of 0.9x). The switch is numba's own
+    (NUMBA_SLP_VECTORIZE), set only while this one kernel compiles, so no other kernel changes."""
+    previous = numba.config.SLP_VECTORIZE
+    numba.config.SLP_VECTORIZE = 1
+    try:
+        return numba.njit(SIGNATURE, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})(function)
+    finally:
+        numba.config.SLP_VECTORIZE = previous
+
+
+blend_top_k = _compile_with_slp(_blend_top_k)
