@@ -15,7 +15,7 @@ w_j R_j N0) from (V, 4) int32 bones and (V, 4) float32 weights:
   numpy    : gathers of the bones' 3x4 and einsum, the plain array formulation
 The results agree when every position and normal is within AGREE metres (unit lengths for
 normals) of ecs-anim's: float32 rounding of a few products in different orders. Times are the
-median of interleaved rounds (ms per call). Warp is an optional extra (``pip install
+median of interleaved rounds (ms per call), ratios the median of each round's own ratio. Warp is an optional extra (``pip install
 ecs-anim[peers]``); without it its column is the reason it is absent.
 """
 
@@ -115,8 +115,9 @@ def warp_peer(data: dict):
     return run
 
 
-def _median_ms(runs: dict, repeats: int, rounds: int) -> dict:
-    """Median over ``rounds`` of the mean of ``repeats`` calls, the peers interleaved round by round."""
+def _interleaved_ms(runs: dict, repeats: int, rounds: int) -> dict:
+    """Per peer, the mean ms of ``repeats`` calls in each of ``rounds`` rounds, the peers taking
+    turns within a round (the machine is shared: a round's load falls on every peer alike)."""
     samples = {name: [] for name in runs}
     for _ in range(rounds):
         for name, run in runs.items():
@@ -124,12 +125,13 @@ def _median_ms(runs: dict, repeats: int, rounds: int) -> dict:
             for _ in range(repeats):
                 run()
             samples[name].append((time.perf_counter() - start) / repeats * 1e3)
-    return {name: float(np.median(times)) for name, times in samples.items()}
+    return {name: np.array(times) for name, times in samples.items()}
 
 
 def run(vertices: int = 100_000, bones: int = 16, repeats: int = 20, rounds: int = 7) -> list[dict]:
-    """One row: the work, each peer's ms per call (None where absent), ecs-anim / peer ratios,
-    ``agree`` (every peer's result within AGREE of ecs-anim's) and ``warp_reason`` when Warp is absent."""
+    """One row: the work, each peer's median ms per call (None where absent), ecs-anim / peer (the
+    median of the rounds' ratios), ``agree`` (every peer's result within AGREE of ecs-anim's) and
+    ``warp_reason`` when Warp is absent."""
     data = setup(vertices, bones)
     runs = {"ecs-anim": ecs_anim_peer(data), "numpy": numpy_peer(data)}
     warp = warp_peer(data)
@@ -139,11 +141,12 @@ def run(vertices: int = 100_000, bones: int = 16, repeats: int = 20, rounds: int
     mine = results["ecs-anim"]
     agree = all(np.abs(mine[0] - p).max() <= AGREE and np.abs(mine[1] - n).max() <= AGREE
                 for p, n in results.values())
-    ms = _median_ms(runs, repeats, rounds)
+    samples = _interleaved_ms(runs, repeats, rounds)
+    ms = {name: float(np.median(times)) for name, times in samples.items()}
+    ratio = {name: float(np.median(samples["ecs-anim"] / times)) for name, times in samples.items()}  # round by round
     row = {"work": f"{vertices} vertices x {bones} bones, {data['bones'].shape[1]} influences, points + normals",
            "ecs_anim_ms": ms["ecs-anim"], "warp_ms": ms.get("warp"), "numpy_ms": ms["numpy"],
-           "ecs_anim_over_warp": ms["ecs-anim"] / ms["warp"] if "warp" in ms else None,
-           "ecs_anim_over_numpy": ms["ecs-anim"] / ms["numpy"], "agree": agree,
+           "ecs_anim_over_warp": ratio.get("warp"), "ecs_anim_over_numpy": ratio["numpy"], "agree": agree,
            "tolerance": f"{AGREE:g} m"}
     if isinstance(warp, str):
         row["warp_reason"] = warp
@@ -154,7 +157,7 @@ def main(argv: list[str]) -> None:
     smoke = "--smoke" in argv
     sizes = [int(a) for a in argv[1:] if a.isdigit()]
     vertices, bones = (sizes + [100_000, 16][len(sizes):])[:2] if not smoke else (2_000, 16)
-    rows = run(vertices, bones, repeats=2 if smoke else max(2, 2_000_000 // vertices), rounds=3 if smoke else 9)
+    rows = run(vertices, bones, repeats=2 if smoke else max(2, 1_000_000 // vertices), rounds=3 if smoke else 21)
     fmt = lambda v: "absent" if v is None else f"{v:.3f}"  # noqa: E731
     print(f"{'work':58} {'ecs-anim ms':>11} {'warp ms':>8} {'numpy ms':>8} {'/warp':>6} {'/numpy':>6} agree")
     for row in rows:
