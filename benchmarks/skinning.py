@@ -11,8 +11,8 @@ Layouts, all measured in the same run on the same data (4 influences a vertex):
   dense-3V      : the shipped one below COMPILED_FROM vertices or past 4 influences: (12, B) @ (B, V)
                   blended matrices, one einsum pass per output in a (3, V) layout, copied to (V, 3)
   general       : dense-3V with separate normal matrices, a (21, B) product (scaled bones)
-The compile line is the compiled loop's first call in a fresh process with an empty numba
-cache, and with the cache it left. The last table gives BoneSystem and SkinningSystem per step
+The compile line is the kernel module's import in a fresh process with an empty numba cache
+(it compiles), and with the cache that left (it loads), after numba's own import. The last table gives BoneSystem and SkinningSystem per step
 on scenes/mocap.yaml (mean of the faster half).
 """
 
@@ -111,17 +111,16 @@ def reference(rest, normals, weights, k, nk):
 COMPILE_PROBE = """
 import time
 start = time.perf_counter()
-import numpy as np
-from ecs_anim.systems.skinning_kernel import blend_top_k
+import numba
 imported = time.perf_counter()
-z = np.zeros((8, 3), np.float32)
-blend_top_k(np.zeros((2, 12), np.float32), np.zeros((8, 4), np.int32), np.zeros((8, 4), np.float32), z, z, z.copy(), z.copy())
+from ecs_anim.systems import skinning_kernel  # compiles, or loads from the cache, its one specialization
 print(imported - start, time.perf_counter() - imported)
 """
 
 
 def compile_seconds() -> list[tuple[float, float]]:
-    """(import numba and the module, first call) seconds in fresh processes: an empty cache, then the one it left."""
+    """(import numba, import the kernel module) seconds in fresh processes: an empty cache (the
+    module compiles its kernel), then the cache that left (it loads it)."""
     with tempfile.TemporaryDirectory(prefix="skinning-numba-") as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         runs = [subprocess.run([sys.executable, "-c", COMPILE_PROBE], capture_output=True, text=True, env=env,
@@ -129,26 +128,13 @@ def compile_seconds() -> list[tuple[float, float]]:
     return [(float(a), float(b)) for a, b in runs]
 
 
-def interleaved(runs: dict, repeats: int, rounds: int = 7) -> dict:
-    """Median over ``rounds`` of the mean ms of ``repeats`` calls, the layouts taking turns in each
-    round: the machine is shared, so each round's load falls on every layout alike."""
-    samples = {name: [] for name in runs}
-    for _ in range(rounds):
-        for name, run in runs.items():
-            start = time.perf_counter()
-            for _ in range(repeats):
-                run()
-            samples[name].append((time.perf_counter() - start) / repeats * 1e3)
-    return {name: float(np.median(times)) for name, times in samples.items()}
-
-
 def main(argv: list[str]) -> None:
     smoke = "--smoke" in argv
     sizes = (2_000,) if smoke else (10_000, 100_000) if "--quick" in argv else (10_000, 100_000, 1_000_000)
     layouts = {"topk-compiled": topk_compiled, "topk-numpy": topk_numpy, "dense-3V": dense_3v, "general": general_3v}
-    (cold_import, cold_call), (warm_import, warm_call) = compile_seconds()
-    print(f"compiled loop, fresh process: empty cache {cold_import:.2f} s import + {cold_call:.2f} s compile; "
-          f"cached {warm_import:.2f} s + {warm_call:.2f} s")
+    (cold_numba, cold_kernel), (warm_numba, warm_kernel) = compile_seconds()
+    print(f"compiled loop, fresh process: import numba {cold_numba:.2f} s, then the kernel: empty cache "
+          f"{cold_kernel:.2f} s (compile), cached {warm_kernel:.2f} s (load; numba {warm_numba:.2f} s)")
     print(f"{'vertices':>9} {'bones':>5} " + " ".join(f"{name + ' ms':>16}" for name in layouts)
           + f" {'topk Mvert/s':>12} {'numpy/topk':>10} {'dense/topk':>10}")
     for vertices in sizes:

@@ -19,7 +19,7 @@ RUNS = [
      ["copy bandwidth", "ratio 256MB", "x stream", "one esper entity per particle at 2000"]),
     (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
     (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
-    (["skinning.py", "--smoke"], ["topk-compiled ms", "dense/topk", "empty cache", "SkinningSystem"]),
+    (["skinning.py", "--smoke"], ["topk-compiled ms", "dense/topk", "empty cache", "(compile)", "SkinningSystem"]),
     pytest.param(["render.py", "--frames", "2", "--size", "160x90", "--counts", "300"],
                  ["bare moderngl draw", "overhead (system / bare)", "impostors / points", "overlay's cost", "shadows' cost"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
