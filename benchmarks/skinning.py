@@ -128,6 +128,19 @@ def compile_seconds() -> list[tuple[float, float]]:
     return [(float(a), float(b)) for a, b in runs]
 
 
+def interleaved(runs: dict, repeats: int, rounds: int = 7) -> dict:
+    """Median over ``rounds`` of the mean ms of ``repeats`` calls, the layouts taking turns in each
+    round: the machine is shared, so each round's load falls on every layout alike."""
+    samples = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            for _ in range(repeats):
+                run()
+            samples[name].append((time.perf_counter() - start) / repeats * 1e3)
+    return {name: float(np.median(times)) for name, times in samples.items()}
+
+
 def main(argv: list[str]) -> None:
     smoke = "--smoke" in argv
     sizes = (2_000,) if smoke else (10_000, 100_000) if "--quick" in argv else (10_000, 100_000, 1_000_000)
