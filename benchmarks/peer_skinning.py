@@ -22,12 +22,12 @@ ecs-anim[peers]``); without it its column is the reason it is absent.
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
 
 from ecs_anim import math3d
 from ecs_anim.systems.skinning import blend_top_k
+from skinning import interleaved_samples  # benchmarks/skinning.py, beside this script
 
 INFLUENCES = 4
 AGREE = 1e-5
@@ -115,19 +115,6 @@ def warp_peer(data: dict):
     return run
 
 
-def _interleaved_ms(runs: dict, repeats: int, rounds: int) -> dict:
-    """Per peer, the mean ms of ``repeats`` calls in each of ``rounds`` rounds, the peers taking
-    turns within a round (the machine is shared: a round's load falls on every peer alike)."""
-    samples = {name: [] for name in runs}
-    for _ in range(rounds):
-        for name, run in runs.items():
-            start = time.perf_counter()
-            for _ in range(repeats):
-                run()
-            samples[name].append((time.perf_counter() - start) / repeats * 1e3)
-    return {name: np.array(times) for name, times in samples.items()}
-
-
 def run(vertices: int = 100_000, bones: int = 16, repeats: int = 20, rounds: int = 7) -> list[dict]:
     """One row: the work, each peer's median ms per call (None where absent), ecs-anim / peer (the
     median of the rounds' ratios), ``agree`` (every peer's result within AGREE of ecs-anim's) and
@@ -141,7 +128,7 @@ def run(vertices: int = 100_000, bones: int = 16, repeats: int = 20, rounds: int
     mine = results["ecs-anim"]
     agree = all(np.abs(mine[0] - p).max() <= AGREE and np.abs(mine[1] - n).max() <= AGREE
                 for p, n in results.values())
-    samples = _interleaved_ms(runs, repeats, rounds)
+    samples = interleaved_samples(runs, repeats, rounds)
     ms = {name: float(np.median(times)) for name, times in samples.items()}
     ratio = {name: float(np.median(samples["ecs-anim"] / times)) for name, times in samples.items()}  # round by round
     row = {"work": f"{vertices} vertices x {bones} bones, {data['bones'].shape[1]} influences, points + normals",

@@ -128,9 +128,9 @@ def compile_seconds() -> list[tuple[float, float]]:
     return [(float(a), float(b)) for a, b in runs]
 
 
-def interleaved(runs: dict, repeats: int, rounds: int = 7) -> dict:
-    """Median over ``rounds`` of the mean ms of ``repeats`` calls, the layouts taking turns in each
-    round: the machine is shared, so each round's load falls on every layout alike."""
+def interleaved_samples(runs: dict, repeats: int, rounds: int = 7) -> dict:
+    """Per run, (rounds,) mean ms of ``repeats`` calls in each round, the runs taking turns within
+    a round: the machine is shared, so a round's load falls on every run alike."""
     samples = {name: [] for name in runs}
     for _ in range(rounds):
         for name, run in runs.items():
@@ -138,7 +138,12 @@ def interleaved(runs: dict, repeats: int, rounds: int = 7) -> dict:
             for _ in range(repeats):
                 run()
             samples[name].append((time.perf_counter() - start) / repeats * 1e3)
-    return {name: float(np.median(times)) for name, times in samples.items()}
+    return {name: np.array(times) for name, times in samples.items()}
+
+
+def interleaved(runs: dict, repeats: int, rounds: int = 7) -> dict:
+    """The median ms of each run over :func:`interleaved_samples`' rounds."""
+    return {name: float(np.median(times)) for name, times in interleaved_samples(runs, repeats, rounds).items()}
 
 
 def main(argv: list[str]) -> None:

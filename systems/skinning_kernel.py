@@ -52,28 +52,14 @@ def _blend_top_k(coefficients, bones, weights, rest, rest_normals, positions, no
             n5, n6, n7, n8 = w * c[b, m + 5], w * c[b, m + 6], w * c[b, m + 7], w * c[b, m + 8]
         for j in range(1, bones.shape[1]):  # in column order: bone order
             w, b = weights[v, j], bones[v, j]
-            a0 += w * c[b, 0]
-            a1 += w * c[b, 1]
-            a2 += w * c[b, 2]
-            a3 += w * c[b, 3]
-            a4 += w * c[b, 4]
-            a5 += w * c[b, 5]
-            a6 += w * c[b, 6]
-            a7 += w * c[b, 7]
-            a8 += w * c[b, 8]
-            a9 += w * c[b, 9]
-            a10 += w * c[b, 10]
-            a11 += w * c[b, 11]
-            if not rigid:
-                n0 += w * c[b, m]
-                n1 += w * c[b, m + 1]
-                n2 += w * c[b, m + 2]
-                n3 += w * c[b, m + 3]
-                n4 += w * c[b, m + 4]
-                n5 += w * c[b, m + 5]
-                n6 += w * c[b, m + 6]
-                n7 += w * c[b, m + 7]
-                n8 += w * c[b, m + 8]
+            a0, a1, a2 = a0 + w * c[b, 0], a1 + w * c[b, 1], a2 + w * c[b, 2]  # K's x column
+            a3, a4, a5 = a3 + w * c[b, 3], a4 + w * c[b, 4], a5 + w * c[b, 5]  # y
+            a6, a7, a8 = a6 + w * c[b, 6], a7 + w * c[b, 7], a8 + w * c[b, 8]  # z
+            a9, a10, a11 = a9 + w * c[b, 9], a10 + w * c[b, 10], a11 + w * c[b, 11]  # translation
+            if not rigid:  # the normal matrix's columns
+                n0, n1, n2 = n0 + w * c[b, m], n1 + w * c[b, m + 1], n2 + w * c[b, m + 2]
+                n3, n4, n5 = n3 + w * c[b, m + 3], n4 + w * c[b, m + 4], n5 + w * c[b, m + 5]
+                n6, n7, n8 = n6 + w * c[b, m + 6], n7 + w * c[b, m + 7], n8 + w * c[b, m + 8]
         if rigid:  # the normals use the blended rotation
             n0, n1, n2, n3, n4, n5, n6, n7, n8 = a0, a1, a2, a3, a4, a5, a6, a7, a8
         x, y, z = rest[v, 0], rest[v, 1], rest[v, 2]
