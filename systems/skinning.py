@@ -61,20 +61,86 @@ def keep_largest(weights: np.ndarray, k: int) -> np.ndarray:
     return kept / kept.sum(axis=1, keepdims=True)
 
 
-def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None) -> np.ndarray:
-    """Stack per-bone matrices into a (12, B) or (21, B) float32 table for :func:`blend`.
+SPARSE_INFLUENCES = 4
+"""A skin of COMPILED_FROM vertices or more whose vertices have at most this many non-zero
+weights each (glTF's one JOINTS_0 set, every ``max_influences`` up to 4) is skinned from (V, k)
+bone indices and weights by the compiled loop; one with more takes the dense (B, V) product,
+which reads every weight but runs on BLAS."""
+
+COMPILED_FROM = 20_000
+"""Vertices of a skin from which it runs the compiled top-k loop (systems/skinning_kernel.py).
+Below, the dense product: at a few thousand vertices it costs about 1.2x the loop (mocap's 8
+skins: 0.63 against 0.51 ms a step) but needs no numba, whose import and first compile (0.4 s
+and 1.3 s) a command on a small skin (every shipped scene's) would pay for a few seconds saved
+in an hour of frames; numpy's own gathers of the top-k layout are slower than both (1.0 ms)."""
+
+
+def top_influences(weights: np.ndarray, k: int = SPARSE_INFLUENCES) -> tuple[np.ndarray, np.ndarray] | None:
+    """The non-zero weights of each row of ``weights`` (V, B), in bone order: (V, n) int32 bone
+    columns and (V, n) float32 weights, n the most any row has (at least 1); a shorter row is
+    padded with its own last bone at weight 0. None when some row has more than ``k``."""
+    weights = np.asarray(weights, dtype=np.float32)
+    nonzero = weights != 0
+    counts = nonzero.sum(axis=1)
+    n = max(1, int(counts.max(initial=0)))
+    if n > k:
+        return None
+    # a stable sort of "is zero" puts each row's non-zero columns first, in bone order
+    bones = np.argsort(~nonzero, axis=1, kind="stable")[:, :n]
+    padding = np.arange(n)[None, :] >= np.maximum(counts, 1)[:, None]
+    last = np.take_along_axis(bones, np.maximum(counts - 1, 0)[:, None], axis=1)
+    bones = np.where(padding, last, bones).astype(np.int32)
+    kept = np.where(padding, np.float32(0.0), np.take_along_axis(weights, bones, axis=1))
+    return bones, np.ascontiguousarray(kept, dtype=np.float32)
+
+
+def normal_matrices(skinning: np.ndarray, normal_skinning: np.ndarray) -> np.ndarray | None:
+    """``normal_skinning``, or None when every bone's equals its rotation part (rigid bones, the
+    usual case: the normals then reuse the blended rotation)."""
+    rigid = np.allclose(normal_skinning, skinning[:, :3, :3], rtol=0.0, atol=1e-9)
+    return None if rigid else normal_skinning
+
+
+def bone_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None) -> np.ndarray:
+    """One (12,) or (21,) float32 row per bone, (B, 12) or (B, 21), for the top-k blend.
 
     skinning        : (B, 4, 4) K_b = M_b(t) M_b(0)^-1 in skin space
     normal_skinning : (B, 3, 3) its inverse transpose, or None when it equals K_b's upper 3x3
-    Row 3j + i is K_b[i, j]: the x, y, z and translation columns of the upper 3x4, then
-    (when given) the columns of ``normal_skinning`` in rows 12-20.
+    Column 3j + i is K_b[i, j]: the x, y, z and translation columns of the upper 3x4, then
+    (when given) the columns of ``normal_skinning`` in 12-20.
     """
     count = len(skinning)
-    points = np.transpose(skinning[:, :3, :4], (2, 1, 0)).reshape(12, count)
+    points = np.transpose(skinning[:, :3, :4], (0, 2, 1)).reshape(count, 12)
     if normal_skinning is None:
         return np.ascontiguousarray(points, dtype=np.float32)
-    normals = np.transpose(normal_skinning, (2, 1, 0)).reshape(9, count)
-    return np.ascontiguousarray(np.concatenate([points, normals]), dtype=np.float32)
+    normals = np.transpose(normal_skinning, (0, 2, 1)).reshape(count, 9)
+    return np.ascontiguousarray(np.concatenate([points, normals], axis=1), dtype=np.float32)
+
+
+def blend_coefficients(skinning: np.ndarray, normal_skinning: np.ndarray | None) -> np.ndarray:
+    """The same table by rows, (12, B) or (21, B) float32, for the dense :func:`blend`: row 3j + i
+    is K_b[i, j]."""
+    return np.ascontiguousarray(bone_coefficients(skinning, normal_skinning).T)
+
+
+def blend_top_k(skinning: np.ndarray, normal_skinning: np.ndarray, bones: np.ndarray, weights: np.ndarray,
+                rest: np.ndarray, rest_normals: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
+    """Linear blend skinning from k influences per vertex, written into (V, 3) positions and normals.
+
+    P = sum_j w_j K_j P0 and N = normalise(sum_j w_j N_j N0): each vertex blends its bones'
+    matrices in the order of its columns, then transforms its rest point and normal, all in
+    float32, in one compiled pass (systems/skinning_kernel.py). It agrees with the dense
+    :func:`blend` to a few float32 ulps (other sums, fused multiply-adds) and gives the same bits
+    on every run.
+
+    skinning, normal_skinning : (B, 4, 4) and (B, 3, 3) float64, skin space
+    bones : (V, k) int32; weights : (V, k) float32 (:func:`top_influences`)
+    rest, rest_normals : (V, 3) float32. Writes positions, normals (V, 3) float32, C-contiguous.
+    """
+    from ecs_anim.systems.skinning_kernel import blend_top_k as compiled  # numba: imported on first use
+
+    compiled(bone_coefficients(skinning, normal_matrices(skinning, normal_skinning)), bones, weights, rest,
+             rest_normals, positions, normals)
 
 
 class BlendBuffers:
@@ -103,8 +169,9 @@ def blend(skinning: np.ndarray, normal_skinning: np.ndarray, weights_t: np.ndarr
     rest_n : (3, V) float32 rest normals. Writes positions_out, normals_out (V, 3) float32.
     """
     vertices = rest_h.shape[1]
-    rigid = np.allclose(normal_skinning, skinning[:, :3, :3], rtol=0.0, atol=1e-9)
-    coefficients = blend_coefficients(skinning, None if rigid else normal_skinning)
+    normal_skinning = normal_matrices(skinning, normal_skinning)
+    rigid = normal_skinning is None
+    coefficients = blend_coefficients(skinning, normal_skinning)
     a = buffers.blended[: len(coefficients)]
     np.matmul(coefficients, weights_t, out=a)
     p, n, length = buffers.points, buffers.normals, buffers.length
@@ -158,6 +225,10 @@ class SkinningSystem(System):
                 nm0_inv = np.array([b.nm0_inv for b in bones])
                 k = g @ m0_inv @ skin.skin_pose
                 nk = g_normal @ nm0_inv @ skin.skin_pose_inv[:3, :3].T
+            if skin.influence_bones is not None:
+                blend_top_k(k, nk, skin.influence_bones, skin.influence_weights, skin.rest_positions,
+                            skin.rest_normals, skin.positions, skin.normals)
+                continue
             buffers = self._buffers.get(entity)
             if buffers is None:
                 buffers = self._buffers[entity] = BlendBuffers(len(skin.rest_positions))
@@ -183,8 +254,14 @@ class SkinningSystem(System):
             skin.weights = (skin.weights / skin.weights.sum(axis=1, keepdims=True)).astype(np.float32)
         if skin.max_influences is not None:
             skin.weights = keep_largest(skin.weights, skin.max_influences)
-        skin.weights_t = np.ascontiguousarray(skin.weights.T)
-        skin.rest_h = np.ones((4, len(skin.rest_positions)), np.float32)
-        skin.rest_h[:3] = skin.rest_positions.T
-        skin.rest_n = np.ascontiguousarray(skin.rest_normals.T)
+        # the compiled loop's one specialization: C-contiguous float32 (V, 3) in and out
+        for name in ("rest_positions", "rest_normals", "positions", "normals"):
+            setattr(skin, name, np.ascontiguousarray(getattr(skin, name), dtype=np.float32))
+        influences = top_influences(skin.weights) if len(skin.rest_positions) >= COMPILED_FROM else None
+        skin.influence_bones, skin.influence_weights = influences if influences is not None else (None, None)
+        if influences is None:  # a small skin, or more than SPARSE_INFLUENCES on some vertex: the dense layout
+            skin.weights_t = np.ascontiguousarray(skin.weights.T)
+            skin.rest_h = np.ones((4, len(skin.rest_positions)), np.float32)
+            skin.rest_h[:3] = skin.rest_positions.T
+            skin.rest_n = np.ascontiguousarray(skin.rest_normals.T)
         skin.posed = True

@@ -19,7 +19,7 @@ RUNS = [
      ["copy bandwidth", "ratio 256MB", "x stream", "one esper entity per particle at 2000", "in flight", "resting"]),
     (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
     (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
-    (["skinning.py", "--smoke"], ["dense-3V ms", "topk/dense", "SkinningSystem"]),
+    (["skinning.py", "--smoke"], ["topk-compiled ms", "dense/topk", "empty cache", "(compile)", "SkinningSystem"]),
     pytest.param(["render.py", "--frames", "2", "--size", "160x90", "--counts", "300"],
                  ["bare moderngl draw", "overhead (system / bare)", "impostors / points", "overlay's cost", "shadows' cost"],
                  marks=pytest.mark.gl, id="render.py"),  # headless EGL
@@ -34,6 +34,8 @@ RUNS = [
     (["cold_start.py", "--scene", "scenes/robot_arm.yaml", "--time", "0.1", "--repeats", "1"],
      ["render scenes/robot_arm.yaml: cold", "validate scenes/robot_arm.yaml: cold", "cold - warm"]),  # no kernels: fast
     (["gltf.py", "--smoke"], ["60 joints", "import (App.load) ms", "step ms", "glTF/BVH"]),
+    (["peer_skinning.py", "--smoke"], ["ecs-anim ms", "warp ms", "numpy ms", "/warp", "agree"]),
+    (["peers.py", "--smoke"], ["| work | ecs-anim ms | Warp ms | numpy ms | ecs-anim / Warp |", "skinning, 500 vertices"]),
 ]
 
 
@@ -48,18 +50,19 @@ def test_benchmark_runs_and_prints_its_figures(args, expected):
     assert "nan" not in result.stdout.lower().split(), result.stdout
 
 
-def test_peer_particles_agree_at_a_tiny_size():
-    """The peers (benchmarks/peer_particles.py) run the same step and agree; Warp is optional."""
+def test_peers_run_the_same_work_and_agree_at_a_tiny_size():
+    """benchmarks/peers.py: the particle step (with and without colliders) and top-4 skinning in
+    ecs-anim, numpy and Warp agree before they are timed; without Warp its part is skipped, with
+    the reason the rows carry."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     try:
-        import peer_particles
+        import peers
     finally:
-        sys.path.pop(0)
-    for colliders in (False, True):
-        rows = peer_particles.run([3000], repeats=1, colliders=colliders)
-        assert all(r["agree"] for r in rows), f"the peers disagree: {rows}"
-        assert rows[0]["numpy_ms"] > 0
-    reason = peer_particles.warp_reason()
-    if reason is not None:
-        pytest.skip(f"Warp part skipped: {reason}")
-    assert rows[0]["warp_ms"] > 0 and rows[0]["warp_ratio"] > 0
+        sys.path.remove(str(ROOT / "benchmarks"))
+    table = peers.rows([3000], 500, 8, repeats=1, rounds=1)
+    assert len(table) == 3 and all(r["agree"] for r in table), f"the peers disagree: {table}"
+    assert all(r["numpy_ms"] > 0 and r["over_numpy"] > 0 for r in table)
+    missing = {r["warp_reason"] for r in table if r["warp_reason"]}
+    if missing:
+        pytest.skip(f"the Warp part: {missing.pop()}")
+    assert all(r["warp_ms"] > 0 and r["over_warp"] > 0 for r in table)
