@@ -253,5 +253,5 @@ class CollisionPlugin(Plugin):
         step = app.insert_resource(CollisionStep())
         app.add_system(ColliderPlacement(), before=INTEGRATION)
         app.add_system(CollisionSystem(), in_set=COLLISION, after=INTEGRATION)
-        add_block_hook(app, "collision", step.block, step.wants, displacement=True, fuse=step.fuse, record=step.record)
+        add_block_hook(app, "collision", step.block, step.wants, fuse=step.fuse, record=step.record)
         app.add_inspector(Collider, "collider", to_json, summary)

@@ -33,14 +33,17 @@ BLOCK_HOOKS = "dynamics.block_hooks"
 @dataclass(frozen=True, slots=True)
 class BlockHook:
     """Work done on each block of a pool right after DynamicsSystem integrated it, while the
-    block (and its positions from before the step) are still in cache.
+    block is still in cache.
 
-    call  : ``call(pool, start, stop, old_position, dt, t)`` after rows [start, stop) of ``pool``
+    call  : ``call(pool, start, stop, displacement, dt, t)`` after rows [start, stop) of ``pool``
             were integrated (this step's newborns, ``pool.born``, are back at their unintegrated
-            position and velocity); ``old_position`` is a (stop - start, 3) float32 scratch copy
-            of the block's positions before the step (valid during the call only); ``t`` is the
-            time at the start of the step, ``dt`` the step in seconds. The hook may write any
-            rows of the block [start, stop) of the pool.
+            position and velocity); ``displacement`` is the block's (stop - start, 3) float32
+            ``x1 - x0`` as the integration added it (v dt; 0 for a newborn), so the start of each
+            path is x0 = x1 - displacement up to the float32 rounding of that addition (a
+            scratch, valid during the call only; the hook may write it); ``t`` is the time at the
+            start of the step, ``dt`` the step in seconds. The hook may write any rows of the
+            block [start, stop) of the pool. (One form for every hook: a copy of the old
+            positions would cost about 0.4 ms per 1M particles that v dt already carries.)
     wants : ``wants(pool) -> bool``, asked once per pool per step; when no hook wants a pool, it is
             integrated without the copy or the calls. None: every pool.
     fuse  : ``fuse(pool) -> (planes, spheres, marks) | None``: the hook's work as the fused step's
@@ -48,26 +51,19 @@ class BlockHook:
             displacement, systems/fused_step.py); None (the default, or returned) sends the pool
             down the block path, where ``call`` runs
     record : ``record(pool, hits)``, called after a fused step ran the hook's pass on ``pool``
-    displacement : the hook takes the block's displacement over the step instead of its old
-            positions: ``call(pool, start, stop, displacement, dt, t)`` with the (stop - start, 3)
-            float32 ``x1 - x0`` as the integration added it (v dt; 0 for newborns), so
-            x0 = x1 - displacement up to the float32 rounding of that addition. When every hook
-            of a pool takes it, the block's old positions are not copied (about 0.4 ms per 1M
-            particles). A hook may write the displacement array.
     Hooks are not called at dt = 0, nor for a pool whose every particle was born this step.
     """
 
     call: Callable
     wants: Callable | None = None
-    displacement: bool = False
     fuse: Callable | None = None
     record: Callable | None = None
 
 
 def add_block_hook(app, name: str, call: Callable, wants: Callable | None = None, *,
-                   displacement: bool = False, fuse: Callable | None = None, record: Callable | None = None) -> None:
+                   fuse: Callable | None = None, record: Callable | None = None) -> None:
     """Register ``call`` (see BlockHook) under ``name`` (replacing one of that name)."""
-    app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants, displacement, fuse, record)
+    app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants, fuse, record)
 
 
 class DynamicsSystem(System):
@@ -80,7 +76,7 @@ class DynamicsSystem(System):
     semi_implicit:  v += a dt, then x += v dt.
     Particles born this step (Particles.born) are not integrated. Block hooks
     (``add_block_hook``, registry ``dynamics.block_hooks``) run on each block right after it is
-    integrated, with the block's start-of-step positions or its displacement (the collision
+    integrated, with the block's displacement (the collision
     search runs there).
     A pool EmissionSystem deferred (``Particles.deferred``) takes the fused step instead: births,
     forces, Euler, the hooks' compiled collision pass and aging in one compiled pass
@@ -142,13 +138,12 @@ class Blocks:
         self.kick_work = np.zeros((CHUNK, 3), dtype=np.float32)  # the field kick's temporary
         self.kick = np.zeros((CHUNK, 3), dtype=np.float32)  # a dt repeated: (n, 3) + (3,) broadcasts slowly
         self.inverse_mass = np.zeros(CHUNK, dtype=np.float32)
-        self.old = np.zeros((CHUNK, 3), dtype=np.float32)  # a block's positions before the step, for hooks
 
 
 def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bool = False,
               blocks: Blocks | None = None, hooks=()) -> None:
     """Advance ``pool`` by ``dt`` seconds under ``forces`` evaluated at time ``t``; newborns stay.
-    ``hooks``: BlockHooks (or plain calls, which take old positions), called on each block after
+    ``hooks``: BlockHooks (or plain calls, BlockHook.call's form), called on each block after
     it is integrated."""
     blocks = blocks or Blocks()
     n = pool.count
@@ -184,13 +179,9 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
     force = pool.force if mode.startswith("field") else None
     work = blocks.work
     hooks = tuple(h if isinstance(h, BlockHook) else BlockHook(h) for h in hooks)
-    copy_old = any(not h.displacement for h in hooks)  # else the hooks work from v dt alone
     for s in range(0, n, CHUNK):
         e = min(s + CHUNK, n)
         xs, vs, moved = x[s:e], v[s:e], work[: e - s]
-        old = blocks.old[: e - s]
-        if copy_old:
-            np.copyto(old, xs)
         if semi_implicit:
             _kick(mode, vs, blocks, force, m, s, e, scale)
         np.multiply(vs, dt32, out=moved)
@@ -206,7 +197,7 @@ def integrate(pool: Particles, forces, t: float, dt: float, *, semi_implicit: bo
                 if hooks:
                     np.put(rows(moved), born[lo:hi] - s, _ZERO_ROW)  # a newborn did not move
         for hook in hooks:
-            hook.call(pool, s, e, moved if hook.displacement else old, dt, t)
+            hook.call(pool, s, e, moved, dt, t)
 
 
 _ZERO_ROW = rows(np.zeros((1, 3), dtype=np.float32))

@@ -232,34 +232,31 @@ def test_newborns_are_not_integrated_in_their_birth_step(write_scene):
     assert np.all(pool.position[~newborn, 1] < 1.0 + 0.07), "the others were integrated"
 
 
-def test_block_hooks_see_old_positions_or_the_displacement(write_scene):
+def test_block_hooks_see_each_block_and_its_displacement(write_scene):
     # a pool of 40000 spans three blocks of 16k; with lives of at most 0.05 s newborns appear in
-    # every step, and a hook must see them unmoved (old position = position, displacement 0)
+    # every step, and a hook must see them unmoved (displacement 0, where they were born)
     from ecs_anim.systems.dynamics import add_block_hook
 
     app = load(write_scene, emitter_scene("{count: 40000, position: [0, 1, 0], speed: [1, 2], age: [0.0, 0.05]}",
                                           forces="[{constant: [0, -10, 0]}]"))
     pool = pool_of(app)
-    seen = {"old": [], "moved": []}
-    add_block_hook(app, "old", lambda p, s, e, old, dt, t: seen["old"].append((s, e, old.copy(), p.position[s:e].copy())))
-    add_block_hook(app, "moved", lambda p, s, e, d, dt, t: seen["moved"].append((s, e, d.copy(), p.position[s:e].copy())),
-                   displacement=True)
+    seen = []
+    add_block_hook(app, "moved", lambda p, s, e, d, dt, t: seen.append((s, e, d.copy(), p.position[s:e].copy())))
     app.step(3)
     before_v, before_x = pool.velocity.copy(), pool.position.copy()
-    for key in seen:
-        seen[key].clear()
+    seen.clear()
     app.step()
-    assert [(s, e) for s, e, *_ in seen["old"]] == [(0, 16384), (16384, 32768), (32768, 40000)]
+    assert [(s, e) for s, e, *_ in seen] == [(0, 16384), (16384, 32768), (32768, 40000)]
     born = np.zeros(len(pool), bool)
     born[pool.born] = True
     assert 100 < born.sum() < len(pool)
-    for (s, e, old, x1), (_, _, moved, _) in zip(seen["old"], seen["moved"]):
-        np.testing.assert_array_equal(old[~born[s:e]], before_x[s:e][~born[s:e]])  # a copy of x0
-        np.testing.assert_array_equal(old[born[s:e]], x1[born[s:e]])  # newborns: where they are born
+    for s, e, moved, x1 in seen:
         expected = before_v[s:e] * np.float32(0.01)  # explicit Euler: x1 = x0 + v0 dt
         np.testing.assert_array_equal(moved[~born[s:e]], expected[~born[s:e]])
         assert not moved[born[s:e]].any(), "a newborn did not move"
         np.testing.assert_array_equal(x1[~born[s:e]], (before_x[s:e] + expected)[~born[s:e]])
+        np.testing.assert_allclose((x1 - moved)[~born[s:e]], before_x[s:e][~born[s:e]], rtol=0, atol=1e-6,
+                                   err_msg="x0 = x1 - displacement, to the rounding of the addition")
 
 
 # ---- the death rule ----------------------------------------------------------------------------
