@@ -76,9 +76,9 @@ class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
     colliders : the placed Collider components (planes and spheres), this step
-    packed    : id(pool) -> (planes (P, 19), spheres (S, 19), marks (K, 23)) float64, the
-                kernel's view of the colliders that act on that pool (``pack``, ``marks``;
-                pools that share their colliders share one); a pool absent has none
+    packed    : id(pool) -> (planes (P, 19) or None, spheres (S, 19) or None, moving (None or
+                True), marks (K, 23)), the kernel's view of the colliders that act on that pool
+                (``prepare``; pools that share their colliders share one); a pool absent has none
     others    : id(pool) -> the colliders acting on it whose shape has no kernel (their
                 ``surface.collide`` runs after the kernel)
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
@@ -117,7 +117,7 @@ class CollisionStep:
             x1, v = pool.position[start:stop], pool.velocity[start:stop]
             others = self.others.get(id(pool))
             x0 = x1 - moved if others else None
-            self.hits += kernels().resolve_block(x1, v, moved, *self.packed[id(pool)], *self.scratch, True)
+            self.hits += kernels().resolve_paths(x1, v, None, moved, *self.packed[id(pool)], *self.scratch)
             if others:
                 self.hits += collide_others(others, x1, v, x0)
             return
@@ -163,8 +163,7 @@ class ColliderPlacement(System):
         for entity, pool in self.query(Particles):
             acting = tuple(i for i, c in enumerate(step.colliders) if c.acts_on(entity))
             if acting and acting not in by_set:
-                planes, spheres = k.pack([step.colliders[i] for i in acting], dt)
-                by_set[acting] = planes, spheres, k.marks(planes, spheres)
+                by_set[acting] = k.prepare(*k.pack([step.colliders[i] for i in acting], dt))
             if acting:
                 step.packed[id(pool)] = by_set[acting]
                 others = [step.colliders[i] for i in acting if step.colliders[i].surface.kernel is None]
@@ -204,16 +203,19 @@ class CollisionSystem(System):
             if not pool.emitted or key not in step.packed:
                 continue
             if key not in step.done:
-                previous = pool.position  # not moved this step: push-out only
+                # not moved this step: push-out only, as a zero displacement (x0 = x1 exactly), so
+                # the kernels the block hook uses serve and none compiles for a given x0
+                x0, moved = None, np.zeros_like(pool.position)
             elif step.fused:
                 continue
             else:
-                previous = step.previous[key]
+                x0, moved = step.previous[key], None
             others = step.others.get(key)
-            x0 = previous.copy() if others else None
-            self.contacts += kernels().resolve(pool.position, pool.velocity, previous, *step.packed[key], *step.scratch)
+            start = (pool.position if x0 is None else x0).copy() if others else None
+            self.contacts += kernels().resolve_paths(pool.position, pool.velocity, x0, moved, *step.packed[key],
+                                                     *step.scratch)
             if others:
-                self.contacts += collide_others(others, pool.position, pool.velocity, x0)
+                self.contacts += collide_others(others, pool.position, pool.velocity, start)
 
 
 COLLISION = SystemSet("collision")

@@ -66,16 +66,14 @@ def _bounce(vx, vy, vz, nx, ny, nz, restitution, friction):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _relative_bounce(vx, vy, vz, x, y, z, nx, ny, nz, restitution, friction, u, moving):
+def _relative_bounce(vx, vy, vz, x, y, z, nx, ny, nz, restitution, friction, u):
     """``_bounce`` of the velocity relative to the collider's surface at (x, y, z), which moves
-    at U [x, 1] (``u``: the 12 entries of U, row-major, ``_field``); plain when not ``moving``."""
-    if moving:
-        ux = u[0] * x + u[1] * y + u[2] * z + u[3]
-        uy = u[4] * x + u[5] * y + u[6] * z + u[7]
-        uz = u[8] * x + u[9] * y + u[10] * z + u[11]
-        bx, by, bz = _bounce(vx - ux, vy - uy, vz - uz, nx, ny, nz, restitution, friction)
-        return bx + ux, by + uy, bz + uz
-    return _bounce(vx, vy, vz, nx, ny, nz, restitution, friction)
+    at U [x, 1] (``u``: the 12 entries of U, row-major, ``_field``)."""
+    ux = u[0] * x + u[1] * y + u[2] * z + u[3]
+    uy = u[4] * x + u[5] * y + u[6] * z + u[7]
+    uz = u[8] * x + u[9] * y + u[10] * z + u[11]
+    bx, by, bz = _bounce(vx - ux, vy - uy, vz - uz, nx, ny, nz, restitution, friction)
+    return bx + ux, by + uy, bz + uz
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -109,37 +107,6 @@ def _f32(x):
     return np.float64(np.float32(x))
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _mark(a, b, n, marks, mask, displaced) -> None:
-    """mask[i] = 1 where row i of the flat (3n,) float32 x1 ``a`` and x0 ``b`` may hit a
-    collider: one branch-free float32 pass per row of ``marks`` (``pack``), each testing one
-    plane and one sphere together (x0 and x1 read once; flat indices let the compiler see the
-    rows, float32 has twice the lanes of float64). With ``displaced`` ``b`` holds the displacement
-    x1 - x0 instead and x0 is rebuilt as x1 - b (two more roundings, covered in ``_reach``).
-    The rounding slacks that make the pass conservative (no path that meets a collider in
-    exact arithmetic is left out) are worked out in docs/collisions.md."""
-    mask[:n] = 0
-    for k in range(marks.shape[0]):
-        p = _pass(marks, k)
-        swept = marks[k, MARK_MOVING] != 0.0  # its sphere moved: the path from x0 as seen from the sphere now
-        if displaced:
-            _mark_pass(a, b, n, p, mask, True, swept)
-        else:
-            _mark_pass(a, b, n, p, mask, False, swept)
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _mark_pass(a, b, n, p, mask, displaced, swept) -> None:
-    """One pass of ``_mark``; ``displaced`` (a constant where it is inlined): ``b`` holds the
-    displacement x1 - x0, not x0; ``swept``: compiled both ways here, chosen per pass."""
-    if swept:
-        for i in range(n):
-            mask[i] |= np.uint8(_near(a, b, i, p, displaced, True))
-    else:
-        for i in range(n):
-            mask[i] |= np.uint8(_near(a, b, i, p, displaced, False))
-
-
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _pass(marks, k):
     """Mark pass k's parameters as float32 scalars, loaded once before the loop over rows:
@@ -152,41 +119,77 @@ def _pass(marks, k):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
-def _near(a, b, i, p, displaced, swept):
-    """Row i of ``_mark``'s pass ``p``: x1 below the plane, or the path near the sphere; with
-    ``displaced`` (constants where it is inlined) ``b`` holds x1 - x0; with ``swept`` the path
-    starts at x0 + D [x0, 1]."""
+def _near(a, b, i, p, displaced, planes, spheres, swept):
+    """Row i of mark pass ``p`` (``_pass``): x1 below the plane, or the path near the sphere, of
+    the flat (3n,) float32 x1 ``a`` and x0 ``b`` (with ``displaced``: x1 - x0). The flags are
+    None or not, constants in the kernel this is inlined into: ``planes`` / ``spheres`` None
+    (the scene has none) leave that test out, ``swept`` starts the path at x0 + D [x0, 1]."""
     nx, ny, nz, reach, slack, cx, cy, cz, reach2, round32 = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9]
     ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]
-    bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
-    if displaced:
-        bx, by, bz = ax - bx, ay - by, az - bz
-    if swept:
-        bx, by, bz = (bx + (p[10] * bx + p[11] * by + p[12] * bz + p[13]),
-                      by + (p[14] * bx + p[15] * by + p[16] * bz + p[17]),
-                      bz + (p[18] * bx + p[19] * by + p[20] * bz + p[21]))
-    below = ax * nx + ay * ny + az * nz < reach + slack * (abs(ax) + abs(ay) + abs(az))
-    dx, dy, dz = ax - bx, ay - by, az - bz
-    dd = dx * dx + dy * dy + dz * dz
-    qx, qy, qz = bx - cx, by - cy, bz - cz
-    qq = qx * qx + qy * qy + qz * qz
-    r2 = reach2 + round32 * (qq + dd)
-    qd = qx * dx + qy * dy + qz * dz
-    t = -qd  # s d.d
-    t = t if t > 0 else np.float32(0)
-    t = t if t < dd else dd
-    # d.d |q + s d|^2 = qq d.d + 2 s d.d q.d + (s d.d)^2; an empty path: qq alone
-    return below | (qq * dd + (qd + qd) * t + t * t < r2 * dd) | (qq < r2)
+    near = False
+    if planes is not None:
+        near = ax * nx + ay * ny + az * nz < reach + slack * (abs(ax) + abs(ay) + abs(az))
+    if spheres is not None:
+        bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
+        if displaced is not None:
+            bx, by, bz = ax - bx, ay - by, az - bz
+        if swept is not None:
+            bx, by, bz = (bx + (p[10] * bx + p[11] * by + p[12] * bz + p[13]),
+                          by + (p[14] * bx + p[15] * by + p[16] * bz + p[17]),
+                          bz + (p[18] * bx + p[19] * by + p[20] * bz + p[21]))
+        dx, dy, dz = ax - bx, ay - by, az - bz
+        dd = dx * dx + dy * dy + dz * dz
+        qx, qy, qz = bx - cx, by - cy, bz - cz
+        qq = qx * qx + qy * qy + qz * qz
+        r2 = reach2 + round32 * (qq + dd)
+        qd = qx * dx + qy * dy + qz * dz
+        t = -qd  # s d.d
+        t = t if t > 0 else np.float32(0)
+        t = t if t < dd else dd
+        # d.d |q + s d|^2 = qq d.d + 2 s d.d q.d + (s d.d)^2; an empty path: qq alone
+        near = near | (qq * dd + (qd + qd) * t + t * t < r2 * dd) | (qq < r2)
+    return near
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _reach(sphere):
-    """The squared radius the float32 pass tests, rounded up past the float32 centre's rounding
-    (at most 2^-24 of each coordinate, counted twice), the rounding of a start rebuilt from the
-    displacement (x1 - d: two roundings of at most 2^-24 of |c| + r near the ball) and the
-    rounding of the square."""
-    r = sphere[RADIUS] + 2.0 ** -21 * (abs(sphere[CX]) + abs(sphere[CY]) + abs(sphere[CZ]) + sphere[RADIUS])
-    return r * r * (1.0 + 2.0 ** -20)
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _gather(x1, v, b, displaced, planes, spheres, moving, marks, mask, index, h) -> int:
+    """Mark the rows of one block ((n, 3) float32 x1, v and b: x0, or with ``displaced`` x1 - x0;
+    n <= len(mask)) that may hit a collider, compact them into ``index`` and gather them as
+    float64 columns ``h``; returns their count. The mark: one branch-free float32 pass per row
+    of ``marks``, each testing one plane and one sphere together (x0 and x1 read once; flat
+    indices let the compiler see the rows, float32 has twice the lanes of float64); with
+    ``displaced`` x0 is rebuilt as x1 - b (two more roundings, covered in ``_reach``). The
+    rounding slacks that make it conservative (no path that meets a collider in exact arithmetic
+    is left out) are worked out in docs/collisions.md. Compiled once per set of arguments that
+    are None (``resolve_paths``); a pass of a moving sphere (``moving`` not None) is swept."""
+    n = x1.shape[0]
+    a, c = x1.reshape(3 * n), b.reshape(3 * n)
+    mask[:n] = 0
+    for k in range(marks.shape[0]):
+        p = _pass(marks, k)
+        if moving is not None and marks[k, MARK_MOVING] != 0.0:  # the path from x0 as seen from the sphere now
+            for i in range(n):
+                mask[i] |= np.uint8(_near(a, c, i, p, displaced, planes, spheres, True))
+        else:
+            for i in range(n):
+                mask[i] |= np.uint8(_near(a, c, i, p, displaced, planes, spheres, None))
+    m = np.int64(0)  # not the literal 0: the kernels m is passed to compile once, for int64
+    words = mask.view(np.uint64)
+    for w in range((n + 7) // 8):  # 8 marks at a time: most words are 0
+        if words[w]:
+            for i in range(8 * w, min(8 * w + 8, n)):
+                index[m] = i
+                m += mask[i] != 0
+    for k in range(m):
+        i = index[k]
+        h[H_X1, k], h[H_X1 + 1, k], h[H_X1 + 2, k] = x1[i, 0], x1[i, 1], x1[i, 2]
+        if displaced is not None:  # x1 - (x1 - x0), exact in float64: x0 up to the float32 rounding of x0 + v dt
+            h[H_X0, k], h[H_X0 + 1, k], h[H_X0 + 2, k] = h[H_X1, k] - b[i, 0], h[H_X1 + 1, k] - b[i, 1], h[H_X1 + 2, k] - b[i, 2]
+        else:
+            h[H_X0, k], h[H_X0 + 1, k], h[H_X0 + 2, k] = b[i, 0], b[i, 1], b[i, 2]
+        h[H_V, k], h[H_V + 1, k], h[H_V + 2, k] = v[i, 0], v[i, 1], v[i, 2]
+        h[H_MOVED, k] = 0.0
+    return m
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
@@ -195,8 +198,8 @@ def _plane_rows(h, m, plane, first, moving) -> int:
     moved), branch-free; returns the hits. ``first``: the path test (x1 inside: put on the
     plane at the crossing if x0 was outside, else pushed out from x1); otherwise the re-test
     after the spheres: push-out only, of the candidates a sphere moved (h[9] = 1). ``moving``
-    (a constant where it is inlined): the path starts where x0 is seen from the plane now
-    (``_swept``), and the bounce is relative to the plane's surface velocity."""
+    (None or True, a constant where it is inlined): the path starts where x0 is seen from the
+    plane now (``_swept``), and the bounce is relative to the plane's surface velocity."""
     nx, ny, nz, offset = plane[NX], plane[NY], plane[NZ], plane[OFFSET]
     restitution, friction = plane[RESTITUTION], plane[FRICTION]
     u, dt = _field(plane), plane[DT]
@@ -204,7 +207,7 @@ def _plane_rows(h, m, plane, first, moving) -> int:
     hits = 0
     for k in range(m):
         px, py, pz, x, y, z = h[0, k], h[1, k], h[2, k], h[3, k], h[4, k], h[5, k]
-        if moving:
+        if moving is not None:
             px, py, pz = _swept(px, py, pz, u, dt)
         d1 = x * nx + y * ny + z * nz - offset
         hit = (d1 < 0.0) & (first | (h[9, k] != 0.0))
@@ -215,7 +218,10 @@ def _plane_rows(h, m, plane, first, moving) -> int:
         y = py + s * (y - py) if cross else y
         z = pz + s * (z - pz) if cross else z
         depth = x * nx + y * ny + z * nz - offset - (base + MARGIN * max(abs(x), abs(y), abs(z)))
-        vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], x, y, z, nx, ny, nz, restitution, friction, u, moving)
+        if moving is not None:
+            vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], x, y, z, nx, ny, nz, restitution, friction, u)
+        else:
+            vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
         # selects, not branches: every value is computed
         h[3, k] = _f32(x - depth * nx) if hit else h[3, k]
         h[4, k] = _f32(y - depth * ny) if hit else h[4, k]
@@ -226,22 +232,28 @@ def _plane_rows(h, m, plane, first, moving) -> int:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _plane(h, m, plane, first) -> int:
-    """``_plane_rows`` compiled twice: a still collider's loop has no surface-velocity code."""
-    if _moving(plane):
-        return _plane_rows(h, m, plane, first, True)
-    return _plane_rows(h, m, plane, first, False)
+def _planes(h, m, planes, first, moving) -> int:
+    """Each plane in turn over the m gathered candidates (``_plane_rows``); returns the hits.
+    With ``moving`` None (no collider moved) only the still plane's loop is compiled; else a
+    plane that moved takes the loop with the surface-velocity code."""
+    hits = 0
+    for j in range(planes.shape[0]):
+        if moving is not None and _moving(planes[j]):
+            hits += _plane_rows(h, m, planes[j], first, True)
+        else:
+            hits += _plane_rows(h, m, planes[j], first, None)
+    return hits
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
 def _sphere_rows(h, m, sphere, moving) -> int:
-    """One sphere over the m gathered candidates (``_plane``), branch-free; returns the hits and
-    sets h[9] = 1 on them. A path starting outside that meets the ball (the first root of
-    |x0 + s (x1 - x0) - c| = r in [0, 1]) is put on the surface there; a particle ending inside
-    without crossing is pushed out from x1; either leaves along the radius through that point.
-    ``moving`` (a constant where it is inlined): the path starts where x0 is seen from the
-    sphere now (``_swept``: a fast ball does not pass through what it meets), and the bounce is
-    relative to the surface velocity."""
+    """One sphere over the m gathered candidates (``_plane_rows``), branch-free; returns the
+    hits and sets h[9] = 1 on them. A path starting outside that meets the ball (the first root
+    of |x0 + s (x1 - x0) - c| = r in [0, 1]) is put on the surface there; a particle ending
+    inside without crossing is pushed out from x1; either leaves along the radius through that
+    point. ``moving`` (None or True, a constant where it is inlined): the path starts where x0
+    is seen from the sphere now (``_swept``: a fast ball does not pass through what it meets),
+    and the bounce is relative to the surface velocity."""
     cx, cy, cz, r = sphere[CX], sphere[CY], sphere[CZ], sphere[RADIUS]
     restitution, friction = sphere[RESTITUTION], sphere[FRICTION]
     u, dt = _field(sphere), sphere[DT]
@@ -250,7 +262,7 @@ def _sphere_rows(h, m, sphere, moving) -> int:
     hits = 0
     for k in range(m):
         px, py, pz = h[0, k], h[1, k], h[2, k]
-        if moving:
+        if moving is not None:
             px, py, pz = _swept(px, py, pz, u, dt)
         q0x, q0y, q0z = px - cx, py - cy, pz - cz
         sx, sy, sz = h[3, k] - px, h[4, k] - py, h[5, k] - pz
@@ -271,8 +283,11 @@ def _sphere_rows(h, m, sphere, moving) -> int:
         centre = length == 0.0  # exactly at the centre: leave upwards
         inverse = 1.0 / (1.0 if centre else length)
         nx, ny, nz = (0.0 if centre else rx * inverse), (1.0 if centre else ry * inverse), (0.0 if centre else rz * inverse)
-        vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], cx + nx * r, cy + ny * r, cz + nz * r,
-                                      nx, ny, nz, restitution, friction, u, moving)
+        if moving is not None:
+            vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], cx + nx * r, cy + ny * r, cz + nz * r,
+                                          nx, ny, nz, restitution, friction, u)
+        else:
+            vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
         # selects, not branches: every value is computed
         h[3, k] = _f32(cx + nx * out) if hit else h[3, k]
         h[4, k] = _f32(cy + ny * out) if hit else h[4, k]
@@ -284,77 +299,83 @@ def _sphere_rows(h, m, sphere, moving) -> int:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _sphere(h, m, sphere) -> int:
-    """``_sphere_rows`` compiled twice: a still collider's loop has no surface-velocity code."""
-    if _moving(sphere):
-        return _sphere_rows(h, m, sphere, True)
-    return _sphere_rows(h, m, sphere, False)
+def _spheres(h, m, spheres, moving) -> int:
+    """Each sphere in turn over the m gathered candidates (``_sphere_rows``), as ``_planes``."""
+    hits = 0
+    for j in range(spheres.shape[0]):
+        if moving is not None and _moving(spheres[j]):
+            hits += _sphere_rows(h, m, spheres[j], True)
+        else:
+            hits += _sphere_rows(h, m, spheres[j], None)
+    return hits
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def resolve_paths(x1, v, x0, moved, planes, spheres, moving, marks, mask, index, h) -> int:
+    """Resolve the paths x0 -> x1 ((n, 3) float32; x1 and v written in place) against the
+    kernel's colliders (``prepare``), in blocks of len(mask) (scratch: ``scratch``); returns
+    the hits (a particle hit by two colliders counts twice). Exactly one of ``x0`` and ``moved``
+    (the displacement x1 - x0: x0 is rebuilt as x1 - moved, exact in float64) is None.
+
+    Per block: mark and gather the rows that may hit (``_gather``), run each collider over them
+    (planes, spheres, planes again for those a sphere moved), write them back as float32 (a row
+    no collider moved goes back unchanged, exactly). Each argument that is None (``x0`` or
+    ``moved``, ``planes``, ``spheres``, ``moving``) leaves its code out of what is compiled, so
+    a scene compiles only the kernels of its shapes, once each (module docstring)."""
+    n, block, hits = x1.shape[0], mask.shape[0], 0
+    for s in range(0, n, block):
+        e = min(s + block, n)
+        if x0 is not None:
+            m = _gather(x1[s:e], v[s:e], x0[s:e], None, planes, spheres, moving, marks, mask, index, h)
+        if moved is not None:
+            m = _gather(x1[s:e], v[s:e], moved[s:e], True, planes, spheres, moving, marks, mask, index, h)
+        if m == 0:
+            continue
+        # np.bool_, not the literals True and False: _planes compiles once for both passes
+        if planes is not None:
+            hits += _planes(h, m, planes, np.bool_(True), moving)
+        if spheres is not None:
+            hits += _spheres(h, m, spheres, moving)
+            if planes is not None and spheres.shape[0]:
+                hits += _planes(h, m, planes, np.bool_(False), moving)
+        for k in range(m):
+            i = s + index[k]
+            x1[i, 0], x1[i, 1], x1[i, 2] = h[H_X1, k], h[H_X1 + 1, k], h[H_X1 + 2, k]
+            v[i, 0], v[i, 1], v[i, 2] = h[H_V, k], h[H_V + 1, k], h[H_V + 2, k]
+    return hits
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def resolve_block(x1, v, x0, planes, spheres, marks, mask, index, h, displaced=False) -> int:
-    """Resolve one block's paths x0 -> x1 ((n, 3) float32, n <= len(mask); x1 and v written in
-    place): mark (``_mark``), compact the marked rows, gather them as float64 columns ``h``,
-    run each collider over them (planes, spheres, planes again for those a sphere moved),
-    write them back as float32 (a row no collider moved goes back unchanged, exactly)."""
-    n = x1.shape[0]
-    _mark(x1.reshape(3 * n), x0.reshape(3 * n), n, marks, mask, displaced)
-    m = 0
-    words = mask.view(np.uint64)
-    for w in range((n + 7) // 8):  # 8 marks at a time: most words are 0
-        if words[w]:
-            for i in range(8 * w, min(8 * w + 8, n)):
-                index[m] = i
-                m += mask[i] != 0
-    if m == 0:
-        return 0
-    for k in range(m):
-        i = index[k]
-        h[3, k], h[4, k], h[5, k] = x1[i, 0], x1[i, 1], x1[i, 2]
-        if displaced:  # x1 - (x1 - x0), exact in float64: x0 up to the float32 rounding of x0 + v dt
-            h[0, k], h[1, k], h[2, k] = h[3, k] - x0[i, 0], h[4, k] - x0[i, 1], h[5, k] - x0[i, 2]
-        else:
-            h[0, k], h[1, k], h[2, k] = x0[i, 0], x0[i, 1], x0[i, 2]
-        h[6, k], h[7, k], h[8, k] = v[i, 0], v[i, 1], v[i, 2]
-        h[9, k] = 0.0
-    hits = 0
-    for j in range(planes.shape[0]):
-        hits += _plane(h, m, planes[j], True)
-    for j in range(spheres.shape[0]):
-        hits += _sphere(h, m, spheres[j])
-    if spheres.shape[0]:
-        for j in range(planes.shape[0]):
-            hits += _plane(h, m, planes[j], False)
-    for k in range(m):
-        i = index[k]
-        x1[i, 0], x1[i, 1], x1[i, 2] = h[3, k], h[4, k], h[5, k]
-        v[i, 0], v[i, 1], v[i, 2] = h[6, k], h[7, k], h[8, k]
-    return hits
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def resolve(x1, v, x0, planes, spheres, marks, mask, index, h) -> int:
-    """Resolve the paths x0 -> x1 ((n, 3) float32, rows of x1 and v written in place) against
-    the packed colliders (``pack``), in blocks of len(mask) (scratch: mask (B,) uint8, a
-    multiple of 8, index (B,) int64, h (10, B) float64); returns the number of hits (a particle
-    hit by two colliders counts twice)."""
-    n = x1.shape[0]
-    block = mask.shape[0]
-    hits = 0
-    for s in range(0, n, block):
-        e = min(s + block, n)
-        hits += resolve_block(x1[s:e], v[s:e], x0[s:e], planes, spheres, marks, mask, index, h)
-    return hits
+    """``resolve_paths`` with every path compiled (x0 or the displacement, planes and spheres,
+    still and moving): the earlier contract, for callers that pass ``pack``'s arrays as they
+    are (planes or spheres may have no rows) and one block (n <= len(mask)). The first call
+    compiles all of it (tens of seconds cold); ``prepare`` + ``resolve_paths`` only what a
+    scene uses."""
+    if displaced:
+        return resolve_paths(x1, v, None, x0, planes, spheres, True, marks, mask, index, h)
+    return resolve_paths(x1, v, x0, None, planes, spheres, True, marks, mask, index, h)
 
 
 def warm_up() -> float:
-    """Compile (or load from __pycache__) the kernel on a tiny input; returns seconds."""
+    """Compile (or load from numba's cache) the kernels of still planes and spheres on a tiny
+    input, the path a dynamics block takes (``resolve_paths`` with the displacement); returns
+    seconds."""
     start = time.perf_counter()
     x = np.zeros((1, 3), dtype=np.float32)
     planes = np.array([[0.0, 1.0, 0.0, 1.0, 0.5, 0.0] + [0.0] * 13])
     spheres = np.array([[0.0, 0.0, 0.0, 2.0, 0.5, 0.0] + [0.0] * 13])
-    resolve(x, x.copy(), x.copy(), planes, spheres, marks(planes, spheres), *scratch(8))
+    resolve_paths(x, x.copy(), None, x.copy(), *prepare(planes, spheres), *scratch(8))
     return time.perf_counter() - start
+
+
+def _reach(sphere: np.ndarray) -> float:
+    """The squared radius the float32 pass tests, rounded up past the float32 centre's rounding
+    (at most 2^-24 of each coordinate, counted twice), the rounding of a start rebuilt from the
+    displacement (x1 - d: two roundings of at most 2^-24 of |c| + r near the ball) and the
+    rounding of the square."""
+    r = sphere[RADIUS] + 2.0 ** -21 * (abs(sphere[CX]) + abs(sphere[CY]) + abs(sphere[CZ]) + sphere[RADIUS])
+    return r * r * (1.0 + 2.0 ** -20)
 
 
 def pack(colliders, dt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -398,3 +419,10 @@ def scratch(block: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.empty(block, dtype=np.uint8), np.empty(block, dtype=np.int64), np.empty((CANDIDATE_ROWS, block))
 
 
+def prepare(planes: np.ndarray, spheres: np.ndarray) -> tuple:
+    """``resolve_paths``' view of packed colliders (``pack``): (planes, spheres, moving, marks),
+    planes None when there are none (their code is not compiled), spheres likewise, moving None
+    when no collider moved over the step (the moving-surface code is not compiled), else True."""
+    moving = bool(planes[:, FIELD:FIELD + 12].any() or spheres[:, FIELD:FIELD + 12].any())
+    return (planes if len(planes) else None, spheres if len(spheres) else None, True if moving else None,
+            marks(planes, spheres))
