@@ -55,7 +55,7 @@ inside."""
 ROUND32 = 2.0 ** -18
 """Relative slack of the float32 sphere mark, times |x0 - c|^2 + |x1 - x0|^2 (``_mark``)."""
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _bounce(vx, vy, vz, nx, ny, nz, restitution, friction):
     """The velocity after a contact with unit normal n: the normal part times -restitution if
     it points inwards (kept otherwise), the tangential part times (1 - friction)."""
@@ -65,7 +65,7 @@ def _bounce(vx, vy, vz, nx, ny, nz, restitution, friction):
     return ((vx - vn * nx) * keep + out * nx, (vy - vn * ny) * keep + out * ny, (vz - vn * nz) * keep + out * nz)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _relative_bounce(vx, vy, vz, x, y, z, nx, ny, nz, restitution, friction, u):
     """``_bounce`` of the velocity relative to the collider's surface at (x, y, z), which moves
     at U [x, 1] (``u``: the 12 entries of U, row-major, ``_field``)."""
@@ -84,7 +84,7 @@ def _field(c):
             c[f + 10], c[f + 11])
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _swept(px, py, pz, u, dt):
     """The path's start seen from where the collider is now: x0 moved with the collider over
     the step, x0 + dt U [x0, 1] (``u``: U's 12 entries, ``_field``)."""
@@ -174,10 +174,13 @@ def _gather(x1, v, b, displaced, planes, spheres, moving, marks, mask, index, h)
             for i in range(n):
                 mask[i] |= np.uint8(_near(a, c, i, p, displaced, planes, spheres, None))
     m = np.int64(0)  # not the literal 0: the kernels m is passed to compile once, for int64
-    words = mask.view(np.uint64)
-    for w in range((n + 7) // 8):  # 8 marks at a time: most words are 0
-        if words[w]:
-            for i in range(8 * w, min(8 * w + 8, n)):
+    for w in range(0, n, 32):  # 32 marks at a time: most are all 0
+        e = min(w + 32, n)
+        marked = np.uint8(0)
+        for i in range(w, e):
+            marked |= mask[i]
+        if marked:
+            for i in range(w, e):
                 index[m] = i
                 m += mask[i] != 0
     for k in range(m):
@@ -192,121 +195,102 @@ def _gather(x1, v, b, displaced, planes, spheres, moving, marks, mask, index, h)
     return m
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
-def _plane_rows(h, m, plane, first, moving) -> int:
-    """One plane over the m gathered candidates ``h`` (float64 rows px py pz x y z vx vy vz
-    moved), branch-free; returns the hits. ``first``: the path test (x1 inside: put on the
-    plane at the crossing if x0 was outside, else pushed out from x1); otherwise the re-test
-    after the spheres: push-out only, of the candidates a sphere moved (h[9] = 1). ``moving``
-    (None or True, a constant where it is inlined): the path starts where x0 is seen from the
-    plane now (``_swept``), and the bounce is relative to the plane's surface velocity."""
-    nx, ny, nz, offset = plane[NX], plane[NY], plane[NZ], plane[OFFSET]
-    restitution, friction = plane[RESTITUTION], plane[FRICTION]
-    u, dt = _field(plane), plane[DT]
-    base = MARGIN * (1.0 + abs(offset))
-    hits = 0
-    for k in range(m):
-        px, py, pz, x, y, z = h[0, k], h[1, k], h[2, k], h[3, k], h[4, k], h[5, k]
-        if moving is not None:
-            px, py, pz = _swept(px, py, pz, u, dt)
-        d1 = x * nx + y * ny + z * nz - offset
-        hit = (d1 < 0.0) & (first | (h[9, k] != 0.0))
-        d0 = px * nx + py * ny + pz * nz - offset
-        cross = first & (d0 >= 0.0) & hit  # the path's point at distance 0, s = d0 / (d0 - d1)
-        s = d0 / (d0 - d1 if cross else 1.0)
-        x = px + s * (x - px) if cross else x
-        y = py + s * (y - py) if cross else y
-        z = pz + s * (z - pz) if cross else z
-        depth = x * nx + y * ny + z * nz - offset - (base + MARGIN * max(abs(x), abs(y), abs(z)))
-        if moving is not None:
-            vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], x, y, z, nx, ny, nz, restitution, friction, u)
-        else:
-            vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
-        # selects, not branches: every value is computed
-        h[3, k] = _f32(x - depth * nx) if hit else h[3, k]
-        h[4, k] = _f32(y - depth * ny) if hit else h[4, k]
-        h[5, k] = _f32(z - depth * nz) if hit else h[5, k]
-        h[6, k], h[7, k], h[8, k] = (vx, vy, vz) if hit else (h[6, k], h[7, k], h[8, k])
-        hits += hit
-    return hits
-
-
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _planes(h, m, planes, first, moving) -> int:
-    """Each plane in turn over the m gathered candidates (``_plane_rows``); returns the hits.
-    With ``moving`` None (no collider moved) only the still plane's loop is compiled; else a
-    plane that moved takes the loop with the surface-velocity code."""
+    """Each plane in turn over the m gathered candidates ``h`` (float64 rows px py pz x y z vx
+    vy vz moved), branch-free; returns the hits. ``first``: the path test (x1 inside: put on the
+    plane at the crossing if x0 was outside, else pushed out from x1); otherwise the re-test
+    after the spheres: push-out only, of the candidates a sphere moved (h[9] = 1). A plane that
+    moved (only looked for when ``moving`` is not None: else that code is not compiled) tests
+    the path from where x0 is seen from the plane now (``_swept``), and bounces relative to its
+    surface velocity."""
     hits = 0
     for j in range(planes.shape[0]):
-        if moving is not None and _moving(planes[j]):
-            hits += _plane_rows(h, m, planes[j], first, True)
-        else:
-            hits += _plane_rows(h, m, planes[j], first, None)
-    return hits
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
-def _sphere_rows(h, m, sphere, moving) -> int:
-    """One sphere over the m gathered candidates (``_plane_rows``), branch-free; returns the
-    hits and sets h[9] = 1 on them. A path starting outside that meets the ball (the first root
-    of |x0 + s (x1 - x0) - c| = r in [0, 1]) is put on the surface there; a particle ending
-    inside without crossing is pushed out from x1; either leaves along the radius through that
-    point. ``moving`` (None or True, a constant where it is inlined): the path starts where x0
-    is seen from the sphere now (``_swept``: a fast ball does not pass through what it meets),
-    and the bounce is relative to the surface velocity."""
-    cx, cy, cz, r = sphere[CX], sphere[CY], sphere[CZ], sphere[RADIUS]
-    restitution, friction = sphere[RESTITUTION], sphere[FRICTION]
-    u, dt = _field(sphere), sphere[DT]
-    out = r + MARGIN * (1.0 + max(abs(cx), abs(cy), abs(cz)) + r)
-    r2 = r * r
-    hits = 0
-    for k in range(m):
-        px, py, pz = h[0, k], h[1, k], h[2, k]
-        if moving is not None:
-            px, py, pz = _swept(px, py, pz, u, dt)
-        q0x, q0y, q0z = px - cx, py - cy, pz - cz
-        sx, sy, sz = h[3, k] - px, h[4, k] - py, h[5, k] - pz
-        q1x, q1y, q1z = q0x + sx, q0y + sy, q0z + sz
-        c1 = q1x * q1x + q1y * q1y + q1z * q1z - r2
-        c0 = q0x * q0x + q0y * q0y + q0z * q0z - r2
-        a = sx * sx + sy * sy + sz * sz
-        b = q0x * sx + q0y * sy + q0z * sz
-        disc = b * b - a * c0  # first root of a s^2 + 2 b s + c0 = 0, for paths starting outside
-        root = (-b - np.sqrt(disc if disc > 0.0 else 0.0)) / (a if a > 0.0 else 1.0)
-        crossed = (c0 >= 0.0) & (a > 0.0) & (disc >= 0.0) & (root >= 0.0) & (root <= 1.0)
-        hit = crossed | (c1 < 0.0)
-        # the hit seen from the centre (or, for a particle found inside, its end point)
-        rx = q0x + root * sx if crossed else q1x
-        ry = q0y + root * sy if crossed else q1y
-        rz = q0z + root * sz if crossed else q1z
-        length = np.sqrt(rx * rx + ry * ry + rz * rz)
-        centre = length == 0.0  # exactly at the centre: leave upwards
-        inverse = 1.0 / (1.0 if centre else length)
-        nx, ny, nz = (0.0 if centre else rx * inverse), (1.0 if centre else ry * inverse), (0.0 if centre else rz * inverse)
-        if moving is not None:
-            vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], cx + nx * r, cy + ny * r, cz + nz * r,
-                                          nx, ny, nz, restitution, friction, u)
-        else:
-            vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
-        # selects, not branches: every value is computed
-        h[3, k] = _f32(cx + nx * out) if hit else h[3, k]
-        h[4, k] = _f32(cy + ny * out) if hit else h[4, k]
-        h[5, k] = _f32(cz + nz * out) if hit else h[5, k]
-        h[6, k], h[7, k], h[8, k] = (vx, vy, vz) if hit else (h[6, k], h[7, k], h[8, k])
-        h[9, k] = 1.0 if hit else h[9, k]
-        hits += hit
+        plane = planes[j]
+        nx, ny, nz, offset = plane[NX], plane[NY], plane[NZ], plane[OFFSET]
+        restitution, friction = plane[RESTITUTION], plane[FRICTION]
+        u, dt = _field(plane), plane[DT]
+        base = MARGIN * (1.0 + abs(offset))
+        shifted = moving is not None and _moving(plane)
+        for k in range(m):
+            px, py, pz, x, y, z = h[0, k], h[1, k], h[2, k], h[3, k], h[4, k], h[5, k]
+            if shifted:
+                px, py, pz = _swept(px, py, pz, u, dt)
+            d1 = x * nx + y * ny + z * nz - offset
+            hit = (d1 < 0.0) & (first | (h[9, k] != 0.0))
+            d0 = px * nx + py * ny + pz * nz - offset
+            cross = first & (d0 >= 0.0) & hit  # the path's point at distance 0, s = d0 / (d0 - d1)
+            s = d0 / (d0 - d1 if cross else 1.0)
+            x = px + s * (x - px) if cross else x
+            y = py + s * (y - py) if cross else y
+            z = pz + s * (z - pz) if cross else z
+            depth = x * nx + y * ny + z * nz - offset - (base + MARGIN * max(abs(x), abs(y), abs(z)))
+            if shifted:
+                vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], x, y, z, nx, ny, nz, restitution, friction, u)
+            else:
+                vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
+            # selects, not branches: every value is computed
+            h[3, k] = _f32(x - depth * nx) if hit else h[3, k]
+            h[4, k] = _f32(y - depth * ny) if hit else h[4, k]
+            h[5, k] = _f32(z - depth * nz) if hit else h[5, k]
+            h[6, k], h[7, k], h[8, k] = (vx, vy, vz) if hit else (h[6, k], h[7, k], h[8, k])
+            hits += hit
     return hits
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _spheres(h, m, spheres, moving) -> int:
-    """Each sphere in turn over the m gathered candidates (``_sphere_rows``), as ``_planes``."""
+    """Each sphere in turn over the m gathered candidates (``_planes``), branch-free; returns
+    the hits and sets h[9] = 1 on them. A path starting outside that meets the ball (the first
+    root of |x0 + s (x1 - x0) - c| = r in [0, 1]) is put on the surface there; a particle ending
+    inside without crossing is pushed out from x1; either leaves along the radius through that
+    point. A sphere that moved (as in ``_planes``) tests the path from where x0 is seen from it
+    now (``_swept``: a fast ball does not pass through what it meets), and bounces relative to
+    its surface velocity."""
     hits = 0
     for j in range(spheres.shape[0]):
-        if moving is not None and _moving(spheres[j]):
-            hits += _sphere_rows(h, m, spheres[j], True)
-        else:
-            hits += _sphere_rows(h, m, spheres[j], None)
+        sphere = spheres[j]
+        cx, cy, cz, r = sphere[CX], sphere[CY], sphere[CZ], sphere[RADIUS]
+        restitution, friction = sphere[RESTITUTION], sphere[FRICTION]
+        u, dt = _field(sphere), sphere[DT]
+        out = r + MARGIN * (1.0 + max(abs(cx), abs(cy), abs(cz)) + r)
+        r2 = r * r
+        shifted = moving is not None and _moving(sphere)
+        for k in range(m):
+            px, py, pz = h[0, k], h[1, k], h[2, k]
+            if shifted:
+                px, py, pz = _swept(px, py, pz, u, dt)
+            q0x, q0y, q0z = px - cx, py - cy, pz - cz
+            sx, sy, sz = h[3, k] - px, h[4, k] - py, h[5, k] - pz
+            q1x, q1y, q1z = q0x + sx, q0y + sy, q0z + sz
+            c1 = q1x * q1x + q1y * q1y + q1z * q1z - r2
+            c0 = q0x * q0x + q0y * q0y + q0z * q0z - r2
+            a = sx * sx + sy * sy + sz * sz
+            b = q0x * sx + q0y * sy + q0z * sz
+            disc = b * b - a * c0  # first root of a s^2 + 2 b s + c0 = 0, for paths starting outside
+            root = (-b - np.sqrt(disc if disc > 0.0 else 0.0)) / (a if a > 0.0 else 1.0)
+            crossed = (c0 >= 0.0) & (a > 0.0) & (disc >= 0.0) & (root >= 0.0) & (root <= 1.0)
+            hit = crossed | (c1 < 0.0)
+            # the hit seen from the centre (or, for a particle found inside, its end point)
+            rx = q0x + root * sx if crossed else q1x
+            ry = q0y + root * sy if crossed else q1y
+            rz = q0z + root * sz if crossed else q1z
+            length = np.sqrt(rx * rx + ry * ry + rz * rz)
+            centre = length == 0.0  # exactly at the centre: leave upwards
+            inverse = 1.0 / (1.0 if centre else length)
+            nx, ny, nz = (0.0 if centre else rx * inverse), (1.0 if centre else ry * inverse), (0.0 if centre else rz * inverse)
+            if shifted:
+                vx, vy, vz = _relative_bounce(h[6, k], h[7, k], h[8, k], cx + nx * r, cy + ny * r, cz + nz * r,
+                                              nx, ny, nz, restitution, friction, u)
+            else:
+                vx, vy, vz = _bounce(h[6, k], h[7, k], h[8, k], nx, ny, nz, restitution, friction)
+            # selects, not branches: every value is computed
+            h[3, k] = _f32(cx + nx * out) if hit else h[3, k]
+            h[4, k] = _f32(cy + ny * out) if hit else h[4, k]
+            h[5, k] = _f32(cz + nz * out) if hit else h[5, k]
+            h[6, k], h[7, k], h[8, k] = (vx, vy, vz) if hit else (h[6, k], h[7, k], h[8, k])
+            h[9, k] = 1.0 if hit else h[9, k]
+            hits += hit
     return hits
 
 
