@@ -9,8 +9,8 @@ Two systems in stage DYNAMICS bracket DynamicsSystem, and the work runs inside i
   of 16k particles right after DynamicsSystem integrated it, while the block's positions
   after the step (x1) and its displacement (v dt, the scratch dynamics added: x0 = x1 - v dt,
   exact in float64 up to the float32 rounding of that addition, so dynamics copies no old
-  positions) are in cache: one compiled pass (numba, ``_block``) finds and resolves the
-  block's collisions in place.
+  positions) are in cache: one compiled call (numba, ``resolve_paths``) finds and resolves
+  the block's collisions in place.
 - ``CollisionSystem`` (after DynamicsSystem) handles what the hook did not see: a pool not
   integrated this step (time 0, every particle born this step) has not moved, so only
   push-out; and the fallback below. It also sums the hits of the step (``contacts``).
@@ -60,7 +60,8 @@ _EYE = np.eye(4)
 def kernels():
     """The compiled collision kernels (collision_kernels.py), imported on first use: numba's
     import alone costs a second or two, which a scene without colliders should not pay. Each
-    kernel compiles (or loads from numba's cache) on its first call, for the shapes it is given."""
+    kernel compiles (or loads from numba's cache) on its first call, only for the shapes a scene
+    has (docs/collisions.md, what is compiled)."""
     from ecs_anim.systems import collision_kernels
 
     return collision_kernels

@@ -2,6 +2,21 @@
 particles, the paths x0 -> x1 that meet the packed plane and sphere colliders. The systems
 that call them are in collision.py; why each rounding slack is enough is in docs/collisions.md.
 
+Calling contract (the systems use it; so can a fused particle step, per block or per pool)::
+
+    planes, spheres = pack(colliders, dt)        # (P, ROW), (S, ROW) float64
+    args = prepare(planes, spheres)              # (planes or None, spheres or None, moving or None, marks)
+    mask, index, h = scratch(block)
+    hits = resolve_paths(x1, v, None, moved, *args, mask, index, h)  # moved = x1 - x0, the displacement
+    hits = resolve_paths(x1, v, x0, None, *args, mask, index, h)     # or x0 itself
+
+x1, v and x0 or moved: (n, 3) float32, C-contiguous, any n (done in blocks of len(mask));
+x1 and v are written in place. Only the code of the shapes present, and of moving colliders
+when one moved, is compiled, once each (docs/collisions.md, what is compiled): a few seconds
+cold. ``resolve_block(x1, v, x0, planes, spheres, marks, mask, index, h, displaced=False)``, the
+earlier contract (one block, ``pack``'s arrays as they are, ``marks``), still works, with the
+same results, but compiles every path on its first call.
+
 The layouts below name every column the kernels read: a packed collider row (``pack``), a mark
 pass (``marks``) and the gathered candidates of a block.
 """
@@ -174,13 +189,10 @@ def _gather(x1, v, b, displaced, planes, spheres, moving, marks, mask, index, h)
             for i in range(n):
                 mask[i] |= np.uint8(_near(a, c, i, p, displaced, planes, spheres, None))
     m = np.int64(0)  # not the literal 0: the kernels m is passed to compile once, for int64
-    for w in range(0, n, 32):  # 32 marks at a time: most are all 0
-        e = min(w + 32, n)
-        marked = np.uint8(0)
-        for i in range(w, e):
-            marked |= mask[i]
-        if marked:
-            for i in range(w, e):
+    words = mask.view(np.uint64)
+    for w in range((n + 7) // 8):  # 8 marks at a time: most words are 0
+        if words[w]:
+            for i in range(8 * w, min(8 * w + 8, n)):
                 index[m] = i
                 m += mask[i] != 0
     for k in range(m):
@@ -399,7 +411,7 @@ def marks(planes: np.ndarray, spheres: np.ndarray) -> np.ndarray:
 
 
 def scratch(block: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The kernel's scratch for blocks of ``resolve_block`` rows: mask, index, gathered candidates."""
+    """The kernel's scratch for blocks of ``block`` rows (a multiple of 8): mask, index, gathered candidates."""
     return np.empty(block, dtype=np.uint8), np.empty(block, dtype=np.int64), np.empty((CANDIDATE_ROWS, block))
 
 

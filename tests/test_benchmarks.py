@@ -31,7 +31,7 @@ RUNS = [
                  ["frames/s, ", "MB per frame", "speed-up 2 workers / 1", "2-worker frames"],
                  marks=pytest.mark.gl, id="bake.py"),  # headless EGL, Dask workers
     (["aging.py", "--sizes", "10000", "--repeats", "3"], ["birth-time ms", "running-sum ms", "ratio"]),
-    (["cold_start.py", "--scene", "scenes/robot_arm.yaml", "--time", "0.1", "--repeats", "1"],
+    (["cold_start.py", "--scenes", "scenes/robot_arm.yaml", "--time", "0.1", "--repeats", "1"],
      ["render scenes/robot_arm.yaml: cold", "validate scenes/robot_arm.yaml: cold", "cold - warm"]),  # no kernels: fast
     (["gltf.py", "--smoke"], ["60 joints", "import (App.load) ms", "step ms", "glTF/BVH"]),
 ]
