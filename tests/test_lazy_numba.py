@@ -3,6 +3,7 @@ alone costs a second or two, and the collision kernels compile only when a colli
 scene with colliders compiles only the kernels of its shapes, one version each (a cold start
 compiles in seconds, not the half minute of every path)."""
 
+import os
 import subprocess
 import sys
 
@@ -38,8 +39,9 @@ def test_a_scene_with_colliders_imports_the_collision_kernels():
     assert "numba" in _imported("inspect", ROOT / "scenes" / "collisions.yaml", "--time", "0.05")
 
 
-# steps a scene, then lists the collision kernels this process compiled (or loaded from the cache)
-# and how many versions of each
+# steps a scene, then lists the collision kernels this process compiled and how many versions of
+# each (run on an empty numba cache: a kernel loaded from the cache brings its callees' code along,
+# and they show no signature)
 COMPILED = """
 import sys
 from ecs_anim import App
@@ -49,21 +51,23 @@ print({name: len(f.signatures) for name, f in vars(kernels).items() if getattr(f
 """
 
 
-def _compiled(scene):
+def _compiled(scene, cache):
     result = subprocess.run([sys.executable, "-c", COMPILED, str(ROOT / "scenes" / scene)], capture_output=True,
-                            text=True, cwd=ROOT, timeout=300)
+                            text=True, cwd=ROOT, timeout=300, env={**os.environ, "NUMBA_CACHE_DIR": str(cache)})
     assert result.returncode == 0, result.stderr
     return eval(result.stdout.splitlines()[-1])  # noqa: S307 - a dict literal this test's own probe printed
 
 
-@pytest.mark.parametrize("scene, shapes, absent", [
-    ("rain.yaml", {"_planes"}, {"_spheres", "_swept", "_relative_bounce"}),  # one still plane
-    ("showcase.yaml", {"_planes", "_spheres"}, {"_swept", "_relative_bounce"}),  # a still plane and sphere
-    ("bat.yaml", {"_planes", "_spheres", "_swept", "_relative_bounce"}, set()),  # the sphere moves
+@pytest.mark.parametrize("scene, shapes, absent, versions", [
+    ("rain.yaml", {"_planes"}, {"_spheres", "_swept", "_relative_bounce"}, 1),  # one still plane
+    ("showcase.yaml", {"_planes", "_spheres"}, {"_swept", "_relative_bounce"}, 1),  # a still plane and sphere
+    # the ball is still on the first step, then swings: the still version, then the moving one
+    ("bat.yaml", {"_planes", "_spheres", "_swept", "_relative_bounce"}, set(), 2),
 ], ids=["plane", "plane-sphere", "moving-sphere"])
-def test_a_scene_compiles_only_the_kernels_of_its_shapes_once_each(scene, shapes, absent):
-    compiled = _compiled(scene)
+def test_a_scene_compiles_only_the_kernels_of_its_shapes_once_each(scene, shapes, absent, versions, tmp_path):
+    compiled = _compiled(scene, tmp_path)
     assert shapes <= compiled.keys() and not absent & compiled.keys(), \
         f"{scene}: expected {sorted(shapes)} and none of {sorted(absent)} compiled, got {compiled}"
-    assert all(count == 1 for count in compiled.values()), f"{scene}: a kernel compiled more than once: {compiled}"
+    assert all(count <= versions for count in compiled.values()), \
+        f"{scene}: a kernel compiled more than {versions} version(s): {compiled}"
     assert "resolve_block" not in compiled, f"{scene}: the systems use resolve_paths, not resolve_block"
