@@ -153,8 +153,8 @@ def parameters(emitter, pool, forces, world, t: float, dt: float, time: float, n
 def run(settings: FusedStep, emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float,
         colliders: tuple | None = None) -> int:
     """One fused step of ``pool`` (births at ``time``, forces at ``t``, ages at ``time``, the death
-    rule for ``next_time``); ``colliders``: (planes, spheres, marks) of the collision kernels, or
-    None. Sets ``pool.born``; returns the collision hits."""
+    rule for ``next_time``); ``colliders``: (planes, spheres, moving, marks) of the collision
+    kernels (collision_kernels.prepare), or None. Sets ``pool.born``; returns the collision hits."""
     from ecs_anim.systems import fused_kernel as k
 
     p = parameters(emitter, pool, forces, world, t, dt, time, next_time)
