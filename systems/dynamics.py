@@ -112,7 +112,7 @@ class DynamicsSystem(System):
                     transform = app.try_component(entity, Transform)
                     world = transform.world if transform is not None else np.eye(4)
                     hits = fused_step.run(app.resource(fused_step.FusedStep), emitter, pool, forces, world, t, dt,
-                                          clock.time, next_time, colliders)
+                                          clock.time, next_time, colliders, fused_step.source_kind(app, emitter))
                     if colliders is not None:
                         wanted[0].record(pool, hits)
                     pool.aged = True

@@ -35,7 +35,20 @@ MODE = 21  #: 0 no force, 1 uniform only (v += kick), 2 drag (v += (f dt / m + k
 SEMI_IMPLICIT = 22  #: 1: v first, then x with the new v
 ALL_BORN = 23  #: 1 at the pool's first evaluation: every particle is born
 INTEGRATE = 24  #: 1 when dt > 0
-PARAMS = 25
+SHAPE = 25  #: the source: POINT or BOX
+# the box source's entries (systems/box_source.py), float64 values
+BOX_CENTER = 26  #: 26, 27, 28: the box's centre, entity space (emitter.position)
+BOX_SIZE = 29  #: 29, 30, 31: its extent along the entity's axes
+BOX_WORLD = 32  #: 32 .. 43: the entity's world matrix, rows 0 to 2 of 4 entries
+BOX_VELOCITY = 44  #: 44, 45, 46: the newborns' mean velocity, world space
+BOX_SPEED_MIN = 47  #: speed_min of the spread
+BOX_SPEED_SPAN = 48  #: speed_max - speed_min
+BOX_COLOR = 49  #: 49, 50, 51: colour at birth
+BOX_VARIATION = 52  #: 52, 53, 54: colour variation
+PARAMS = 55
+
+POINT, BOX = 0, 1
+"""The sources with a compiled form: systems/emission.point_source, systems/box_source.box_source."""
 
 _GAMMA, _MIX1, _MIX2 = np.uint64(GAMMA), np.uint64(MIX1), np.uint64(MIX2)
 
@@ -57,6 +70,11 @@ def _draw(key, i, column):
 @numba.njit(**_FLAGS, inline="always")
 def _uniform32(key, i, column):
     return np.float32(_draw(key, i, column) >> np.uint64(40)) * np.float32(2.0**-24)
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _uniform64(key, i, column):
+    return np.float64(_draw(key, i, column) >> np.uint64(11)) * 2.0**-53
 
 
 @numba.njit(**_FLAGS, inline="always")
@@ -91,7 +109,8 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
     particle's displacement x1 - x0 (0 for a newborn), for the collision pass.
 
     Four loops over the block, which stays in cache, each without a per-particle branch so
-    the compiler can vectorise them: the newborns listed (the dying flags read 8 at a time when the block starts at a multiple of 8),
+    the compiler can vectorise them: the newborns listed (the dying flags read 8 at a time when
+    the block starts at a multiple of 8),
     everyone integrated, the newborns' birth state written over theirs, every age and death
     drawn. A particle's numbers are those of the one-particle-at-a-time rule."""
     f32 = np.float32
@@ -120,14 +139,41 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
     if integrate:
         _integrate(n, xs, vs, moved, p)
     time = p[TIME]
+    zero = f32(0.0)
+    keep_moved = moved.shape[0] > 0
+    births = birth[start:stop]
+    if p[SHAPE] == BOX:
+        _box_births(start, born[first:k], xs, vs, cs, p, key)
+    else:
+        _point_births(start, born[first:k], xs, vs, cs, p, key)
+    for q in range(first, k):
+        i = born[q] - start
+        births[i] = time
+        if keep_moved:
+            moved[3 * i] = moved[3 * i + 1] = moved[3 * i + 2] = zero
+    if keep_moved and not integrate:
+        moved[:] = zero
+    next_time, age_floor, death_scale = p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE]
+    ages, flags = age[start:stop], dying[start:stop]
+    for i in range(n):
+        b = births[i]
+        ages[i] = time - b
+        u = np.float64(np.uint32(_draw(key, start + i, DEATH) >> np.uint64(32))) * death_scale
+        flags[i] = (next_time - b) - age_floor > u
+    return k - first
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _point_births(start, born, xs, vs, cs, p, key):
+    """The point source's birth state of the newborns ``born`` (pool indices) written into the
+    block's flat views: speed, direction (z, azimuth), colour, as systems/emission.point_source."""
+    f32 = np.float32
     sx, sy, sz = f32(p[SOURCE]), f32(p[SOURCE + 1]), f32(p[SOURCE + 2])
     speed_min, speed_span = f32(p[SPEED_MIN]), f32(p[SPEED_SPAN])
     cr, cg, cb = f32(p[COLOR]), f32(p[COLOR + 1]), f32(p[COLOR + 2])
     vr, vg, vb = f32(p[VARIATION]), f32(p[VARIATION + 1]), f32(p[VARIATION + 2])
     zero, one, two = f32(0.0), f32(1.0), f32(2.0)
-    keep_moved = moved.shape[0] > 0
-    births = birth[start:stop]
-    for q in range(first, k):  # the point source: speed, direction (z, azimuth), colour
+    for q in range(born.shape[0]):
         i = born[q]
         j = 3 * (i - start)
         speed = _uniform32(key, i, 0) * speed_span + speed_min
@@ -139,19 +185,34 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
         cs[j] = _uniform32(key, i, 3) * vr + cr
         cs[j + 1] = _uniform32(key, i, 4) * vg + cg
         cs[j + 2] = _uniform32(key, i, 5) * vb + cb
-        births[i - start] = time
-        if keep_moved:
-            moved[j] = moved[j + 1] = moved[j + 2] = zero
-    if keep_moved and not integrate:
-        moved[:] = zero
-    next_time, age_floor, death_scale = p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE]
-    ages, flags = age[start:stop], dying[start:stop]
-    for i in range(n):
-        b = births[i]
-        ages[i] = time - b
-        u = np.float64(np.uint32(_draw(key, start + i, DEATH) >> np.uint64(32))) * death_scale
-        flags[i] = (next_time - b) - age_floor > u
-    return k - first
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _box_births(start, born, xs, vs, cs, p, key):
+    """The box source's birth state, as systems/box_source.box_source computes it (float64, in
+    its order, rounded to float32): position in the box through the world matrix, the mean
+    velocity plus a direction times a speed, colour."""
+    f32 = np.float32
+    one, two, zero = f32(1.0), f32(2.0), f32(0.0)
+    w = p[BOX_WORLD:BOX_WORLD + 12]
+    for q in range(born.shape[0]):
+        i = born[q]
+        j = 3 * (i - start)
+        lx = (_uniform64(key, i, 0) - 0.5) * p[BOX_SIZE] + p[BOX_CENTER]
+        ly = (_uniform64(key, i, 1) - 0.5) * p[BOX_SIZE + 1] + p[BOX_CENTER + 1]
+        lz = (_uniform64(key, i, 2) - 0.5) * p[BOX_SIZE + 2] + p[BOX_CENTER + 2]
+        for row in range(3):
+            xs[j + row] = f32(lx * w[4 * row] + ly * w[4 * row + 1] + lz * w[4 * row + 2] + w[4 * row + 3])
+        z = _uniform32(key, i, 3) * two - one
+        cos, sin = _turn_cos_sin(_uniform32(key, i, 4))
+        r = np.sqrt(max(zero, one - z * z))
+        speed = p[BOX_SPEED_MIN] + p[BOX_SPEED_SPAN] * _uniform64(key, i, 5)
+        vs[j] = f32(np.float64(r * cos) * speed + p[BOX_VELOCITY])
+        vs[j + 1] = f32(np.float64(r * sin) * speed + p[BOX_VELOCITY + 1])
+        vs[j + 2] = f32(np.float64(z) * speed + p[BOX_VELOCITY + 2])
+        for channel in range(3):
+            u = _uniform64(key, i, 6 + channel)
+            cs[j + channel] = f32(p[BOX_COLOR + channel] + u * p[BOX_VARIATION + channel])
 
 
 @numba.njit(**_FLAGS)

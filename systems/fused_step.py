@@ -1,7 +1,7 @@
 """The fused particle step: a pool's births, forces, Euler, collisions and aging in one pass.
 
 A pool takes the fused step when everything its step needs has a compiled form: the point
-source (systems/emission.point_source), forces that are uniform (``Force.uniform``, summed to one
+source (systems/emission.point_source) or the box source (systems/box_source.box_source), forces that are uniform (``Force.uniform``, summed to one
 vector per step) or linear in velocity (``Force.linear_drag``: the built-in drag), one mass for
 all particles, and the only systems of the particle stages (EMISSION, DYNAMICS, AGING) are the
 built-in ones (``fused_safe``: EmissionSystem, ColliderPlacement, DynamicsSystem,
@@ -109,16 +109,25 @@ def schedule_fusable(app) -> bool:
 
 def pool_fusable(app, emitter, pool, forces) -> bool:
     """Whether this pool's step has a compiled form (see the module docstring)."""
-    from ecs_anim.systems.emission import point_source
-
-    if pool.uniform_mass is None or app.registry(EMITTER_SHAPES)[emitter.shape].source is not point_source:
+    if pool.uniform_mass is None or source_kind(app, emitter) is None:
         return False
     field = [f for f in forces if not f.uniform]
     return len(field) <= 1 and all(getattr(f, "linear_drag", None) is not None for f in field)
 
 
-def parameters(emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float):
-    """The kernel's parameter row (systems/fused_kernel.py names its entries) for one step."""
+def source_kind(app, emitter) -> int | None:
+    """fused_kernel.POINT or BOX when the emitter's shape has one of the sources with a compiled
+    form (systems/emission.point_source, systems/box_source.box_source), else None."""
+    from ecs_anim.systems import fused_kernel as k
+    from ecs_anim.systems.box_source import box_source
+    from ecs_anim.systems.emission import point_source
+
+    return {point_source: k.POINT, box_source: k.BOX}.get(app.registry(EMITTER_SHAPES)[emitter.shape].source)
+
+
+def parameters(emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float, kind: int = 0):
+    """The kernel's parameter row (systems/fused_kernel.py names its entries) for one step of a
+    source of ``kind`` (``source_kind``)."""
     from ecs_anim.systems import fused_kernel as k
     from ecs_anim.systems.aging import AGE_TOLERANCE, death_scale
 
@@ -147,17 +156,27 @@ def parameters(emitter, pool, forces, world, t: float, dt: float, time: float, n
     p[k.SEMI_IMPLICIT] = emitter.integrator == "semi_implicit"
     p[k.ALL_BORN] = not pool.emitted
     p[k.INTEGRATE] = dt > 0.0 and pool.emitted
+    p[k.SHAPE] = kind
+    if kind == k.BOX:
+        p[k.BOX_CENTER:k.BOX_CENTER + 3] = emitter.position
+        p[k.BOX_SIZE:k.BOX_SIZE + 3] = emitter.params["size"]
+        p[k.BOX_WORLD:k.BOX_WORLD + 12] = world[:3, :4].reshape(-1)
+        p[k.BOX_VELOCITY:k.BOX_VELOCITY + 3] = emitter.params["velocity"]
+        p[k.BOX_SPEED_MIN] = emitter.speed_min
+        p[k.BOX_SPEED_SPAN] = np.float64(emitter.speed_max) - emitter.speed_min
+        p[k.BOX_COLOR:k.BOX_COLOR + 3] = emitter.color
+        p[k.BOX_VARIATION:k.BOX_VARIATION + 3] = emitter.color_variation
     return p
 
 
 def run(settings: FusedStep, emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float,
-        colliders: tuple | None = None) -> int:
+        colliders: tuple | None = None, kind: int = 0) -> int:
     """One fused step of ``pool`` (births at ``time``, forces at ``t``, ages at ``time``, the death
     rule for ``next_time``); ``colliders``: (planes, spheres, marks) of the collision kernels, or
-    None. Sets ``pool.born``; returns the collision hits."""
+    None; ``kind``: the source (``source_kind``). Sets ``pool.born``; returns the collision hits."""
     from ecs_anim.systems import fused_kernel as k
 
-    p = parameters(emitter, pool, forces, world, t, dt, time, next_time)
+    p = parameters(emitter, pool, forces, world, t, dt, time, next_time, kind)
     key = np.uint64(step_key(pool.stream, time))
     born = settings.born_buffer(pool)
     lanes = settings.lanes(pool.count)

@@ -31,6 +31,20 @@ entities:
     forces: [{{constant: [0, -10, 0]}}, {{drag: 0.2}}]
 """
 
+BOX = """
+seed: 5
+timestep_ms: 10
+entities:
+  - name: ground
+    collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0.2, friction: 0.4}
+  - name: fountain
+    transform: {translation: [-1, 3, 0.5], rotation: [20, 65, -30], scale: [1.5, 0.5, 2]}
+    emitter: {count: 40000, shape: box, position: [0.2, -0.1, 0.3], size: [4, 1, 2], velocity: [0.5, -4, 0],
+              speed: [0, 0.7], color: [.6, .7, .8], color_variation: [.1, .2, .3], age: [0.1, 0.5], mass: 0.01}
+    forces: [{constant: [0, -0.098, 0]}, {drag: 0.001}]
+"""
+"""A box source turned, scaled and moved by its entity, over a plane: the fused path's box births."""
+
 
 def _pools(path, steps=40, **settings):
     app = App().load(path)
@@ -47,9 +61,24 @@ def _assert_same(a, b, what):
         assert np.array_equal(a[field], b[field]), f"{what}: {field} differs"
 
 
-@pytest.fixture(params=["explicit_euler", "semi_implicit"])
+@pytest.fixture(params=["explicit_euler", "semi_implicit", "box"])
 def fountain(write_scene, request):
-    return write_scene(FOUNTAIN.format(integrator=request.param))
+    return write_scene(BOX if request.param == "box" else FOUNTAIN.format(integrator=request.param))
+
+
+def test_point_and_box_sources_take_the_fused_path(fountain, monkeypatch):
+    from ecs_anim.systems import dynamics, emission
+
+    original, calls = emission.emit_pool, []
+
+    def counted(*args):
+        calls.append(args)
+        return original(*args)
+
+    monkeypatch.setattr(emission, "emit_pool", counted)
+    monkeypatch.setattr(dynamics, "emit_pool", counted)
+    App().load(fountain).step(5)
+    assert not calls, "the pool took the block path's numpy births instead of the fused step"
 
 
 def test_two_runs_give_the_same_bits(fountain):
