@@ -58,13 +58,37 @@ _C0, _C1, _C2, _C3, _C4, _C5, _C6, _C7 = COS
 _FLAGS = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 
 
+_ROW = np.uint64(COLUMNS * GAMMA & (1 << 64) - 1)  # the counter's step from particle i to i + 1
+
+
 @numba.njit(**_FLAGS, inline="always")
-def _draw(key, i, column):
-    """splitmix64(key + (i COLUMNS + column + 1) GAMMA) (components/draws.py)."""
-    z = key + (np.uint64(i) * np.uint64(COLUMNS) + np.uint64(column + 1)) * _GAMMA
+def _counter(key, i, column):
+    """key + (i COLUMNS + column + 1) GAMMA: the counter of draw ``column`` of particle ``i``;
+    the next particle's is this plus _ROW (mod 2^64)."""
+    return key + (np.uint64(i) * np.uint64(COLUMNS) + np.uint64(column + 1)) * _GAMMA
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _mix(z):
+    """SplitMix64's finaliser (components/draws.mix)."""
     z = (z ^ (z >> np.uint64(30))) * _MIX1
     z = (z ^ (z >> np.uint64(27))) * _MIX2
     return z ^ (z >> np.uint64(31))
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _draw(key, i, column):
+    """splitmix64(key + (i COLUMNS + column + 1) GAMMA) (components/draws.py)."""
+    return _mix(_counter(key, i, column))
+
+
+@numba.njit(**_FLAGS, inline="always")
+def _dies(z, b, next_time, age_floor, death_scale):
+    """The death rule of a particle born at ``b`` with death counter ``z`` (aging.age_and_mark):
+    its top 32 bits as u (an int64 to float64 conversion, exact below 2^32 and cheaper than
+    the unsigned one), compared with the age at the next step."""
+    u = np.float64(np.int64(_mix(z) >> np.uint64(32))) * death_scale
+    return (next_time - b) - age_floor > u
 
 
 @numba.njit(**_FLAGS, inline="always")
@@ -136,30 +160,33 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
             k += dying[i]
     n = stop - start
     xs, vs, cs = x[3 * start:3 * stop], v[3 * start:3 * stop], c[3 * start:3 * stop]  # views from 0: see step_range
-    if integrate:
-        _integrate(n, xs, vs, moved, p)
-    time = p[TIME]
+    ages, births, flags = age[start:stop], birth[start:stop], dying[start:stop]
+    if integrate:  # ages and death draws in the same loop: one pass less (-30% at 1M)
+        _integrate(n, xs, vs, moved, p, ages, births, flags, _counter(key, start, DEATH))
+    time, next_time, age_floor, death_scale = p[TIME], p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE]
     zero = f32(0.0)
     keep_moved = moved.shape[0] > 0
-    births = birth[start:stop]
     if p[SHAPE] == BOX:
         _box_births(start, born[first:k], xs, vs, cs, p, key)
     else:
         _point_births(start, born[first:k], xs, vs, cs, p, key)
-    for q in range(first, k):
+    for q in range(first, k):  # the newborns' birth, and their age and death drawn again from it
         i = born[q] - start
         births[i] = time
+        if integrate:
+            ages[i] = time - time
+            flags[i] = _dies(_counter(key, start + i, DEATH), time, next_time, age_floor, death_scale)
         if keep_moved:
             moved[3 * i] = moved[3 * i + 1] = moved[3 * i + 2] = zero
     if keep_moved and not integrate:
         moved[:] = zero
-    next_time, age_floor, death_scale = p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE]
-    ages, flags = age[start:stop], dying[start:stop]
-    for i in range(n):
-        b = births[i]
-        ages[i] = time - b
-        u = np.float64(np.uint32(_draw(key, start + i, DEATH) >> np.uint64(32))) * death_scale
-        flags[i] = (next_time - b) - age_floor > u
+    if not integrate:
+        z = _counter(key, start, DEATH)
+        for i in range(n):
+            b = births[i]
+            ages[i] = time - b
+            flags[i] = _dies(z, b, next_time, age_floor, death_scale)
+            z += _ROW
     return k - first
 
 
@@ -216,37 +243,46 @@ def _box_births(start, born, xs, vs, cs, p, key):
 
 
 @numba.njit(**_FLAGS)
-def _integrate(n, x, v, moved, p) -> None:
+def _integrate(n, x, v, moved, p, ages, births, flags, z) -> None:
     """Euler over the n particles of a block (``x``, ``v``: its flat views; newborns too: their
-    state is written after),
-    one loop per force mode and integrator; ``moved`` gets v dt when it is not empty. The sums
-    are the block path's: force = 0 + v (-k), v += force dt / m + kick."""
+    state is written after), with every age and death drawn from the birth times as they were
+    (``z``: the block's first death counter; the newborns' are drawn again after), one loop per
+    force mode and integrator; ``moved`` gets v dt when it is not empty. The sums are the block
+    path's: force = 0 + v (-k), v += force dt / m + kick."""
     f32 = np.float32
     kx, ky, kz = f32(p[KICK]), f32(p[KICK + 1]), f32(p[KICK + 2])
     dt, drag, scale = f32(p[DT]), f32(p[DRAG]), f32(p[SCALE])
     mode, semi = int(p[MODE]), p[SEMI_IMPLICIT] != 0.0
+    aging = (p[TIME], p[NEXT_TIME], p[AGE_FLOOR], p[DEATH_SCALE])
     zero = f32(0.0)
     if mode == 0:
         kx = ky = kz = zero
     keep = moved.shape[0] > 0
     if mode == 2:
         if semi:
-            _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, True, True, keep)
+            _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, True, True, keep, ages, births, flags, z, aging)
         else:
-            _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, True, False, keep)
+            _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, True, False, keep, ages, births, flags, z, aging)
     elif semi:
-        _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, False, True, keep)
+        _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, False, True, keep, ages, births, flags, z, aging)
     else:
-        _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, False, False, keep)
+        _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, False, False, keep, ages, births, flags, z, aging)
 
 
 @numba.njit(**_FLAGS, inline="always")
-def _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, dragged, semi, keep):
-    """The Euler loop; ``dragged``, ``semi`` and ``keep`` are constants where it is inlined,
-    so each of its forms is a loop without branches (a kick of 0 adds 0: exact, as the block
-    path leaves v alone, except that -0 becomes +0)."""
+def _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, dragged, semi, keep, ages, births, flags, z, aging):
+    """The Euler loop, with the age and the death draw of each particle (``aging``: time,
+    next time, age floor, death scale; the counter ``z`` steps by _ROW, an add in place of a
+    multiply); ``dragged``, ``semi`` and ``keep`` are constants where it is inlined, so each of
+    its forms is a loop without branches (a kick of 0 adds 0: exact, as the block path leaves
+    v alone, except that -0 becomes +0)."""
     zero = np.float32(0.0)
+    time, next_time, age_floor, death_scale = aging
     for i in range(n):
+        b = births[i]
+        ages[i] = time - b
+        flags[i] = _dies(z, b, next_time, age_floor, death_scale)
+        z += _ROW
         j = 3 * i
         ux, uy, uz = v[j], v[j + 1], v[j + 2]
         if dragged:
