@@ -19,15 +19,21 @@ after it, while it is in cache (systems/fused_collide.py); AgingSystem then skip
 shape acts on the pool, or a system runs between DynamicsSystem and CollisionSystem) the births
 are made in numpy there and the pool takes the block path for that step.
 
-Threads: a pool of at least ``2 * PARALLEL_MIN`` particles is cut into ``FusedStep.threads``
-contiguous ranges of whole blocks, stepped at once (the kernels release the GIL). Every
-particle's step depends only on its own state and its own draws, so the result is the same bits
-for any block size and thread count.
+Threads: a pool of at least ``2 * PARALLEL_MIN`` particles may be cut into ``FusedStep.threads``
+contiguous ranges of whole blocks, stepped at once (the kernels release the GIL). Whether that
+pays depends on the machine and on what else runs on it (on a 2-core machine another busy
+process takes the second core and the hand-off is lost), so the step times itself: each pool
+keeps a running mean of its step's time on one thread and on ``threads``, steps with the faster,
+and every PROBE steps takes the other once to follow a change of load (``FusedStep.adaptive``;
+off, a pool always takes ``threads``). Every particle's step depends only on its own state and
+its own draws, so the result is the same bits for any block size and thread count: the choice
+changes only the time.
 """
 
 from __future__ import annotations
 
 import os
+import time as _time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -39,13 +45,20 @@ from ecs_anim.registries import EMITTER_SHAPES
 BLOCK = 1 << 14
 """Particles per block of the fused pass (the collision pass's scratch is sized by it)."""
 
-PARALLEL_MIN = 1 << 18
-"""Particles per thread below which a pool is stepped on one thread (a thread hand-off costs
-tens of microseconds; 256k particles take about a millisecond)."""
+PARALLEL_MIN = 1 << 15
+"""Particles per thread below which a pool is stepped on one thread, whatever the timings say (a
+thread hand-off costs tens of microseconds; 32k particles take about 0.13 ms on one core)."""
+
+PROBE = 64
+"""Steps between two tries of the thread count not in use (``FusedStep.adaptive``)."""
+
+SMOOTHING = 0.25
+"""Weight of the newest step in the running mean of a thread count's step time."""
 
 PARTICLE_STAGES = (stages.EMISSION, stages.DYNAMICS, stages.AGING)
 
 _EXECUTOR: ThreadPoolExecutor | None = None
+_KINDS: dict | None = None  # source function -> fused_kernel.POINT / BOX (source_kind)
 
 
 def _executor(threads: int) -> ThreadPoolExecutor:
@@ -59,21 +72,49 @@ class FusedStep:
     """The fused step's settings and scratch (an App resource, inserted by ParticlesPlugin; not
     part of a snapshot: it holds no state across steps).
 
-    enabled : False sends every pool down the block path (tests compare the two)
-    block   : particles per block
-    threads : ranges a large pool is cut into (default: up to 2, the cores that pay here)
+    enabled  : False sends every pool down the block path (tests compare the two)
+    block    : particles per block
+    threads  : ranges a large pool may be cut into (default: up to 2, the cores that pay here)
+    adaptive : True: a pool takes one thread or ``threads``, whichever its own steps timed faster
+               (see the module docstring); False: always ``threads``
     """
 
     def __init__(self) -> None:
         self.enabled = True
         self.block = BLOCK
         self.threads = min(2, os.cpu_count() or 1)
+        self.adaptive = True
         self._born: dict[int, np.ndarray] = {}
         self._collide: dict[tuple, tuple] = {}  # (lanes, block) -> per-lane displacement and kernel scratch
+        self._timing: dict[tuple, list] = {}  # (pool id, threads) -> [mean s on 1, mean s on threads, steps]
 
-    def lanes(self, n: int) -> list[tuple[int, int]]:
-        """The contiguous ranges of whole blocks the pool of ``n`` is stepped in, one per thread."""
-        count = max(1, min(self.threads, n // PARALLEL_MIN))
+    def thread_count(self, pool) -> int:
+        """The threads of this step of ``pool``: 1 below 2 PARALLEL_MIN particles; else ``threads``,
+        or with ``adaptive`` the faster of 1 and ``threads`` so far (each tried once first, the
+        other again every PROBE steps)."""
+        most = max(1, min(self.threads, pool.count // PARALLEL_MIN))
+        if most == 1 or not self.adaptive:
+            return most
+        timing = self._timing.setdefault((id(pool), most), [None, None, 0])
+        one, many, steps = timing
+        timing[2] = steps + 1
+        if many is None or one is None:
+            return most if many is None else 1
+        best, other = (1, most) if one <= many else (most, 1)
+        return other if steps % PROBE == PROBE - 1 else best
+
+    def record(self, pool, threads: int, seconds: float) -> None:
+        """Add one step's time on ``threads`` to the pool's running means (``thread_count``)."""
+        timing = self._timing.get((id(pool), max(1, min(self.threads, pool.count // PARALLEL_MIN))))
+        if timing is not None:
+            slot = 0 if threads == 1 else 1
+            timing[slot] = seconds if timing[slot] is None else timing[slot] + SMOOTHING * (seconds - timing[slot])
+
+    def lanes(self, n: int, count: int | None = None) -> list[tuple[int, int]]:
+        """The contiguous ranges of whole blocks the pool of ``n`` is stepped in, one per thread
+        (``count`` threads; None: as many as ``threads`` and PARALLEL_MIN allow)."""
+        if count is None:
+            count = max(1, min(self.threads, n // PARALLEL_MIN))
         blocks = -(-n // self.block)
         per = -(-blocks // count) * self.block  # whole blocks per lane
         return [(s, min(s + per, n)) for s in range(0, n, per)] or [(0, 0)]
@@ -118,11 +159,14 @@ def pool_fusable(app, emitter, pool, forces) -> bool:
 def source_kind(app, emitter) -> int | None:
     """fused_kernel.POINT or BOX when the emitter's shape has one of the sources with a compiled
     form (systems/emission.point_source, systems/box_source.box_source), else None."""
-    from ecs_anim.systems import fused_kernel as k
-    from ecs_anim.systems.box_source import box_source
-    from ecs_anim.systems.emission import point_source
+    global _KINDS
+    if _KINDS is None:  # imported here: emission imports this module
+        from ecs_anim.systems import fused_kernel as k
+        from ecs_anim.systems.box_source import box_source
+        from ecs_anim.systems.emission import point_source
 
-    return {point_source: k.POINT, box_source: k.BOX}.get(app.registry(EMITTER_SHAPES)[emitter.shape].source)
+        _KINDS = {point_source: k.POINT, box_source: k.BOX}
+    return _KINDS.get(app.registry(EMITTER_SHAPES)[emitter.shape].source)
 
 
 def parameters(emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float, kind: int = 0):
@@ -179,7 +223,8 @@ def run(settings: FusedStep, emitter, pool, forces, world, t: float, dt: float, 
     p = parameters(emitter, pool, forces, world, t, dt, time, next_time, kind)
     key = np.uint64(step_key(pool.stream, time))
     born = settings.born_buffer(pool)
-    lanes = settings.lanes(pool.count)
+    threads = settings.thread_count(pool)
+    lanes = settings.lanes(pool.count, threads)
     flat = (pool.position.reshape(-1), pool.velocity.reshape(-1), pool.color.reshape(-1))
     arrays = (*flat, pool.age, pool.birth, pool.dying, born, p, key)
     if colliders is None or not p[k.INTEGRATE]:
@@ -191,11 +236,13 @@ def run(settings: FusedStep, emitter, pool, forces, world, t: float, dt: float, 
         calls = [lambda j=j, s=s, e=e: fused_collide.step_range(s, e, settings.block, *arrays, moved[j], *colliders,
                                                                   *(a[j] for a in scratch))
                  for j, (s, e) in enumerate(lanes)]
+    started = _time.perf_counter()
     if len(calls) == 1:
         results = [calls[0]()]
     else:
         futures = [_executor(len(calls)).submit(call) for call in calls[1:]]
         results = [calls[0]()] + [f.result() for f in futures]
+    settings.record(pool, threads, _time.perf_counter() - started)
     pool.born = np.concatenate([born[s:s + r[0]] for (s, _), r in zip(lanes, results)]) if len(lanes) > 1 \
         else born[:results[0][0]].copy()
     pool.emitted = True

@@ -94,9 +94,28 @@ def test_thread_count_does_not_change_the_result(fountain, monkeypatch):
     from ecs_anim.systems import fused_step
 
     monkeypatch.setattr(fused_step, "PARALLEL_MIN", 4096)  # cut 40k into ranges
-    one, two, three = (_pools(fountain, threads=t, block=2048) for t in (1, 2, 3))
+    one, two, three = (_pools(fountain, threads=t, block=2048, adaptive=False) for t in (1, 2, 3))
     _assert_same(one, two, "1 vs 2 threads")
     _assert_same(one, three, "1 vs 3 threads")
+
+
+def test_the_adaptive_thread_count_tries_both_and_keeps_the_bits(write_scene, monkeypatch):
+    from ecs_anim.systems import fused_step
+
+    monkeypatch.setattr(fused_step, "PARALLEL_MIN", 4096)
+    monkeypatch.setattr(fused_step, "PROBE", 4)
+    path = write_scene(FOUNTAIN.format(integrator="explicit_euler"))
+    app = App().load(path)
+    settings = app.resource(FusedStep)
+    settings.threads, settings.block = 2, 2048
+    used = []
+    original = settings.lanes
+    monkeypatch.setattr(settings, "lanes", lambda n, count=None: (used.append(count), original(n, count))[1])
+    app.step(40)
+    assert set(used) == {1, 2}, f"the adaptive choice should try 1 and 2 threads, used {sorted(set(used))}"
+    pool = app.component("fountain", Particles)
+    adaptive = {f: getattr(pool, f).copy() for f in FIELDS}
+    _assert_same(_pools(path, threads=1), adaptive, "1 thread vs adaptive")
 
 
 def test_the_block_path_gives_the_same_bits(fountain):
