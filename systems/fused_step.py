@@ -49,10 +49,10 @@ PARALLEL_MIN = 1 << 15
 """Particles per thread below which a pool is stepped on one thread, whatever the timings say (a
 thread hand-off costs tens of microseconds; 32k particles take about 0.13 ms on one core)."""
 
-PROBE = 64
+PROBE = 16
 """Steps between two tries of the thread count not in use (``FusedStep.adaptive``)."""
 
-SMOOTHING = 0.25
+SMOOTHING = 0.5
 """Weight of the newest step in the running mean of a thread count's step time."""
 
 PARTICLE_STAGES = (stages.EMISSION, stages.DYNAMICS, stages.AGING)
