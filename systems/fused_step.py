@@ -88,11 +88,15 @@ class FusedStep:
         self._collide: dict[tuple, tuple] = {}  # (lanes, block) -> per-lane displacement and kernel scratch
         self._timing: dict[tuple, list] = {}  # (pool id, threads) -> [mean s on 1, mean s on threads, steps]
 
+    def most_threads(self, n: int) -> int:
+        """The threads a pool of ``n`` may take: ``threads``, at least PARALLEL_MIN particles each."""
+        return max(1, min(self.threads, n // PARALLEL_MIN))
+
     def thread_count(self, pool) -> int:
         """The threads of this step of ``pool``: 1 below 2 PARALLEL_MIN particles; else ``threads``,
         or with ``adaptive`` the faster of 1 and ``threads`` so far (each tried once first, the
         other again every PROBE steps)."""
-        most = max(1, min(self.threads, pool.count // PARALLEL_MIN))
+        most = self.most_threads(pool.count)
         if most == 1 or not self.adaptive:
             return most
         timing = self._timing.setdefault((id(pool), most), [None, None, 0])
@@ -105,7 +109,7 @@ class FusedStep:
 
     def record(self, pool, threads: int, seconds: float) -> None:
         """Add one step's time on ``threads`` to the pool's running means (``thread_count``)."""
-        timing = self._timing.get((id(pool), max(1, min(self.threads, pool.count // PARALLEL_MIN))))
+        timing = self._timing.get((id(pool), self.most_threads(pool.count)))
         if timing is not None:
             slot = 0 if threads == 1 else 1
             timing[slot] = seconds if timing[slot] is None else timing[slot] + SMOOTHING * (seconds - timing[slot])
@@ -114,7 +118,7 @@ class FusedStep:
         """The contiguous ranges of whole blocks the pool of ``n`` is stepped in, one per thread
         (``count`` threads; None: as many as ``threads`` and PARALLEL_MIN allow)."""
         if count is None:
-            count = max(1, min(self.threads, n // PARALLEL_MIN))
+            count = self.most_threads(n)
         blocks = -(-n // self.block)
         per = -(-blocks // count) * self.block  # whole blocks per lane
         return [(s, min(s + per, n)) for s in range(0, n, per)] or [(0, 0)]
