@@ -72,7 +72,9 @@ def bench_particles(ctx, tmp: Path, size, frames: int) -> dict:
 
     app = App().load(write(tmp, "particles.yaml", PARTICLES))
     app.step(50)  # spread the points out over the screen
-    r = HeadlessRenderer(app, size, samples=0, ctx=ctx)
+    # no shadows: the bare draw has none, so the ratio is what the system adds to the same
+    # drawing (a shadow map's cost is measured on its own, in bench_styles)
+    r = HeadlessRenderer(app, size, samples=0, ctx=ctx, shadows=False)
     pool = app.component("fountain", Particles)
 
     def system_frame():
