@@ -67,6 +67,14 @@ MARGIN = 4e-6
 size) outside the surface, so its float32 position (rounded by 2^-24 per coordinate) is never
 inside."""
 
+FAR = 2.0 ** -16
+"""Relative: ``_spheres`` skips a row whose path's box is farther from the centre than r plus
+FAR times the sizes (1 + |c| + r + the path's largest coordinate), far past the float64
+rounding of its test (docs/collisions.md)."""
+
+LARGE = 2.0 ** 100
+"""Metres: a path with a coordinate past this is never skipped (no square of a size overflows)."""
+
 ROUND32 = 2.0 ** -18
 """Relative slack of the float32 sphere mark, times |x0 - c|^2 + |x1 - x0|^2 (``_mark``)."""
 
@@ -268,10 +276,21 @@ def _spheres(h, m, spheres, moving) -> int:
         out = r + MARGIN * (1.0 + max(abs(cx), abs(cy), abs(cz)) + r)
         r2 = r * r
         shifted = moving is not None and _moving(sphere)
+        size = 1.0 + max(abs(cx), abs(cy), abs(cz)) + r
         for k in range(m):
             px, py, pz = h[0, k], h[1, k], h[2, k]
             if shifted:
                 px, py, pz = _swept(px, py, pz, u, dt)
+            # far: the path's box farther from the centre than r + FAR of the sizes (docs/collisions.md):
+            # the test below would find no hit, and a row without a hit is left as it is
+            x, y, z = h[3, k], h[4, k], h[5, k]
+            gx = max(min(px, x) - cx, cx - max(px, x), 0.0)
+            gy = max(min(py, y) - cy, cy - max(py, y), 0.0)
+            gz = max(min(pz, z) - cz, cz - max(pz, z), 0.0)
+            span = size + max(abs(px), abs(py), abs(pz), abs(x), abs(y), abs(z))
+            reach = r + FAR * span
+            if (gx * gx + gy * gy + gz * gz > reach * reach) & (span < LARGE):
+                continue
             q0x, q0y, q0z = px - cx, py - cy, pz - cz
             sx, sy, sz = h[3, k] - px, h[4, k] - py, h[5, k] - pz
             q1x, q1y, q1z = q0x + sx, q0y + sy, q0z + sz
@@ -331,8 +350,9 @@ def resolve_paths(x1, v, x0, moved, planes, spheres, moving, marks, mask, index,
         if planes is not None:
             hits += _planes(h, m, planes, np.bool_(True), moving)
         if spheres is not None:
-            hits += _spheres(h, m, spheres, moving)
-            if planes is not None and spheres.shape[0]:
+            moved_by = _spheres(h, m, spheres, moving)
+            hits += moved_by
+            if planes is not None and moved_by:  # no sphere hit: every h[H_MOVED] is 0, the re-test changes nothing
                 hits += _planes(h, m, planes, np.bool_(False), moving)
         for k in range(m):
             i = s + index[k]
