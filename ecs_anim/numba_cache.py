@@ -9,6 +9,7 @@ temporary directory for this user, with a note on stderr, so every command still
 
 from __future__ import annotations
 
+import hashlib as _hashlib
 import os as _os
 import sys as _sys
 import tempfile as _tempfile
@@ -59,3 +60,20 @@ def ensure_cache_dir() -> str | None:
     print(f"note: numba cannot cache compiled kernels beside {sources[0].parent} or in the user's cache folder "
           f"(not writable); caching them in {folder}", file=_sys.stderr)
     return str(folder)
+
+
+def cached(*modules, **flags):
+    """``numba.njit(cache=True, **flags)`` for a kernel that also compiles in code or constants
+    of other files (``modules``): numba keys a cached kernel on its own file only, so after one
+    of those files changed (a ``git pull`` in an editable install) it would go on running the
+    code it compiled before. The kernel's cache name gets a hash of those files' sources, so
+    a change there compiles it afresh. Call after ``ensure_cache_dir()``."""
+    import numba
+
+    digest = _hashlib.sha256(b"".join(_Path(m.__file__).read_bytes() for m in modules)).hexdigest()[:12]
+
+    def wrap(function):
+        function.__qualname__ = f"{function.__qualname__}_{digest}"  # the cache file's name
+        return numba.njit(cache=True, **flags)(function)
+
+    return wrap

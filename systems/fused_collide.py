@@ -8,17 +8,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim.numba_cache import ensure_cache_dir
+from ecs_anim.components import draws
+from ecs_anim.numba_cache import cached, ensure_cache_dir
 
 ensure_cache_dir()
 
-import numba  # noqa: E402
-
+from ecs_anim.systems import collision_kernels, fused_kernel  # noqa: E402
 from ecs_anim.systems.collision_kernels import resolve_paths  # noqa: E402
 from ecs_anim.systems.fused_kernel import fused_block  # noqa: E402
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+@cached(collision_kernels, fused_kernel, draws, nogil=True, error_model="numpy", boundscheck=False)
 def step_range(start, stop, block, x, v, c, age, birth, dying, born, p, key, moved, planes, spheres, moving, marks,
                mask, index, h):
     """fused_kernel.step_range, then the collisions of each block; (planes, spheres, moving,

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecs_anim.components import draws
 from ecs_anim.components.draws import COLUMNS, COS, DEATH, GAMMA, MIX1, MIX2, SIN
-from ecs_anim.numba_cache import ensure_cache_dir
+from ecs_anim.numba_cache import cached, ensure_cache_dir
 
 ensure_cache_dir()  # before numba decorates a cache=True kernel: it refuses without a writable place
 
-import numba  # noqa: E402 - after the cache place is settled
 
 # ---- the parameter row ``p`` (PARAMS float64) --------------------------------------------------
 SOURCE = 0  #: 0, 1, 2: the birth position, world space (float32 values)
@@ -55,20 +55,26 @@ _GAMMA, _MIX1, _MIX2 = np.uint64(GAMMA), np.uint64(MIX1), np.uint64(MIX2)
 _S0, _S1, _S2, _S3, _S4, _S5, _S6 = SIN
 _C0, _C1, _C2, _C3, _C4, _C5, _C6, _C7 = COS
 
-_FLAGS = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+_FLAGS = dict(nogil=True, error_model="numpy", boundscheck=False)
+
+
+def _kernel(**extra):
+    """A cached kernel of this file; its cache also follows components/draws.py, whose
+    constants it compiles in (``numba_cache.cached``)."""
+    return cached(draws, **_FLAGS, **extra)
 
 
 _ROW = np.uint64(COLUMNS * GAMMA & (1 << 64) - 1)  # the counter's step from particle i to i + 1
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _counter(key, i, column):
     """key + (i COLUMNS + column + 1) GAMMA: the counter of draw ``column`` of particle ``i``;
     the next particle's is this plus _ROW (mod 2^64)."""
     return key + (np.uint64(i) * np.uint64(COLUMNS) + np.uint64(column + 1)) * _GAMMA
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _mix(z):
     """SplitMix64's finaliser (components/draws.mix)."""
     z = (z ^ (z >> np.uint64(30))) * _MIX1
@@ -76,13 +82,13 @@ def _mix(z):
     return z ^ (z >> np.uint64(31))
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _draw(key, i, column):
     """splitmix64(key + (i COLUMNS + column + 1) GAMMA) (components/draws.py)."""
     return _mix(_counter(key, i, column))
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _dies(z, b, next_time, age_floor, death_scale):
     """The death rule of a particle born at ``b`` with death counter ``z`` (aging.age_and_mark):
     its top 32 bits as u (an int64 to float64 conversion, exact below 2^32 and cheaper than
@@ -91,17 +97,17 @@ def _dies(z, b, next_time, age_floor, death_scale):
     return (next_time - b) - age_floor > u
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _uniform32(key, i, column):
     return np.float32(_draw(key, i, column) >> np.uint64(40)) * np.float32(2.0**-24)
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _uniform64(key, i, column):
     return np.float64(_draw(key, i, column) >> np.uint64(11)) * 2.0**-53
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _turn_cos_sin(u):
     """(cos 2 pi u, sin 2 pi u), float32, as components/draws.turn_cos_sin computes them."""
     q = np.float64(u) * 8.0
@@ -124,7 +130,7 @@ def _turn_cos_sin(u):
     return np.float32(s0), np.float32(-c0)
 
 
-@numba.njit(**_FLAGS)
+@_kernel()
 def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, first) -> int:
     """One block [start, stop) of the step; writes this step's newborns' indices from
     ``born[first]`` on and returns how many. ``x``, ``v``, ``c``: the pool's (N, 3) float32
@@ -190,7 +196,7 @@ def fused_block(start, stop, x, v, c, age, birth, dying, born, p, key, moved, fi
     return k - first
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _point_births(start, born, xs, vs, cs, p, key):
     """The point source's birth state of the newborns ``born`` (pool indices) written into the
     block's flat views: speed, direction (z, azimuth), colour, as systems/emission.point_source."""
@@ -214,7 +220,7 @@ def _point_births(start, born, xs, vs, cs, p, key):
         cs[j + 2] = _uniform32(key, i, 5) * vb + cb
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _box_births(start, born, xs, vs, cs, p, key):
     """The box source's birth state, as systems/box_source.box_source computes it (float64, in
     its order, rounded to float32): position in the box through the world matrix, the mean
@@ -242,7 +248,7 @@ def _box_births(start, born, xs, vs, cs, p, key):
             cs[j + channel] = f32(p[BOX_COLOR + channel] + u * p[BOX_VARIATION + channel])
 
 
-@numba.njit(**_FLAGS)
+@_kernel()
 def _integrate(n, x, v, moved, p, ages, births, flags, z) -> None:
     """Euler over the n particles of a block (``x``, ``v``: its flat views; newborns too: their
     state is written after), with every age and death drawn from the birth times as they were
@@ -269,7 +275,7 @@ def _integrate(n, x, v, moved, p, ages, births, flags, z) -> None:
         _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, False, False, keep, ages, births, flags, z, aging)
 
 
-@numba.njit(**_FLAGS, inline="always")
+@_kernel(inline="always")
 def _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, dragged, semi, keep, ages, births, flags, z, aging):
     """The Euler loop, with the age and the death draw of each particle (``aging``: time,
     next time, age floor, death scale; the counter ``z`` steps by _ROW, an add in place of a
@@ -303,7 +309,7 @@ def _euler(n, x, v, moved, kx, ky, kz, dt, drag, scale, dragged, semi, keep, age
             moved[j], moved[j + 1], moved[j + 2] = dx, dy, dz
 
 
-@numba.njit(**_FLAGS)
+@_kernel()
 def step_range(start, stop, block, x, v, c, age, birth, dying, born, p, key) -> int:
     """The step over rows [start, stop) in blocks of ``block``, no collisions (x, v, c flat, as
     ``fused_block`` takes them); returns the newborns, whose indices it wrote to

@@ -53,3 +53,35 @@ def test_with_a_writable_pycache_there_is_no_note():
     result = subprocess.run([sys.executable, "-m", "ecs_anim.cli", "validate", ROOT / "scenes" / "collisions.yaml"],
                             capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert result.returncode == 0 and "note:" not in result.stderr, result.stderr
+
+
+KERNEL = """
+from ecs_anim.numba_cache import cached, ensure_cache_dir
+ensure_cache_dir()
+import table
+@cached(table)
+def scaled(x):
+    return x * table.FACTOR
+print(scaled(2.0))
+"""
+
+
+def test_a_kernel_compiles_again_when_a_file_it_compiles_in_changes(tmp_path):
+    """numba keys a cached kernel on its own file, so a constant read from another file would
+    stay frozen in the cache (plain ``numba.njit(cache=True)`` here prints 6 twice);
+    ``numba_cache.cached(table)`` keys it on that file too, so the change shows."""
+    import os
+
+    (tmp_path / "kernel.py").write_text(KERNEL, encoding="utf-8")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(tmp_path)}
+
+    def run(factor):
+        (tmp_path / "table.py").write_text(f"FACTOR = {factor}\n", encoding="utf-8")
+        result = subprocess.run([sys.executable, str(tmp_path / "kernel.py")], capture_output=True, text=True,
+                                timeout=300, env=env, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        return float(result.stdout.split()[-1])
+
+    assert run(3) == 6.0
+    assert run(5) == 10.0, "the kernel compiled again after table.py changed"
+    assert any((tmp_path / "cache").rglob("*.nbc")), "it is cached"
