@@ -24,17 +24,17 @@ import peer_particles  # noqa: E402
 import peer_skinning  # noqa: E402
 
 
-def rows(sizes, vertices: int, bones: int, repeats: int, rounds: int) -> list[dict]:
+def rows(sizes, vertices: int, bones: int, repeats: int, rounds: int, skin_repeats: int = 2) -> list[dict]:
     """One row per work and size: {work, ecs_anim_ms, warp_ms, numpy_ms, over_warp, over_numpy,
-    agree, warp_reason}."""
+    agree, warp_reason}. ``repeats``: interleaved repeats of each particle step; ``rounds`` and
+    ``skin_repeats``: peer_skinning's interleaved rounds and calls per round."""
     out = []
     for colliders in (False, True):
         for r in peer_particles.run(sizes, repeats, colliders):
             out.append({"work": f"{r['work']}, {r['size']:,} particles", "ecs_anim_ms": r["ecs_anim_ms"],
                         "warp_ms": r["warp_ms"], "numpy_ms": r["numpy_ms"], "over_warp": r["warp_ratio"],
                         "over_numpy": r["numpy_ratio"], "agree": r["agree"], "warp_reason": r["warp_reason"]})
-    for r in peer_skinning.run(vertices, bones, repeats=max(2, 1_000_000 // vertices) if rounds > 3 else 2,
-                               rounds=rounds):
+    for r in peer_skinning.run(vertices, bones, repeats=skin_repeats, rounds=rounds):
         out.append({"work": f"skinning, {r['work']}", "ecs_anim_ms": r["ecs_anim_ms"], "warp_ms": r["warp_ms"],
                     "numpy_ms": r["numpy_ms"], "over_warp": r["ecs_anim_over_warp"],
                     "over_numpy": r["ecs_anim_over_numpy"], "agree": r["agree"], "warp_reason": r.get("warp_reason")})
@@ -52,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.smoke:
         table = rows([3000], 500, 8, repeats=1, rounds=1)
     else:
-        table = rows([int(s) for s in args.sizes.split(",")], args.vertices, args.bones, args.repeats, rounds=21)
+        table = rows([int(s) for s in args.sizes.split(",")], args.vertices, args.bones, args.repeats, rounds=21,
+                     skin_repeats=max(2, 1_000_000 // args.vertices))  # about 1M vertices skinned per round
     reasons = {r["warp_reason"] for r in table if r["warp_reason"]}
     for reason in sorted(reasons):
         print(f"Warp skipped: {reason}")

@@ -80,6 +80,7 @@ class App:
         self.plugins: dict[str, Plugin] = {}
         self._entries: list[tuple[_System, tuple, tuple, tuple]] = []  # system, before, after, sets
         self._systems: list[_System] | None = None
+        self._stepped: list[_System] = []  # the systems of a simulation step: all but RENDER's
         self.names: dict[str, int] = {}
         self.name_of: dict[int, str] = {}
         self.settings: dict[str, _Any] = {}
@@ -236,7 +237,14 @@ class App:
         """All systems in run order (sorted once; cycles raise ScheduleError)."""
         if self._systems is None:
             self._systems = _sort_systems(self._entries)
+            self._stepped = [s for s in self._systems if s.stage != _Stage.RENDER]
         return self._systems
+
+    @property
+    def stepped_systems(self) -> list[_System]:
+        """The systems a simulation step runs, in order: every one but RENDER's."""
+        self.systems  # sorts them, and picks these, once per change
+        return self._stepped
 
     def get_system(self, system_type: type) -> _System | None:
         return next((s for s, _, _, _ in self._entries if type(s) is system_type), None)
@@ -431,9 +439,7 @@ class App:
     # ---- time ---------------------------------------------------------------------------
     def _run_stages(self, dt: float) -> None:
         self._activate()
-        for system in self.systems:
-            if system.stage == _Stage.RENDER:
-                continue
+        for system in self.stepped_systems:
             if self.profile is None:
                 system.process(dt)
             else:

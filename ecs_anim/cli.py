@@ -15,7 +15,7 @@ import threading
 
 from .app import PluginError
 from .errors import SceneError
-from .frames import check_frames, check_steps, load_frames
+from .frames import check_steps
 from .schedule import ScheduleError
 
 EXIT_BAD_INPUT = 2

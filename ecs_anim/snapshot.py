@@ -20,7 +20,6 @@ import types as _types
 from dataclasses import dataclass as _dataclass
 
 
-from .schedule import Stage as _Stage
 
 FORMAT = 1
 """Version of the snapshot layout; a snapshot of another layout is refused."""
@@ -50,7 +49,7 @@ def scene_hash(app) -> str:
 
 
 def _simulation_systems(app) -> list:
-    return [s for s in app.systems if s.stage != _Stage.RENDER]
+    return list(app.stepped_systems)
 
 
 def _shared(app) -> dict[int, tuple]:

@@ -55,7 +55,6 @@ PROBE = 16
 SMOOTHING = 0.5
 """Weight of the newest step in the running mean of a thread count's step time."""
 
-PARTICLE_STAGES = (stages.EMISSION, stages.DYNAMICS, stages.AGING)
 
 _EXECUTOR: ThreadPoolExecutor | None = None
 _KINDS: dict | None = None  # source function -> fused_kernel.POINT / BOX (source_kind)
@@ -145,7 +144,7 @@ def schedule_fusable(app) -> bool:
     settings = app.get_resource(FusedStep)
     if settings is None or not settings.enabled:
         return False
-    staged = [s for s in app.systems if s.stage in PARTICLE_STAGES]
+    staged = [s for s in app.stepped_systems if s.stage.rank in stages.PARTICLE_RANKS]
     if not all(getattr(s, "fused_safe", False) for s in staged):
         return False
     names = {type(s).__name__ for s in staged}

@@ -9,9 +9,6 @@ from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles
 from ecs_anim.systems import stages
 
-PARTICLE_STAGES = (stages.EMISSION, stages.DYNAMICS, stages.AGING)
-"""The stages a prewarm runs: births, forces and collisions, aging."""
-
 
 class PrewarmSystem(System):
     """Runs each emitter's ``prewarm`` (Unity's Prewarm, Godot's preprocess) when the App
@@ -51,7 +48,7 @@ class PrewarmSystem(System):
         for system in app.systems:
             if system.stage == stages.KEYFRAMING:  # worlds at t = 0: where the emitters are
                 system.process(0.0)
-        steppers = [s for s in app.systems if s.stage in PARTICLE_STAGES and s is not self]
+        steppers = [s for s in app.systems if s.stage in stages.PARTICLES and s is not self]
         for k in range(total + 1):
             remaining = total - k
             for entity in [e for e in waiting if steps[e] == remaining and remaining > 0]:

@@ -12,3 +12,8 @@ DYNAMICS = Stage("dynamics", 2)  #: forces summed, particles integrated, collisi
 AGING = Stage("aging", 3)  #: ages advanced and the death rule drawn
 SKINNING = Stage("skinning", 4)  #: bone matrices, then skinned vertices (skin plugin)
 RENDER = Stage.RENDER  #: drawing (the engine's): not part of a simulation step
+
+PARTICLES = (EMISSION, DYNAMICS, AGING)
+"""The stages the particle systems fill (the fused step and prewarm look in them)."""
+PARTICLE_RANKS = tuple(stage.rank for stage in PARTICLES)
+"""Their ranks: floats compare without a Python-level ``Stage.__eq__`` on a step's hot path."""
