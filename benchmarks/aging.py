@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from ecs_anim.components.particles import Particles, block_bounds
-from ecs_anim.systems.aging import CHUNK, age_and_mark
+from ecs_anim.systems.particles.aging import CHUNK, age_and_mark
 
 
 _RNG = np.random.default_rng(1)

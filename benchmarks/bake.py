@@ -4,7 +4,7 @@ of 2 Dask workers over 1 on a long clip, and how bake and render times grow with
     .venv/bin/python benchmarks/bake.py [--clip 10] [--fps 30] [--size 960x540] [--repeats 2]
         [--bake-clip 3] [--scenes fountain_100k showcase]
 
-1. Bake throughput per scene: frames per second of ``ecs_anim.bake.bake`` and MB stored per
+1. Bake throughput per scene: frames per second of ``ecs_anim.systems.bake.cache.bake`` and MB stored per
    frame, against the same frames simulated without storing them (``advance_to`` each frame
    time) in the same run: the ratio is what storing costs.
 2. Workers (showcase, a clip of --clip seconds at --fps, drawn from one cache baked first):
@@ -33,8 +33,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def bake_throughput(stem: str, seconds: float, fps: float, scratch: Path) -> None:
     from ecs_anim import App
-    from ecs_anim.bake import bake
-    from ecs_anim.offscreen import frame_times
+    from ecs_anim.systems.bake.cache import bake
+    from ecs_anim.systems.render.offscreen import frame_times
 
     path = ROOT / "scenes" / f"{stem}.yaml"
     times = frame_times(0.0, seconds, fps)
@@ -55,8 +55,8 @@ def bake_throughput(stem: str, seconds: float, fps: float, scratch: Path) -> Non
 
 def serial_from_cache(scene: Path, cache: Path, times, size) -> float:
     from ecs_anim import App
-    from ecs_anim.bake import Cache, apply
-    from ecs_anim.offscreen import HeadlessRenderer
+    from ecs_anim.systems.bake.cache import Cache, apply
+    from ecs_anim.systems.render.offscreen import HeadlessRenderer
 
     start = time.perf_counter()
     app = App().load(scene)
@@ -72,7 +72,7 @@ def start_cluster(workers: int, scene: Path, size):
     """(cluster, seconds to start it and have every worker load the scene and open EGL)."""
     from dask.distributed import Client, LocalCluster
 
-    from ecs_anim.parallel import look_of, prepare
+    from ecs_anim.systems.bake.parallel import look_of, prepare
 
     start = time.perf_counter()
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -86,7 +86,7 @@ def start_cluster(workers: int, scene: Path, size):
 def parallel(cluster, scene: Path, cache: Path, times, size, fps: float) -> float:
     """Seconds for the frames of one ParallelRenderer run on ``cluster``."""
     from ecs_anim import App
-    from ecs_anim.parallel import ParallelRenderer
+    from ecs_anim.systems.bake.parallel import ParallelRenderer
 
     renderer = ParallelRenderer(App().load(scene), times, size, "solid", cache=str(cache), fps=fps,
                                 scheduler=cluster.scheduler_address)
@@ -130,8 +130,8 @@ def main() -> None:
     parser.add_argument("--no-single-thread", action="store_true", help="skip the LP_NUM_THREADS=1 runs")
     args = parser.parse_args()
     from ecs_anim import App
-    from ecs_anim.bake import bake
-    from ecs_anim.offscreen import frame_times, parse_size
+    from ecs_anim.systems.bake.cache import bake
+    from ecs_anim.systems.render.offscreen import frame_times, parse_size
 
     size = parse_size(args.size)
     scratch = Path(tempfile.mkdtemp(prefix="ecs-anim-bench-"))

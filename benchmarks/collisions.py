@@ -36,9 +36,9 @@ from ecs_anim import App
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems.collision import CollisionSystem
-from ecs_anim.systems.collision_kernels import warm_up
-from ecs_anim.systems.dynamics import Blocks, integrate
+from ecs_anim.systems.particles.collision import CollisionSystem
+from ecs_anim.systems.particles.collision_kernels import warm_up
+from ecs_anim.systems.particles.dynamics import Blocks, integrate
 
 SCENE = """
 seed: 1

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from ecs_anim import App
-from ecs_anim.bvh import Joint, Motion, format_bvh
-from ecs_anim.gltf import read_gltf
-from ecs_anim.systems.gltf_export import export_gltf
+from ecs_anim.systems.skinning.bvh import Joint, Motion, format_bvh
+from ecs_anim.systems.gltf.reader import read_gltf
+from ecs_anim.systems.gltf.export import export_gltf
 
 ZXY = ("Zrotation", "Xrotation", "Yrotation")
 

@@ -27,8 +27,8 @@ import numpy as np
 from ecs_anim import App, math3d
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import KeyframeBezierSpline, Variation
-from ecs_anim.systems.keyframing import KeyframingSystem
-from ecs_anim.systems.transform_propagation import TransformPropagationSystem
+from ecs_anim.systems.core.keyframing import KeyframingSystem
+from ecs_anim.systems.core.transform_propagation import TransformPropagationSystem
 
 BONES = 64
 SEGMENTS = 8

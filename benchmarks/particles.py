@@ -37,8 +37,8 @@ import numpy as np
 
 from ecs_anim import App
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems.core import CorePlugin
-from ecs_anim.systems.particles import ParticlesPlugin
+from ecs_anim.systems.core.plugin import CorePlugin
+from ecs_anim.systems.particles.plugin import ParticlesPlugin
 
 BYTES_PER_PARTICLE = 12 + 12 + 12 + 12 + 4 + 4 + 1 + 1
 """What one step must touch per particle: position read + write, velocity read + write, age read

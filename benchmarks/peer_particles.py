@@ -7,7 +7,7 @@ The work, the same in all three: a fountain pool (point source, speeds 0 to 3 m/
 direction, colour from the counter-based draws of components/draws.py, keyed alike), the others
 integrated with explicit Euler, every age set from the birth time and the death rule drawn for
 the next step; with ``colliders``, a ground plane (y = 0) and a ball (radius 0.5 at y = 0.6)
-bounce the paths x0 -> x1 as systems/collision.py describes (restitution 0.5, friction 0.1).
+bounce the paths x0 -> x1 as systems/particles/collision.py describes (restitution 0.5, friction 0.1).
 ecs-anim is the engine itself (``App.step`` of the scene, fused step, both cores); Warp gets
 one kernel with the same arithmetic (SplitMix64 and the draws' polynomial cos/sin written in
 Warp, float64 where ours is); numpy is the engine's block path written out (the same draws).
@@ -34,8 +34,8 @@ import numpy as np
 from ecs_anim import App
 from ecs_anim.components import draws as D
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems import fused_kernel as K
-from ecs_anim.systems.aging import AGE_TOLERANCE, death_scale
+from ecs_anim.systems.particles import fused_kernel as K
+from ecs_anim.systems.particles.aging import AGE_TOLERANCE, death_scale
 
 AGREE_ATOL = 1e-5
 """Metres and m/s: the largest difference allowed between peers after one step (float32 state)."""
@@ -337,7 +337,7 @@ def step_inputs(app: App, pool: Particles) -> tuple[np.ndarray, int]:
     from ecs_anim.components.emitter import Emitter
     from ecs_anim.components.forces import Forces
     from ecs_anim.components.transform import Transform
-    from ecs_anim.systems.fused_step import parameters
+    from ecs_anim.systems.particles.fused_step import parameters
 
     entity = app.entity("fountain")
     clock, dt = app.clock, app.clock.timestep

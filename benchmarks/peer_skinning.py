@@ -26,7 +26,7 @@ import sys
 import numpy as np
 
 from ecs_anim import math3d
-from ecs_anim.systems.skinning import blend_top_k
+from ecs_anim.systems.skinning.deform import blend_top_k
 from skinning import interleaved_samples  # benchmarks/skinning.py, beside this script
 
 INFLUENCES = 4

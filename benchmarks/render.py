@@ -22,8 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ecs_anim import App, gfx
-from ecs_anim.offscreen import HeadlessRenderer, parse_size
+from ecs_anim import App
+
+from ecs_anim.systems.render import gfx
+from ecs_anim.systems.render.offscreen import HeadlessRenderer, parse_size
 
 PARTICLES = """
 seed: 1
@@ -143,9 +145,9 @@ def bench_styles(ctx, tmp: Path, size, frames: int, count: int) -> dict:
     """Medians of interleaved repeats: the snow frame with impostor spheres, with points (P),
     with spheres and no shadows, with the overlay, and a bare moderngl draw of the points."""
     from ecs_anim.components.particles import Particles
-    from ecs_anim.overlay import Overlay
-    from ecs_anim.view import ViewState
-    from ecs_anim.viewer import Controls
+    from ecs_anim.systems.render.overlay import Overlay
+    from ecs_anim.systems.render.view import ViewState
+    from ecs_anim.systems.render.viewer import Controls
 
     app = App().load(write(tmp, f"snow{count}.yaml", SNOW % count))
     r = HeadlessRenderer(app, size, samples=0, ctx=ctx)
@@ -176,7 +178,7 @@ def bench_styles(ctx, tmp: Path, size, frames: int, count: int) -> dict:
 
 def bench_skin(ctx, tmp: Path, size, frames: int, subdivide: int) -> dict:
     from ecs_anim.components.skin import Skin
-    from ecs_anim.systems.render import RenderSystem
+    from ecs_anim.systems.render.plugin import RenderSystem
 
     app = App().load(write(tmp, f"skin{subdivide}.yaml", SKIN % subdivide))
     app.advance_to(1.0)

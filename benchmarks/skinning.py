@@ -6,7 +6,7 @@
 
 Layouts, all measured in the same run on the same data (4 influences a vertex):
   topk-compiled : the shipped one from COMPILED_FROM vertices: (V, 4) bones and weights, one
-                  compiled pass writing the (V, 3) positions and normals (systems/skinning_kernel.py)
+                  compiled pass writing the (V, 3) positions and normals (systems/skinning/kernel.py)
   topk-numpy    : the same layout in numpy: k gathers of the bones' rows in a (3, V) layout
   dense-3V      : the shipped one below COMPILED_FROM vertices or past 4 influences: (12, B) @ (B, V)
                   blended matrices, one einsum pass per output in a (3, V) layout, copied to (V, 3)
@@ -27,8 +27,8 @@ import time
 import numpy as np
 
 from ecs_anim import math3d
-from ecs_anim.systems.skinning import BlendBuffers, blend, blend_coefficients, bone_coefficients, keep_largest
-from ecs_anim.systems.skinning import top_influences
+from ecs_anim.systems.skinning.deform import BlendBuffers, blend, blend_coefficients, bone_coefficients, keep_largest
+from ecs_anim.systems.skinning.deform import top_influences
 
 TOP_K = 4
 
@@ -67,7 +67,7 @@ def general_3v(rest, normals, weights, k, nk):
 
 
 def topk_compiled(rest, normals, weights, k, nk):
-    from ecs_anim.systems.skinning_kernel import blend_top_k
+    from ecs_anim.systems.skinning.kernel import blend_top_k
 
     bones, kept = top_influences(weights)
     positions, out_normals = np.empty_like(rest), np.empty_like(normals)
@@ -113,7 +113,7 @@ import time
 start = time.perf_counter()
 import numba
 imported = time.perf_counter()
-from ecs_anim.systems import skinning_kernel  # compiles, or loads from the cache, its one specialization
+from ecs_anim.systems.skinning import kernel as skinning_kernel  # compiles, or loads from the cache, its one specialization
 print(imported - start, time.perf_counter() - imported)
 """
 

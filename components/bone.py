@@ -107,7 +107,7 @@ class Skeleton:
     def from_yaml(cls, value: dict, ctx) -> "Skeleton":
         # The joints become entities now, while the world is built (never per tick), so
         # that skins (deferred) can look them up by name and the propagation sorts them.
-        from ecs_anim import bvh as bvh_module
+        from ecs_anim.systems.skinning import bvh as bvh_module
 
         path = Path(os.path.abspath(Path(ctx.scene_dir) / value["bvh"]))  # resolve() raises on a symlink loop
         try:

@@ -9,7 +9,7 @@ the clock time of the step (float64; its bits key the step), ``i`` the particle'
 pool and ``j`` the draw column: a birth's draws are columns 0, 1, ... in the source's draw order,
 the death rule's u is column DEATH. So the same scene gives the same numbers whatever the block
 size, the thread count or the order in which particles are visited, and the fused step
-(systems/fused_kernel.py, compiled) and the block path (numpy, here) draw the same numbers bit
+(systems/particles/fused_kernel.py, compiled) and the block path (numpy, here) draw the same numbers bit
 for bit. The state is the clock: a snapshot that restores the clock restores the draws. Two
 evaluations at the same time (the t = 0 evaluation after a prewarm's last step) draw alike.
 

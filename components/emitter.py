@@ -93,7 +93,7 @@ class Emitter:
                       docs/architecture.md)
     mass            : kilograms per particle
     integrator      : "explicit_euler" (x += v dt, then v += F/m dt) or "semi_implicit" (v first)
-    prewarm         : seconds the emitter runs before t = 0 (systems/prewarm.py)
+    prewarm         : seconds the emitter runs before t = 0 (systems/particles/prewarm.py)
     """
 
     count: int
@@ -108,7 +108,7 @@ class Emitter:
     mass: float
     integrator: str
     params: dict = None  #: the whole checked ``emitter:`` value, incl. its shape's own keys
-    prewarm: float = 0.0  #: seconds simulated before t = 0 (systems/prewarm.py)
+    prewarm: float = 0.0  #: seconds simulated before t = 0 (systems/particles/prewarm.py)
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> tuple["Emitter", Particles]:

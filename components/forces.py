@@ -35,7 +35,7 @@ The force API (all a kind must provide):
   memory passes. ``accumulate`` must still be correct for uniform forces.
 
 - ``linear_drag``: class or instance attribute, kg/s, for a force that is exactly
-  F = -linear_drag * v (the built-in drag): the fused particle step (systems/fused_step.py)
+  F = -linear_drag * v (the built-in drag): the fused particle step (systems/particles/fused_step.py)
   compiles it. A non-uniform force without it (None, the default) sends its pool down the block
   path: EmissionSystem, DynamicsSystem's numpy blocks calling ``accumulate``, AgingSystem.
   Both paths give the same results for the built-in forces; the block path is slower (about

@@ -53,7 +53,7 @@ GLTF_SCHEMA = Record(
 @dataclass(slots=True)
 class NodeAnimation:
     """The animated properties of one glTF node: path ("translation", "rotation", "scale") ->
-    Sampler (ecs_anim.gltf). ``factor`` multiplies translations and scales (the model's
+    Sampler (ecs_anim.systems.gltf.reader). ``factor`` multiplies translations and scales (the model's
     ``scale:``, on the file's root nodes only)."""
 
     samplers: dict = field(default_factory=dict)
@@ -83,7 +83,7 @@ class GltfModel:
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "GltfModel":
-        from ecs_anim import gltf as gltf_module
+        from ecs_anim.systems.gltf import reader as gltf_module
 
         if not value["file"].strip():
             raise ValueError("the file path is empty; give a .gltf or .glb file, relative to the scene file")

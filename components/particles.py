@@ -32,7 +32,7 @@ class Particles:
     uniform_mass : the one mass of every particle (kg), or None if masses differ; DynamicsSystem
                uses the scalar path when set, so a plugin writing ``mass`` per particle sets None
     stream   : the 64-bit key of the emitter's draws (components/draws.py), set by EmissionSystem.reset
-    deferred : EmissionSystem left this step's births to DynamicsSystem's fused step (systems/fused_step.py)
+    deferred : EmissionSystem left this step's births to DynamicsSystem's fused step (systems/particles/fused_step.py)
     aged     : the fused step aged the pool this step, so AgingSystem leaves it
     """
 

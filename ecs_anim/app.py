@@ -165,9 +165,18 @@ class App:
         self._entries.append((system, _as_tuple(before), _as_tuple(after), _as_tuple(in_set)))
         self._systems = None
 
-    def registry(self, name: str) -> dict[str, _Any]:
-        """A named registry that plugins extend (e.g. ``"forces"``: kind -> ForceKind)."""
+    def registry(self, name) -> dict[str, _Any]:
+        """The entries of a registry that plugins extend: a ``Registry`` (ecs_anim/registries.py)
+        or, for the older string-keyed ones, its name (e.g. ``"forces"``: kind -> ForceKind)."""
         return self.registries.setdefault(name, {})
+
+    def register(self, registry: "_registries.Registry", key, entry) -> None:
+        """Add ``entry`` under ``key`` to a plugin's typed ``registry``; a key registered twice,
+        or an entry of the wrong type, is a PluginError naming both."""
+        if not isinstance(entry, registry.entry):
+            raise PluginError(f"{registry.label or registry.name} {key!r}: expected a {registry.entry.__name__}, "
+                              f"got {type(entry).__name__}")
+        self._register(registry, key, entry, f"{registry.label or registry.name} {key!r}")
 
     def _register(self, registry: str, key, entry, label: str) -> None:
         entries = self.registry(registry)
@@ -224,7 +233,7 @@ class App:
 
     def register_curves(self, component: type, curves: _Callable) -> None:
         """``curves(component) -> {channel: curve}``: the animation curves ``ecs-anim plot``
-        draws of an entity with ``component`` (a curve has ``evaluate(t)``, see ecs_anim/plot.py)."""
+        draws of an entity with ``component`` (a curve has ``evaluate(t)``, see systems/plot/command.py)."""
         self._register(_registries.CURVES, component, curves, f"curves of {component.__name__}")
 
     def add_inspector(self, component: type, key: str | None, to_json: _Callable, summary: _Callable | None = None) -> None:

@@ -237,9 +237,7 @@ def cmd_inspect(args) -> int:
     from . import inspect
 
     if args.cache:
-        from .bake_cli import inspect_cache
-
-        return inspect_cache(args)
+        return _command("ecs_anim.systems.bake.commands:inspect_cache")(args)
     app = _load(args.scene)
     refused = check_steps("inspect", "--time", args.time, app.clock.timestep)
     if refused:
@@ -295,15 +293,22 @@ def cmd_schema(args) -> int:
     return 0
 
 
-def cmd_render(args) -> int:
-    from .offscreen import render_command
+def _command(path: str):
+    """The function at ``module:name``, imported when its command runs: the engine names the
+    plugins that own commands by dotted path only, as builtins.py names the plugins."""
+    import importlib
 
-    return render_command(args)
+    module, _, name = path.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def cmd_render(args) -> int:
+    return _command("ecs_anim.systems.render.offscreen:render_command")(args)
 
 
 def _check_state_file(args) -> str | None:
     """Why --state-file cannot be written, checked before any window opens."""
-    from .offscreen import output_problem
+    from .files import output_problem
 
     if not args.state_file:
         return None
@@ -312,26 +317,20 @@ def _check_state_file(args) -> str | None:
 
 
 def cmd_play(args) -> int:
-    from .viewer import play_command
-
     problem = _check_state_file(args)
     if problem:
         print(problem, file=sys.stderr)
         return EXIT_BAD_INPUT
 
-    return play_command(args)
+    return _command("ecs_anim.systems.render.viewer:play_command")(args)
 
 
 def cmd_plot(args) -> int:
-    from .plot import plot_command
-
-    return plot_command(args)
+    return _command("ecs_anim.systems.plot.command:plot_command")(args)
 
 
 def cmd_bake(args) -> int:
-    from .bake_cli import bake_command
-
-    return bake_command(args)
+    return _command("ecs_anim.systems.bake.commands:bake_command")(args)
 
 
 def cmd_export(args) -> int:

@@ -22,7 +22,7 @@ def export_command(args) -> int:
     output checked, the scene loaded (its plugins may add formats), then the exporter of the
     output's suffix runs (it checks the range it needs and prints what it wrote)."""
     from .app import App
-    from .offscreen import output_problem
+    from .files import output_problem
 
     problem = output_problem(args.output, args.scene, "the output")
     if problem:

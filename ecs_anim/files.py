@@ -59,3 +59,33 @@ def read_once(ctx, path, kind: str, read, *key):
     except OSError:  # a symlink loop, a folder without permission
         raise ValueError(file_problem(path, kind)) from None
     return ctx.cached((kind, str(path), *key), read)
+
+
+def output_problem(name: str, scene: str, label: str) -> str | None:
+    """Why the file ``name`` cannot be written (a name the OS refuses, a folder, a device, a
+    missing or unwritable folder, or the ``scene`` file itself under any name, a hard link
+    included: it must never be overwritten), checked before anything is loaded; None when it
+    can. ``label`` names it in the message ("the output", "--state-file")."""
+    if "\0" in name:
+        return f"{label} {name!r} contains a NUL byte, which no file name may hold"
+    path = _Path(name)
+    too_long = next((part for part in path.parts if len(_os.fsencode(part)) > _NAME_MAX), None)
+    if too_long is not None:
+        return (f"{label}: the name {too_long[:40]!r}... is {len(_os.fsencode(too_long))} bytes long; "
+                f"file names may have at most {_NAME_MAX}")
+    if path.is_dir():
+        return f"{label} {name!r} is a folder; give a file name"
+    if not path.parent.is_dir():
+        return f"the folder of {label} {name!r} does not exist ({path.parent}); create it first"
+    if path.exists() and not path.is_file():
+        return f"{label} {name!r} exists and is not a regular file (a device or a FIFO); give a file name"
+    if path.exists() and _Path(scene).exists() and _os.path.samefile(path, scene):
+        return f"{label} {name!r} is the scene file itself (the same file on disk); it would be overwritten"
+    try:  # root passes every permission check: only a real file tells (/proc, a read-only mount)
+        _tempfile.TemporaryFile(dir=path.parent).close()
+    except OSError as exc:
+        return f"cannot write {label} {name!r}: the folder {str(path.parent)!r} is not writable ({exc.strerror or exc})"
+    return None
+
+
+_NAME_MAX = 255

@@ -22,6 +22,29 @@ from __future__ import annotations
 from dataclasses import dataclass as _dataclass, field as _field
 from typing import Any as _Any, Callable as _Callable
 
+@_dataclass(frozen=True, slots=True)
+class Registry:
+    """A typed, App-scoped registry that a plugin defines and other plugins extend: ``key ->
+    entry``, where every entry is an instance of ``entry`` (``object``: anything).
+
+        SHAPES = Registry("torus shapes", ShapeEntry)        # defined once, in the plugin's file
+        app.register(SHAPES, "torus", ShapeEntry(...))       # any plugin's build(app)
+        app.registry(SHAPES)["torus"]                        # the systems that use it
+
+    ``label`` names an entry in messages ("collider shape"). Registries compare by identity:
+    two plugins each defining one called "shapes" have two registries."""
+
+    name: str
+    entry: type = object
+    label: str = ""
+
+    def __hash__(self) -> int:
+        return id(self)
+
+    def __eq__(self, other) -> bool:
+        return self is other
+
+
 FORCES = "forces"
 EMITTER_SHAPES = "emitter_shapes"
 COLLIDER_SHAPES = "collider_shapes"
@@ -85,7 +108,7 @@ class Drawable:
     """How entities with ``component`` are drawn in the RENDER stage.
 
     draw   : ``draw(frame, entity, component)`` once per such entity per drawn frame;
-             ``frame`` carries the renderer, the view options and the app (systems/render.py)
+             ``frame`` carries the renderer, the view options and the app (systems/render/plugin.py)
     bounds : ``bounds(app, entity, component) -> (k, 3)`` world-space points it covers, so a
              camera framing the scene sees it (None: not framed)
     Drawables run in registration order (built-ins: skins, meshes, bones, particles).
@@ -115,7 +138,7 @@ class Exporter:
 
 @_dataclass(slots=True)
 class BakeChannel:
-    """What ``ecs-anim bake`` stores of each entity with ``component`` (ecs_anim/bake.py).
+    """What ``ecs-anim bake`` stores of each entity with ``component`` (systems/bake/cache.py).
 
     fields  : array field name -> row width (3 for (n, 3), 0 for (n,)), float32 in the cache,
               read from and written back to the component's attributes of those names

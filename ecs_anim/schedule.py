@@ -13,7 +13,7 @@ class Stage:
     """A phase of a tick: every system names its ``stage``, and stages run in ``rank`` order
     (inside one, systems order by before/after and named sets). The list is open: the engine
     defines only RENDER (drawing, once per drawn frame, never in a simulation step); the
-    simulation's stages belong to the plugins that fill them (systems/stages.py: keyframing 0,
+    simulation's stages belong to the plugins that fill them (systems/core/stages.py: keyframing 0,
     emission 1, dynamics 2, aging 3, skinning 4), and a plugin adds its own anywhere between
     them with ``Stage("cloth", 2.5)``. Stages compare by rank; two of one rank are one stage."""
 
@@ -65,9 +65,9 @@ class SystemSet:
     (``TransformSystem::TransformPropagate``): ``app.add_system(S(), after=INTEGRATION)``
     runs S after every system in the set, whichever classes those are. A system joins sets
     with ``app.add_system(S(), in_set=...)``; sets compare by name. The built-in sets are
-    defined by the plugins that fill them (keyframing and propagation in systems/core.py,
-    emission, forces, integration and aging in systems/particles.py, collision in
-    systems/collision.py, bones and skinning in systems/skin_plugin.py)."""
+    defined by the plugins that fill them (keyframing and propagation in systems/core/plugin.py,
+    emission, forces, integration and aging in systems/particles/plugin.py, collision in
+    systems/particles/collision.py, bones and skinning in systems/skinning/plugin.py)."""
 
     name: str
 

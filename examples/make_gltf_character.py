@@ -19,8 +19,8 @@ from pathlib import Path
 from make_walk_bvh import walk_motion
 
 from ecs_anim import App
-from ecs_anim.bvh import format_bvh
-from ecs_anim.systems.gltf_export import export_gltf
+from ecs_anim.systems.skinning.bvh import format_bvh
+from ecs_anim.systems.gltf.export import export_gltf
 
 PARTS = [  # name, translation, mesh, colour, bones, reach (m)
     ("torso", (0, 1.17, 0), "{primitive: box, size: [0.36, 0.6, 0.24], subdivide: 2}", (0.85, 0.35, 0.1),

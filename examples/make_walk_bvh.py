@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ecs_anim.bvh import Joint, Motion, format_bvh
+from ecs_anim.systems.skinning.bvh import Joint, Motion, format_bvh
 
 FPS = 30
 CYCLE = 1.0  # seconds per stride (two steps)

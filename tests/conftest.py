@@ -41,7 +41,7 @@ def cli():
 @pytest.fixture(scope="module")
 def ctx():
     """A headless EGL OpenGL context shared by a test module's GL tests (skipped without EGL)."""
-    from ecs_anim import gfx
+    from ecs_anim.systems.render import gfx
 
     try:
         context = gfx.create_headless_context()

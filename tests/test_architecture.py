@@ -110,7 +110,7 @@ def test_only_the_app_reaches_esper():
     found = [f"ecs_anim/{path.name}:{line}" for path in ENGINE if path.name != "app.py"
              for line, module in _imports(path) if module.split(".")[0] == "esper"]
     for folder in ("systems", "components"):
-        found += [f"{folder}/{path.name}:{line}" for path in sorted((ROOT / folder).glob("*.py"))
+        found += [f"{path.relative_to(ROOT)}:{line}" for path in sorted((ROOT / folder).rglob("*.py"))
                   for line, module in _imports(path) if module.split(".")[0] == "esper"]
     assert not found, "only ecs_anim/app.py may use esper (the rest goes through the App): " + ", ".join(found)
 

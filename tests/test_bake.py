@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 
 from conftest import SCENES
-from ecs_anim import App, gfx, inspect
-from ecs_anim.offscreen import HeadlessRenderer, frame_times
-from ecs_anim.systems import stages
+from ecs_anim import App, inspect
+from ecs_anim.systems.render import gfx
+from ecs_anim.systems.render.offscreen import HeadlessRenderer, frame_times
+from ecs_anim.systems.core import stages
 
 zarr = pytest.importorskip("zarr", reason="caches need zarr: pip install -e '.[bake]'")
-from ecs_anim.bake import Cache, CacheError, apply, bake  # noqa: E402
+from ecs_anim.systems.bake.cache import Cache, CacheError, apply, bake  # noqa: E402
 
 SIZE = (96, 64)
 
@@ -223,7 +224,7 @@ METER_SCENE = "entities:\n  - name: gauge\n    meter: {count: 3}\n"
 
 
 def test_a_plugin_bake_channel_is_stored_put_back_and_inspected(tmp_path):
-    from ecs_anim.bake_cli import frame_json
+    from ecs_anim.systems.bake.commands import frame_json
     from ecs_anim.builtins import BUILTIN_PLUGINS
 
     Meter, MeterPlugin = _meter_plugin()

@@ -11,7 +11,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from ecs_anim import App, SceneError
-from ecs_anim.bvh import BvhError, format_bvh, joint_tracks, parse_bvh, read_bvh
+from ecs_anim.systems.skinning.bvh import BvhError, format_bvh, joint_tracks, parse_bvh, read_bvh
 from ecs_anim.components.bone import Bone, Skeleton
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform

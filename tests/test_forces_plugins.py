@@ -6,7 +6,7 @@ import pytest
 from ecs_anim import App, SceneError
 from ecs_anim.components.forces import Forces
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems.wind import GUST_SLOPE, Wind, WindPlugin
+from ecs_anim.systems.particles.wind import GUST_SLOPE, Wind, WindPlugin
 
 DT = 0.01
 
@@ -153,8 +153,8 @@ def test_bad_force_gives_a_located_error(write_scene, force, phrase):
 
 
 def test_force_plugins_work_alone_on_the_particles_plugin(write_scene):
-    from ecs_anim.systems.core import CorePlugin
-    from ecs_anim.systems.particles import ParticlesPlugin
+    from ecs_anim.systems.core.plugin import CorePlugin
+    from ecs_anim.systems.particles.plugin import ParticlesPlugin
 
     app = App(plugins=[CorePlugin, ParticlesPlugin, WindPlugin])
     app.load(write_scene("entities:\n  - name: p\n    emitter: {count: 3}\n    forces: [{wind: {strength: 2}}]\n"))

@@ -1,4 +1,4 @@
-"""The fused particle step (systems/fused_step.py): the same bits across runs, block sizes, thread
+"""The fused particle step (systems/particles/fused_step.py): the same bits across runs, block sizes, thread
 counts and against the block path; the counter-based draws alike in numpy and in the kernel."""
 
 import subprocess
@@ -11,7 +11,7 @@ from conftest import ROOT
 from ecs_anim import App
 from ecs_anim.components import draws
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems.fused_step import FusedStep
+from ecs_anim.systems.particles.fused_step import FusedStep
 
 FIELDS = ("position", "velocity", "color", "age", "birth", "dying", "born")
 
@@ -67,7 +67,9 @@ def fountain(write_scene, request):
 
 
 def test_point_and_box_sources_take_the_fused_path(fountain, monkeypatch):
-    from ecs_anim.systems import dynamics, emission
+    from ecs_anim.systems.particles import dynamics
+
+    from ecs_anim.systems.particles import emission
 
     original, calls = emission.emit_pool, []
 
@@ -91,7 +93,7 @@ def test_block_size_does_not_change_the_result(fountain, block):
 
 
 def test_thread_count_does_not_change_the_result(fountain, monkeypatch):
-    from ecs_anim.systems import fused_step
+    from ecs_anim.systems.particles import fused_step
 
     monkeypatch.setattr(fused_step, "PARALLEL_MIN", 4096)  # cut 40k into ranges
     one, two, three = (_pools(fountain, threads=t, block=2048, adaptive=False) for t in (1, 2, 3))
@@ -100,7 +102,7 @@ def test_thread_count_does_not_change_the_result(fountain, monkeypatch):
 
 
 def test_the_adaptive_thread_count_tries_both_and_keeps_the_bits(write_scene, monkeypatch):
-    from ecs_anim.systems import fused_step
+    from ecs_anim.systems.particles import fused_step
 
     monkeypatch.setattr(fused_step, "PARALLEL_MIN", 4096)
     monkeypatch.setattr(fused_step, "PROBE", 4)
@@ -141,7 +143,7 @@ entities:
 def test_draws_are_the_same_in_numpy_and_in_the_kernel():
     import numba
 
-    from ecs_anim.systems import fused_kernel as kernel
+    from ecs_anim.systems.particles import fused_kernel as kernel
 
     @numba.njit
     def compiled(key, index, column):

@@ -22,7 +22,7 @@ FUZZER = ROOT / "tests" / "fuzz_scenes.py"
 
 def _gl_available() -> bool:
     try:
-        from ecs_anim import gfx
+        from ecs_anim.systems.render import gfx
 
         gfx.create_headless_context().release()
         return True

@@ -304,7 +304,7 @@ def test_a_gltf_skins_four_influences_take_the_top_k_loop(monkeypatch):
     """The character's skins (JOINTS_0/WEIGHTS_0) on the layout of a skin of COMPILED_FROM vertices:
     the file's 4 influences as (V, 4) bones and weights, skinned as the dense product skins them."""
     from conftest import ROOT
-    from ecs_anim.systems import skinning
+    from ecs_anim.systems.skinning import deform as skinning
 
     dense = App().load(ROOT / "scenes" / "gltf_character.yaml")
     monkeypatch.setattr(skinning, "COMPILED_FROM", 0)

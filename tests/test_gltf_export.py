@@ -16,7 +16,7 @@ from ecs_anim import App
 from ecs_anim.cli import main
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import Transform
-from ecs_anim.systems.gltf_export import export_gltf, hermite_keys
+from ecs_anim.systems.gltf.export import export_gltf, hermite_keys
 from ecs_anim.components.variation import KeyframeBezierSpline
 from gltf_reference import Evaluator
 

@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecs_anim import TIMESTEPS_MS, App, gfx
+from ecs_anim import TIMESTEPS_MS, App
+
+from ecs_anim.systems.render import gfx
 from ecs_anim.components.transform import Transform
-from ecs_anim.viewer import ACTION_HELP, KEYMAP, Controls, keymap_text, reload_scene
+from ecs_anim.systems.render.viewer import ACTION_HELP, KEYMAP, Controls, keymap_text, reload_scene
 
 SCENE = """
 timestep_ms: 10
@@ -144,7 +146,7 @@ def test_brackets_scale_real_time_not_the_timestep(controls):
 
 
 def test_left_steps_back_to_a_fresh_runs_state(controls):
-    from ecs_anim.timeline import world_digest
+    from ecs_anim.systems.render.timeline import world_digest
 
     app = controls.app
     for _ in range(12):
@@ -171,8 +173,8 @@ def test_home_and_end(write_scene):
 
 
 def test_f_frames_the_scene_and_c_resets_the_camera(write_scene):
-    from ecs_anim import gfx
-    from ecs_anim.view import ensure_camera
+    from ecs_anim.systems.render import gfx
+    from ecs_anim.systems.render.view import ensure_camera
 
     app = App().load(write_scene("""
         camera: {eye: [0, 1, 6], target: [0, 1, 0], fov: 40}
@@ -221,7 +223,7 @@ def test_title_shows_time_timestep_and_state(controls):
 def test_reload_keeps_camera_time_and_play_state(write_scene):
     path = write_scene(SCENE)
     app = App().load(path)
-    from ecs_anim.view import ensure_camera
+    from ecs_anim.systems.render.view import ensure_camera
 
     camera = ensure_camera(app)
     camera.orbit(30, 10)

@@ -16,7 +16,7 @@ PROBE = """
 import sys
 from ecs_anim.cli import main
 code = main(sys.argv[1:])
-print("imported:", sorted(m for m in ("numba", "ecs_anim.systems.collision_kernels", "ecs_anim.components.spline_kernel")
+print("imported:", sorted(m for m in ("numba", "ecs_anim.systems.particles.collision_kernels", "ecs_anim.components.spline_kernel")
                           if m in sys.modules))
 sys.exit(code)
 """
@@ -46,7 +46,7 @@ COMPILED = """
 import sys
 from ecs_anim import App
 App().load(sys.argv[1]).step(20)
-from ecs_anim.systems import collision_kernels as kernels
+from ecs_anim.systems.particles import collision_kernels as kernels
 print({name: len(f.signatures) for name, f in vars(kernels).items() if getattr(f, "signatures", None)})
 """
 

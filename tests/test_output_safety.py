@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from ecs_anim.offscreen import VIDEO_SUFFIXES
+from ecs_anim.systems.render.offscreen import VIDEO_SUFFIXES
 
 RED_BOX = """
 camera: {eye: [0, 0, 3], target: [0, 0, 0], fov: 60}
@@ -92,7 +92,7 @@ def test_play_refuses_an_unwritable_state_file_folder_before_opening_a_window(wr
 
 
 def test_a_state_file_whose_folder_went_away_during_play_is_one_line(tmp_path, monkeypatch, capsys, write_scene):
-    from ecs_anim import viewer
+    from ecs_anim.systems.render import viewer
 
     write_state = viewer.Viewer.write_state
     folder = tmp_path / "gone"
@@ -160,7 +160,9 @@ def test_an_interrupted_render_leaves_no_partial_output_and_exits_130(sig, outpu
 
 @pytest.mark.gl
 def test_an_ffmpeg_failure_is_one_line_and_leaves_no_file(write_scene, tmp_path, monkeypatch, capsys):
-    from ecs_anim import cli, offscreen
+    from ecs_anim import cli
+
+    from ecs_anim.systems.render import offscreen
 
     broken = dict(offscreen.VIDEO_FORMATS, **{".mp4": {"codec": "no_such_codec", "pix_fmt_out": "yuv420p", "quality": None}})
     monkeypatch.setattr(offscreen, "VIDEO_FORMATS", broken)  # an encoder this ffmpeg lacks

@@ -10,11 +10,11 @@ from PIL import Image
 
 from conftest import SCENES
 from ecs_anim import App
-from ecs_anim.offscreen import HeadlessRenderer, frame_times
+from ecs_anim.systems.render.offscreen import HeadlessRenderer, frame_times
 
 distributed = pytest.importorskip("dask.distributed", reason="parallel rendering needs dask[distributed]: pip install -e '.[bake]'")
 pytest.importorskip("zarr", reason="parallel rendering renders from a cache: pip install -e '.[bake]'")
-from ecs_anim.parallel import ParallelRenderer  # noqa: E402
+from ecs_anim.systems.bake.parallel import ParallelRenderer  # noqa: E402
 
 pytestmark = pytest.mark.gl
 SIZE = (96, 64)

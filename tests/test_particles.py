@@ -18,8 +18,8 @@ EXACT_MS = 7.8125  # 1/128 s: ages k/128 are exact in float32, so the rule's edg
 
 def make_app(plugins=None) -> App:
     """Only the plugins under test, so other features being built cannot break these tests."""
-    from ecs_anim.systems.core import CorePlugin
-    from ecs_anim.systems.particles import ParticlesPlugin
+    from ecs_anim.systems.core.plugin import CorePlugin
+    from ecs_anim.systems.particles.plugin import ParticlesPlugin
 
     return App(plugins=plugins or [CorePlugin, ParticlesPlugin])
 
@@ -186,8 +186,8 @@ def test_forces_add(write_scene):
 
 
 def test_a_plugin_force_kind_and_a_constant_add_per_particle(write_scene):
-    from ecs_anim.systems.core import CorePlugin
-    from ecs_anim.systems.particles import ParticlesPlugin
+    from ecs_anim.systems.core.plugin import CorePlugin
+    from ecs_anim.systems.particles.plugin import ParticlesPlugin
 
     plugins = [CorePlugin, ParticlesPlugin, SpringPlugin]
     x0, v0, x1, v1 = _one_step_velocity_change(write_scene, 4.0, "[{spring: 3}, {constant: [0, -8, 0]}]", plugins)
@@ -203,8 +203,8 @@ def test_a_plugin_force_kind_and_a_constant_add_per_particle(write_scene):
 
 def test_per_particle_masses_divide_their_own_force(write_scene):
     # a plugin that gives particles different masses sets uniform_mass = None (the general path)
-    from ecs_anim.systems.core import CorePlugin
-    from ecs_anim.systems.particles import ParticlesPlugin
+    from ecs_anim.systems.core.plugin import CorePlugin
+    from ecs_anim.systems.particles.plugin import ParticlesPlugin
 
     app = load(write_scene, emitter_scene(f"{{count: 40000, position: [1, 0, 0], speed: [0, 1], {LONG_LIFE}}}",
                                           forces="[{constant: [0, -8, 4]}, {spring: 2}]"),
@@ -235,7 +235,7 @@ def test_newborns_are_not_integrated_in_their_birth_step(write_scene):
 def test_block_hooks_see_each_block_and_its_displacement(write_scene):
     # a pool of 40000 spans three blocks of 16k; with lives of at most 0.05 s newborns appear in
     # every step, and a hook must see them unmoved (displacement 0, where they were born)
-    from ecs_anim.systems.dynamics import add_block_hook
+    from ecs_anim.systems.particles.dynamics import add_block_hook
 
     app = load(write_scene, emitter_scene("{count: 40000, position: [0, 1, 0], speed: [1, 2], age: [0.0, 0.05]}",
                                           forces="[{constant: [0, -10, 0]}]"))

@@ -239,7 +239,7 @@ def test_brackets_change_the_speed_not_the_timestep(play):
 
 def _fresh_digest(scene, time_s):
     from ecs_anim import App
-    from ecs_anim.timeline import world_digest
+    from ecs_anim.systems.render.timeline import world_digest
 
     app = App().load(scene)
     app.advance_to(time_s)
@@ -306,7 +306,7 @@ def test_overlay_key_map_and_reload_banner_are_drawn(play):
     p.title(r"paused")
     shown = p.grab().astype(int)
     from ecs_anim import App
-    from ecs_anim.offscreen import HeadlessRenderer
+    from ecs_anim.systems.render.offscreen import HeadlessRenderer
 
     app = App().load(p.scene)
     bare = HeadlessRenderer(app, (480, 320)).frame().astype(int)

@@ -12,7 +12,7 @@ from ecs_anim.cli import main
 pytest.importorskip("matplotlib", reason="ecs-anim plot needs matplotlib (the plot extra)")
 from PIL import Image  # noqa: E402
 
-from ecs_anim.plot import COMPONENT_COLORS  # noqa: E402
+from ecs_anim.systems.plot.command import COMPONENT_COLORS  # noqa: E402
 
 
 def pixels_of(image: np.ndarray, rgb) -> tuple[np.ndarray, np.ndarray]:

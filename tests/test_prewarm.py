@@ -5,7 +5,7 @@ import pytest
 
 from ecs_anim import App
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems.prewarm import mean_lifetime
+from ecs_anim.systems.particles.prewarm import mean_lifetime
 from conftest import ROOT
 
 # (scene, emitter, lowest and highest height that counts as falling: above the ground, and for

@@ -12,9 +12,9 @@ import pytest
 from PIL import Image
 
 from ecs_anim import App, SceneError, math3d
-from ecs_anim import gfx
-from ecs_anim.offscreen import HeadlessRenderer, frame_times, render_command
-from ecs_anim.view import ViewState
+from ecs_anim.systems.render import gfx
+from ecs_anim.systems.render.offscreen import HeadlessRenderer, frame_times, render_command
+from ecs_anim.systems.render.view import ViewState
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = sorted((ROOT / "scenes").glob("*.yaml"))
@@ -146,7 +146,7 @@ def test_skin_buffers_are_rewritten_not_recreated(ctx):
     if not path.exists():
         pytest.skip("scenes/skin_box.yaml not shipped")
     from ecs_anim.components.skin import Skin
-    from ecs_anim.systems.render import RenderSystem
+    from ecs_anim.systems.render.plugin import RenderSystem
 
     app, r = headless(ctx, path)
     r.frame(0.5)
@@ -356,8 +356,8 @@ def test_particles_drawn_as_the_emitters_geometry(ctx, write_scene, geometry, st
 
 def test_p_toggles_points_and_the_emitters_geometry(ctx, write_scene):
     from ecs_anim.components.particles import Particles
-    from ecs_anim.systems.render import RenderSystem
-    from ecs_anim.viewer import Controls
+    from ecs_anim.systems.render.plugin import RenderSystem
+    from ecs_anim.systems.render.viewer import Controls
 
     scene = GEOMETRY_SCENE % ("{primitive: box, size: [0.6, 0.6, 0.6]}", "{shape: points, size: 0.12}")
     app, r = headless(ctx, write_scene(scene), size=GEOMETRY_SIZE)

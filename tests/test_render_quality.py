@@ -6,9 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecs_anim import App, gfx
-from ecs_anim.offscreen import HeadlessRenderer
-from ecs_anim.view import ViewState
+from ecs_anim import App
+
+from ecs_anim.systems.render import gfx
+from ecs_anim.systems.render.offscreen import HeadlessRenderer
+from ecs_anim.systems.render.view import ViewState
 
 pytestmark = pytest.mark.gl
 

@@ -3,7 +3,7 @@
 import pytest
 
 from ecs_anim import App, Plugin, ScheduleError, Stage, System
-from ecs_anim.systems import stages
+from ecs_anim.systems.core import stages
 
 
 class Log(list):
@@ -124,9 +124,9 @@ def test_a_system_orders_against_a_named_set_whatever_its_members():
 
 
 def test_the_built_in_sets_order_a_plugin_between_integration_and_collision():
-    from ecs_anim.systems.collision import COLLISION, CollisionSystem
-    from ecs_anim.systems.dynamics import DynamicsSystem
-    from ecs_anim.systems.particles import INTEGRATION
+    from ecs_anim.systems.particles.collision import COLLISION, CollisionSystem
+    from ecs_anim.systems.particles.dynamics import DynamicsSystem
+    from ecs_anim.systems.particles.plugin import INTEGRATION
 
     Between = make("Between", stages.DYNAMICS)
     app = App()
@@ -158,8 +158,8 @@ def test_a_plugin_stage_runs_between_the_built_in_stages_by_its_rank():
     """The stage list is open: a stage of a plugin's own, ranked 2.5, runs after every DYNAMICS
     system and before every AGING one, in each step."""
     from ecs_anim.builtins import BUILTIN_PLUGINS
-    from ecs_anim.systems.aging import AgingSystem
-    from ecs_anim.systems.dynamics import DynamicsSystem
+    from ecs_anim.systems.particles.aging import AgingSystem
+    from ecs_anim.systems.particles.dynamics import DynamicsSystem
 
     cloth = Stage("cloth", 2.5)
 

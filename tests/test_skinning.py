@@ -20,8 +20,8 @@ from ecs_anim import App, SceneError
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
 from ecs_anim import math3d
-from ecs_anim.systems import skinning
-from ecs_anim.systems.skinning import capsule_distance, keep_largest, top_influences
+from ecs_anim.systems.skinning import deform as skinning
+from ecs_anim.systems.skinning.deform import capsule_distance, keep_largest, top_influences
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 
@@ -148,7 +148,7 @@ def _dense_formula(rest, normals, columns, weights, k, nk):
 
 
 def _blend(data):
-    """The compiled top-k loop's positions and normals (systems/skinning.py's blend_top_k)."""
+    """The compiled top-k loop's positions and normals (systems/skinning/deform.py's blend_top_k)."""
     rest, normals, columns, weights, k, nk = data
     positions, out_normals = np.empty_like(rest), np.empty_like(normals)
     skinning.blend_top_k(k, nk, columns, weights, rest, normals, positions, out_normals)

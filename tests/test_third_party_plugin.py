@@ -64,9 +64,9 @@ def test_entry_points_can_be_turned_off():
 ORDER_MODULE = '''
 from ecs_anim import Plugin, System
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems import stages
-from ecs_anim.systems.collision import CollisionSystem
-from ecs_anim.systems.dynamics import DynamicsSystem
+from ecs_anim.systems.core import stages
+from ecs_anim.systems.particles.collision import CollisionSystem
+from ecs_anim.systems.particles.dynamics import DynamicsSystem
 
 SEEN = []
 

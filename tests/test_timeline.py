@@ -1,4 +1,4 @@
-"""Seeking (ecs_anim.timeline): backwards and forwards to any time gives exactly the state of
+"""Seeking (ecs_anim.systems.render.timeline): backwards and forwards to any time gives exactly the state of
 a fresh run to that time, on every shipped scene; snapshots bound a seek's cost."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import pytest
 
 from conftest import SCENES
 from ecs_anim import App
-from ecs_anim.timeline import Timeline, world_digest
+from ecs_anim.systems.render.timeline import Timeline, world_digest
 
 
 def _fresh(path, time):

@@ -99,7 +99,7 @@ def test_torus_primitive_lies_on_its_tube(write_scene):
 
 
 def test_beacon_drawable_is_framed_by_the_camera(write_scene):
-    from ecs_anim.view import scene_bounds
+    from ecs_anim.systems.render.view import scene_bounds
 
     path = write_scene(PLUGIN + "entities:\n  - name: b\n    transform: {translation: [1, 0, 2]}\n"
                        "    beacon: {size: [0.4, 1, 0.2]}\n")
@@ -109,10 +109,10 @@ def test_beacon_drawable_is_framed_by_the_camera(write_scene):
 
 @pytest.mark.gl
 def test_the_workshop_scene_draws_beacon_torus_and_particles(ctx):
-    from ecs_anim import gfx
-    from ecs_anim.offscreen import HeadlessRenderer
-    from ecs_anim.systems.render import RenderSystem
-    from ecs_anim.view import ViewState
+    from ecs_anim.systems.render import gfx
+    from ecs_anim.systems.render.offscreen import HeadlessRenderer
+    from ecs_anim.systems.render.plugin import RenderSystem
+    from ecs_anim.systems.render.view import ViewState
 
     app = App().load(SCENE)
     renderer = HeadlessRenderer(app, (320, 180), samples=0, ctx=ctx)
@@ -130,9 +130,9 @@ def test_the_workshop_scene_draws_beacon_torus_and_particles(ctx):
 
 def test_two_apps_never_see_each_others_keys_shapes_primitives_or_systems(write_scene):
     from ecs_anim.registries import COLLIDER_SHAPES, DRAWABLES, EMITTER_SHAPES, FORCES, PRIMITIVES
-    from ecs_anim.systems.core import CorePlugin
-    from ecs_anim.systems.collision import CollisionSystem
-    from ecs_anim.systems.particles import ParticlesPlugin
+    from ecs_anim.systems.core.plugin import CorePlugin
+    from ecs_anim.systems.particles.collision import CollisionSystem
+    from ecs_anim.systems.particles.plugin import ParticlesPlugin
 
     full = App(plugins=None)
     full.add_plugin(workshop.WorkshopPlugin)

@@ -6,11 +6,11 @@ so installing the vortex package does not change every App. Each kind is one
 
 | kind | YAML | sibling |
 |---|---|---|
-| force           | ``forces: [{attractor: {center, strength}}]`` | systems/drag.py |
-| emitter shape   | ``emitter: {shape: disc, radius}``            | systems/box_source.py |
+| force           | ``forces: [{attractor: {center, strength}}]`` | systems/particles/drag.py |
+| emitter shape   | ``emitter: {shape: disc, radius}``            | systems/particles/box_source.py |
 | collider shape  | ``collider: {aabb: {center, size}}``          | Plane in components/collider.py |
 | mesh primitive  | ``mesh: {primitive: torus, major, minor}``    | the box in components/mesh.py |
-| drawable        | ``beacon: {size, color}``                     | draw_bone in systems/render.py |
+| drawable        | ``beacon: {size, color}``                     | draw_bone in systems/render/plugin.py |
 """
 
 from __future__ import annotations

@@ -1,0 +1,1 @@
+"""Core: transforms, variations, meshes, materials, keyframing, propagation and the stage names."""

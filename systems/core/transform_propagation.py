@@ -1,0 +1,66 @@
+"""Transform propagation: world = parent world @ local, through the whole hierarchy."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs_anim import System, math3d
+from ecs_anim.components.transform import ORIENTATION, Transform
+from ecs_anim.systems.core import stages
+
+
+class TransformPropagationSystem(System):
+    """Writes every row's local and world matrix in the App's TransformTable, every step.
+
+    Stage KEYFRAMING, after KeyframingSystem; anything that reads world matrices in that
+    stage (e.g. a collider that follows an animated entity) orders itself after this.
+
+    On the table: every local matrix in one closed-form ``math3d.compose`` over the trs
+    column, written in place; the table keeps its rows sorted by depth, so each depth below
+    the roots is one contiguous block of rows whose worlds are one gather of the parents'
+    worlds and one batched product written in place (``np.matmul(..., out=)``). Nothing is
+    copied in or out per entity; ``Transform.world`` is a view of its row, overwritten each
+    step (copy it to keep a step's value).
+    """
+
+    stage = stages.KEYFRAMING
+
+    def __init__(self) -> None:
+        self._version = -1  # the table version the plan below was made for
+        self._rows, self._rows_version = np.zeros(0, dtype=np.int64), None
+
+    def reset(self) -> None:
+        # transforms a plugin added by hand (esper.add_component(e, Transform(...))) get rows,
+        # rows of deleted entities go: done once per build, never on a tick
+        table = self.app.transforms
+        pairs = self.query(Transform)
+        table.sync([e for e, _ in pairs], [t for _, t in pairs])
+        self._version = -1
+        self._rows_version = None  # an entity may have become a quaternion one: look again
+
+    def _quaternion_rows(self, table) -> np.ndarray:
+        """Rows whose orientation is set (found again only when the rows changed)."""
+        if self._rows_version != (id(table), table.version):
+            self._rows = np.flatnonzero(~np.isnan(table.column(ORIENTATION)[:table.count, 3]))
+            self._rows_version = (id(table), table.version)
+        return self._rows
+
+    def process(self, dt: float) -> None:
+        table = self.app.transforms
+        n = table.count
+        if not n:
+            return
+        root_stop, levels = table.plan()
+        trs, local, world = table.trs, table.local[:n], table.world
+        math3d.compose(trs[:n, 0], trs[:n, 1], trs[:n, 2], out=local)
+        if ORIENTATION in table.extra:  # quaternion entities: T R(q) S instead of T Rx Ry Rz S
+            rows = self._quaternion_rows(table)
+            local[rows] = math3d.compose_quaternion(trs[rows, 0], table.column(ORIENTATION)[rows], trs[rows, 2])
+        world[:root_stop] = local[:root_stop]
+        for start, stop, parents, orphans in levels:
+            if stop - start == 1:  # a chain: one 4x4 product is cheaper than a stacked one
+                np.matmul(world[parents[0]], local[start], out=world[start])
+            else:
+                np.matmul(world[parents], local[start:stop], out=world[start:stop])
+            if orphans is not None:  # entities whose parent has no Transform: roots
+                world[start + orphans] = local[start + orphans]

@@ -1,0 +1,260 @@
+"""Collision: particles bounce off plane and sphere colliders, tested along each step's path.
+
+Two systems in stage DYNAMICS bracket DynamicsSystem, and the work runs inside it:
+
+- ``ColliderPlacement`` (before DynamicsSystem) places each collider in world space from its
+  entity's Transform.world, once per step, and packs them for the kernel: per pool, the
+  colliders that act on it (all, or those whose ``emitters:`` name its entity).
+- The dynamics block hook ``collision`` (systems/dynamics.add_block_hook) runs on each block
+  of 16k particles right after DynamicsSystem integrated it, while the block's positions
+  after the step (x1) and its displacement (v dt, the scratch dynamics added: x0 = x1 - v dt,
+  exact in float64 up to the float32 rounding of that addition, so dynamics copies no old
+  positions) are in cache: one compiled call (numba, ``resolve_paths``) finds and resolves
+  the block's collisions in place.
+- On the fused step (systems/particles/fused_step.py) the hook's ``fuse`` hands the same kernel to the
+  compiled pass, which resolves each block right after stepping it (``record`` counts the hits).
+- ``CollisionSystem`` (after DynamicsSystem) handles what the hook did not see: a pool not
+  integrated this step (time 0, every particle born this step) has not moved, so only
+  push-out; and the fallback below. It also sums the hits of the step (``contacts``).
+
+For each particle the segment x0 -> x1 is tested against each collider, planes then spheres,
+in order (plane: x1 inside, x0 outside; sphere: the path meets the ball, the first root of
+|x0 + s (x1 - x0) - c| = r in [0, 1]); a hit is put on the surface at the crossing and its
+velocity reflected about the surface normal n there:
+v = -restitution (v.n) n + (1 - friction) (v - (v.n) n), the normal part flipped only if it
+points inwards. A particle inside a collider without having crossed it this step (born
+inside, or swept up by a moving collider; a newborn's path is empty) is pushed out to the
+nearest surface point the same way, so no particle ends a step inside a collider. Each
+collider sees the position the earlier ones left; a particle a sphere moved is then tested
+again against the planes (push-out only, one round: a particle wedged between colliders may
+stay inside the sphere it was pushed back into until the next step).
+
+When another system is scheduled between DynamicsSystem and CollisionSystem (it must see the
+integrated, unresolved positions, and may move particles), the hook only copies each block's
+x0 into a whole-pool buffer and CollisionSystem runs the same kernel over the whole pool.
+
+A collider whose entity moved over the last step bounces particles relative to its surface:
+the velocity field U of its motion (``Collider.world_motion``: (W(t) W(t - dt)^-1 - I) / dt)
+gives the surface velocity u at the contact point, and v - u is reflected as above, then u is
+added back (a rising floor bats a resting particle off at (1 + restitution) u; friction drags
+particles along a sliding one). The path is tested as seen from the collider: its start x0
+is moved with the collider over the step (x0 + dt U [x0, 1], where the collider now has x0 if
+the particle had moved with it), so a ball faster than its own size per step still meets
+what lies in its way, at the point where it met it. The kernel (collision_kernels.py) reads float32 positions and velocities, works in float64
+and writes float32; its rounding analysis is in docs/collisions.md. Cost: see
+benchmarks/collisions.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs_anim import App, Plugin, System, SystemSet
+from ecs_anim.components.collider import Collider, ColliderSchema, Plane, Sphere, summary, to_json
+from ecs_anim.components.particles import Particles
+from ecs_anim.components.transform import Transform
+from ecs_anim.systems.particles.dynamics import CHUNK, DynamicsSystem, add_block_hook
+from ecs_anim.systems.particles.plugin import INTEGRATION
+from ecs_anim.systems.core import stages
+
+_EYE = np.eye(4)
+
+
+def kernels():
+    """The compiled collision kernels (collision_kernels.py), imported on first use: numba's
+    import alone costs a second or two, which a scene without colliders should not pay. Each
+    kernel compiles (or loads from numba's cache) on its first call, only for the shapes a scene
+    has (docs/collisions.md, what is compiled)."""
+    from ecs_anim.systems.particles import collision_kernels
+
+    return collision_kernels
+
+
+def collide_others(colliders, x1: np.ndarray, v: np.ndarray, x0: np.ndarray) -> int:
+    """The colliders whose shape has no compiled kernel, in order, on the paths x0 -> x1
+    ((n, 3) float32; x1 and v written in place); returns their hits."""
+    return sum(c.surface.collide(x1, v, x0, c.restitution, c.friction) for c in colliders)
+
+
+class CollisionStep:
+    """What the collision systems and the dynamics block hook share during one step.
+
+    colliders : the placed Collider components (planes and spheres), this step
+    packed    : id(pool) -> (planes (P, 19) or None, spheres (S, 19) or None, moving (None or
+                True), marks (K, 23)), the kernel's view of the colliders that act on that pool
+                (``prepare``; pools that share their colliders share one); a pool absent has none
+    others    : id(pool) -> the colliders acting on it whose shape has no kernel (their
+                ``surface.collide`` runs after the kernel)
+    fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
+                resolves each block; False when another system runs between them (it must see
+                the integrated, unresolved positions, and may move particles): the hook then
+                only copies each block's start-of-step positions into ``previous`` and
+                CollisionSystem makes the whole-pool pass
+    hits      : hits the hook resolved this step
+    done      : ids of the pools the hook saw this step (integrated by DynamicsSystem)
+    previous  : id(pool) -> (N, 3) float32 start-of-step positions (fused = False only)
+    scratch   : the kernel's scratch for CHUNK rows (``scratch``)
+    """
+
+    def __init__(self) -> None:
+        self.colliders: list[Collider] = []
+        self.packed: dict[int, tuple] = {}
+        self.others: dict[int, list[Collider]] = {}
+        self.fused = True
+        self.hits = 0
+        self.done: set[int] = set()
+        self.previous: dict[int, np.ndarray] = {}
+        self.scratch: tuple | None = None  # the kernel's scratch, made with the first colliders
+
+    def clear(self) -> None:
+        self.colliders, self.packed, self.others, self.hits = [], {}, {}, 0
+        self.done.clear()
+
+    def wants(self, pool: Particles) -> bool:
+        return pool.emitted and id(pool) in self.packed
+
+    def fuse(self, pool: Particles):
+        """The hook's compiled form for the fused step: ``pool``'s (planes, spheres, moving, marks), or
+        None when the fused step cannot take it (a shape without a kernel acts on the pool, or
+        a system runs between DynamicsSystem and CollisionSystem)."""
+        if not self.fused or id(pool) in self.others:
+            return None
+        return self.packed[id(pool)]
+
+    def record(self, pool: Particles, hits: int) -> None:
+        """The fused step resolved ``pool``'s collisions: ``hits`` of them."""
+        self.hits += hits
+        self.done.add(id(pool))
+
+    def block(self, pool: Particles, start: int, stop: int, moved: np.ndarray, dt: float, t: float) -> None:
+        """The dynamics block hook (it takes the displacement ``moved`` = x1 - x0): rows
+        [start, stop) resolved, or their x0 kept."""
+        self.done.add(id(pool))
+        if self.fused:
+            x1, v = pool.position[start:stop], pool.velocity[start:stop]
+            others = self.others.get(id(pool))
+            x0 = x1 - moved if others else None
+            self.hits += kernels().resolve_paths(x1, v, None, moved, *self.packed[id(pool)], *self.scratch)
+            if others:
+                self.hits += collide_others(others, x1, v, x0)
+            return
+        buffer = self.previous.get(id(pool))
+        if buffer is None or buffer.shape != pool.position.shape:
+            buffer = self.previous[id(pool)] = np.empty_like(pool.position)
+        np.subtract(pool.position[start:stop], moved, out=buffer[start:stop])
+
+
+class ColliderPlacement(System):
+    """Places every Collider in world space from its entity's Transform.world, once per step.
+
+    Stage DYNAMICS, before INTEGRATION (transforms are final after KEYFRAMING). Reads
+    Collider, Transform.world and the schedule; writes the colliders' surfaces and the
+    CollisionStep resource (which the dynamics block hook reads).
+    """
+
+    stage = stages.DYNAMICS
+    fused_safe = True  #: moves no particle: the fused step may run (systems/particles/fused_step.py)
+
+    def reset(self) -> None:
+        step = self.app.resource(CollisionStep)
+        step.clear()
+        step.previous.clear()
+        self._worlds: dict[int, np.ndarray] = {}  # entity -> its world matrix at the last step
+
+    def process(self, dt: float) -> None:
+        step = self.app.resource(CollisionStep)
+        step.clear()
+        worlds = {}
+        for entity, collider in self.query(Collider):
+            transform = self.app.try_component(entity, Transform)
+            world = transform.world.copy() if transform is not None else _EYE  # the table's row changes next step
+            collider.place(world, self._worlds.get(entity), dt)
+            worlds[entity] = world
+            step.colliders.append(collider)
+        self._worlds = worlds
+        if not step.colliders:
+            return
+        k = kernels()
+        if step.scratch is None:
+            step.scratch = k.scratch(CHUNK)
+        by_set: dict[tuple, tuple] = {}  # the colliders' indices -> their packing
+        for entity, pool in self.query(Particles):
+            acting = tuple(i for i, c in enumerate(step.colliders) if c.acts_on(entity))
+            if acting and acting not in by_set:
+                by_set[acting] = k.prepare(*k.pack([step.colliders[i] for i in acting], dt))
+            if acting:
+                step.packed[id(pool)] = by_set[acting]
+                others = [step.colliders[i] for i in acting if step.colliders[i].surface.kernel is None]
+                if others:
+                    step.others[id(pool)] = others
+        kinds = [type(s) for s in self.app.systems]
+        step.fused = (DynamicsSystem in kinds and CollisionSystem in kinds
+                      and kinds.index(CollisionSystem) == kinds.index(DynamicsSystem) + 1)
+
+
+class CollisionSystem(System):
+    """Bounces every pool's particles off the Colliders that act on it (see the module docstring).
+
+    Stage DYNAMICS, set COLLISION, after INTEGRATION. Reads the CollisionStep resource (placed colliders,
+    the hook's hits, or the start-of-step positions it kept); writes Particles.position/velocity
+    of the particles that hit in the pools the hook did not resolve. ``contacts`` counts the
+    hits of the last step. A pool the hook did not see this step (time 0, every particle just
+    born, no Emitter) has not moved: only its particles inside a collider are pushed out.
+    """
+
+    stage = stages.DYNAMICS
+    fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)
+
+    def __init__(self) -> None:
+        self.contacts = 0
+
+    def reset(self) -> None:
+        self.contacts = 0
+
+    def process(self, dt: float) -> None:
+        step = self.app.resource(CollisionStep)
+        self.contacts = 0
+        if not step.colliders:
+            return
+        self.contacts = step.hits
+        for entity, pool in self.query(Particles):
+            key = id(pool)
+            if not pool.emitted or key not in step.packed:
+                continue
+            if key not in step.done:
+                # not moved this step: push-out only, as a zero displacement (x0 = x1 exactly), so
+                # the kernels the block hook uses serve and none compiles for a given x0
+                x0, moved = None, np.zeros_like(pool.position)
+            elif step.fused:
+                continue
+            else:
+                x0, moved = step.previous[key], None
+            others = step.others.get(key)
+            start = (pool.position if x0 is None else x0).copy() if others else None
+            self.contacts += kernels().resolve_paths(pool.position, pool.velocity, x0, moved, *step.packed[key],
+                                                     *step.scratch)
+            if others:
+                self.contacts += collide_others(others, pool.position, pool.velocity, start)
+
+
+COLLISION = SystemSet("collision")
+"""Stage DYNAMICS, after INTEGRATION: contacts resolved (CollisionSystem; with nothing between
+it and DynamicsSystem the work runs inside DynamicsSystem's block hook). Positions are final
+for the step after it."""
+
+
+class CollisionPlugin(Plugin):
+    """YAML ``collider:`` (components/collider.py); ColliderPlacement before DynamicsSystem, the
+    collisions as its block hook ``collision``, CollisionSystem after it; inspect key ``collider``."""
+
+    name = "collision"
+
+    def build(self, app: App) -> None:
+        app.register_collider_shape("plane", Plane)
+        app.register_collider_shape("sphere", Sphere)
+        app.add_component("collider", Collider, schema=ColliderSchema(app))
+        step = app.insert_resource(CollisionStep())
+        app.add_system(ColliderPlacement(), before=INTEGRATION)
+        app.add_system(CollisionSystem(), in_set=COLLISION, after=INTEGRATION)
+        add_block_hook(app, "collision", step.block, step.wants, fuse=step.fuse, record=step.record)
+        app.add_inspector(Collider, "collider", to_json, summary)

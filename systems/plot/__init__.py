@@ -1,0 +1,1 @@
+"""Plot: ``ecs-anim plot``, a graph editor's picture of curves (matplotlib)."""

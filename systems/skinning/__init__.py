@@ -1,0 +1,1 @@
+"""Skinning: bones, skins, linear blend skinning and its kernel, and the BVH reader."""

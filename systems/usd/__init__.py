@@ -1,0 +1,1 @@
+"""USD: export of the animation for Blender, Houdini and usdview (usd-core)."""

@@ -1,0 +1,224 @@
+"""``ecs-anim export scene.yaml --end T -o scene.usdc`` (or ``.usda``): the animation as a USD
+stage, through Pixar's own library (``usd-core``), so Blender, Houdini and usdview open it.
+
+What the stage holds (y up, metres, ``timeCodesPerSecond`` = ``framesPerSecond`` = fps; the
+frame at time t has time code t * fps):
+
+- ``/World`` (the default prim) and below it one ``Xform`` per entity, nested as the entities
+  are, with a time-sampled ``xformOp:transform``: the entity's local matrix, so USD's
+  composition gives back its world matrix. Prim names are the entity names made valid USD
+  identifiers (``body/hips`` under ``body`` is ``hips``; other characters become ``_``); the
+  entity's own name is in the prim's ``customData["ecs_anim:entity"]``.
+- A ``Mesh`` child named ``mesh`` for an entity with a mesh: triangles, per-vertex normals and
+  its material colour as ``displayColor``; a skin's points and normals are time-sampled (its
+  entity's space, like the cache and ``inspect``).
+- ``/World/Particles/<entity>``: a ``Points`` prim per particle pool, in world space, with
+  time-sampled positions, velocities and per-particle ``displayColor``, and ``widths`` (the
+  particle style's diameter, constant).
+
+The stage is written to a temporary file beside the output and moved over it at the end, so an
+interrupted export leaves no partial file.
+"""
+
+from __future__ import annotations
+
+import os as _os
+import tempfile as _tempfile
+from pathlib import Path as _Path
+
+import numpy as _np
+
+from ecs_anim import App, Plugin
+
+SUFFIXES = (".usd", ".usda", ".usdc")
+"""Outputs written as USD (``.usd`` is the binary crate format, like ``.usdc``)."""
+
+MISSING = ("USD export needs usd-core (Pixar's USD library), which is not installed; install it with: "
+           "pip install 'ecs-anim[usd]'")
+
+
+def _identifier(name: str, parent: str | None, taken: set) -> str:
+    """A prim name for entity ``name`` (child of entity ``parent``) not in ``taken`` (added)."""
+    from pxr import Tf
+
+    if parent is not None and name.startswith(parent + "/"):
+        name = name[len(parent) + 1:]
+    base = Tf.MakeValidIdentifier(name)
+    candidate, n = base, 1
+    while candidate in taken or candidate == "Particles":
+        candidate, n = f"{base}_{n}", n + 1
+    taken.add(candidate)
+    return candidate
+
+
+def _entity_paths(app) -> dict[str, str]:
+    """Entity name -> prim path under /World, nested like the entities."""
+    paths: dict[str, str] = {}
+    taken: dict[str, set] = {}
+    table = app.transforms
+    for name, entity in app.names.items():  # scene order: parents come before their children
+        row = table.row_of[entity] if entity < len(table.row_of) else -1
+        parent_entity = int(table.parent[row]) if row >= 0 else -1
+        parent = app.name_of.get(parent_entity) if parent_entity >= 0 else None
+        base = paths.get(parent, "/World") if parent is not None else "/World"
+        paths[name] = f"{base}/{_identifier(name, parent, taken.setdefault(base, set()))}"
+    return paths
+
+
+def _mesh_prim(stage, path: str, mesh, color) -> object:
+    from pxr import UsdGeom, Vt
+
+    prim = UsdGeom.Mesh.Define(stage, path)
+    triangles = _np.asarray(mesh.triangles, dtype=_np.int32)
+    prim.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(_np.full(len(triangles), 3, dtype=_np.int32)))
+    prim.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(triangles.reshape(-1)))
+    prim.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    prim.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
+    prim.CreateDisplayColorAttr(Vt.Vec3fArray.FromNumpy(_np.asarray(color, dtype=_np.float32).reshape(1, 3)))
+    return prim
+
+
+def _points(prim, positions, normals, time=None) -> None:
+    """Points (and normals, and the extent) of a Mesh, at ``time`` (None: not animated)."""
+    from pxr import Usd, Vt
+
+    code = Usd.TimeCode.Default() if time is None else time
+    positions = _np.ascontiguousarray(positions, dtype=_np.float32)
+    prim.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(positions), code)
+    prim.GetNormalsAttr().Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(normals, dtype=_np.float32)), code)
+    if len(positions):
+        prim.GetExtentAttr().Set(Vt.Vec3fArray.FromNumpy(_np.stack((positions.min(0), positions.max(0)))), code)
+
+
+def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
+    """Write ``app``'s scene at ``times`` (seconds, increasing) as a USD stage to ``output``.
+    ``progress(i)`` is called after frame i. Returns counts: {"xforms", "meshes", "points", "frames"}."""
+    from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+    from ecs_anim.components.material import Material
+    from ecs_anim.components.mesh import Mesh
+    from ecs_anim.components.particles import Particles
+    from ecs_anim.components.skin import Skin
+    from ecs_anim.systems.render.plugin import ParticleStyle, _DEFAULT_STYLE
+
+    output = _Path(output)
+    handle, temporary = _tempfile.mkstemp(prefix=f".{output.stem}-", suffix=output.suffix, dir=output.parent)
+    _os.close(handle)
+    _os.unlink(temporary)  # USD creates the file itself
+    try:
+        layer = Sdf.Layer.CreateNew(temporary, args={"format": "usda" if output.suffix == ".usda" else "usdc"})
+        stage = Usd.Stage.Open(layer)
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+        stage.SetTimeCodesPerSecond(fps)
+        stage.SetFramesPerSecond(fps)
+        stage.SetStartTimeCode(float(times[0]) * fps)
+        stage.SetEndTimeCode(float(times[-1]) * fps)
+        stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
+        UsdGeom.Xform.Define(stage, "/World/Particles")
+
+        paths = _entity_paths(app)
+        rows = {name: int(app.transforms.row_of[entity]) for name, entity in app.names.items()}
+        xforms, meshes, skins, pools, particle_names = {}, 0, {}, {}, set()
+        for name, entity in app.names.items():
+            xform = UsdGeom.Xform.Define(stage, paths[name])
+            xform.GetPrim().SetCustomDataByKey("ecs_anim:entity", name)
+            xforms[name] = xform.AddTransformOp()
+            mesh = app.try_component(entity, Mesh)
+            if mesh is not None:
+                material = app.try_component(entity, Material)
+                prim = _mesh_prim(stage, paths[name] + "/mesh", mesh,
+                                  material.color if material is not None else (0.8, 0.8, 0.8))
+                meshes += 1
+                skin = app.try_component(entity, Skin)
+                if skin is not None and len(skin.rest_positions) == len(mesh.vertices):
+                    skins[name] = (prim, skin)
+                else:
+                    _points(prim, mesh.vertices, mesh.normals)
+            pool = app.try_component(entity, Particles)
+            if pool is not None:
+                points = UsdGeom.Points.Define(stage, f"/World/Particles/{_identifier(name, None, particle_names)}")
+                points.GetPrim().SetCustomDataByKey("ecs_anim:entity", name)
+                style = app.try_component(entity, ParticleStyle) or _DEFAULT_STYLE
+                points.CreateWidthsAttr(Vt.FloatArray([style.diameter]))
+                points.SetWidthsInterpolation(UsdGeom.Tokens.constant)
+                color = UsdGeom.PrimvarsAPI(points).CreatePrimvar("displayColor", Sdf.ValueTypeNames.Color3fArray,
+                                                                  UsdGeom.Tokens.vertex)
+                pools[name] = (points, color, pool)
+
+        for i, t in enumerate(times):
+            app.advance_to(float(t))
+            code = float(t) * fps
+            local = app.transforms.local
+            for name, op in xforms.items():
+                if rows[name] >= 0:
+                    op.Set(Gf.Matrix4d(local[rows[name]].T.tolist()), code)
+            for prim, skin in skins.values():
+                _points(prim, skin.positions, skin.normals, code)
+            for points, color, pool in pools.values():
+                points.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.position)), code)
+                points.GetVelocitiesAttr().Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.velocity)), code)
+                color.Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.color)), code)
+                if pool.count:
+                    points.GetExtentAttr().Set(Vt.Vec3fArray.FromNumpy(
+                        _np.stack((pool.position.min(0), pool.position.max(0)))), code)
+            if progress is not None:
+                progress(i)
+        layer.Save()
+        del stage, layer
+        _os.replace(temporary, output)
+    finally:
+        if _os.path.exists(temporary):
+            _os.unlink(temporary)
+    return {"xforms": len(xforms), "meshes": meshes, "points": len(pools), "frames": len(times)}
+
+
+def usd_available() -> str | None:
+    """None when pxr (usd-core) imports, else how to install it."""
+    try:
+        import pxr  # noqa: F401
+    except ImportError:
+        return MISSING
+    return None
+
+
+def export_command(app, args) -> int:
+    """``export -o out.usd|.usda|.usdc``: the frames start + i / fps <= end as a stage (the
+    registered exporter: ``app.register_exporter``)."""
+    import sys
+
+    from tqdm import tqdm
+
+    from ecs_anim.frames import check_frames, check_steps, frame_times
+
+    if args.end is None:
+        print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)", file=sys.stderr)
+        return 2
+    start = float(args.start or 0.0)
+    problem = check_frames("export", start, args.end, args.fps) or check_steps("export", "--end", args.end,
+                                                                               app.clock.timestep)
+    if problem:
+        print(problem, file=sys.stderr)
+        return 2
+    times = frame_times(start, args.end, args.fps)
+    bar = tqdm(total=len(times), desc="export", unit="frame", file=sys.stderr)
+    try:
+        counts = export_usd(app, args.output, times, args.fps, progress=lambda i: bar.update(1))
+    except OSError as exc:
+        print(f"export: cannot write {args.output!r}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    finally:
+        bar.close()
+    print(f"wrote {args.output}: {counts['frames']} frames at {args.fps:g} fps, {counts['xforms']} xforms, "
+          f"{counts['meshes']} meshes, {counts['points']} particle pools")
+    return 0
+
+
+class UsdExportPlugin(Plugin):
+    """``ecs-anim export -o scene.usd|.usda|.usdc`` (needs the ``usd`` extra)."""
+
+    name = "usd_export"
+
+    def build(self, app: App) -> None:
+        app.register_exporter((".usd", ".usda", ".usdc"), export_command, usd_available,
+                              doc="a USD stage of the frames (--end required)")
