@@ -15,14 +15,14 @@ The plain functions ``box``, ``sphere``, ``cylinder``, ``plane``, ``polygons``,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field as _field
 from pathlib import Path as _Path
 
 import numpy as _np
 
 from ecs_anim import memory as _memory
 from ecs_anim.files import file_problem as _file_problem
-from ecs_anim.registries import PRIMITIVES
+from ecs_anim.registries import Registry as _Registry
 from ecs_anim.schema import INVALID as _INVALID
 from ecs_anim.schema import child_node
 from ecs_anim.schema import AnyValue as _AnyValue
@@ -43,6 +43,28 @@ MAX_SUBDIVIDE = 6
 MAX_COORDINATE = 1e18
 """Largest |coordinate| of a mesh in metres: float32 holds up to 3.4e38, and normals take products
 of two coordinates, so anything beyond about 1e19 turns into infinity."""
+
+
+@dataclass(slots=True)
+class Primitive:
+    """One ``primitive:`` of ``mesh:`` (and of a particle ``geometry:``): an entry of PRIMITIVES.
+
+    build  : ``build(**values) -> (vertices (V, 3), normals (V, 3) or None, triangles (T, 3),
+             quads (Q, 4))``, float64 metres and int64 indices, counter-clockwise = front
+    fields : its keys besides ``primitive`` and ``subdivide``: name -> schema with a default
+    counts : ``counts(**values) -> (vertices, edges, triangles, quads)`` of the unsubdivided
+             mesh, so a too-large one is refused before it is built (None: build it to count)
+    """
+
+    build: object
+    fields: dict = _field(default_factory=dict)
+    counts: object = None
+    doc: str = ""
+
+
+PRIMITIVES = _Registry("mesh primitives", Primitive, "mesh primitive")
+"""The shapes ``mesh: {primitive: name}`` takes: ``app.register(PRIMITIVES, "torus", Primitive(build,
+fields, counts))``; the core plugin registers BUILT_IN_PRIMITIVES (systems/core/plugin.py)."""
 
 
 
@@ -376,7 +398,7 @@ BUILT_IN_PRIMITIVES = {
                                             doc="full extents [x, z] in metres, centred at the origin")},
               lambda size: (4, 4, 0, 1)),
 }
-"""The built-in primitives as ``app.register_primitive`` takes them: (build, fields, counts);
+"""The built-in primitives, each a Primitive's (build, fields, counts);
 counts is (vertices, edges, triangles, quads), so a too-large one is refused unbuilt. Every
 default primitive fits the unit cube."""
 
@@ -442,7 +464,7 @@ def _takers_doc(entries) -> str:
 
 class MeshSchema(_Record):
     """The ``mesh:`` (and particle ``geometry:``) schema of one App: exactly one of
-    ``primitive`` (one of the app's registered primitives, ``app.register_primitive``, with
+    ``primitive`` (one of the app's registered primitives, PRIMITIVES, with
     its own keys), ``vertices`` + ``faces`` or ``file``; all take ``subdivide``."""
 
     def __init__(self, app):

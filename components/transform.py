@@ -46,7 +46,7 @@ def _trs_view(index: int, doc: str) -> property:
 class Transform:
     """Where an entity is: local values, its parent and children, and its world matrix.
 
-    The values live in a row of the App's TransformTable (``app.transforms``); the attributes
+    The values live in a row of the App's TransformTable (the ``app.resource(TransformTable)``); the attributes
     are views of that row, so ``t.translation[1] = 2`` and ``t.rotation = (0, 90, 0)`` both
     write the table, and systems that work on every entity read the table's columns instead.
     A Transform made by hand (``Transform(translation=...)``) keeps its row in a table of its
@@ -89,7 +89,7 @@ class Transform:
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Transform":
-        t = cls._in_row(ctx.app.transforms, ctx.entity, ctx.parent,
+        t = cls._in_row(ctx.app.resource(TransformTable), ctx.entity, ctx.parent,
                         (value["translation"], value["rotation"], value["scale"]))
         if value["orientation"] is not None:
             t.orientation = value["orientation"] / np.linalg.norm(value["orientation"])

@@ -89,18 +89,21 @@ class App:
         self.clock = Clock()
         self.profile: dict[str, list[float]] | None = None
         self._build_cache: dict = {}
-        self.transforms = None  #: every entity's transform, one row each: the core plugin's TransformTable
+        self._world_resources: list[type] = []  # the resources made afresh with each world
         _esper.switch_world(self.world)
-        if plugins is None:
-            from .builtins import BUILTIN_PLUGINS
+        from .commands import ENGINE_COMMANDS
 
-            plugins = list(BUILTIN_PLUGINS)
-            entry_points = True if entry_points is None else entry_points
+        for name, command in ENGINE_COMMANDS.items():
+            self.register(_registries.COMMANDS, name, command)
+        if plugins is None:
+            for plugin, label in default_plugins(entry_points=True if entry_points is None else entry_points):
+                self.add_plugin(plugin, label=label)
+            return
         for plugin in plugins:
             self.add_plugin(plugin)
         if entry_points:
-            for ep in _metadata.entry_points(group="ecs_anim.plugins"):
-                self.add_plugin(f"{ep.value}", label=f"entry point {ep.name!r}")
+            for plugin, label in _entry_point_plugins():
+                self.add_plugin(plugin, label=label)
 
     # ---- registration -------------------------------------------------------------------
     def add_plugin(self, plugin, *, label: str | None = None) -> Plugin:
@@ -166,17 +169,19 @@ class App:
         self._systems = None
 
     def registry(self, name) -> dict[str, _Any]:
-        """The entries of a registry that plugins extend: a ``Registry`` (ecs_anim/registries.py)
-        or, for the older string-keyed ones, its name (e.g. ``"forces"``: kind -> ForceKind)."""
+        """The entries of a registry that plugins extend: a ``Registry`` (ecs_anim/registries.py),
+        key -> entry in registration order (the particles' string-keyed ones take their name,
+        ``"forces"``)."""
         return self.registries.setdefault(name, {})
 
     def register(self, registry: "_registries.Registry", key, entry) -> None:
-        """Add ``entry`` under ``key`` to a plugin's typed ``registry``; a key registered twice,
-        or an entry of the wrong type, is a PluginError naming both."""
+        """Add ``entry`` under ``key`` to a plugin's typed ``registry`` (ecs_anim/registries.py,
+        docs/plugins.md); a key registered twice, or an entry of the wrong type, is a
+        PluginError naming both."""
+        label = f"{registry.label or registry.name} {key.__name__ if isinstance(key, type) else repr(key)}"
         if not isinstance(entry, registry.entry):
-            raise PluginError(f"{registry.label or registry.name} {key!r}: expected a {registry.entry.__name__}, "
-                              f"got {type(entry).__name__}")
-        self._register(registry, key, entry, f"{registry.label or registry.name} {key!r}")
+            raise PluginError(f"{label}: expected a {registry.entry.__name__}, got {type(entry).__name__}")
+        self._register(registry, key, entry, label)
 
     def _register(self, registry: str, key, entry, label: str) -> None:
         entries = self.registry(registry)
@@ -200,41 +205,6 @@ class App:
         """Make ``collider: {name: {...}}`` valid; ``shape`` is a ColliderShape subclass
         (components/collider.py) with its ``schema``, placement and collision."""
         self._register(_registries.COLLIDER_SHAPES, name, shape, f"collider shape {name!r}")
-
-    def register_primitive(self, name: str, build: _Callable, fields: dict | None = None,
-                           counts: _Callable | None = None, doc: str = "") -> None:
-        """Make ``mesh: {primitive: name, ...}`` valid, with its keys ``fields`` (name -> schema
-        with a default); ``build(**values)`` returns its polygons (``ecs_anim.registries.Primitive``)."""
-        self._register(_registries.PRIMITIVES, name, _registries.Primitive(build, dict(fields or {}), counts, doc),
-                       f"mesh primitive {name!r}")
-
-    def register_drawable(self, component: type, draw: _Callable, bounds: _Callable | None = None) -> None:
-        """Draw every entity that has ``component`` in the RENDER stage: ``draw(frame, entity,
-        component)`` (``ecs_anim.registries.Drawable``)."""
-        self._register(_registries.DRAWABLES, component, _registries.Drawable(component, draw, bounds),
-                       f"a drawable for {component.__name__}")
-
-    def register_exporter(self, suffixes, export: _Callable, available: _Callable | None = None,
-                          doc: str = "") -> None:
-        """Make ``ecs-anim export -o OUT`` write outputs ending in each of ``suffixes`` (".glb")
-        with ``export(app, args)`` (``ecs_anim.registries.Exporter``)."""
-        entry = _registries.Exporter(export, available, doc)
-        for suffix in _as_tuple(suffixes):
-            self._register(_registries.EXPORTERS, suffix.lower(), entry, f"an exporter of {suffix!r}")
-
-    def register_bake_channel(self, kind: str, component: type, fields: dict | None = None, *,
-                              count: _Callable | None = None, include: _Callable | None = None,
-                              replace: bool = False, derive: _Callable | None = None) -> None:
-        """Store ``fields`` of every entity with ``component`` in baked caches, under
-        ``kind/<i>/<field>`` (``ecs_anim.registries.BakeChannel``)."""
-        self._register(_registries.BAKE_CHANNELS, kind,
-                       _registries.BakeChannel(component, dict(fields or {}), count, include, replace, derive),
-                       f"bake channel {kind!r}")
-
-    def register_curves(self, component: type, curves: _Callable) -> None:
-        """``curves(component) -> {channel: curve}``: the animation curves ``ecs-anim plot``
-        draws of an entity with ``component`` (a curve has ``evaluate(t)``, see systems/plot/command.py)."""
-        self._register(_registries.CURVES, component, curves, f"curves of {component.__name__}")
 
     def add_inspector(self, component: type, key: str | None, to_json: _Callable, summary: _Callable | None = None) -> None:
         """Show ``component`` in ``inspect``: ``to_json(c)`` goes under ``key`` of the entity's
@@ -284,7 +254,36 @@ class App:
 
     def remove_resource(self, kind: type[_T]) -> _T | None:
         """Take the resource of type ``kind`` out of the app; returns it (None: there was none)."""
+        if kind in self._world_resources:
+            self._world_resources.remove(kind)
         return self.resources.pop(kind, None)
+
+    def init_world_resource(self, kind: type[_T]) -> _T:
+        """Make ``kind`` a resource of the world rather than of the app: one ``kind()`` now, and a
+        fresh one whenever the world is rebuilt (load, restart, validate's trial build), saved
+        and restored with snapshots. The core plugin's TransformTable is one (the columns every
+        Transform is a row of): ``app.resource(TransformTable)``."""
+        if kind not in self._world_resources:
+            self._world_resources.append(kind)
+        return self.insert_resource(kind())
+
+    def _fresh_world_resources(self) -> dict[type, _Any]:
+        """Replace every world resource by a new one; returns the ones replaced."""
+        previous = {kind: self.resources.get(kind) for kind in self._world_resources}
+        for kind in self._world_resources:
+            self.resources[kind] = kind()
+        return previous
+
+    def world_resources(self) -> dict[type, _Any]:
+        """The world resources now (type -> resource), as a snapshot saves them."""
+        return {kind: self.resources[kind] for kind in self._world_resources}
+
+    def set_world_resources(self, saved: dict[type, _Any]) -> None:
+        """Put back world resources that ``world_resources`` returned (a snapshot restored)."""
+        for kind, resource in saved.items():
+            if kind not in self._world_resources:
+                raise ValueError(f"{kind.__name__} is not a world resource of this App (was it built with other plugins?)")
+            self.resources[kind] = resource
 
     # ---- world --------------------------------------------------------------------------
     def _activate(self) -> None:
@@ -332,26 +331,12 @@ class App:
         """The world's own tables, for a snapshot: ``entities`` and ``components`` (esper's
         entity -> {type: component} and type -> entities), ``dead`` and ``entity_next``."""
         self._activate()
-        entity_next = next(_esper._entity_count)
-        _esper._entity_count = _itertools.count(entity_next)  # next() consumed one: put it back
-        return {"entities": _esper._entities, "components": _esper._components, "dead": _esper._dead_entities,
-                "entity_next": entity_next}
+        return _esper_tables()
 
     def set_world_tables(self, tables: dict) -> None:
         """Make the world's tables those of ``world_tables()`` (a snapshot restored)."""
         self._activate()
-        for store, saved in ((_esper._entities, tables["entities"]), (_esper._components, tables["components"]),
-                             (_esper._dead_entities, tables["dead"])):
-            store.clear()
-            store.update(saved)
-        _esper._entity_count = _itertools.count(tables["entity_next"])
-        _esper.clear_cache()
-
-    def remove(self, entity: int, component_type: type):
-        """Take the ``component_type`` component off ``entity`` and return it (while a scene
-        is built or reset, never per tick: it clears esper's query caches)."""
-        self._activate()
-        return _esper.remove_component(entity, component_type)
+        _set_esper_tables(tables)
 
     def components_of(self, entity: int) -> tuple:
         """All components of ``entity``."""
@@ -387,11 +372,11 @@ class App:
         from .errors import SceneError
         from .scene import build_world
 
-        saved = (dict(self.names), dict(self.name_of), self.seed, self.settings, self._build_cache, self.transforms)
+        saved = (dict(self.names), dict(self.name_of), self.seed, self.settings, self._build_cache)
         self.names.clear()
         self.name_of.clear()
         self._build_cache = {}
-        self.transforms = self._fresh_transforms()
+        resources = self._fresh_world_resources()
         real_world, self.world = self.world, self.world + "_trial"
         self._activate()
         try:
@@ -405,7 +390,8 @@ class App:
             scratch, self.world = self.world, real_world
             self._activate()
             _esper.delete_world(scratch)
-            self.names, self.name_of, self.seed, self.settings, self._build_cache, self.transforms = saved
+            self.names, self.name_of, self.seed, self.settings, self._build_cache = saved
+            self.resources.update(resources)
         return found
 
     def restart(self) -> None:
@@ -417,7 +403,7 @@ class App:
         _esper.clear_database()
         self.names.clear()
         self.name_of.clear()
-        self.transforms = self._fresh_transforms()  # Transforms kept from before keep their values
+        self._fresh_world_resources()  # Transforms kept from before keep their values
         c = self.clock
         c.time, c.steps, c.accumulator, c.origin_time, c.origin_steps = 0.0, 0, 0.0, 0.0, 0
         if self.scene is not None:
@@ -425,10 +411,6 @@ class App:
         for system in self.systems:
             system.reset()
         self._run_stages(0.0)
-
-    def _fresh_transforms(self):
-        """An empty table of the core plugin's kind (None without it)."""
-        return None if self.transforms is None else type(self.transforms)()
 
     def rng(self, name: str) -> _np.random.Generator:
         """A generator derived from the scene seed and ``name`` (stable across runs and restarts)."""
@@ -545,6 +527,43 @@ class App:
         if taken == max_steps:
             self.clock.accumulator = 0.0  # too slow to keep up: drop time rather than spiral
         return taken
+
+
+def default_plugins(entry_points: bool = True) -> list[tuple[str, str | None]]:
+    """(dotted path, label) of the plugins ``App()`` loads: the built-in ones, then (with
+    ``entry_points``) those installed in the ``ecs_anim.plugins`` entry-point group."""
+    from .builtins import BUILTIN_PLUGINS
+
+    return [(path, None) for path in BUILTIN_PLUGINS] + (_entry_point_plugins() if entry_points else [])
+
+
+def _entry_point_plugins() -> list[tuple[str, str]]:
+    return [(f"{ep.value}", f"entry point {ep.name!r}") for ep in _metadata.entry_points(group="ecs_anim.plugins")]
+
+
+def _esper_tables() -> dict:
+    """esper 3 keeps a world's tables in module globals and has no public call that hands them
+    over, so this and ``_set_esper_tables`` are the one place that reads its private names
+    (``_entities``, ``_components``, ``_dead_entities``, ``_entity_count``), for snapshots;
+    a future esper without them raises here, naming the version (pyproject.toml pins esper < 4)."""
+    try:
+        entity_next = next(_esper._entity_count)
+        _esper._entity_count = _itertools.count(entity_next)  # next() consumed one: put it back
+        return {"entities": _esper._entities, "components": _esper._components, "dead": _esper._dead_entities,
+                "entity_next": entity_next}
+    except AttributeError as exc:
+        raise RuntimeError(f"snapshots need esper 3's world tables; esper {getattr(_esper, '__version__', '?')} "
+                           f"has none ({exc})") from exc
+
+
+def _set_esper_tables(tables: dict) -> None:
+    """Make the current world's tables those of ``_esper_tables()`` (see there)."""
+    for store, saved in ((_esper._entities, tables["entities"]), (_esper._components, tables["components"]),
+                         (_esper._dead_entities, tables["dead"])):
+        store.clear()
+        store.update(saved)
+    _esper._entity_count = _itertools.count(tables["entity_next"])
+    _esper.clear_cache()
 
 
 def load_plugin_class(path: str):

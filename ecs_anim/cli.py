@@ -1,4 +1,5 @@
-"""ecs-anim command line: play, render, inspect, validate, schema, export (docs/cli.md).
+"""ecs-anim command line (docs/cli.md): the engine's inspect, validate and schema, and the commands
+plugins register (play and render: render plugin; bake; plot; export; any installed plugin's).
 
 Bad input never gives a traceback: the problems go to stderr, located, and the exit status is 2.
 """
@@ -21,136 +22,36 @@ from .schedule import ScheduleError
 EXIT_BAD_INPUT = 2
 
 
-def _size(text: str) -> str:
-    w, sep, h = text.lower().partition("x")
-    if not sep or not (w + h).isascii() or not w.isdigit() or not h.isdigit() or not (16 <= int(w) <= 8192 and 16 <= int(h) <= 8192):
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT between 16 and 8192, e.g. 960x540, got {text!r}")
-    return text.lower()
-
-
-def _nonnegative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite time >= 0 s, got {text!r}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _nonnegative(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("expected a positive number, got 0")
-    return value
-
-
-def _samples(text: str) -> int:
-    if text not in ("0", "1", "2", "4", "8", "16"):
-        raise argparse.ArgumentTypeError(f"expected 0 (off), 2, 4, 8 or 16 samples, got {text!r}")
-    return int(text)
-
-
-def _fps(text: str) -> float:
-    value = _nonnegative(text)
-    if not MIN_FPS <= value <= MAX_FPS:
-        raise argparse.ArgumentTypeError(f"expected frames per second between {MIN_FPS:g} and {MAX_FPS:g}, got {text!r}")
-    return value
-
-
-MIN_FPS, MAX_FPS = 0.01, 1000.0
-"""--fps range: ffmpeg stores the rate as a fraction and refuses 0 (what 1e-300 rounds to)."""
-
-
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands=None) -> argparse.ArgumentParser:
+    """The ``ecs-anim`` parser: one subcommand per registered Command (ecs_anim/registries.py), the
+    engine's own (inspect, validate, schema, ecs_anim/commands.py) and the plugins' (play and
+    render, bake, plot, export, and any an installed plugin adds); ``commands``: name -> Command
+    (default: those of the built-in and installed plugins, ``plugin_commands()``)."""
+    commands = plugin_commands() if commands is None else commands
     parser = argparse.ArgumentParser(prog="ecs-anim", description="Play, render and inspect ecs-anim scenes.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    p = sub.add_parser("play", help="open a window and play a scene with the keyboard")
-    p.add_argument("scene")
-    p.add_argument("--size", type=_size, default="960x540", help="window size WxH (default 960x540)")
-    p.add_argument("--state-file", help="write the final state as JSON here on exit (for scripts and tests)")
-    p.add_argument("--no-reload", action="store_true", help="do not watch the scene file for changes")
-    p.add_argument("--paused", action="store_true", help="open paused (default: start playing)")
-    p.add_argument("--samples", type=_samples, default=4, help="multisampling (MSAA) samples, 0 = off (default 4)")
-    p.add_argument("--no-shadows", action="store_true", help="no shadow from the key light (L toggles it)")
-
-    p = sub.add_parser("render", help="render one frame (PNG) or a range (video or numbered PNGs), no screen needed")
-    p.add_argument("scene")
-    p.add_argument("-o", "--output", required=True, help="frame.png, clip.mp4 or frames_%%04d.png")
-    p.add_argument("--time", type=_nonnegative, default=None, help="time of a single frame in seconds")
-    p.add_argument("--start", type=_nonnegative, default=None, help="first frame time of a range (default 0)")
-    p.add_argument("--end", type=_nonnegative, default=None, help="last frame time of a range")
-    p.add_argument("--fps", type=_fps, default=None, help="frames per second of a range (default 30, or the cache's)")
-    p.add_argument("--size", type=_size, default="960x540", help="image size WxH (default 960x540)")
-    p.add_argument("--view", choices=["solid", "wireframe", "points", "bones"], default="solid", help="draw mode")
-    p.add_argument("--samples", type=_samples, default=4, help="multisampling (MSAA) samples, 0 = off (default 4)")
-    p.add_argument("--overlay", action="store_true", help="draw play's overlay (time, timestep, view, timeline) into the frames")
-    p.add_argument("--no-shadows", action="store_true", help="no shadow from the key light")
-    p.add_argument("--cache", help="draw the frames from this baked cache (ecs-anim bake) instead of simulating")
-    p.add_argument("--workers", type=_workers, default=None,
-                   help="render a range in N worker processes through Dask (bakes first unless --cache)")
-    p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://HOST:8786) to render a range on")
-
-    p = sub.add_parser("inspect", help="simulate to a time and print the state")
-    p.add_argument("scene")
-    p.add_argument("--time", type=_nonnegative, default=0.0, help="seconds; reached by round(t / timestep) steps")
-    p.add_argument("--json", action="store_true", help="print the state as one JSON object (docs/cli.md)")
-    p.add_argument("--profile", action="store_true", help="print the time per step of each system")
-    p.add_argument("--cache", help="read the frame at --time from this baked cache instead of simulating")
-
-    p = _frames_command(sub, "bake", "simulate a range once and store every frame's state in a Zarr cache",
-                        "the cache, e.g. cache.zarr (a folder)")
-    p.add_argument("--force", action="store_true", help="replace a cache of another bake at -o")
-
-    p = sub.add_parser("plot", help="draw entities' animation curves over time to an image (needs matplotlib)")
-    p.add_argument("scene")
-    p.add_argument("--entity", action="append", required=True, help="entity whose curves to draw (repeat for more)")
-    p.add_argument("--channel", action="append", choices=["translation", "rotation", "orientation", "scale"],
-                   help="only these curves (repeat for more; default: all of the entity's)")
-    p.add_argument("--time", type=_nonnegative, default=None, help="mark the values at this time in seconds")
-    p.add_argument("-o", "--output", required=True, help="curves.png (or .svg, .pdf)")
-
-    p = sub.add_parser("validate", help="check a scene and report every problem")
-    p.add_argument("scene")
-
-    p = sub.add_parser("schema", help="print or write the JSON Schema of scenes, for completion in editors")
-    p.add_argument("-o", "--output", help="file to write, e.g. scene.schema.json (default: print it)")
-    p.add_argument("--plugin", action="append", default=[], metavar="MODULE:CLASS",
-                   help="describe this plugin's keys too (repeat for more); installed plugins are always in")
-
-    p = sub.add_parser("export", help="write the scene for other tools: glTF 2.0 (.glb, .gltf) or USD (.usdc, .usda)")
-    p.add_argument("scene")
-    p.add_argument("-o", "--output", required=True,
-                   help="out.glb, out.gltf, scene.usdc or scene.usda (the suffix picks the format)")
-    p.add_argument("--fps", type=_positive, default=30.0,
-                   help="frames per second: USD's frame rate; glTF's samples of motion not exported exactly (default 30)")
-    p.add_argument("--start", type=_nonnegative, default=0.0, help="USD: first frame time (default 0)")
-    p.add_argument("--end", type=_nonnegative, default=None,
-                   help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")
-    for command in ("play", "render", "inspect", "validate", "bake"):
-        if command in sub.choices:
-            sub.choices[command].add_argument(
-                "--trust", action="store_true",
-                help="let the scene import plugin modules from its own folder (runs their code; see docs/plugins.md)")
+    for name, command in commands.items():
+        p = sub.add_parser(name, help=command.help)
+        command.configure(p)
+        if command.trust:
+            p.add_argument("--trust", action="store_true",
+                           help="let the scene import plugin modules from its own folder (runs their code; see docs/plugins.md)")
     return parser
 
 
-def _frames_command(sub, name: str, help: str, output: str) -> argparse.ArgumentParser:
-    """A subcommand over the frames start + i / fps <= end (bake, export)."""
-    p = sub.add_parser(name, help=help)
-    p.add_argument("scene")
-    p.add_argument("-o", "--output", required=True, help=output)
-    p.add_argument("--start", type=_nonnegative, default=0.0, help="first frame time (default 0)")
-    p.add_argument("--end", type=_nonnegative, required=True, help="last frame time in seconds")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
-    return p
+def plugin_commands() -> dict:
+    """name -> Command of the engine and of every built-in and installed plugin that builds; a
+    plugin that fails is left out here and reported, located, when a command loads its App."""
+    from .app import App, default_plugins
+    from .registries import COMMANDS
 
-
-def _workers(text: str) -> int:
-    if not text.isdigit() or not 1 <= int(text) <= 256:
-        raise argparse.ArgumentTypeError(f"expected a number of worker processes from 1 to 256, got {text!r}")
-    return int(text)
+    app = App(plugins=[], entry_points=False)
+    for plugin, label in default_plugins():
+        try:
+            app.add_plugin(plugin, label=label)
+        except PluginError:
+            continue
+    return app.registry(COMMANDS)
 
 
 def _load(path: str):
@@ -236,7 +137,7 @@ def _check_components(app) -> str | None:
 def cmd_inspect(args) -> int:
     from . import inspect
 
-    if args.cache:
+    if args.cache:  # the bake plugin's reader, named by path like every plugin's command
         return _command("ecs_anim.systems.bake.commands:inspect_cache")(args)
     app = _load(args.scene)
     refused = check_steps("inspect", "--time", args.time, app.clock.timestep)
@@ -302,48 +203,6 @@ def _command(path: str):
     return getattr(importlib.import_module(module), name)
 
 
-def cmd_render(args) -> int:
-    return _command("ecs_anim.systems.render.offscreen:render_command")(args)
-
-
-def _check_state_file(args) -> str | None:
-    """Why --state-file cannot be written, checked before any window opens."""
-    from .files import output_problem
-
-    if not args.state_file:
-        return None
-    problem = output_problem(args.state_file, args.scene, "--state-file")
-    return f"play: {problem}" if problem else None
-
-
-def cmd_play(args) -> int:
-    problem = _check_state_file(args)
-    if problem:
-        print(problem, file=sys.stderr)
-        return EXIT_BAD_INPUT
-
-    return _command("ecs_anim.systems.render.viewer:play_command")(args)
-
-
-def cmd_plot(args) -> int:
-    return _command("ecs_anim.systems.plot.command:plot_command")(args)
-
-
-def cmd_bake(args) -> int:
-    return _command("ecs_anim.systems.bake.commands:bake_command")(args)
-
-
-def cmd_export(args) -> int:
-    """The suffix of -o picks the exporter a plugin registered (ecs_anim/export.py)."""
-    from .export import export_command
-
-    return export_command(args)
-
-
-COMMANDS = {"validate": cmd_validate, "inspect": cmd_inspect, "render": cmd_render, "play": cmd_play,
-            "bake": cmd_bake, "schema": cmd_schema, "plot": cmd_plot, "export": cmd_export}
-
-
 EXIT_INTERRUPTED = 130
 """Exit status after Ctrl-C or SIGTERM (128 + SIGINT, what shells report)."""
 
@@ -355,13 +214,14 @@ def _interrupt(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     from . import trust
 
-    args = build_parser().parse_args(argv)
+    commands = plugin_commands()
+    args = build_parser(commands).parse_args(argv)
     trust.forget_flags()
     if getattr(args, "trust", False):
         trust.trust_folder(os.path.dirname(os.path.abspath(args.scene)))
     previous = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
-        return COMMANDS[args.command](args)
+        return _command(commands[args.command].run)(args)
     except KeyboardInterrupt:
         print(f"{args.command}: interrupted; no partial output was left", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -1,20 +1,21 @@
-"""The entries of the App-scoped registries that plugins extend, one kind per registry.
+"""The engine's one registry form, and the entries of its own registries.
 
-Every way to extend ecs-anim beyond a component or a system is an entry here, added by a
-plugin's ``build(app)`` through one ``app.register_...`` call (the built-ins are registered
-the same way, in their own files). Registries belong to one App: two Apps in a process never
-see each other's entries.
+Every way to extend ecs-anim beyond a component, a setting, a system or a resource is an entry
+of a typed :class:`Registry` that the plugin owning the idea defines, in its own files, and that
+any plugin's ``build(app)`` extends with one call, ``app.register(REGISTRY, key, entry)``; the
+systems that use it read ``app.registry(REGISTRY)``. Registries belong to one App: two Apps in a
+process never see each other's entries. The engine defines only COMMANDS (the CLI's commands);
+the others live with their features (docs/plugins.md lists them):
 
-| registry (``app.registry(NAME)``) | entry | added by |
+| registry | entry | defined in |
 |---|---|---|
-| FORCES          | ForceKind     | ``app.register_force(kind, schema, build)`` |
-| EMITTER_SHAPES  | EmitterShape  | ``app.register_emitter_shape(name, source, fields)`` |
-| COLLIDER_SHAPES | the shape's class | ``app.register_collider_shape(name, cls)`` |
-| PRIMITIVES      | Primitive     | ``app.register_primitive(name, build, fields, counts)`` |
-| DRAWABLES       | Drawable      | ``app.register_drawable(component, draw, bounds)`` |
-| EXPORTERS       | Exporter      | ``app.register_exporter(suffixes, export, available)`` |
-| BAKE_CHANNELS   | BakeChannel   | ``app.register_bake_channel(kind, component, fields, ...)`` |
-| CURVES          | the getter    | ``app.register_curves(component, curves)`` |
+| COMMANDS        | Command       | ecs_anim/registries.py (the CLI, ecs_anim/cli.py) |
+| PRIMITIVES      | Primitive     | components/mesh.py |
+| DRAWABLES       | Drawable      | systems/render/view.py |
+| BAKE_CHANNELS   | BakeChannel   | systems/bake/channels.py |
+| EXPORTERS       | Exporter      | systems/export/command.py |
+| CURVES          | Curves        | systems/plot/curves.py |
+| FORCES, EMITTER_SHAPES, COLLIDER_SHAPES | ForceKind, EmitterShape, the shape's class | the particles' (``app.register_force`` ...) |
 """
 
 from __future__ import annotations
@@ -48,11 +49,6 @@ class Registry:
 FORCES = "forces"
 EMITTER_SHAPES = "emitter_shapes"
 COLLIDER_SHAPES = "collider_shapes"
-PRIMITIVES = "mesh_primitives"
-DRAWABLES = "drawables"
-EXPORTERS = "exporters"
-BAKE_CHANNELS = "bake_channels"
-CURVES = "curves"
 
 
 @_dataclass(slots=True)
@@ -86,74 +82,27 @@ class EmitterShape:
     doc: str = ""
 
 
-@_dataclass(slots=True)
-class Primitive:
-    """One ``primitive:`` of ``mesh:`` (and of a particle ``geometry:``).
+@_dataclass(frozen=True, slots=True)
+class Command:
+    """One subcommand of ``ecs-anim`` (docs/cli.md), registered by the plugin that owns it:
+    ``app.register(COMMANDS, "render", Command(help, configure, run))``.
 
-    build  : ``build(**values) -> (vertices (V, 3), normals (V, 3) or None, triangles (T, 3),
-             quads (Q, 4))``, float64 metres and int64 indices, counter-clockwise = front
-    fields : its keys besides ``primitive`` and ``subdivide``: name -> schema with a default
-    counts : ``counts(**values) -> (vertices, edges, triangles, quads)`` of the unsubdivided
-             mesh, so a too-large one is refused before it is built (None: build it to count)
+    help      : the one line ``ecs-anim --help`` shows
+    configure : ``configure(parser)`` adds the command's arguments to its argparse parser;
+                it lives in a light module (no GL, no file formats) so that building the
+                parser, and ``--help``, import nothing heavy
+    run       : ``"package.module:function"``, imported only when the command runs;
+                ``function(args) -> exit status`` (0 done, 2 bad input, a located message on stderr)
+    trust     : whether the command takes ``--trust`` (it loads a scene whose folder may hold
+                plugin modules, ecs_anim/trust.py)
     """
 
-    build: _Callable
-    fields: dict = _field(default_factory=dict)
-    counts: _Callable | None = None
-    doc: str = ""
+    help: str
+    configure: _Callable
+    run: str
+    trust: bool = False
 
 
-@_dataclass(slots=True)
-class Drawable:
-    """How entities with ``component`` are drawn in the RENDER stage.
-
-    draw   : ``draw(frame, entity, component)`` once per such entity per drawn frame;
-             ``frame`` carries the renderer, the view options and the app (systems/render/plugin.py)
-    bounds : ``bounds(app, entity, component) -> (k, 3)`` world-space points it covers, so a
-             camera framing the scene sees it (None: not framed)
-    Drawables run in registration order (built-ins: skins, meshes, bones, particles).
-    """
-
-    component: type
-    draw: _Callable
-    bounds: _Callable | None = None
-
-
-@_dataclass(slots=True)
-class Exporter:
-    """How ``ecs-anim export -o OUT`` writes an output of one suffix (ecs_anim/export.py).
-
-    export    : ``export(app, args) -> exit status``: the scene (loaded, at time 0) written to
-                ``args.output`` over what ``args.start``, ``args.end``, ``args.fps`` ask (each
-                exporter checks the range it needs, writes atomically and prints what it wrote,
-                or a located message and 2)
-    available : ``available() -> None`` or why it cannot run here (a missing package: the
-                command then exits 1 before simulating anything); None: always available
-    """
-
-    export: _Callable
-    available: _Callable[[], str | None] | None = None
-    doc: str = ""
-
-
-@_dataclass(slots=True)
-class BakeChannel:
-    """What ``ecs-anim bake`` stores of each entity with ``component`` (systems/bake/cache.py).
-
-    fields  : array field name -> row width (3 for (n, 3), 0 for (n,)), float32 in the cache,
-              read from and written back to the component's attributes of those names
-    count   : ``count(component) -> n``, the rows each field has
-    include : ``include(component) -> bool``: stored at all (None: always)
-    replace : write a cached frame back by rebinding the attributes (True) or into the
-              component's arrays in place (False)
-    derive  : ``derive(component, world)`` after a frame is put back: state drawn from the
-              entity's world matrix (4, 4), not stored (a bone's box); with no fields, the
-              channel stores nothing
-    """
-
-    component: type
-    fields: dict = _field(default_factory=dict)
-    count: _Callable | None = None
-    include: _Callable | None = None
-    replace: bool = False
-    derive: _Callable | None = None
+COMMANDS = Registry("commands", Command, "command")
+"""The CLI's commands beyond the engine's own (inspect, validate, schema): play and render
+(systems/render), bake (systems/bake), plot (systems/plot), export (systems/export)."""

@@ -21,7 +21,7 @@ from dataclasses import dataclass as _dataclass
 
 
 
-FORMAT = 1
+FORMAT = 2
 """Version of the snapshot layout; a snapshot of another layout is refused."""
 
 
@@ -116,7 +116,7 @@ def take(app) -> Snapshot:
         "clock": app.clock,
         "names": app.names,
         "seed": app.seed,
-        "transforms": app.transforms,  # the world's Transforms are rows of it: pickled together
+        "world_resources": app.world_resources(),  # the TransformTable: the world's Transforms are its rows
     }
     buffer = _io.BytesIO()
     try:
@@ -154,4 +154,4 @@ def restore(app, snapshot: Snapshot) -> None:
     app.name_of.clear()
     app.name_of.update({entity: name for name, entity in app.names.items()})
     app.seed = state["seed"]
-    app.transforms = state["transforms"]
+    app.set_world_resources(state["world_resources"])

@@ -17,6 +17,8 @@ from ecs_anim.systems.core import stages
 
 zarr = pytest.importorskip("zarr", reason="caches need zarr: pip install -e '.[bake]'")
 from ecs_anim.systems.bake.cache import Cache, CacheError, apply, bake  # noqa: E402
+from ecs_anim.systems.bake.channels import BAKE_CHANNELS, BakeChannel  # noqa: E402
+from ecs_anim.systems.export.command import EXPORTERS, Exporter  # noqa: E402
 
 SIZE = (96, 64)
 
@@ -214,8 +216,8 @@ def _meter_plugin():
         def build(self, app):
             app.add_component("meter", Meter)
             app.add_system(MeterSystem())
-            app.register_bake_channel("meters", Meter, {"readings": 0}, count=lambda m: len(m.readings))
-            app.register_exporter(".meter", export)
+            app.register(BAKE_CHANNELS, "meters", BakeChannel(Meter, {"readings": 0}, count=lambda m: len(m.readings)))
+            app.register(EXPORTERS, ".meter", Exporter(export))
 
     return Meter, MeterPlugin
 
@@ -244,8 +246,8 @@ def test_a_plugin_bake_channel_is_stored_put_back_and_inspected(tmp_path):
 def test_export_uses_the_exporter_a_plugin_registered_for_the_suffix(tmp_path, capsys):
     from argparse import Namespace
 
-    from ecs_anim import export
     from ecs_anim.builtins import BUILTIN_PLUGINS
+    from ecs_anim.systems.export import command as export
 
     _, MeterPlugin = _meter_plugin()
     (tmp_path / "m.yaml").write_text(METER_SCENE, encoding="utf-8")

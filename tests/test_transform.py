@@ -4,6 +4,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ecs_anim import App, math3d
+from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.variation import KeyframeBezierSpline
 
@@ -184,7 +185,7 @@ def test_world_is_a_live_view_of_the_table_and_a_copy_keeps_a_step(write_scene):
     mover = app.component("mover", Transform)
     assert np.array_equal(held, mover.world @ math3d.compose([1, 0, 0])), "the held view reads this step's matrix"
     assert not np.allclose(held, snapshot), "the child moved meanwhile, so the copy from t = 0.2 differs"
-    assert np.shares_memory(held, app.transforms.world), "Transform.world is a view of the table's world column"
+    assert np.shares_memory(held, app.resource(TransformTable).world), "Transform.world is a view of the table's world column"
 
 
 def test_every_property_follows_its_own_spline_when_splines_share_times(write_scene):

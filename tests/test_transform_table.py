@@ -25,7 +25,7 @@ def reference_world(app: App, entity: int) -> np.ndarray:
 def assert_table_matches_world(app: App) -> None:
     """Every Transform in the world has exactly one row, rows are dense, and each row's
     world matrix is the product along its path."""
-    table = app.transforms
+    table = app.resource(TransformTable)
     pairs = esper.get_component(Transform)
     assert table.count == len(pairs), f"{table.count} rows for {len(pairs)} transforms"
     assert sorted(table.entity[:table.count].tolist()) == sorted(e for e, _ in pairs), "rows and entities differ"
@@ -98,7 +98,7 @@ def test_entities_added_and_deleted_while_building_keep_rows_and_worlds(write_sc
     app.add_plugin(_Grow())
     app.load(write_scene(SCENE))
     # 5 authored less the deleted one, and (3 + 2) children with a grandchild each
-    assert app.transforms.count == 4 + 2 * 5
+    assert app.resource(TransformTable).count == 4 + 2 * 5
     assert_table_matches_world(app)
     orphan = app.component("orphan", Transform)
     np.testing.assert_allclose(orphan.world, math3d.compose([0, 0, 5], [45, 0, 0]),
@@ -108,7 +108,7 @@ def test_entities_added_and_deleted_while_building_keep_rows_and_worlds(write_sc
     # the arm's spline still lands on the arm's row after rows moved: x = 2, y = 1.5 at s = 0.5
     np.testing.assert_allclose(app.component("arm", Transform).translation, [2, 1.5, 0], atol=1e-12)
     app.restart()  # a rebuild: a fresh table, the same rows again
-    assert app.transforms.count == 14
+    assert app.resource(TransformTable).count == 14
     assert_table_matches_world(app)
 
 
@@ -121,7 +121,7 @@ def test_writing_through_a_transform_view_moves_the_entity_and_its_children(writ
     root.rotation[2] = 0.0
     root.translation = (0, 0, 7)
     app.step()
-    assert app.transforms.translation[root.row].tolist() == [0, 0, 7], "the view writes the table"
+    assert app.resource(TransformTable).translation[root.row].tolist() == [0, 0, 7], "the view writes the table"
     arm = app.component("arm", Transform)
     np.testing.assert_allclose(arm.world[:3, 3], [0, 0, 7] + arm.translation, atol=1e-12)
 

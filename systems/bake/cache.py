@@ -13,7 +13,7 @@ Layout of ``cache.zarr`` (one frame per chunk along time, Blosc-zstd compressed)
     skins/<i>/positions       (F, V, 3)     float32, metres, the skin entity's space
     skins/<i>/normals         (F, V, 3)     float32, unit
 
-Each group under a kind is a channel registered by a plugin (``app.register_bake_channel``: the
+Each group under a kind is a channel registered by a plugin (BAKE_CHANNELS, channels.py: the
 particles plugin stores pools as ``particles``, the skin plugin skins as ``skins``, and a
 plugin's own component the same way); ``attrs["channels"]`` lists the kinds and
 ``attrs[kind]`` their entities. ``particles/<i>`` and ``skins/<i>`` carry their entity's name in ``attrs["entity"]``. The root's
@@ -35,7 +35,8 @@ from pathlib import Path as _Path
 
 import numpy as _np
 
-from ecs_anim.registries import BAKE_CHANNELS as _BAKE_CHANNELS
+from ecs_anim.systems.bake.channels import BAKE_CHANNELS as _BAKE_CHANNELS
+from ecs_anim.components.transform_table import TransformTable as _TransformTable
 from ecs_anim.snapshot import scene_hash as _scene_hash
 
 FORMAT = 2
@@ -106,7 +107,7 @@ def _stored(app) -> dict:
 def _rows(app) -> _np.ndarray:
     """(E,) int64: the TransformTable row of each entity in scene order (-1: none)."""
     entities = _np.fromiter(app.names.values(), dtype=_np.int64, count=len(app.names))
-    row_of = app.transforms.row_of
+    row_of = app.resource(_TransformTable).row_of
     inside = entities < len(row_of)
     return _np.where(inside, row_of[_np.where(inside, entities, 0)], -1)
 
@@ -115,7 +116,7 @@ def frame_of(app) -> Frame:
     """The app's drawn state now."""
     rows = _rows(app)
     world = _np.broadcast_to(_np.eye(4), (len(app.names), 4, 4)).copy()
-    world[rows >= 0] = app.transforms.world[rows[rows >= 0]]
+    world[rows >= 0] = app.resource(_TransformTable).world[rows[rows >= 0]]
     return Frame(app.clock.time, world,
                  {kind: {name: {f: getattr(c, f) for f in channel.fields} for name, c in items}
                   for kind, (channel, items) in _stored(app).items()})
@@ -127,7 +128,7 @@ def apply(app, frame: Frame) -> None:
     built-ins), then what channels derive from the world matrices (each bone's box matrix,
     world @ S(size), as BoneSystem makes it). The clock shows the frame's time."""
     rows = _rows(app)
-    app.transforms.world[rows[rows >= 0]] = frame.world[rows >= 0]
+    app.resource(_TransformTable).world[rows[rows >= 0]] = frame.world[rows >= 0]
     channels = app.registry(_BAKE_CHANNELS)
     for kind, entities in frame.channels.items():
         channel = channels[kind]

@@ -7,7 +7,7 @@ import numpy as np
 from ecs_anim import System
 from ecs_anim.components.spline_bank import SplineBank
 from ecs_anim.components.transform import ORIENTATION, Transform
-from ecs_anim.components.transform_table import PROPERTY_INDEX
+from ecs_anim.components.transform_table import PROPERTY_INDEX, TransformTable
 from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, Variation
 from ecs_anim.systems.core import stages
 
@@ -86,7 +86,7 @@ class KeyframingSystem(System):
 
     def process(self, dt: float) -> None:
         t = self.app.clock.time
-        table = self.app.transforms
+        table = self.app.resource(TransformTable)
         if self._orientations:
             column = table.column(ORIENTATION)
             for group, entities in self._orientations:

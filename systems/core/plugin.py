@@ -6,12 +6,13 @@ import numpy as np
 
 from ecs_anim import App, Plugin, SystemSet, math3d
 from ecs_anim.components.material import Material
-from ecs_anim.components.mesh import BUILT_IN_PRIMITIVES, Mesh, MeshSchema
+from ecs_anim.components.mesh import BUILT_IN_PRIMITIVES, PRIMITIVES, Mesh, MeshSchema, Primitive
 from ecs_anim.components.transform import Transform
 from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.components.variation import Variation
 from ecs_anim.systems.core.keyframing import KeyframingSystem
 from ecs_anim.systems.core.transform_propagation import TransformPropagationSystem
+from ecs_anim.systems.plot.curves import CURVES, Curves
 
 
 def _transform_json(t: Transform) -> dict:
@@ -48,13 +49,13 @@ class CorePlugin(Plugin):
     name = "core"
 
     def build(self, app: App) -> None:
-        app.transforms = TransformTable()  # the columns every Transform is a row of
+        app.init_world_resource(TransformTable)  # the columns every Transform is a row of
         app.add_component("transform", Transform, always=True)
         app.add_component("variation", Variation)
-        app.register_curves(Variation, lambda variation: variation.splines)
+        app.register(CURVES, Variation, Curves(Variation, lambda variation: variation.splines))
         app.add_component("material", Material)
         for name, (build, fields, counts) in BUILT_IN_PRIMITIVES.items():
-            app.register_primitive(name, build, fields, counts)
+            app.register(PRIMITIVES, name, Primitive(build, fields, counts))
         app.add_component("mesh", Mesh, schema=MeshSchema(app), cache=True)  # immutable: built once per load
         app.add_system(KeyframingSystem(), in_set=KEYFRAMING, before=PROPAGATION)
         app.add_system(TransformPropagationSystem(), in_set=PROPAGATION)

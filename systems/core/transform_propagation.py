@@ -6,6 +6,7 @@ import numpy as np
 
 from ecs_anim import System, math3d
 from ecs_anim.components.transform import ORIENTATION, Transform
+from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.systems.core import stages
 
 
@@ -32,7 +33,7 @@ class TransformPropagationSystem(System):
     def reset(self) -> None:
         # transforms a plugin added by hand (esper.add_component(e, Transform(...))) get rows,
         # rows of deleted entities go: done once per build, never on a tick
-        table = self.app.transforms
+        table = self.app.resource(TransformTable)
         pairs = self.query(Transform)
         table.sync([e for e, _ in pairs], [t for _, t in pairs])
         self._version = -1
@@ -46,7 +47,7 @@ class TransformPropagationSystem(System):
         return self._rows
 
     def process(self, dt: float) -> None:
-        table = self.app.transforms
+        table = self.app.resource(TransformTable)
         n = table.count
         if not n:
             return

@@ -7,7 +7,7 @@ import numpy as np
 from ecs_anim import System
 from ecs_anim.components.gltf import NodeAnimation
 from ecs_anim.components.transform import ORIENTATION, Transform
-from ecs_anim.components.transform_table import PROPERTY_INDEX
+from ecs_anim.components.transform_table import PROPERTY_INDEX, TransformTable
 from ecs_anim.systems.gltf.reader import sample
 from ecs_anim.systems.core.keyframing import KeyframingSystem
 from ecs_anim.systems.core.transform_propagation import TransformPropagationSystem
@@ -48,7 +48,7 @@ class GltfAnimationSystem(System):
     def process(self, dt: float) -> None:
         if not self._groups:
             return
-        table = self.app.transforms
+        table = self.app.resource(TransformTable)
         if table is not self._table or table.version != self._version:
             self._targets = [table.rows(entities) if path == "rotation" else 3 * table.rows(entities) + PROPERTY_INDEX[path]
                              for _, _, _, path, entities in self._groups]

@@ -373,7 +373,7 @@ def _write(doc, buffer: _Buffer, path: _Path) -> None:
 
 def export_command(app, args) -> int:
     """``export -o out.glb|.gltf``: the scene's animation as glTF 2.0 (docs/cli.md, export to
-    glTF; the registered exporter: ``app.register_exporter``)."""
+    glTF; the registered exporter: systems/export/command.py's EXPORTERS)."""
     import sys
 
     from ecs_anim.frames import check_steps

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ecs_anim import App, Plugin
 from ecs_anim.components.gltf import GltfModel
+from ecs_anim.systems.export.command import EXPORTERS, Exporter
 from ecs_anim.systems.gltf.export import export_command
 from ecs_anim.systems.gltf.animation import GltfAnimationSystem
 from ecs_anim.systems.core.keyframing import KeyframingSystem
@@ -23,5 +24,7 @@ class GltfPlugin(Plugin):
         app.add_component("gltf", GltfModel)
         app.add_system(GltfAnimationSystem(), after=KeyframingSystem, before=TransformPropagationSystem)
         app.add_inspector(GltfModel, None, lambda m: {}, _summary)
-        app.register_exporter((".glb", ".gltf"), export_command,
-                              doc="glTF 2.0: nodes, meshes, skins and their animation (--end: default the scene's duration)")
+        exporter = Exporter(export_command, doc="glTF 2.0: nodes, meshes, skins and their animation (--end: default the "
+                                                "scene's duration)")
+        for suffix in (".glb", ".gltf"):
+            app.register(EXPORTERS, suffix, exporter)

@@ -6,6 +6,7 @@ from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.emitter import Emitter, EmitterSchema
 from ecs_anim.components.forces import CONSTANT_SCHEMA, ConstantForce, Forces, forces_schema
 from ecs_anim.components.particles import Particles, summary, to_json
+from ecs_anim.systems.bake.channels import BAKE_CHANNELS, BakeChannel
 from ecs_anim.systems.particles.aging import AgingSystem
 from ecs_anim.systems.particles.dynamics import DynamicsSystem
 from ecs_anim.systems.particles.emission import EmissionSystem, point_source
@@ -49,5 +50,5 @@ class ParticlesPlugin(Plugin):
         app.add_system(AgingSystem(), in_set=AGING)
         app.add_system(PrewarmSystem(), after=AgingSystem)
         app.add_inspector(Particles, "particles", to_json, summary)
-        app.register_bake_channel("particles", Particles, {"position": 3, "velocity": 3, "color": 3, "age": 0},
-                                  count=lambda pool: len(pool.position))
+        app.register(BAKE_CHANNELS, "particles", BakeChannel(Particles, {"position": 3, "velocity": 3, "color": 3,
+                                                                         "age": 0}, count=lambda pool: len(pool.position)))

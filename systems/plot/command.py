@@ -77,16 +77,16 @@ def draw(figure, panels, span: tuple[float, float], marked: float | None) -> Non
 
 def _panels(app, entities: list[str], channels: list[str] | None) -> tuple[list, str | None]:
     """(panels, None) or ([], why) for the named entities and channels."""
-    from ecs_anim.registries import CURVES
     from ecs_anim.schema import did_you_mean
+    from ecs_anim.systems.plot.curves import CURVES
 
     def curves_of(entity) -> dict:
         """channel -> curve of the entity, from every component with registered curves."""
         found = {}
-        for component, curves in app.registry(CURVES).items():
+        for component, entry in app.registry(CURVES).items():
             value = app.try_component(entity, component)
             if value is not None:
-                found.update(curves(value))
+                found.update(entry.curves(value))
         return found
 
     panels = []

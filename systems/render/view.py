@@ -3,7 +3,9 @@
 The host inserts a :class:`RenderTarget` (its moderngl context and framebuffer); the view
 options (:class:`ViewState`) and the camera (:class:`ecs_anim.systems.render.gfx.Camera`) are resources the
 viewer's keys and mouse change and a reload keeps. The render system (a plugin) draws every
-registered drawable (``app.register_drawable``) into the target, handing each a :class:`Frame`.
+registered drawable (an entry of DRAWABLES, ``app.register(DRAWABLES, Component, Drawable(...))``)
+into the target, handing each a :class:`Frame`. This module imports no GL: a plugin that draws
+its components registers here without loading moderngl.
 """
 
 from __future__ import annotations
@@ -13,8 +15,39 @@ from typing import Any as _Any
 
 import numpy as _np
 
+from ecs_anim.registries import Registry as _Registry
 from ecs_anim.systems.render import gfx as _gfx
-from ecs_anim.registries import DRAWABLES as _DRAWABLES
+
+
+@_dataclass(slots=True)
+class Drawable:
+    """How entities with ``component`` are drawn in the RENDER stage: an entry of DRAWABLES.
+
+    draw   : ``draw(frame, entity, component)`` once per such entity per drawn frame;
+             ``frame`` (a Frame) carries the renderer, the view options and the app
+    bounds : ``bounds(app, entity, component) -> (k, 3)`` world-space points it covers, so a
+             camera framing the scene sees it (None: not framed)
+    order  : drawables draw by order, then in registration order; the built-ins: skins 0
+             (systems/skinning/draw.py), meshes 1 (render: it skips the meshes skins drew),
+             bones 2 (their outlines go over the skins), particles 3 (systems/particles/draw.py)
+    reset  : ``reset(app)`` after each (re)build of the world (the view's defaults that
+             depend on the scene); None: nothing
+    """
+
+    component: type
+    draw: _Any
+    bounds: _Any = None
+    order: int = 0
+    reset: _Any = None
+
+
+DRAWABLES = _Registry("drawables", Drawable, "a drawable for")
+"""Component class -> Drawable: ``app.register(DRAWABLES, Flag, Drawable(Flag, draw_flag, flag_bounds))``."""
+
+
+def drawables(app) -> list[Drawable]:
+    """The app's drawables in drawing order (``Drawable.order``, then registration)."""
+    return sorted(app.registry(DRAWABLES).values(), key=lambda d: d.order)
 
 
 @_dataclass(slots=True)
@@ -72,7 +105,7 @@ class Frame:
 def scene_bounds(app) -> tuple[_np.ndarray, _np.ndarray] | None:
     """World-space box (low, high) around everything drawable, or None for an empty scene."""
     lows, highs = [], []
-    for drawable in app.registry(_DRAWABLES).values():
+    for drawable in app.registry(DRAWABLES).values():
         if drawable.bounds is None:
             continue
         for entity, component in app.query(drawable.component):

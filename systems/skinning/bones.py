@@ -10,6 +10,7 @@ from ecs_anim import System, math3d
 from ecs_anim.components.bone import Bone
 from ecs_anim.components.skin import Skin
 from ecs_anim.components.transform import ORIENTATION, Transform
+from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.systems.core import stages
 
 
@@ -90,7 +91,7 @@ class BoneSystem(System):
     def process(self, dt: float) -> None:
         if not self._entities:
             return
-        table = self.app.transforms
+        table = self.app.resource(TransformTable)
         if table is not self._table or table.version != self._version:  # rows moved: find them again
             self._rows = table.rows(self._entities)
             self._table, self._version = table, table.version

@@ -1,4 +1,5 @@
-"""The skinning plugin: bones, skins, BVH skeletons, their systems and the ``skin`` inspector."""
+"""The skinning plugin: bones, skins, BVH skeletons, their systems, the ``skin`` inspector, and
+how skins and bones are baked (systems/bake/channels.py) and drawn (draw.py)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,11 @@ import numpy as np
 from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.bone import Bone, Skeleton
 from ecs_anim.components.skin import Skin
+from ecs_anim.systems.bake.channels import BAKE_CHANNELS, BakeChannel
+from ecs_anim.systems.render.view import DRAWABLES, Drawable
 from ecs_anim.systems.skinning.bones import BoneSystem
 from ecs_anim.systems.skinning.deform import SkinningSystem
+from ecs_anim.systems.skinning.draw import bone_bounds, draw_bone, draw_skin
 
 
 def skin_json(skin: Skin) -> dict:
@@ -53,7 +57,11 @@ class SkinPlugin(Plugin):
         app.add_system(BoneSystem(), in_set=BONES, before=SKINNING)
         app.add_system(SkinningSystem(), in_set=SKINNING, after=BONES)
         app.add_inspector(Skin, "skin", skin_json, skin_summary)
-        app.register_bake_channel("skins", Skin, {"positions": 3, "normals": 3}, count=lambda skin: len(skin.rest_positions),
-                                  include=lambda skin: len(skin.rest_positions) > 0, replace=True)
-        app.register_bake_channel("bones", Bone, derive=_bone_box)
+        app.register(BAKE_CHANNELS, "skins", BakeChannel(Skin, {"positions": 3, "normals": 3},
+                                                         count=lambda skin: len(skin.rest_positions),
+                                                         include=lambda skin: len(skin.rest_positions) > 0,
+                                                         replace=True))
+        app.register(BAKE_CHANNELS, "bones", BakeChannel(Bone, derive=_bone_box))
+        app.register(DRAWABLES, Skin, Drawable(Skin, draw_skin))
+        app.register(DRAWABLES, Bone, Drawable(Bone, draw_bone, bone_bounds, order=2))
         app.add_inspector(Skeleton, None, lambda s: {}, skeleton_summary)

@@ -29,6 +29,7 @@ from pathlib import Path as _Path
 import numpy as _np
 
 from ecs_anim import App, Plugin
+from ecs_anim.components.transform_table import TransformTable
 
 SUFFIXES = (".usd", ".usda", ".usdc")
 """Outputs written as USD (``.usd`` is the binary crate format, like ``.usdc``)."""
@@ -55,7 +56,7 @@ def _entity_paths(app) -> dict[str, str]:
     """Entity name -> prim path under /World, nested like the entities."""
     paths: dict[str, str] = {}
     taken: dict[str, set] = {}
-    table = app.transforms
+    table = app.resource(TransformTable)
     for name, entity in app.names.items():  # scene order: parents come before their children
         row = table.row_of[entity] if entity < len(table.row_of) else -1
         parent_entity = int(table.parent[row]) if row >= 0 else -1
@@ -99,7 +100,7 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
     from ecs_anim.components.mesh import Mesh
     from ecs_anim.components.particles import Particles
     from ecs_anim.components.skin import Skin
-    from ecs_anim.systems.render.plugin import ParticleStyle, _DEFAULT_STYLE
+    from ecs_anim.systems.particles.draw import ParticleStyle, _DEFAULT_STYLE
 
     output = _Path(output)
     handle, temporary = _tempfile.mkstemp(prefix=f".{output.stem}-", suffix=output.suffix, dir=output.parent)
@@ -118,7 +119,7 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
         UsdGeom.Xform.Define(stage, "/World/Particles")
 
         paths = _entity_paths(app)
-        rows = {name: int(app.transforms.row_of[entity]) for name, entity in app.names.items()}
+        rows = {name: int(app.resource(TransformTable).row_of[entity]) for name, entity in app.names.items()}
         xforms, meshes, skins, pools, particle_names = {}, 0, {}, {}, set()
         for name, entity in app.names.items():
             xform = UsdGeom.Xform.Define(stage, paths[name])
@@ -149,7 +150,7 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
         for i, t in enumerate(times):
             app.advance_to(float(t))
             code = float(t) * fps
-            local = app.transforms.local
+            local = app.resource(TransformTable).local
             for name, op in xforms.items():
                 if rows[name] >= 0:
                     op.Set(Gf.Matrix4d(local[rows[name]].T.tolist()), code)
@@ -184,7 +185,7 @@ def usd_available() -> str | None:
 
 def export_command(app, args) -> int:
     """``export -o out.usd|.usda|.usdc``: the frames start + i / fps <= end as a stage (the
-    registered exporter: ``app.register_exporter``)."""
+    registered exporter: systems/export/command.py's EXPORTERS)."""
     import sys
 
     from tqdm import tqdm
@@ -220,5 +221,8 @@ class UsdExportPlugin(Plugin):
     name = "usd_export"
 
     def build(self, app: App) -> None:
-        app.register_exporter((".usd", ".usda", ".usdc"), export_command, usd_available,
-                              doc="a USD stage of the frames (--end required)")
+        from ecs_anim.systems.export.command import EXPORTERS, Exporter
+
+        exporter = Exporter(export_command, usd_available, doc="a USD stage of the frames (--end required)")
+        for suffix in SUFFIXES:
+            app.register(EXPORTERS, suffix, exporter)

@@ -1,8 +1,10 @@
 """A second example plugin: one of each of the five kinds of extension, on the public API only.
 
 Not an entry point (a scene names it: ``plugins: [ecs_anim_vortex.workshop:WorkshopPlugin]``),
-so installing the vortex package does not change every App. Each kind is one
-``app.register_...`` call in ``WorkshopPlugin.build``, shaped like its built-in sibling:
+so installing the vortex package does not change every App. Each kind is one registration
+call in ``WorkshopPlugin.build`` (``app.register(REGISTRY, key, entry)`` for the primitive and
+the drawable, whose registries live with the core's mesh and the renderer), shaped like its
+built-in sibling:
 
 | kind | YAML | sibling |
 |---|---|---|
@@ -10,7 +12,7 @@ so installing the vortex package does not change every App. Each kind is one
 | emitter shape   | ``emitter: {shape: disc, radius}``            | systems/particles/box_source.py |
 | collider shape  | ``collider: {aabb: {center, size}}``          | Plane in components/collider.py |
 | mesh primitive  | ``mesh: {primitive: torus, major, minor}``    | the box in components/mesh.py |
-| drawable        | ``beacon: {size, color}``                     | draw_bone in systems/render/plugin.py |
+| drawable        | ``beacon: {size, color}``                     | draw_bone in systems/skinning/draw.py |
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ import numpy as np
 from ecs_anim import App, Plugin
 from ecs_anim.components.collider import ColliderShape
 from ecs_anim.components.forces import Force
+from ecs_anim.components.mesh import PRIMITIVES, Primitive
 from ecs_anim.components.transform import Transform
 from ecs_anim.schema import Float, Int, Record, Vec
+from ecs_anim.systems.render.view import DRAWABLES, Drawable
 
 __all__ = ["Attractor", "AxisAlignedBox", "Beacon", "WorkshopPlugin", "disc_source", "torus_polygons"]
 
@@ -201,6 +205,6 @@ class WorkshopPlugin(Plugin):
                            doc="{center, strength}: a spring to a point, N/m")
         app.register_emitter_shape("disc", disc_source, DISC)
         app.register_collider_shape("aabb", AxisAlignedBox)
-        app.register_primitive("torus", torus_polygons, TORUS, torus_counts)
+        app.register(PRIMITIVES, "torus", Primitive(torus_polygons, TORUS, torus_counts))
         app.add_component("beacon", Beacon)
-        app.register_drawable(Beacon, draw_beacon, beacon_bounds)
+        app.register(DRAWABLES, Beacon, Drawable(Beacon, draw_beacon, beacon_bounds))

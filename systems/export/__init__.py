@@ -1,0 +1,1 @@
+"""ecs-anim export: the command and its registry of formats (command.py)."""
