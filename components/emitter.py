@@ -127,9 +127,9 @@ class Emitter:
             params=value,
             prewarm=value["prewarm"],
         )
-        steps = value["prewarm"] / ctx.app.clock.timestep
+        steps = value["prewarm"] / ctx.timestep
         if steps > MAX_PREWARM_STEPS:
-            ctx.error(f"{value['prewarm']:g} s takes {steps:,.0f} steps of {ctx.app.clock.timestep * 1000:g} ms; "
+            ctx.error(f"{value['prewarm']:g} s takes {steps:,.0f} steps of {ctx.timestep * 1000:g} ms; "
                       f"at most {MAX_PREWARM_STEPS:,} are allowed", node=child_node(ctx.node, "prewarm"), key="emitter.prewarm")
             emitter.prewarm = 0.0
         if not memory.reserve(ctx, emitter.count * memory.BYTES_PER_PARTICLE, f"a pool of {emitter.count:,} particles",

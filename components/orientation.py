@@ -22,7 +22,7 @@ import numpy as np
 
 from ecs_anim import math3d
 from ecs_anim.components.curves import LINEAR, Key, compile_keys, hermite_points, segment_kinds
-from ecs_anim.components.variation import KeyframeBezierSpline, SplineGroup, fold_time
+from ecs_anim.components.bezier import KeyframeBezierSpline, SplineGroup, fold_time
 
 EXTRAPOLATIONS = ("constant", "cycle", "cycle_offset")
 

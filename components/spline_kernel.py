@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim.numba_cache import ensure_cache_dir
+from ecs_anim.systems.numba_cache import ensure_cache_dir
 
 ensure_cache_dir()  # before numba decorates a cache=True kernel: it refuses without a writable place
 

@@ -37,6 +37,8 @@ class BuildContext:
     node: _Any  # its YAML node (for located errors)
     problems: _Any
     defer: _Callable[[_Callable[[], None]], None]
+    timestep: float = 0.01  #: seconds per fixed step of the scene being built (its timestep_ms): validate
+    #: builds a scene before, or without, the app's clock taking its timestep, so builders read this one
 
     def error(self, message: str, node=None, key: str | None = None) -> None:
         """Report a problem located at ``node`` (default: this key's node) and keep going."""

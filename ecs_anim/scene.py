@@ -417,7 +417,8 @@ def build_world(app, scene: Scene) -> None:
                 value, node = kind.schema.default, spec.node
             else:
                 continue
-            ctx = BuildContext(app, entity, spec.name, parent, scene.path.parent, key, node, problems, deferred.append)
+            ctx = BuildContext(app, entity, spec.name, parent, scene.path.parent, key, node, problems, deferred.append,
+                               scene.timestep_ms / 1000.0)
             try:
                 if kind.cache:
                     built = ctx.cached("component", lambda: kind.build(value, ctx))

@@ -15,7 +15,9 @@ class Stage:
     defines only RENDER (drawing, once per drawn frame, never in a simulation step); the
     simulation's stages belong to the plugins that fill them (systems/core/stages.py: keyframing 0,
     emission 1, dynamics 2, aging 3, skinning 4), and a plugin adds its own anywhere between
-    them with ``Stage("cloth", 2.5)``. Stages compare by rank; two of one rank are one stage."""
+    them with ``Stage("cloth", 2.5)``. Stages compare by rank; two stages of one rank and other
+names are refused when the systems are sorted (a ScheduleError naming both), since they would
+run as one."""
 
     name: str
     rank: float
@@ -95,6 +97,7 @@ def sort_systems(entries: Iterable[tuple[System, tuple, tuple, tuple]]) -> list[
     systems or sets that are not registered are ignored (so a plugin may order against an
     optional one)."""
     entries = list(entries)
+    _check_ranks(entries)
     by_type = {type(s): s for s, _, _, _ in entries}
     members: dict[SystemSet, list[type]] = {}
     for system, _, _, sets in entries:
@@ -137,6 +140,19 @@ def sort_systems(entries: Iterable[tuple[System, tuple, tuple, tuple]]) -> list[
         stuck = sorted(t.__name__ for t, d in indegree.items() if d > 0)
         raise ScheduleError("systems cannot be ordered, their before/after form a cycle: " + " -> ".join(stuck))
     return sorted(result, key=lambda s: s.stage)  # stable: keeps the constraint order in a stage
+
+
+def _check_ranks(entries) -> None:
+    """Two stages of one rank would run as one, in no order a reader could see: refuse them."""
+    seen: dict[float, tuple[Stage, System]] = {}
+    for system, _, _, _ in entries:
+        stage = system.stage
+        first = seen.setdefault(stage.rank, (stage, system))
+        if first[0].name != stage.name:
+            raise ScheduleError(
+                f"stages {first[0].name!r} ({type(first[1]).__name__}) and {stage.name!r} ({type(system).__name__}) "
+                f"both have rank {stage.rank:g}: two stages of one rank would run as one; give one of them a rank "
+                f"of its own (e.g. Stage({stage.name!r}, {stage.rank + 0.5:g}))")
 
 
 def _check_same_stage(a: System, b: System, relation: str) -> None:

@@ -350,3 +350,19 @@ def test_the_pure_python_yaml_loader_gives_the_same_messages(write_scene, monkey
         with pytest.raises(SceneError) as info:
             App().load(path)
         assert f"{path.name}:{line}:" in str(info.value) and phrase in str(info.value), f"{loader.__name__}: {info.value}"
+
+
+@pytest.mark.parametrize("neighbour", ["", "  - name: box\n    transfrom: {}\n"])
+def test_the_prewarm_limit_is_counted_in_the_scenes_own_timestep(write_scene, cli, neighbour):
+    """200 s of prewarm in steps of 1 ms is 200,000 steps, twice the limit. validate builds the
+    scene before the app's clock takes its timestep (and, with a typo beside it, in a trial
+    world): the limit must be counted in the scene's 1 ms, not the app's default 10 ms (which
+    gives 20,000 steps and no problem)."""
+    path = write_scene("timestep_ms: 1\nentities:\n  - name: fountain\n    emitter: {count: 100, prewarm: 200}\n"
+                       + neighbour)
+    result = cli("validate", path)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert (f"{path.name}:4:36: entity 'fountain': emitter.prewarm: 200 s takes 200,000 steps of 1 ms; "
+            f"at most 100,000 are allowed") in result.stderr, result.stderr
+    assert ("did you mean 'transform'" in result.stderr) == bool(neighbour), result.stderr
+    assert f"{1 + bool(neighbour)} problem" in result.stderr, result.stderr

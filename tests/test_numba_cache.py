@@ -56,7 +56,7 @@ def test_with_a_writable_pycache_there_is_no_note():
 
 
 KERNEL = """
-from ecs_anim.numba_cache import cached, ensure_cache_dir
+from ecs_anim.systems.numba_cache import cached, ensure_cache_dir
 ensure_cache_dir()
 import table
 @cached(table)

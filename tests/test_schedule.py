@@ -179,3 +179,42 @@ def test_a_plugin_stage_runs_between_the_built_in_stages_by_its_rank():
     kinds = [type(s) for s in app.systems]
     assert kinds.index(DynamicsSystem) < kinds.index(Cloth) < kinds.index(AgingSystem)
     assert stages.DYNAMICS < cloth < stages.AGING < Stage.RENDER
+
+
+def test_two_stages_of_one_rank_are_refused_naming_both(write_scene, cli):
+    """A plugin's Stage("cloth", 2) has DYNAMICS's rank: the two would silently run as one stage
+    in registration order. The App refuses it when it sorts the systems, naming both stages and
+    a system of each; through the CLI that is exit status 2 and one line, no traceback."""
+    from ecs_anim.builtins import BUILTIN_PLUGINS
+    from ecs_anim.systems.particles.dynamics import DynamicsSystem
+
+    Cloth = make("Cloth", Stage("cloth", 2))
+
+    class ClothPlugin(Plugin):
+        name = "cloth"
+
+        def build(self, app):
+            app.add_system(Cloth())
+
+    app = App(plugins=[*BUILTIN_PLUGINS, ClothPlugin], entry_points=False)
+    with pytest.raises(ScheduleError) as info:
+        app.systems
+    message = str(info.value)
+    assert "stages 'dynamics'" in message and "'cloth' (Cloth)" in message and "both have rank 2" in message, message
+    assert DynamicsSystem.__name__ in message or "(Collision" in message or "(Drag" in message, message
+    # the same stage object, or two equal ones of one name, are one stage: no error
+    again = make("Again", Stage("dynamics", 2))
+    App(plugins=[*BUILTIN_PLUGINS], entry_points=False).add_system(again())
+    lone = App(plugins=[], entry_points=False)
+    lone.add_system(again())
+    lone.add_system(make("Other", stages.DYNAMICS)())
+    assert [type(s).__name__ for s in lone.systems] == ["Again", "Other"]
+    # through a scene's plugin, the CLI says it in one line
+    (write_scene("", name="cloth_plugin.py").parent / "cloth_plugin.py").write_text(
+        "from ecs_anim import Plugin, Stage, System\n"
+        "class Cloth(System):\n    stage = Stage('cloth', 2)\n    def process(self, dt):\n        pass\n"
+        "class ClothPlugin(Plugin):\n    name = 'cloth'\n    def build(self, app):\n        app.add_system(Cloth())\n")
+    path = write_scene("plugins: [cloth_plugin:ClothPlugin]\nentities: []\n")
+    result = cli("validate", path, "--trust")
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert "stages 'dynamics'" in result.stderr and "'cloth' (Cloth) both have rank 2" in result.stderr, result.stderr

@@ -214,3 +214,71 @@ def test_the_plugin_guide_snippets_run(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "docs/plugins.md", "exec"), {"__name__": "plugins_guide"})
     assert "mean height after 1 s" in capsys.readouterr().out
+
+
+STOPWATCH = '''
+from ecs_anim import Plugin
+from ecs_anim.arguments import seconds
+from ecs_anim.registries import COMMANDS, Command
+
+
+def configure(parser):
+    parser.add_argument("scene")
+    parser.add_argument("--time", type=seconds, default=1.0)
+
+
+def run(args):
+    from ecs_anim import App
+
+    app = App().load(args.scene)
+    app.advance_to(args.time)
+    print(f"stopwatch: {app.clock.steps} steps to {app.clock.time:g} s")
+    return 0
+
+
+class StopwatchPlugin(Plugin):
+    name = "stopwatch"
+
+    def build(self, app):
+        app.register(COMMANDS, "stopwatch", Command("count the steps to a time", configure,
+                                                    "stopwatch_plugin:run", trust=True))
+
+
+class GrabbyPlugin(Plugin):
+    name = "grabby"
+
+    def build(self, app):
+        app.register(COMMANDS, "validate", Command("my own validate", configure, "stopwatch_plugin:run"))
+'''
+
+
+def test_an_installed_plugin_adds_a_command(tmp_path, monkeypatch, write_scene):
+    """A plugin installed with an entry point registers ``stopwatch`` in its build: ``--help``
+    lists it, its arguments are checked like the built-in commands' (a bad --time is exit 2 and
+    the shared message), and it runs; a plugin taking an engine command's name is refused."""
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "stopwatch_plugin.py").write_text(STOPWATCH)
+    info = lib / "stopwatch-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: stopwatch\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[ecs_anim.plugins]\nstopwatch = stopwatch_plugin:StopwatchPlugin\n")
+    env = dict(os.environ, PYTHONPATH=str(lib) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    scene = write_scene("timestep_ms: 5\nentities: []\n")
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "ecs_anim.cli", *args], capture_output=True, text=True,
+                              cwd=ROOT, env=env, timeout=120)
+
+    listed = cli("--help")
+    assert listed.returncode == 0 and "stopwatch" in listed.stdout and "count the steps to a time" in listed.stdout
+    ran = cli("stopwatch", str(scene), "--time", "0.5")
+    assert ran.returncode == 0 and ran.stdout == "stopwatch: 100 steps to 0.5 s\n", ran.stdout + ran.stderr
+    bad = cli("stopwatch", str(scene), "--time", "-1")
+    assert bad.returncode == 2 and "expected a finite time >= 0 s, got '-1'" in bad.stderr, bad.stderr
+    assert "--trust" in cli("stopwatch", "--help").stdout, "trust=True gives the command --trust"
+    monkeypatch.syspath_prepend(str(lib))
+    import stopwatch_plugin
+
+    with pytest.raises(PluginError, match="command 'validate' is registered twice"):
+        App(plugins=[stopwatch_plugin.GrabbyPlugin], entry_points=False)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim.components import draws
-from ecs_anim.numba_cache import cached, ensure_cache_dir
+from ecs_anim.systems.numba_cache import cached, ensure_cache_dir
 
 ensure_cache_dir()
 

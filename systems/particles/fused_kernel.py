@@ -12,7 +12,7 @@ import numpy as np
 
 from ecs_anim.components import draws
 from ecs_anim.components.draws import COLUMNS, COS, DEATH, GAMMA, MIX1, MIX2, SIN
-from ecs_anim.numba_cache import cached, ensure_cache_dir
+from ecs_anim.systems.numba_cache import cached, ensure_cache_dir
 
 ensure_cache_dir()  # before numba decorates a cache=True kernel: it refuses without a writable place
 

@@ -5,6 +5,9 @@ user's cache folder (``~/.cache/numba``); when neither is writable (a shared ins
 another user with a read-only home) it refuses to compile at all ("cannot cache function
 '_bounce': no locator available"). Then the kernels are cached in a folder of the system's
 temporary directory for this user, with a note on stderr, so every command still runs.
+
+It lives in systems/, the one place the kernels of every feature (and the spline kernel in
+components/) share, not in the engine: the engine imports no numba (docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -15,20 +18,11 @@ import sys as _sys
 import tempfile as _tempfile
 from pathlib import Path as _Path
 
-_KERNEL_PACKAGES = ("components", "systems")
-"""The packages whose modules compile with numba (ecs_anim.components, ecs_anim.systems)."""
-
-
 def _kernel_sources() -> list[_Path]:
-    """One module file of each kernel package: beside ecs_anim/ in a checkout, inside it when installed."""
+    """One module file of each package whose modules compile with numba (components, systems):
+    this module sits in systems/ (ecs_anim/systems when installed), beside components/."""
     here = _Path(__file__).resolve().parent
-    found = []
-    for name in _KERNEL_PACKAGES:
-        for folder in (here / name, here.parent / name):
-            if (folder / "__init__.py").is_file():
-                found.append(folder / "__init__.py")
-                break
-    return found
+    return [folder / "__init__.py" for folder in (here.parent / "components", here) if (folder / "__init__.py").is_file()]
 
 
 def _numba_can_cache(source: _Path) -> bool:
