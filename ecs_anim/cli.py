@@ -200,7 +200,10 @@ def _command(path: str):
     import importlib
 
     module, _, name = path.partition(":")
-    return getattr(importlib.import_module(module), name)
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:  # a plugin's runner that is not there: say which
+        raise PluginError(f"cannot run {path!r}: {type(exc).__name__}: {exc}") from None
 
 
 EXIT_INTERRUPTED = 130

@@ -69,3 +69,56 @@ def test_a_snapshot_of_another_scene_is_refused(write_scene):
     other = App().load(write_scene("timestep_ms: 10\nentities:\n  - name: box\n"))
     with pytest.raises(ValueError, match="another scene"):
         other.restore(snapshot)
+
+
+
+class Tally:
+    """A plugin's world resource: steps counted since the world was built."""
+
+    def __init__(self):
+        self.steps = 0
+
+
+def test_a_world_resource_is_fresh_with_each_world_and_travels_with_snapshots(write_scene):
+    """A plugin's world resource (as the core's TransformTable is) is a new one after restart,
+    and validate's trial build leaves it alone; a snapshot takes it and restore puts the one of
+    that time back, so a counter kept in it reads what it read then."""
+    from ecs_anim import Plugin, SceneError, System
+    from ecs_anim.components.transform import Transform
+    from ecs_anim.components.transform_table import TransformTable
+    from ecs_anim.systems.core import stages
+
+    class Count(System):
+        stage = stages.KEYFRAMING
+
+        def process(self, dt):
+            if dt > 0:
+                self.app.resource(Tally).steps += 1
+
+    class TallyPlugin(Plugin):
+        name = "tally"
+
+        def build(self, app):
+            app.init_world_resource(Tally)
+            app.add_system(Count())
+
+    path = write_scene("entities:\n  - name: a\n    transform: {translation: [1, 2, 3]}\n")
+    app = App(entry_points=False)
+    app.add_plugin(TallyPlugin)
+    app.load(path)
+    app.step(5)
+    saved = app.snapshot()
+    app.step(3)
+    assert app.resource(Tally).steps == 8
+    app.restore(saved)
+    assert app.resource(Tally).steps == 5, "restore puts back the tally of the snapshot's time"
+    assert app.component("a", Transform).world[0, 3] == 1.0
+    assert np.shares_memory(app.component("a", Transform).world, app.resource(TransformTable).world), \
+        "the restored Transforms are rows of the restored table"
+    app.restart()
+    assert app.resource(Tally).steps == 0, "a restart builds a fresh world resource"
+    app.step(2)
+    bad = write_scene("entities:\n  - name: a\n    transfrom: {}\n", name="bad.yaml")
+    with pytest.raises(SceneError):
+        app.load(bad)  # its trial build uses scratch world resources, then puts these back
+    assert app.resource(Tally).steps == 2
