@@ -9,14 +9,18 @@ from typing import ClassVar
 import numpy as np
 
 from ecs_anim import math3d
-from ecs_anim.registries import COLLIDER_SHAPES
+from ecs_anim.registries import Registry
 from ecs_anim.schema import Float, List, Record, Str, Vec, did_you_mean
+
+COLLIDER_SHAPES = Registry("collider shapes", type, "collider shape")
+"""The shapes of ``collider:`` (``app.register(COLLIDER_SHAPES, name, ShapeClass)``, a
+ColliderShape subclass; ``plane`` and ``sphere`` built in, by the collision plugin)."""
 
 
 class ColliderShape:
     """One kind of collider surface: the value of its YAML key, its placement in world space
     and how particles bounce off it. Subclass, set ``schema`` (a Record, the value of
-    ``collider: {NAME: ...}``) and register it: ``app.register_collider_shape(NAME, cls)``.
+    ``collider: {NAME: ...}``) and register it: ``app.register(COLLIDER_SHAPES, NAME, cls)``.
 
     A shape whose ``kernel`` is "plane" or "sphere" is resolved by the compiled collision kernel
     from ``pack()``; a shape without one (``kernel = None``, a plugin's) implements ``collide``,
@@ -154,7 +158,7 @@ FIELDS = {
 
 class ColliderSchema(Record):
     """The ``collider:`` schema of one App: one key per registered collider shape
-    (``app.register_collider_shape``), exactly one of them given, then FIELDS."""
+    (``COLLIDER_SHAPES``), exactly one of them given, then FIELDS."""
 
     def __init__(self, app):
         self.shapes = app.registry(COLLIDER_SHAPES)
@@ -196,6 +200,7 @@ class Collider:
     friction    : after a hit the tangential velocity is (1 - friction) times what it was
     emitters    : entity ids of the emitters whose particles it acts on; None: every emitter
     emitter_names : their names, as written (None: every emitter)
+    notes       : why the pools it acts on cannot take the compiled pass, when they cannot
     The collider moves with its entity: ColliderPlacement reads Transform.world every step and
     places the surface in world space.
     world_motion : (3, 4) float64 or None: the surface's velocity field over the last step,
@@ -210,12 +215,16 @@ class Collider:
     world_motion: np.ndarray | None = None
     emitters: list[int] | None = None
     emitter_names: list[str] | None = None
+    notes: list[str] | None = None
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Collider":
         shapes = ctx.app.registry(COLLIDER_SHAPES)
         shape = next(name for name in shapes if value[name] is not None)
-        collider = cls(shape, shapes[shape](value[shape]), value["restitution"], value["friction"])
+        collider = cls(shape, shapes[shape](value[shape]), value["restitution"], value["friction"], notes=[])
+        if collider.surface.kernel is None:
+            collider.notes.append(f"entity {ctx.name!r}: collider shape {shape!r} cannot be compiled (it has only a "
+                                  "numpy collide); the pools it acts on step on the slower numpy path")
         if value["emitters"] is not None:
             names = collider.emitter_names = list(value["emitters"])
             nodes = next(v for k, v in ctx.node.value if k.value == "emitters").value

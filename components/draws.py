@@ -6,10 +6,13 @@ A pool's draws are not a sequence consumed in order but a function of where they
 
 with ``stream`` the emitter's 64-bit key (scene seed and entity name, ``stream_key``), ``time``
 the clock time of the step (float64; its bits key the step), ``i`` the particle's index in the
-pool and ``j`` the draw column: a birth's draws are columns 0, 1, ... in the source's draw order,
-the death rule's u is column DEATH. So the same scene gives the same numbers whatever the block
+pool and ``j`` the draw column. A rule names its draw streams (``EmitterShape.draws``,
+``ParticleSystem.draws``: name -> F32, F64 or U32) and receives each by that name; the columns
+are given out by ``columns``: an emitter shape's streams are columns 0, 1, ... in the order it
+names them, the particle systems' streams DEATH, DEATH - 1, ... in the order the systems were
+registered (the death rule, registered first, draws ``death`` from column DEATH). So the same scene gives the same numbers whatever the block
 size, the thread count or the order in which particles are visited, and the fused step
-(systems/particles/fused_kernel.py, compiled) and the block path (numpy, here) draw the same numbers bit
+(systems/particles/codegen.py and kernel_lib.py, compiled) and the numpy path (here) draw the same numbers bit
 for bit. The state is the clock: a snapshot that restores the clock restores the draws. Two
 evaluations at the same time (the t = 0 evaluation after a prewarm's last step) draw alike.
 
@@ -44,7 +47,34 @@ COLUMNS = 64
 """Draw columns per particle per step: births use 0 .. DEATH - 1, the death rule DEATH."""
 
 DEATH = COLUMNS - 1
-"""The column of the death rule's u."""
+"""The column of the death rule's u (the first particle system's first stream)."""
+
+F32, F64, U32 = "float32", "float64", "uint32"
+"""A draw stream's precision: ``uniform32``, ``uniform64``, or ``raw32`` (handed to the rule as a
+float64 integer in [0, 2^32))."""
+
+PRECISIONS = (F32, F64, U32)
+
+
+def columns(names, first: int = 0, step: int = 1) -> dict[str, int]:
+    """The columns of the streams ``names``, in order from ``first`` by ``step`` (an emitter shape's
+    from 0 up, the particle systems' from DEATH down); a name twice is an error."""
+    out: dict[str, int] = {}
+    for k, name in enumerate(names):
+        if name in out:
+            raise ValueError(f"draw stream {name!r} is named twice")
+        out[name] = first + step * k
+    return out
+
+
+def draw(key: int, index: _np.ndarray, column: int, precision: str) -> _np.ndarray:
+    """The stream of ``precision`` at ``column`` for the particles ``index``, as a rule receives it
+    (U32: the top 32 bits as float64, exact)."""
+    if precision == F32:
+        return uniform32(key, index, column)
+    if precision == F64:
+        return uniform64(key, index, column)
+    return raw32(key, index, column).astype(_np.float64)
 
 _U64 = _np.uint64
 _MASK = (1 << 64) - 1

@@ -2,15 +2,63 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
 from ecs_anim import memory
-from ecs_anim.registries import EMITTER_SHAPES
+from ecs_anim.registries import Registry
 from ecs_anim.schema import INVALID, Enum, Float, Int, Range, Record, Vec, child_node
 
-from .particles import Particles
+from .draws import PRECISIONS
+from .particles import Particles, compile_problem
+
+
+@dataclass(slots=True)
+class EmitterShape:
+    """One ``shape:`` of ``emitter:``: where and how its particles are born, written once as a
+    rule (docs/plugins.md, emitter shapes).
+
+    kernel     : the birth rule, ``kernel(<draw streams>, <parameters>) -> (position, velocity,
+                 color)``, each an (x, y, z) tuple (rounded to float32 when stored); its
+                 parameters named in ``draws`` receive that stream's draw for the newborn, the
+                 others the values of ``parameters`` of those names. The numpy path calls it on
+                 arrays of every newborn's draws; the fused pass compiles it per newborn.
+    draws      : the rule's draw streams in order, name -> components/draws.F32, F64 or U32
+                 (their columns: components/draws.columns)
+    parameters : ``parameters(emitter, world) -> dict`` once per step (``world``: the entity's
+                 (4, 4) world matrix; ``emitter.params[key]`` the values of ``fields``)
+    fields     : the keys only this shape takes (name -> schema with a default); on an emitter of
+                 another shape they are an error
+    source     : a numpy-only form, ``source(emitter, world, rng, k) -> (position, velocity,
+                 color)`` (``rng``: components/draws.Draws), for a shape without a rule: its pools
+                 step on the numpy path, and ``validate`` prints a note
+    """
+
+    kernel: Callable | None = None
+    draws: dict = field(default_factory=dict)
+    parameters: Callable | None = None
+    fields: dict = field(default_factory=dict)
+    doc: str = ""
+    source: Callable | None = None
+
+    def __post_init__(self) -> None:
+        for name, precision in self.draws.items():
+            if precision not in PRECISIONS:
+                raise ValueError(f"draw stream {name!r}: precision must be one of {PRECISIONS}, got {precision!r}")
+        if self.kernel is None and self.source is None:
+            raise ValueError("an emitter shape needs a kernel (the birth rule) or a numpy source")
+
+    @property
+    def compile_problem(self) -> str | None:
+        """Why this shape cannot be fused into the compiled pass, or None."""
+        return compile_problem(self.kernel) if self.kernel is not None else "it has only a numpy source, no rule function"
+
+
+EMITTER_SHAPES = Registry("emitter shapes", EmitterShape, "emitter shape")
+"""The ``shape:`` values of ``emitter:`` (``app.register(EMITTER_SHAPES, name, EmitterShape(...))``;
+``point`` built in, ``box`` by its plugin)."""
 
 MAX_COUNT = 50_000_000
 """Largest pool one emitter may ask for (about 3 GB of particle state)."""
@@ -48,7 +96,7 @@ FIELDS = {
 
 class EmitterSchema(Record):
     """The ``emitter:`` schema of one App: FIELDS, ``shape`` one of the app's registered
-    emitter shapes (``app.register_emitter_shape``), and every shape's own keys, each an error
+    emitter shapes (``EMITTER_SHAPES``), and every shape's own keys, each an error
     on an emitter of another shape (e.g. ``size`` without ``shape: box``)."""
 
     def __init__(self, app):
@@ -94,6 +142,8 @@ class Emitter:
     mass            : kilograms per particle
     integrator      : "explicit_euler" (x += v dt, then v += F/m dt) or "semi_implicit" (v first)
     prewarm         : seconds the emitter runs before t = 0 (systems/particles/prewarm.py)
+    notes           : why its pool cannot take the compiled pass, when it cannot (``validate``
+                      and ``inspect`` print them)
     """
 
     count: int
@@ -109,6 +159,7 @@ class Emitter:
     integrator: str
     params: dict = None  #: the whole checked ``emitter:`` value, incl. its shape's own keys
     prewarm: float = 0.0  #: seconds simulated before t = 0 (systems/particles/prewarm.py)
+    notes: list = None
 
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> tuple["Emitter", Particles]:
@@ -126,7 +177,12 @@ class Emitter:
             integrator=value["integrator"],
             params=value,
             prewarm=value["prewarm"],
+            notes=[],
         )
+        why = ctx.app.registry(EMITTER_SHAPES)[emitter.shape].compile_problem
+        if why:
+            emitter.notes.append(f"entity {ctx.name!r}: emitter shape {emitter.shape!r} cannot be compiled ({why}); "
+                                 "its pool steps on the slower numpy path")
         steps = value["prewarm"] / ctx.app.clock.timestep
         if steps > MAX_PREWARM_STEPS:
             ctx.error(f"{value['prewarm']:g} s takes {steps:,.0f} steps of {ctx.app.clock.timestep * 1000:g} ms; "

@@ -2,9 +2,21 @@
 
 from __future__ import annotations
 
+import inspect as _inspect
 from dataclasses import dataclass, field
 
 import numpy as np
+
+FIELDS = {"position": np.float32, "velocity": np.float32, "color": np.float32, "age": np.float32,
+          "birth": np.float64, "dying": np.bool_}
+"""The per-particle fields a rule may name: a rule's parameter called ``position`` receives each
+particle's position (an (x, y, z) tuple of float32; velocity and color alike), ``age`` a float32,
+``birth`` a float64, ``dying`` a bool. A value a rule writes is rounded to the field's type."""
+
+_np_bool = np.bool_
+
+VECTORS = ("position", "velocity", "color")
+"""The fields of three components, handed to and returned by rules as (x, y, z) tuples."""
 
 
 def _f32(*shape) -> np.ndarray:
@@ -121,3 +133,58 @@ def summary(pool: Particles) -> str:
     fmt = lambda v: "(" + ", ".join(f"{x:.3g}" for x in v) + ")"  # noqa: E731
     return (f"{pool.count} particles in {fmt(lo)}..{fmt(hi)}, speed {speed.min():.3g}..{speed.max():.3g} m/s, "
             f"age {pool.age.min():.3g}..{pool.age.max():.3g} s")
+
+
+def rule_inputs(function) -> tuple[str, ...]:
+    """The names a rule function takes, in order (each is a field, a draw stream or a parameter)."""
+    return tuple(_inspect.signature(function).parameters)
+
+
+def compile_problem(function) -> str | None:
+    """Why the rule ``function`` cannot be fused into the compiled particle pass, or None: the
+    generated kernel imports it by module and name, so it must be a plain function at the top
+    level of an importable module (numba then compiles it; the numpy path calls it as it is)."""
+    if function is None:
+        return "it has no rule function (only a numpy form)"
+    if not _inspect.isfunction(function):
+        return f"its rule {function!r} is not a plain function"
+    module, name = function.__module__, function.__qualname__
+    if module in (None, "__main__") or "<" in name or "." in name:
+        return (f"its rule {module}.{name} is not a function at the top level of an importable module "
+                "(the fused kernel imports it by name)")
+    return None
+
+
+def rule_value(value):
+    """A rule parameter as the compiled kernel and numpy both type it: Python numbers become
+    numpy scalars (float64, int64), sequences arrays; numpy values stay as they are (so a rule
+    gives the same bits on both paths: a Python float beside a float32 column would stay float32
+    in numpy but be float64 in the kernel)."""
+    if isinstance(value, (bool, _np_bool)):
+        return np.bool_(value)
+    if isinstance(value, float):
+        return np.float64(value)
+    if isinstance(value, int):
+        return np.int64(value)
+    if isinstance(value, (list, tuple)):
+        return np.ascontiguousarray(value)
+    if isinstance(value, np.ndarray) and not value.flags.c_contiguous:
+        return np.ascontiguousarray(value)
+    return value
+
+
+def field_columns(array: np.ndarray, name: str, start: int, stop: int):
+    """The rows [start, stop) of a pool field as a rule receives them in numpy: a tuple of three
+    column views for a vector field, else the slice."""
+    if name in VECTORS:
+        return tuple(array[start:stop, axis] for axis in range(3))
+    return array[start:stop]
+
+
+def store_field(array: np.ndarray, name: str, start: int, stop: int, value) -> None:
+    """Write a rule's value for rows [start, stop) into the pool field (rounded to its type)."""
+    if name in VECTORS:
+        for axis in range(3):
+            array[start:stop, axis] = value[axis]
+    else:
+        array[start:stop] = value

@@ -184,23 +184,6 @@ class App:
             raise PluginError(f"{label} is registered twice")
         entries[key] = entry
 
-    def register_force(self, kind: str, schema: _Schema, build: _Callable, doc: str = "") -> None:
-        """Make ``{kind: value}`` an item of ``forces:``; ``build(value, ctx)`` returns a Force
-        (components/forces.py) whose newtons DynamicsSystem sums."""
-        self._register(_registries.FORCES, kind, _registries.ForceKind(schema, build, doc), f"force kind {kind!r}")
-
-    def register_emitter_shape(self, name: str, source: _Callable, fields: dict | None = None, doc: str = "") -> None:
-        """Make ``shape: name`` valid in ``emitter:``, with its own keys ``fields`` (name ->
-        schema with a default); ``source(emitter, world, rng, k)`` gives the birth state of k
-        particles (``ecs_anim.registries.EmitterShape``)."""
-        self._register(_registries.EMITTER_SHAPES, name, _registries.EmitterShape(source, dict(fields or {}), doc),
-                       f"emitter shape {name!r}")
-
-    def register_collider_shape(self, name: str, shape: type) -> None:
-        """Make ``collider: {name: {...}}`` valid; ``shape`` is a ColliderShape subclass
-        (components/collider.py) with its ``schema``, placement and collision."""
-        self._register(_registries.COLLIDER_SHAPES, name, shape, f"collider shape {name!r}")
-
     def register_primitive(self, name: str, build: _Callable, fields: dict | None = None,
                            counts: _Callable | None = None, doc: str = "") -> None:
         """Make ``mesh: {primitive: name, ...}`` valid, with its keys ``fields`` (name -> schema

@@ -7,9 +7,6 @@ see each other's entries.
 
 | registry (``app.registry(NAME)``) | entry | added by |
 |---|---|---|
-| FORCES          | ForceKind     | ``app.register_force(kind, schema, build)`` |
-| EMITTER_SHAPES  | EmitterShape  | ``app.register_emitter_shape(name, source, fields)`` |
-| COLLIDER_SHAPES | the shape's class | ``app.register_collider_shape(name, cls)`` |
 | PRIMITIVES      | Primitive     | ``app.register_primitive(name, build, fields, counts)`` |
 | DRAWABLES       | Drawable      | ``app.register_drawable(component, draw, bounds)`` |
 | EXPORTERS       | Exporter      | ``app.register_exporter(suffixes, export, available)`` |
@@ -45,45 +42,11 @@ class Registry:
         return self is other
 
 
-FORCES = "forces"
-EMITTER_SHAPES = "emitter_shapes"
-COLLIDER_SHAPES = "collider_shapes"
 PRIMITIVES = "mesh_primitives"
 DRAWABLES = "drawables"
 EXPORTERS = "exporters"
 BAKE_CHANNELS = "bake_channels"
 CURVES = "curves"
-
-
-@_dataclass(slots=True)
-class ForceKind:
-    """One item kind of an emitter's ``forces:`` list: ``{kind: value}``.
-
-    schema : checks ``value``
-    build  : ``build(value, ctx) -> Force``, the object DynamicsSystem sums
-    """
-
-    schema: _Any
-    build: _Callable[[_Any, _Any], _Any]
-    doc: str = ""
-
-
-@_dataclass(slots=True)
-class EmitterShape:
-    """One ``shape:`` of ``emitter:``.
-
-    source : ``source(emitter, world, rng, k) -> (position, velocity, color)``, float32, each
-             (``rng``: the step's counter-based draws of the k newborns, components/draws.Draws,
-             with Generator's ``random`` and ``uniform``)
-             (k, 3) or one (3,) row: the birth state of k particles; ``world`` (4, 4) is the
-             emitter entity's world matrix, ``emitter.params[key]`` the values of ``fields``
-    fields : the keys only this shape takes (name -> schema with a default); on an emitter of
-             another shape they are an error
-    """
-
-    source: _Callable
-    fields: dict = _field(default_factory=dict)
-    doc: str = ""
 
 
 @_dataclass(slots=True)

@@ -50,7 +50,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import App, Plugin, System, SystemSet
-from ecs_anim.components.collider import Collider, ColliderSchema, Plane, Sphere, summary, to_json
+from ecs_anim.components.collider import COLLIDER_SHAPES, Collider, ColliderSchema, Plane, Sphere, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.particles.dynamics import CHUNK, DynamicsSystem, add_block_hook
@@ -153,7 +153,7 @@ class ColliderPlacement(System):
     """
 
     stage = stages.DYNAMICS
-    fused_safe = True  #: moves no particle: the fused step may run (systems/particles/fused_step.py)
+    reads_particles_only = True  #: moves no particle: the fused step may run (systems/particles/rules.py)
 
     def reset(self) -> None:
         step = self.app.resource(CollisionStep)
@@ -203,7 +203,7 @@ class CollisionSystem(System):
     """
 
     stage = stages.DYNAMICS
-    fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)
+    fused_pass = "collision"  #: part of the compiled particle pass (systems/particles/rules.py)
 
     def __init__(self) -> None:
         self.contacts = 0
@@ -250,8 +250,8 @@ class CollisionPlugin(Plugin):
     name = "collision"
 
     def build(self, app: App) -> None:
-        app.register_collider_shape("plane", Plane)
-        app.register_collider_shape("sphere", Sphere)
+        app.register(COLLIDER_SHAPES, "plane", Plane)
+        app.register(COLLIDER_SHAPES, "sphere", Sphere)
         app.add_component("collider", Collider, schema=ColliderSchema(app))
         step = app.insert_resource(CollisionStep())
         app.add_system(ColliderPlacement(), before=INTEGRATION)

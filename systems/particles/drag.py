@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecs_anim import App, Plugin
-from ecs_anim.components.forces import Force
+from ecs_anim.components.forces import FORCES, Force, ForceKind
 from ecs_anim.schema import Either, Float, Record
 
 SCHEMA = Either(
@@ -21,21 +21,22 @@ SCHEMA = Either(
 )
 
 
+def drag(velocity, minus_k):
+    """The drag rule: F = v (-k), newtons, float32."""
+    vx, vy, vz = velocity
+    return vx * minus_k, vy * minus_k, vz * minus_k
+
+
 class Drag(Force):
     """Linear drag F = -k v (newtons) with k in kg/s; depends on each particle's velocity."""
 
-    uniform = False
+    kernel = drag
 
     def __init__(self, k: float):
         self.k = float(k)
-        self.linear_drag = self.k  # the fused step compiles F = -k v
 
-    def accumulate(self, pool, t: float, out: np.ndarray) -> None:
-        if self.k == 0.0:
-            return
-        scratch = pool.scratch
-        np.multiply(pool.velocity, np.float32(-self.k), out=scratch)
-        out += scratch
+    def parameters(self, t: float) -> dict:
+        return {"minus_k": np.float32(-self.k)}
 
     def __repr__(self) -> str:
         return f"Drag(k={self.k:g} kg/s)"
@@ -51,4 +52,4 @@ class DragPlugin(Plugin):
     name = "drag"
 
     def build(self, app: App) -> None:
-        app.register_force("drag", SCHEMA, build_drag, doc="k or {k}: F = -k v, k in kg/s")
+        app.register(FORCES, "drag", ForceKind(SCHEMA, build_drag, doc="k or {k}: F = -k v, k in kg/s"))

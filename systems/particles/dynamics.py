@@ -82,13 +82,14 @@ class DynamicsSystem(System):
     A pool EmissionSystem deferred (``Particles.deferred``) takes the fused step instead: births,
     forces, Euler, the hooks' compiled collision pass and aging in one compiled pass
     (systems/particles/fused_step.py), also at dt = 0 (births and aging only); when a hook wanting the pool
-    has no compiled form, its births are made here in numpy and it takes the blocks.
+    has no compiled form, or while the pass compiles, its births are made here in numpy and it
+    takes the blocks.
     Other velocity fixes run ``after=DynamicsSystem``. Reads Emitter, Forces; writes
     Particles.position/velocity.
     """
 
     stage = stages.DYNAMICS
-    fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)
+    fused_pass = "dynamics"  #: part of the compiled particle pass (systems/particles/rules.py)
 
     def __init__(self) -> None:
         self._blocks = Blocks()
@@ -108,12 +109,15 @@ class DynamicsSystem(System):
                 if colliders is not False:
                     transform = app.try_component(entity, Transform)
                     world = transform.world if transform is not None else np.eye(4)
-                    hits = fused_step.run(app.resource(fused_step.FusedStep), emitter, pool, forces, world, t, dt,
-                                          clock.time, next_time, colliders, fused_step.source_kind(app, emitter))
-                    if colliders is not None:
-                        wanted[0].record(pool, hits)
-                    pool.aged = True
-                    continue
+                    settings = app.resource(fused_step.FusedStep)
+                    plan, arguments = fused_step.plan(app, entity, emitter, pool, forces, world, t, clock.time, next_time)
+                    module = fused_step.kernel(app, settings, plan, arguments, pool, colliders)
+                    if module is not None:  # compiled: else the numpy path while it compiles (the same bits)
+                        hits = fused_step.run(settings, module, pool, forces, t, dt, clock.time, arguments, colliders)
+                        if colliders is not None:
+                            wanted[0].record(pool, hits)
+                        pool.aged = True
+                        continue
                 emit_pool(app, entity, emitter, pool)
             if dt > 0.0:
                 integrate(pool, forces, t, dt, semi_implicit=emitter.integrator == "semi_implicit",

@@ -1,80 +1,90 @@
-"""Emission: the source creates every pool at time 0 and replaces dead particles in place."""
+"""Emission: the source creates every pool at time 0 and replaces dead particles in place.
+
+The built-in ``point`` shape is a rule (``point_birth``) in the form every emitter shape takes
+(components/emitter.EmitterShape, docs/plugins.md): the numpy path here calls it on arrays of
+the newborns' draws, the fused pass compiles it per newborn (systems/particles/codegen.py).
+"""
 
 from __future__ import annotations
-
-from typing import Callable
 
 import numpy as np
 
 from ecs_anim import System
-from ecs_anim.components.draws import Draws, step_key, stream_key, turn_cos_sin
-from ecs_anim.components.emitter import Emitter
+from ecs_anim.components.draws import F32, Draws, columns, draw, step_key, stream_key, turn_cos_sin
+from ecs_anim.components.emitter import EMITTER_SHAPES, Emitter, EmitterShape
 from ecs_anim.components.forces import Forces
-from ecs_anim.components.particles import Particles, put_rows
+from ecs_anim.components.particles import Particles, put_rows, rule_inputs, rule_value
 from ecs_anim.components.transform import Transform
-from ecs_anim.registries import EMITTER_SHAPES
-from ecs_anim.systems.particles import fused_step
-
-
 from ecs_anim.systems.core import stages
+from ecs_anim.systems.particles import fused_step, rules
+
+POINT_DRAWS = {"speed": F32, "z": F32, "turn": F32, "red": F32, "green": F32, "blue": F32}
+"""The point source's draw streams, float32 each: the speed, the direction (z, then the azimuth
+in turns), the colour's three channels."""
 
 
-def unit_directions(rng: Draws, k: int, length: np.ndarray | None = None) -> np.ndarray:
-    """(k, 3) float32 directions uniform on the unit sphere, times ``length`` (k,) if given.
+def point_birth(speed, z, turn, red, green, blue, origin, speed_min, speed_span, color, variation):
+    """The point source's birth rule (the point source, docs/architecture.md): at ``origin``
+    (the source point through the entity's world matrix), with a direction uniform on the unit
+    sphere in WORLD space (not turned by the entity: a uniform sphere has no orientation) times a
+    speed uniform in [speed_min, speed_min + speed_span]; colour color + u variation per channel.
 
-    z uniform in [-1, 1) and azimuth u uniform in [0, 1) turns (Archimedes' hat-box theorem);
-    two float32 draws per particle, z first, then the azimuth (cos and sin of 2 pi u by
-    components/draws.turn_cos_sin, which the fused kernel computes alike). Columns are written
-    one by one: (k, 3) * (k, 1) broadcasting is several times slower in numpy.
+    The direction: z uniform in [-1, 1) and the azimuth a uniform turn (Archimedes' hat-box
+    theorem), its cos and sin by components/draws.turn_cos_sin. float32 throughout.
     """
+    zero, one, two = np.float32(0.0), np.float32(1.0), np.float32(2.0)
+    s = speed * speed_span + speed_min
+    dz = z * two - one
+    cos, sin = turn_cos_sin(turn)
+    r = np.sqrt(np.maximum(zero, one - dz * dz)) * s
+    return ((origin[0], origin[1], origin[2]), (r * cos, r * sin, dz * s),
+            (red * variation[0] + color[0], green * variation[1] + color[1], blue * variation[2] + color[2]))
+
+
+def point_parameters(emitter: Emitter, world: np.ndarray) -> dict:
+    """``point_birth``'s parameters for one step, float32 as the rule computes in."""
+    return {"origin": (world[:3, :3] @ emitter.position + world[:3, 3]).astype(np.float32),
+            "speed_min": np.float32(emitter.speed_min), "speed_span": np.float32(emitter.speed_max - emitter.speed_min),
+            "color": emitter.color.astype(np.float32), "variation": emitter.color_variation.astype(np.float32)}
+
+
+POINT = EmitterShape(point_birth, POINT_DRAWS, point_parameters, doc="every particle born at one point")
+"""The ``point`` emitter shape."""
+
+
+def _rows(values, k: int) -> np.ndarray:
+    """A rule's (x, y, z) result (arrays of k, or numbers) as a (k, 3) float32 array."""
     out = np.empty((k, 3), dtype=np.float32)
-    z = rng.random(k, dtype=np.float32)
-    z *= np.float32(2.0)
-    z -= np.float32(1.0)
-    cos, sin = turn_cos_sin(rng.random(k, dtype=np.float32))
-    r = np.sqrt(np.maximum(np.float32(0.0), np.float32(1.0) - z * z))
-    if length is not None:
-        r *= length
-        z *= length
-    np.multiply(r, cos, out=out[:, 0])
-    np.multiply(r, sin, out=out[:, 1])
-    out[:, 2] = z
+    for axis in range(3):
+        out[:, axis] = values[axis]
     return out
 
 
-def point_source(emitter: Emitter, world: np.ndarray, rng: Draws, k: int):
-    """Birth state of ``k`` particles from a point source (the point source, docs/architecture.md).
-
-    Returns float32 (position, velocity, color): position is one (3,) row, the source point
-    through the emitter's world matrix at birth; velocity (k, 3) is a uniform direction in
-    WORLD space (not turned by the entity's rotation: a uniform sphere has no orientation) times
-    a speed uniform in [speed_min, speed_max]; color (k, 3) is color + u * color_variation, u
-    uniform in [0, 1) per channel. Draw order: speeds, directions (z, azimuth), colours. The fused
-    step (systems/particles/fused_kernel.py) computes the same numbers in its compiled pass.
-    """
-    position = (world[:3, :3] @ emitter.position + world[:3, 3]).astype(np.float32)
-    speed = rng.random(k, dtype=np.float32)
-    speed *= np.float32(emitter.speed_max - emitter.speed_min)
-    speed += np.float32(emitter.speed_min)
-    velocity = unit_directions(rng, k, speed)
-    color = rng.random((k, 3), dtype=np.float32)
-    for channel in range(3):  # per column: see unit_directions
-        column = color[:, channel]
-        column *= np.float32(emitter.color_variation[channel])
-        column += np.float32(emitter.color[channel])
-    return position, velocity, color
+def births(shape: EmitterShape, emitter: Emitter, world: np.ndarray, key: int, index: np.ndarray):
+    """The birth state of the particles ``index`` by ``shape``'s rule on numpy arrays of their
+    draws: float32 (position, velocity, color), each (k, 3)."""
+    params = shape.parameters(emitter, world)
+    own = columns(shape.draws)
+    args = [draw(key, index, own[name], shape.draws[name]) if name in own else rule_value(params[name])
+            for name in rule_inputs(shape.kernel)]
+    position, velocity, color = shape.kernel(*args)
+    k = len(index)
+    return _rows(position, k), _rows(velocity, k), _rows(color, k)
 
 
-def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.ndarray, source: Callable,
+def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.ndarray, shape: EmitterShape,
          key: int) -> None:
     """Give the particles at ``index`` (int array; None: the whole pool) a fresh birth state
-    from ``source``, the emitter shape's source function (``ecs_anim.registries.EmitterShape``),
-    with the draws of step key ``key`` (components/draws.py)."""
+    from ``shape`` (its rule, or its numpy source), with the draws of step key ``key``
+    (components/draws.py)."""
     k = pool.count if index is None else len(index)
     if k == 0:
         return
-    draws = Draws(key, np.arange(pool.count) if index is None else index)
-    position, velocity, color = source(emitter, world, draws, k)
+    where = np.arange(pool.count) if index is None else index
+    if shape.kernel is not None:
+        position, velocity, color = births(shape, emitter, world, key, where)
+    else:
+        position, velocity, color = shape.source(emitter, world, Draws(key, where), k)
     if index is None:
         pool.position[:] = position
         pool.velocity[:] = velocity
@@ -92,19 +102,19 @@ def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.
 
 
 def emit_pool(app, entity: int, emitter: Emitter, pool: Particles) -> None:
-    """This step's births of one pool on the block path: every particle at its first
+    """This step's births of one pool on the numpy path: every particle at its first
     evaluation, later those AgingSystem marked dying; sets ``pool.born``."""
     transform = app.try_component(entity, Transform)
     world = transform.world if transform is not None else np.eye(4)
-    source = app.registry(EMITTER_SHAPES)[emitter.shape].source
+    shape = app.registry(EMITTER_SHAPES)[emitter.shape]
     key = step_key(pool.stream, app.clock.time)
     if not pool.emitted:
         pool.born = np.arange(pool.count)
-        emit(emitter, pool, None, world, source, key)
+        emit(emitter, pool, None, world, shape, key)
         pool.emitted = True
     else:
         pool.born = np.flatnonzero(pool.dying)
-        emit(emitter, pool, pool.born, world, source, key)
+        emit(emitter, pool, pool.born, world, shape, key)
 
 
 class EmissionSystem(System):
@@ -120,11 +130,16 @@ class EmissionSystem(System):
     """
 
     stage = stages.EMISSION
-    fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)
+    fused_pass = "emission"  #: part of the compiled particle pass (systems/particles/rules.py)
 
     def reset(self) -> None:
-        for entity, (_, pool) in self.query(Emitter, Particles):
+        problem = rules.schedule_problem(self.app)
+        for entity, (emitter, pool) in self.query(Emitter, Particles):
             pool.stream = stream_key(self.app.seed, "emitter:" + self.app.name_of[entity])
+            note = (f"entity {self.app.name_of[entity]!r}: the particle pool steps on the slower numpy path: {problem}"
+                    if problem else None)
+            if emitter.notes is not None and note and note not in emitter.notes:
+                emitter.notes.append(note)
 
     def process(self, dt: float) -> None:
         fusable = fused_step.schedule_fusable(self.app)

@@ -1,23 +1,24 @@
-"""The fused particle step: a pool's births, forces, Euler, collisions and aging in one pass.
+"""The fused particle step: a pool's births, forces, Euler, collisions and the particle systems in one pass.
 
-A pool takes the fused step when everything its step needs has a compiled form: the point
-source (systems/emission.point_source) or the box source (systems/box_source.box_source), forces that are uniform (``Force.uniform``, summed to one
-vector per step) or linear in velocity (``Force.linear_drag``: the built-in drag), one mass for
-all particles, and the only systems of the particle stages (EMISSION, DYNAMICS, AGING) are the
-built-in ones (``fused_safe``: EmissionSystem, ColliderPlacement, DynamicsSystem,
-CollisionSystem, AgingSystem, PrewarmSystem). Any other pool takes the block path: the three
-stages in numpy (EmissionSystem, DynamicsSystem's blocks with their hooks, AgingSystem). Both
-draw the same counter-based numbers (components/draws.py) with the same float32 arithmetic, so
-a pool steps to the same bits on either path (tests/test_fused_step.py).
+Every rule of a pool's step is written once (docs/plugins.md): the emitter shape's birth rule,
+the forces, the particle systems (the death rule first). A pool takes the fused step when each
+of them can be compiled (a plain function importable by name), the pool has one mass for all
+particles, and every system in the particle stages is part of the pass (``fused_pass``) or only
+reads particles (``reads_particles_only``; systems/particles/rules.py). The pass itself is
+generated from the rules (systems/particles/codegen.py) and compiled on a background thread; any
+other pool, and every pool while its kernel compiles, takes the numpy path: the same rules
+called on numpy columns (EmissionSystem, DynamicsSystem's blocks with their hooks,
+AgingSystem). Both draw the same counter-based numbers (components/draws.py) with the same
+float32 arithmetic, so a pool steps to the same bits on either path (tests/test_fused_step.py).
 
 How it runs: EmissionSystem leaves a fused pool's births to DynamicsSystem (``Particles.
-deferred``); DynamicsSystem runs the compiled pass (systems/particles/fused_kernel.py) over the pool in
-blocks of ``FusedStep.block`` particles, each block born, integrated and aged in one visit;
-with colliders (the collision hook's ``fuse``) each block's collisions are resolved right
-after it, while it is in cache (systems/particles/fused_collide.py); AgingSystem then skips the pool
-(``Particles.aged``). When the collision hook cannot take the compiled pass (a plugin collider
-shape acts on the pool, or a system runs between DynamicsSystem and CollisionSystem) the births
-are made in numpy there and the pool takes the block path for that step.
+deferred``); DynamicsSystem runs the compiled pass over the pool in blocks of ``FusedStep.block``
+particles, each block born, integrated and aged in one visit; with colliders (the collision
+hook's ``fuse``) each block's collisions are resolved right after it, while it is in cache;
+AgingSystem then skips the pool (``Particles.aged``). When the collision hook cannot take the
+compiled pass (a plugin collider shape acts on the pool, or a system runs between
+DynamicsSystem and CollisionSystem) the births are made in numpy there and the pool takes the
+numpy path for that step.
 
 Threads: a pool of at least ``2 * PARALLEL_MIN`` particles may be cut into ``FusedStep.threads``
 contiguous ranges of whole blocks, stepped at once (the kernels release the GIL). Whether that
@@ -38,9 +39,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ecs_anim.systems.core import stages
-from ecs_anim.components.draws import step_key
-from ecs_anim.registries import EMITTER_SHAPES
+from ecs_anim.components.draws import columns, step_key
+from ecs_anim.components.emitter import EMITTER_SHAPES
+from ecs_anim.components.particles import rule_value
+from ecs_anim.systems.particles import codegen, rules
 
 BLOCK = 1 << 14
 """Particles per block of the fused pass (the collision pass's scratch is sized by it)."""
@@ -57,7 +59,6 @@ SMOOTHING = 0.5
 
 
 _EXECUTOR: ThreadPoolExecutor | None = None
-_KINDS: dict | None = None  # source function -> fused_kernel.POINT / BOX (source_kind)
 
 
 def _executor(threads: int) -> ThreadPoolExecutor:
@@ -76,10 +77,14 @@ class FusedStep:
     threads  : ranges a large pool may be cut into (default: up to 2, the cores that pay here)
     adaptive : True: a pool takes one thread or ``threads``, whichever its own steps timed faster
                (see the module docstring); False: always ``threads``
+    background : True: a kernel not compiled yet compiles on a thread while its pools step on
+               the numpy path (the same bits); False: the step waits for it (tests, benchmarks)
     """
 
     def __init__(self) -> None:
         self.enabled = True
+        self.background = True
+        self.compiler = codegen.Compiler()
         self.block = BLOCK
         self.threads = min(2, os.cpu_count() or 1)
         self.adaptive = True
@@ -139,108 +144,115 @@ class FusedStep:
 
 
 def schedule_fusable(app) -> bool:
-    """Whether the particle stages run only the built-in particle systems (``fused_safe``) and
-    all three of EmissionSystem, DynamicsSystem and AgingSystem."""
+    """Whether the particle stages' schedule lets pools take the fused step (rules.schedule_problem)."""
     settings = app.get_resource(FusedStep)
     if settings is None or not settings.enabled:
         return False
-    staged = [s for s in app.stepped_systems if s.stage.rank in stages.PARTICLE_RANKS]
-    if not all(getattr(s, "fused_safe", False) for s in staged):
-        return False
-    names = {type(s).__name__ for s in staged}
-    return {"EmissionSystem", "DynamicsSystem", "AgingSystem"} <= names
+    return rules.schedule_problem(app) is None
+
+
+def pool_problem(app, emitter, pool, forces) -> str | None:
+    """Why this pool's rules have no compiled form, or None (see the module docstring)."""
+    if pool.uniform_mass is None:
+        return "its particles have different masses"
+    why = app.registry(EMITTER_SHAPES)[emitter.shape].compile_problem
+    if why:
+        return f"emitter shape {emitter.shape!r}: {why}"
+    for force in forces:
+        why = force.compile_problem
+        if why:
+            return f"force {type(force).__name__}: {why}"
+    return None
 
 
 def pool_fusable(app, emitter, pool, forces) -> bool:
     """Whether this pool's step has a compiled form (see the module docstring)."""
-    if pool.uniform_mass is None or source_kind(app, emitter) is None:
-        return False
-    field = [f for f in forces if not f.uniform]
-    return len(field) <= 1 and all(getattr(f, "linear_drag", None) is not None for f in field)
+    return pool_problem(app, emitter, pool, forces) is None
 
 
-def source_kind(app, emitter) -> int | None:
-    """fused_kernel.POINT or BOX when the emitter's shape has one of the sources with a compiled
-    form (systems/emission.point_source, systems/box_source.box_source), else None."""
-    global _KINDS
-    if _KINDS is None:  # imported here: emission imports this module
-        from ecs_anim.systems.particles import fused_kernel as k
-        from ecs_anim.systems.particles.box_source import box_source
-        from ecs_anim.systems.particles.emission import point_source
-
-        _KINDS = {point_source: k.POINT, box_source: k.BOX}
-    return _KINDS.get(app.registry(EMITTER_SHAPES)[emitter.shape].source)
+_value = rule_value
 
 
-def parameters(emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float, kind: int = 0):
-    """The kernel's parameter row (systems/particles/fused_kernel.py names its entries) for one step of a
-    source of ``kind`` (``source_kind``)."""
-    from ecs_anim.systems.particles import fused_kernel as k
-    from ecs_anim.systems.particles.aging import AGE_TOLERANCE, death_scale
+def plan(app, entity, emitter, pool, forces, world, t: float, time: float, next_time: float):
+    """This step's Plan (the rules the kernel is generated for) and the values of its parameters."""
+    shape = app.registry(EMITTER_SHAPES)[emitter.shape]
+    shape_draws = columns(shape.draws)
+    source = codegen.Rule(shape.kernel, "source", tuple((name, (shape_draws[name], precision))
+                                                        for name, precision in shape.draws.items()))
+    values = [shape.parameters(emitter, world)]
+    field_forces = []
+    for force in forces:
+        if not force.uniform:
+            field_forces.append(codegen.Rule(force.kernel, "force"))
+            values.append(force.parameters(t))
+    step = rules.Step(app, entity, emitter, pool, time, next_time)
+    streams = rules.system_columns(app)
+    systems = []
+    for name, system, params in rules.applying(app, step):
+        systems.append(codegen.Rule(system.kernel, "system", tuple(streams[name].items()), system.writes))
+        values.append(params)
+    the_plan = codegen.Plan(source, tuple(field_forces), tuple(systems), emitter.integrator == "semi_implicit")
+    arguments = [_value(values[k][name]) for k, name in the_plan.arguments()]
+    return the_plan, arguments
 
-    p = np.zeros(k.PARAMS)
-    f32 = lambda value: np.float64(np.float32(value))  # noqa: E731
-    p[k.SOURCE:k.SOURCE + 3] = (world[:3, :3] @ emitter.position + world[:3, 3]).astype(np.float32)
-    p[k.SPEED_MIN], p[k.SPEED_SPAN] = f32(emitter.speed_min), f32(emitter.speed_max - emitter.speed_min)
-    p[k.COLOR:k.COLOR + 3] = emitter.color.astype(np.float32)
-    p[k.VARIATION:k.VARIATION + 3] = emitter.color_variation.astype(np.float32)
+
+def parameters(pool, forces, t: float, dt: float, time: float) -> np.ndarray:
+    """The framework's parameter row (codegen names its entries) for one step."""
+    p = np.zeros(codegen.PARAMS)
     total = np.zeros(3, dtype=np.float64)
-    drag = [f for f in forces if not f.uniform]
     for force in forces:
         if force.uniform:
             total += force.total(t)
     mass = pool.uniform_mass
-    kick = (total * dt / mass).astype(np.float32)  # as DynamicsSystem's block path rounds it
-    p[k.KICK:k.KICK + 3] = kick
-    p[k.DT], p[k.SCALE] = f32(dt), f32(dt / mass)
-    if drag:
-        p[k.DRAG], p[k.MODE] = (f32(-drag[0].linear_drag) if drag[0].linear_drag != 0.0 else 0.0), 2
-    else:
-        p[k.MODE] = 1 if kick.any() else 0
-    p[k.TIME], p[k.NEXT_TIME] = time, next_time
-    p[k.AGE_FLOOR] = emitter.age_min - AGE_TOLERANCE
-    p[k.DEATH_SCALE] = death_scale(emitter.age_min, emitter.age_max)
-    p[k.SEMI_IMPLICIT] = emitter.integrator == "semi_implicit"
-    p[k.ALL_BORN] = not pool.emitted
-    p[k.INTEGRATE] = dt > 0.0 and pool.emitted
-    p[k.SHAPE] = kind
-    if kind == k.BOX:
-        p[k.BOX_CENTER:k.BOX_CENTER + 3] = emitter.position
-        p[k.BOX_SIZE:k.BOX_SIZE + 3] = emitter.params["size"]
-        p[k.BOX_WORLD:k.BOX_WORLD + 12] = world[:3, :4].reshape(-1)
-        p[k.BOX_VELOCITY:k.BOX_VELOCITY + 3] = emitter.params["velocity"]
-        p[k.BOX_SPEED_MIN] = emitter.speed_min
-        p[k.BOX_SPEED_SPAN] = np.float64(emitter.speed_max) - emitter.speed_min
-        p[k.BOX_COLOR:k.BOX_COLOR + 3] = emitter.color
-        p[k.BOX_VARIATION:k.BOX_VARIATION + 3] = emitter.color_variation
+    p[codegen.KICK:codegen.KICK + 3] = (total * dt / mass).astype(np.float32)  # as DynamicsSystem's numpy path rounds it
+    p[codegen.DT], p[codegen.SCALE] = np.float32(dt), np.float32(dt / mass)
+    p[codegen.TIME] = time
+    p[codegen.ALL_BORN] = not pool.emitted
+    p[codegen.INTEGRATE] = dt > 0.0 and pool.emitted
     return p
 
 
-def run(settings: FusedStep, emitter, pool, forces, world, t: float, dt: float, time: float, next_time: float,
-        colliders: tuple | None = None, kind: int = 0) -> int:
-    """One fused step of ``pool`` (births at ``time``, forces at ``t``, ages at ``time``, the death
-    rule for ``next_time``); ``colliders``: (planes, spheres, moving, marks) of the collision
-    kernels (collision_kernels.prepare), or None; ``kind``: the source (``source_kind``). Sets
-    ``pool.born``; returns the collision hits."""
-    from ecs_anim.systems.particles import fused_kernel as k
+def kernel(app, settings: FusedStep, the_plan, arguments, pool, colliders):
+    """The compiled module of ``the_plan``, or None while it compiles (the pool then steps on
+    the numpy path this step); compiled by calling it once on a tiny pool of the same types."""
+    def warm(module):
+        n = 8
+        x = np.zeros(3 * n, np.float32)
+        small = (x, x.copy(), x.copy(), np.zeros(n, np.float32), np.zeros(n), np.zeros(n, bool),
+                 np.zeros(n, np.int64), np.zeros(codegen.PARAMS), np.uint64(0))
+        module.step_range(0, n, n, *small, *arguments)
+        if colliders is not None:
+            from ecs_anim.systems.particles import collision_kernels
 
-    p = parameters(emitter, pool, forces, world, t, dt, time, next_time, kind)
+            mask, index, h = collision_kernels.scratch(n)
+            module.step_range_colliding(0, n, n, *small, np.zeros(3 * n, np.float32), *colliders, mask, index, h,
+                                        *arguments)
+
+    settings.compiler.wait = not settings.background
+    return settings.compiler.get(the_plan, warm, colliders is not None)
+
+
+def run(settings: FusedStep, module, pool, forces, t: float, dt: float, time: float, arguments,
+        colliders: tuple | None = None) -> int:
+    """One fused step of ``pool`` by the compiled ``module`` (``kernel``): births at ``time``,
+    forces at ``t``, the systems at ``time``; ``colliders``: (planes, spheres, moving, marks) of
+    the collision kernels (collision_kernels.prepare), or None. Sets ``pool.born``; returns the
+    collision hits."""
+    p = parameters(pool, forces, t, dt, time)
     key = np.uint64(step_key(pool.stream, time))
     born = settings.born_buffer(pool)
     threads = settings.thread_count(pool)
     lanes = settings.lanes(pool.count, threads)
     flat = (pool.position.reshape(-1), pool.velocity.reshape(-1), pool.color.reshape(-1))
     arrays = (*flat, pool.age, pool.birth, pool.dying, born, p, key)
-    if colliders is None or not p[k.INTEGRATE]:
-        calls = [lambda s=s, e=e: (k.step_range(s, e, settings.block, *arrays), 0) for s, e in lanes]
+    if colliders is None or not p[codegen.INTEGRATE]:
+        calls = [lambda s=s, e=e: module.step_range(s, e, settings.block, *arrays, *arguments) for s, e in lanes]
     else:
         from ecs_anim.systems.particles import collision_kernels
 
-        from ecs_anim.systems.particles import fused_collide
-
         moved, *scratch = settings.collide_scratch(len(lanes), collision_kernels.scratch)
-        calls = [lambda j=j, s=s, e=e: fused_collide.step_range(s, e, settings.block, *arrays, moved[j], *colliders,
-                                                                  *(a[j] for a in scratch))
+        calls = [lambda j=j, s=s, e=e: module.step_range_colliding(s, e, settings.block, *arrays, moved[j], *colliders,
+                                                                    *(a[j] for a in scratch), *arguments)
                  for j, (s, e) in enumerate(lanes)]
     started = _time.perf_counter()
     if len(calls) == 1:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from ecs_anim import App, Plugin, SystemSet
-from ecs_anim.components.emitter import Emitter, EmitterSchema
-from ecs_anim.components.forces import CONSTANT_SCHEMA, ConstantForce, Forces, forces_schema
+from ecs_anim.components.emitter import EMITTER_SHAPES, Emitter, EmitterSchema
+from ecs_anim.components.forces import CONSTANT_SCHEMA, FORCES as FORCE_KINDS, ConstantForce, ForceKind, Forces, forces_schema
 from ecs_anim.components.particles import Particles, summary, to_json
-from ecs_anim.systems.particles.aging import AgingSystem
+from ecs_anim.systems.particles.aging import AGING_RULE, AgingSystem
 from ecs_anim.systems.particles.dynamics import DynamicsSystem
-from ecs_anim.systems.particles.emission import EmissionSystem, point_source
+from ecs_anim.systems.particles.emission import POINT, EmissionSystem
+from ecs_anim.systems.particles.rules import PARTICLE_SYSTEMS
 from ecs_anim.systems.particles.fused_step import FusedStep
 from ecs_anim.systems.particles.prewarm import PrewarmSystem
 
@@ -31,16 +32,17 @@ AGING = SystemSet("aging")
 
 class ParticlesPlugin(Plugin):
     """YAML ``emitter:`` (an Emitter plus its Particles pool) and ``forces:`` (kinds in the
-    ``"forces"`` registry, ``constant`` built in; shapes in the emitter shapes registry,
-    ``point`` built in); systems EmissionSystem (EMISSION),
+    FORCES registry, ``constant`` built in; shapes in EMITTER_SHAPES, ``point`` built in;
+    per-particle systems in PARTICLE_SYSTEMS, the death rule ``aging`` first); systems EmissionSystem (EMISSION),
     DynamicsSystem (DYNAMICS) and AgingSystem (AGING); inspect key ``particles``."""
 
     name = "particles"
 
     def build(self, app: App) -> None:
-        app.register_force("constant", CONSTANT_SCHEMA, lambda value, ctx: ConstantForce(value),
-                       doc="[x, y, z] newtons on every particle")
-        app.register_emitter_shape("point", point_source)
+        app.register(FORCE_KINDS, "constant", ForceKind(CONSTANT_SCHEMA, lambda value, ctx: ConstantForce(value),
+                                                   doc="[x, y, z] newtons on every particle"))
+        app.register(EMITTER_SHAPES, "point", POINT)
+        app.register(PARTICLE_SYSTEMS, "aging", AGING_RULE)
         app.insert_resource(FusedStep())
         app.add_component("emitter", Emitter, schema=EmitterSchema(app))
         app.add_component("forces", Forces, schema=forces_schema(app))

@@ -30,7 +30,7 @@ class PrewarmSystem(System):
     """
 
     stage = stages.AGING
-    fused_safe = True  #: steps the particle systems themselves (systems/particles/fused_step.py)
+    fused_pass = "prewarm"  #: steps the particle systems themselves (systems/particles/rules.py)
 
     def reset(self) -> None:
         app, clock = self.app, self.app.clock

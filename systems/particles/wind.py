@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ecs_anim import App, Plugin
-from ecs_anim.components.forces import Force
+from ecs_anim.components.forces import FORCES, Force, ForceKind
 from ecs_anim.schema import Float, Int, Record, Vec
 
 KNOTS = 256
@@ -56,11 +56,16 @@ def smootherstep(s):
     return s * s * s * (s * (s * 6.0 - 15.0) + 10.0)
 
 
+def wind(force):
+    """The wind's rule: the same newtons on every particle (``force``, this step's (3,) vector)."""
+    return force[0], force[1], force[2]
+
+
 class Wind(Force):
     """A uniform force along ``direction`` (unit (3,) float64) of ``strength`` newtons plus a
     smooth gust of up to ``amplitude`` newtons that changes over ``period`` seconds."""
 
-    uniform = True
+    kernel = wind
 
     def __init__(self, direction, strength: float, amplitude: float = 0.0, period: float = 1.0,
                  rng: np.random.Generator | None = None):
@@ -84,11 +89,8 @@ class Wind(Force):
             return self.strength
         return self.strength + self.amplitude * self.gust(t)
 
-    def total(self, t: float) -> np.ndarray:
-        return self.direction * self.magnitude(t)
-
-    def accumulate(self, pool, t: float, out: np.ndarray) -> None:
-        out += self.total(t).astype(np.float32)
+    def parameters(self, t: float) -> dict:
+        return {"force": self.direction * self.magnitude(t)}
 
     def __repr__(self) -> str:
         return (f"Wind({self.direction.round(3).tolist()} x {self.strength:g} N, "
@@ -110,5 +112,5 @@ class WindPlugin(Plugin):
     name = "wind"
 
     def build(self, app: App) -> None:
-        app.register_force("wind", SCHEMA, build_wind,
-                       doc="{direction, strength, gust: {amplitude, period}}: newtons, gusting smoothly")
+        app.register(FORCES, "wind", ForceKind(SCHEMA, build_wind,
+                                               doc="{direction, strength, gust: {amplitude, period}}: newtons, gusting smoothly"))

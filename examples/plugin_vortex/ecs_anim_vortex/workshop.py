@@ -2,7 +2,11 @@
 
 Not an entry point (a scene names it: ``plugins: [ecs_anim_vortex.workshop:WorkshopPlugin]``),
 so installing the vortex package does not change every App. Each kind is one
-``app.register_...`` call in ``WorkshopPlugin.build``, shaped like its built-in sibling:
+``app.register(REGISTRY, name, entry)`` (or ``register_...``) call in ``WorkshopPlugin.build``,
+shaped like its built-in sibling. The force and the emitter shape are rules (plain functions
+over named fields, draws and parameters) that reach the fused particle pass; the collider shape
+has only a numpy ``collide``, so the pools it acts on step on the numpy path (``validate`` says
+so in a note):
 
 | kind | YAML | sibling |
 |---|---|---|
@@ -21,29 +25,35 @@ from dataclasses import dataclass
 import numpy as np
 
 from ecs_anim import App, Plugin
-from ecs_anim.components.collider import ColliderShape
-from ecs_anim.components.forces import Force
+from ecs_anim.components.collider import COLLIDER_SHAPES, ColliderShape
+from ecs_anim.components.draws import F32, F64, turn_cos_sin
+from ecs_anim.components.emitter import EMITTER_SHAPES, EmitterShape
+from ecs_anim.components.forces import FORCES, Force, ForceKind
 from ecs_anim.components.transform import Transform
 from ecs_anim.schema import Float, Int, Record, Vec
 
-__all__ = ["Attractor", "AxisAlignedBox", "Beacon", "WorkshopPlugin", "disc_source", "torus_polygons"]
+__all__ = ["Attractor", "AxisAlignedBox", "Beacon", "DISC", "WorkshopPlugin", "attractor", "disc_birth",
+           "torus_polygons"]
 
 
 # ---- a force ---------------------------------------------------------------------------------
+def attractor(position, center, strength):
+    """The attractor's rule: F = strength (center - x), newtons, float32."""
+    return ((center[0] - position[0]) * strength, (center[1] - position[1]) * strength,
+            (center[2] - position[2]) * strength)
+
+
 class Attractor(Force):
     """A spring to a point: F = strength (center - x) newtons, strength in N/m, world space."""
 
-    uniform = False
+    kernel = attractor
 
     def __init__(self, center, strength: float):
         self.center = np.asarray(center, dtype=np.float32).reshape(3)
         self.strength = np.float32(strength)
 
-    def accumulate(self, pool, t: float, out: np.ndarray) -> None:
-        pull = pool.scratch  # (N, 3) float32, free to overwrite
-        np.subtract(self.center, pool.position, out=pull)
-        np.multiply(pull, self.strength, out=pull)
-        out += pull
+    def parameters(self, t: float) -> dict:
+        return {"center": self.center, "strength": self.strength}
 
 
 ATTRACTOR = Record({"center": Vec(3, default=(0, 0, 0), doc="metres, world space"),
@@ -51,27 +61,41 @@ ATTRACTOR = Record({"center": Vec(3, default=(0, 0, 0), doc="metres, world space
 
 
 # ---- an emitter shape ------------------------------------------------------------------------
-DISC = {"radius": Float(default=0.5, positive=True, doc="metres, disc in the entity's xz plane (shape disc)")}
+DISC_FIELDS = {"radius": Float(default=0.5, positive=True, doc="metres, disc in the entity's xz plane (shape disc)")}
 
 
-def disc_source(emitter, world: np.ndarray, rng: np.random.Generator, k: int):
-    """Birth state of ``k`` particles on a disc: float32 (position, velocity, color), each (k, 3).
+def disc_birth(radius, turn, speed, red, green, blue, size, world, up, speed_min, speed_span, color, variation):
+    """The disc's birth rule: position uniform over the disc of ``size`` about the emitter's
+    position in the entity's xz plane (r = size sqrt(u), azimuth a uniform turn), through the
+    entity's world matrix (``world``: its (12,) rows 0 to 2, the emitter's position folded into
+    the last column); velocity the entity's unit +y (``up``) times a speed uniform in
+    [speed_min, speed_min + speed_span]; colour as the point source's. float64, except the
+    azimuth's cos and sin (components/draws.turn_cos_sin, float32: the same bits in numpy and
+    compiled, where a library cos may differ in the last bit)."""
+    r = size * np.sqrt(radius)
+    cos, sin = turn_cos_sin(turn)
+    lx, lz = r * np.float64(cos), r * np.float64(sin)
+    position = (lx * world[0] + lz * world[2] + world[3], lx * world[4] + lz * world[6] + world[7],
+                lx * world[8] + lz * world[10] + world[11])
+    s = speed_min + speed_span * speed
+    return (position, (s * up[0], s * up[1], s * up[2]),
+            (color[0] + red * variation[0], color[1] + green * variation[1], color[2] + blue * variation[2]))
 
-    position: uniform over the disc of ``radius`` about ``position`` in the entity's xz plane
-    (r = radius sqrt(u), angle 2 pi w), through the entity's world matrix; velocity: the
-    entity's +y in world space times a speed uniform in [speed_min, speed_max]; colour as the
-    point source's. Draw order: radii, angles, speeds, colours.
-    """
-    radius = emitter.params["radius"] * np.sqrt(rng.random(k))
-    angle = 2.0 * math.pi * rng.random(k)
-    local = np.empty((k, 3))
-    local[:, 0], local[:, 1], local[:, 2] = radius * np.cos(angle), 0.0, radius * np.sin(angle)
-    local += emitter.position
-    position = local @ world[:3, :3].T + world[:3, 3]
+
+def disc_parameters(emitter, world: np.ndarray) -> dict:
+    """``disc_birth``'s parameters for one step."""
+    placed = np.array(world[:3, :4], dtype=np.float64)
+    placed[:, 3] = world[:3, :3] @ emitter.position + world[:3, 3]  # the disc's centre, world space
     up = world[:3, 1] / np.linalg.norm(world[:3, 1])
-    velocity = rng.uniform(emitter.speed_min, emitter.speed_max, k)[:, None] * up
-    color = emitter.color + rng.random((k, 3)) * emitter.color_variation
-    return position.astype(np.float32), velocity.astype(np.float32), color.astype(np.float32)
+    return {"size": np.float64(emitter.params["radius"]), "world": placed.reshape(-1), "up": up,
+            "speed_min": np.float64(emitter.speed_min), "speed_span": np.float64(emitter.speed_max) - emitter.speed_min,
+            "color": np.asarray(emitter.color, dtype=np.float64),
+            "variation": np.asarray(emitter.color_variation, dtype=np.float64)}
+
+
+DISC = EmitterShape(disc_birth, {"radius": F64, "turn": F32, "speed": F64, "red": F64, "green": F64, "blue": F64},
+                    disc_parameters, DISC_FIELDS, doc="births on a disc in the entity's xz plane, upwards")
+"""The ``disc`` emitter shape."""
 
 
 # ---- a collider shape ------------------------------------------------------------------------
@@ -197,10 +221,11 @@ class WorkshopPlugin(Plugin):
     name = "workshop"
 
     def build(self, app: App) -> None:
-        app.register_force("attractor", ATTRACTOR, lambda value, ctx: Attractor(value["center"], value["strength"]),
-                           doc="{center, strength}: a spring to a point, N/m")
-        app.register_emitter_shape("disc", disc_source, DISC)
-        app.register_collider_shape("aabb", AxisAlignedBox)
+        app.register(FORCES, "attractor", ForceKind(
+            ATTRACTOR, lambda value, ctx: Attractor(value["center"], value["strength"]),
+            doc="{center, strength}: a spring to a point, N/m"))
+        app.register(EMITTER_SHAPES, "disc", DISC)
+        app.register(COLLIDER_SHAPES, "aabb", AxisAlignedBox)
         app.register_primitive("torus", torus_polygons, TORUS, torus_counts)
         app.add_component("beacon", Beacon)
         app.register_drawable(Beacon, draw_beacon, beacon_bounds)

@@ -1,0 +1,446 @@
+"""The fused particle kernel, generated from a pool's rules and compiled by numba.
+
+A pool's step on the fused path is one compiled pass (systems/particles/fused_step.py); this
+module writes that pass's source for one combination of rules (a ``Plan``: the emitter shape's
+birth rule, the forces that read a field, the particle systems, the integrator, collisions or
+not), as a small Python module that imports each rule function by name and calls it per
+particle: the rules are the ones the numpy path calls on arrays, so there is no second copy of
+any rule. The module goes in the kernel folder (``kernel_folder``) under a name that hashes
+its text and the sources of the rules' modules, so numba caches it like any kernel and an edit
+of a rule compiles it afresh.
+
+Each block [start, stop) of the pool, while it is in cache:
+
+1. the newborns listed (those the death rule marked, or everyone at the first evaluation);
+2. everyone integrated (with dt > 0): F = 0 + f1 + f2 ... (each force's rule, rounded to
+   float32), a = F dt / m + kick (the uniform forces, one vector), explicit Euler or
+   semi-implicit; then the particle systems (the death rule first) on the new state;
+3. the newborns' birth state from the shape's rule, written over theirs, and the systems again
+   for them (age 0); without dt, births and then the systems on everyone.
+
+With colliders (the collision hook's compiled pass) the systems that read a field a collision
+writes (position, velocity) run after the block's collisions instead, as on the numpy path.
+
+Compiling: ``kernel(plan)`` returns the compiled module's step functions, or None while they are
+compiled on a thread (``Compiler``): meanwhile the pool steps on the numpy path, whose
+arithmetic is the same, so a scene gives the same bits whichever path each step took.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+from ecs_anim.components.draws import DEATH
+from ecs_anim.components.particles import FIELDS, VECTORS, rule_inputs
+
+VERSION = 1
+"""Bumped when the template changes (it is part of every generated module's hash)."""
+
+# ---- the framework's parameter row ``p`` (float64), the same for every plan -------------------
+KICK = 0  #: 0, 1, 2: float32 uniform forces times dt / m (m/s)
+DT = 3  #: float32 step (s)
+SCALE = 4  #: float32 dt / m
+TIME = 5  #: float64 clock time at the end of the step (births)
+ALL_BORN = 6  #: 1 at the pool's first evaluation: every particle is born
+INTEGRATE = 7  #: 1 when dt > 0 and the pool exists
+PARAMS = 8
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One rule in a plan: its function, where its inputs come from and what it writes.
+
+    function : the rule function (imported by the generated module by module and name)
+    kind     : "source", "force" or "system"
+    draws    : stream name -> (column, precision)
+    writes   : the fields a system writes, in the order it returns them
+    """
+
+    function: object
+    kind: str
+    draws: tuple = ()
+    writes: tuple = ()
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        return rule_inputs(self.function)
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """Its inputs that are parameters (neither a field nor a draw stream)."""
+        streams = dict(self.draws)
+        fields = FIELDS if self.kind != "source" else {}
+        return tuple(name for name in self.inputs if name not in fields and name not in streams)
+
+    @property
+    def reads(self) -> tuple[str, ...]:
+        return () if self.kind == "source" else tuple(name for name in self.inputs if name in FIELDS)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A combination of rules the generated kernel is compiled for (one module per plan)."""
+
+    source: Rule
+    forces: tuple[Rule, ...]
+    systems: tuple[Rule, ...]
+    semi_implicit: bool
+
+    def rules(self) -> tuple[Rule, ...]:
+        return (self.source, *self.forces, *self.systems)
+
+    def arguments(self) -> list[tuple[int, str]]:
+        """(rule number, parameter name) of every rule parameter, in the kernels' argument order."""
+        return [(k, name) for k, rule in enumerate(self.rules()) for name in rule.parameters]
+
+    def late_systems(self) -> bool:
+        """Whether a system reads or writes a field that collisions write (run after them)."""
+        return any(name in ("position", "velocity") for rule in self.systems for name in (*rule.reads, *rule.writes))
+
+
+_LOADS = {"position": ("px", "py", "pz", "xs"), "velocity": ("ux", "uy", "uz", "vs"), "color": ("cr", "cg", "cb", "cs")}
+_SCALARS = {"age": ("ages", "np.float32"), "birth": ("births", "np.float64"), "dying": ("flags", "np.bool_")}
+
+
+def _arg(k: int, name: str) -> str:
+    return f"r{k}_{name}"
+
+
+class _Writer:
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def __call__(self, indent: int, text: str = "") -> None:
+        self.lines.extend(("    " * indent + line) if line else "" for line in text.splitlines() or [""])
+
+    def text(self) -> str:
+        return "\n".join(self.lines) + "\n"
+
+
+def _field(name: str, index: str = "i") -> str:
+    """The expression of a field's value for the particle at block row ``index`` (j = 3 index)."""
+    if name in VECTORS:
+        a, b, c, array = _LOADS[name]
+        return f"({array}[j], {array}[j + 1], {array}[j + 2])"
+    return f"{_SCALARS[name][0]}[{index}]"
+
+
+def _call(k: int, rule: Rule, values: dict[str, str], particle: str) -> str:
+    """The call of rule ``k`` with each input bound: a field's expression, a draw, a parameter."""
+    streams = dict(rule.draws)
+    args = []
+    for name in rule.inputs:
+        if name in streams:
+            column, precision = streams[name]
+            function = {"float32": "uniform32", "float64": "uniform64", "uint32": "raw32"}[precision]
+            args.append(f"_lib.{function}(key, {particle}, {column})")
+        elif name in values:
+            args.append(values[name])
+        else:
+            args.append(_arg(k, name))
+    return f"_rule{k}({', '.join(args)})"
+
+
+def _systems(w: _Writer, indent: int, plan: Plan, first: int) -> None:
+    """The particle systems of one particle (block row i, j = 3 i, pool index start + i)."""
+    for n, rule in enumerate(plan.systems):
+        k = first + n
+        values = {name: _field(name) for name in rule.reads}
+        call = _call(k, rule, values, "start + i")
+        names = [f"s{k}_{m}" for m in range(len(rule.writes))]
+        w(indent, f"{', '.join(names)} = {call}")
+        for name, value in zip(rule.writes, names):
+            if name in VECTORS:
+                array = _LOADS[name][3]
+                w(indent, f"{array}[j], {array}[j + 1], {array}[j + 2] = {value}")
+            else:
+                array, cast = _SCALARS[name]
+                w(indent, f"{array}[i] = {cast}({value})")
+
+
+def source(plan: Plan) -> str:
+    """The Python source of the generated module for ``plan``."""
+    w = _Writer()
+    rules = plan.rules()
+    w(0, f'"""Generated by ecs_anim.systems.particles.codegen (version {VERSION}); do not edit.\n\n'
+         f'source {_name(plan.source)}; forces {", ".join(map(_name, plan.forces)) or "uniform only"}; '
+         f'systems {", ".join(map(_name, plan.systems)) or "none"}; '
+         f'{"semi-implicit" if plan.semi_implicit else "explicit"} Euler."""')
+    w(0, "import numpy as np")
+    w(0, "import numba")
+    w(0, "from ecs_anim.systems.particles import kernel_lib as _lib")
+    w(0, "from importlib import import_module as _import")
+    w(0)
+    for k, rule in enumerate(rules):
+        f = rule.function
+        w(0, f"_rule{k} = numba.njit(**_lib.FLAGS)(getattr(_import({f.__module__!r}), {f.__qualname__!r}))")
+    w(0)
+    extra = ", ".join(_arg(k, name) for k, name in plan.arguments())
+    extra = ", " + extra if extra else ""
+    source_extra = ", ".join(_arg(0, name) for name in plan.source.parameters)
+    source_extra = ", " + source_extra if source_extra else ""
+    first_system = 1 + len(plan.forces)
+
+    # births: the shape's rule for each newborn
+    w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+    w(0, f"def births(start, newborns, xs, vs, cs, key{source_extra}):")
+    w(1, "for q in range(newborns.shape[0]):")
+    w(2, "i = newborns[q]")
+    w(2, "j = 3 * (i - start)")
+    w(2, f"(px, py, pz), (vx, vy, vz), (cr, cg, cb) = {_call(0, plan.source, {}, 'i')}")
+    w(2, "xs[j], xs[j + 1], xs[j + 2] = px, py, pz")
+    w(2, "vs[j], vs[j + 1], vs[j + 2] = vx, vy, vz")
+    w(2, "cs[j], cs[j + 1], cs[j + 2] = cr, cg, cb")
+    w(0)
+
+    # the systems over rows [lo, hi) of a block, or over a list of rows
+    w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+    w(0, f"def systems_range(start, lo, hi, xs, vs, cs, ages, births, flags, key{extra}):")
+    w(1, "for i in range(lo, hi):")
+    w(2, "j = 3 * i")
+    _systems(w, 2, plan, first_system)
+    w(1, "return 0")
+    w(0)
+    w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+    w(0, f"def systems_rows(start, rows, xs, vs, cs, ages, births, flags, key{extra}):")
+    w(1, "for q in range(rows.shape[0]):")
+    w(2, "i = rows[q] - start")
+    w(2, "j = 3 * i")
+    _systems(w, 2, plan, first_system)
+    w(1, "return 0")
+    w(0)
+
+    for keep in (False, True):
+        suffix = "_moved" if keep else ""
+        inline_systems = not (keep and plan.late_systems())
+        w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+        w(0, f"def integrate{suffix}(start, n, xs, vs, cs, moved, p, ages, births, flags, key{extra}):")
+        w(1, "f32 = np.float32")
+        w(1, "kx, ky, kz = f32(p[0]), f32(p[1]), f32(p[2])")
+        w(1, "dt, scale = f32(p[3]), f32(p[4])")
+        w(1, "zero = f32(0.0)")
+        w(1, "for i in range(n):")
+        w(2, "j = 3 * i")
+        w(2, "ux, uy, uz = vs[j], vs[j + 1], vs[j + 2]")
+        if plan.forces:
+            w(2, "fx = fy = fz = zero")
+            for n_force, rule in enumerate(plan.forces):
+                k = 1 + n_force
+                values = {name: _field(name) for name in rule.reads}
+                values["velocity"] = "(ux, uy, uz)"
+                w(2, f"gx, gy, gz = {_call(k, rule, values, 'start + i')}")
+                w(2, "fx, fy, fz = fx + f32(gx), fy + f32(gy), fz + f32(gz)")
+            w(2, "ax, ay, az = fx * scale + kx, fy * scale + ky, fz * scale + kz")
+        else:
+            w(2, "ax, ay, az = kx, ky, kz")
+        if plan.semi_implicit:
+            w(2, "ux, uy, uz = ux + ax, uy + ay, uz + az")
+        w(2, "dx, dy, dz = ux * dt, uy * dt, uz * dt")
+        w(2, "xs[j] += dx")
+        w(2, "xs[j + 1] += dy")
+        w(2, "xs[j + 2] += dz")
+        if plan.semi_implicit:
+            w(2, "vs[j], vs[j + 1], vs[j + 2] = ux, uy, uz")
+        else:
+            w(2, "vs[j], vs[j + 1], vs[j + 2] = ux + ax, uy + ay, uz + az")
+        if keep:
+            w(2, "moved[j], moved[j + 1], moved[j + 2] = dx, dy, dz")
+        if inline_systems:
+            _systems(w, 2, plan, first_system)
+        w(1, "return 0")
+        w(0)
+
+        # one block: newborns listed, everyone integrated, the newborns' births and systems
+        w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+        w(0, f"def block{suffix}(start, stop, x, v, c, age, birth, dying, born, p, key, moved, first{extra}):")
+        w(1, "everyone, stepping = p[6] != 0.0, p[7] != 0.0")
+        w(1, "k = first")
+        w(1, "if everyone:")
+        w(2, "for i in range(start, stop):")
+        w(3, "born[k] = i")
+        w(3, "k += 1")
+        w(1, "elif (start & 7) == 0:  # 8 flags at a time: most words are 0")
+        w(2, "words = dying[start:start + ((stop - start) >> 3 << 3)].view(np.uint64)")
+        w(2, "for wd in range(words.shape[0]):")
+        w(3, "if words[wd]:")
+        w(4, "for i in range(start + 8 * wd, start + 8 * wd + 8):")
+        w(5, "born[k] = i")
+        w(5, "k += dying[i]")
+        w(2, "for i in range(start + 8 * words.shape[0], stop):")
+        w(3, "born[k] = i")
+        w(3, "k += dying[i]")
+        w(1, "else:")
+        w(2, "for i in range(start, stop):")
+        w(3, "born[k] = i")
+        w(3, "k += dying[i]")
+        w(1, "n = stop - start")
+        w(1, "xs, vs, cs = x[3 * start:3 * stop], v[3 * start:3 * stop], c[3 * start:3 * stop]")
+        w(1, "ages, bs, flags = age[start:stop], birth[start:stop], dying[start:stop]")
+        w(1, "time = p[5]")
+        w(1, "if stepping:")
+        w(2, f"integrate{suffix}(start, n, xs, vs, cs, moved, p, ages, bs, flags, key{extra})")
+        w(1, f"births(start, born[first:k], xs, vs, cs, key{source_extra})")
+        w(1, "for q in range(first, k):")
+        w(2, "bs[born[q] - start] = time")
+        if keep:
+            w(2, "i = born[q] - start")
+            w(2, "moved[3 * i] = moved[3 * i + 1] = moved[3 * i + 2] = np.float32(0.0)")
+        if inline_systems:
+            w(1, "if stepping:")
+            w(2, f"systems_rows(start, born[first:k], xs, vs, cs, ages, bs, flags, key{extra})")
+            w(1, "else:")
+            w(2, f"systems_range(start, 0, n, xs, vs, cs, ages, bs, flags, key{extra})")
+        w(1, "return k - first")
+        w(0)
+
+    # the step over rows [start, stop) in blocks, without collisions
+    w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+    w(0, f"def step_range(start, stop, block_size, x, v, c, age, birth, dying, born, p, key{extra}):")
+    w(1, "moved = np.zeros(0, dtype=np.float32)")
+    w(1, "k = 0")
+    w(1, "for s in range(start, stop, block_size):")
+    w(2, f"k += block(s, min(s + block_size, stop), x, v, c, age, birth, dying, born, p, key, moved, start + k{extra})")
+    w(1, "return k, 0")
+    w(0)
+
+    # with collisions: each block resolved right after it is stepped (collision_kernels.resolve_paths)
+    w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+    w(0, f"def step_range_colliding(start, stop, block_size, x, v, c, age, birth, dying, born, p, key, moved, planes,")
+    w(0, f"                         spheres, moving, marks, mask, index, h{extra}):")
+    w(1, "k = 0")
+    w(1, "hits = 0")
+    w(1, "for s in range(start, stop, block_size):")
+    w(2, "e = min(s + block_size, stop)")
+    w(2, "shift = moved[:3 * (e - s)]")
+    w(2, f"k += block_moved(s, e, x, v, c, age, birth, dying, born, p, key, shift, start + k{extra})")
+    w(2, "hits += _collide(x[3 * s:3 * e].reshape((e - s, 3)), v[3 * s:3 * e].reshape((e - s, 3)), None,")
+    w(2, "                 shift.reshape((e - s, 3)), planes, spheres, moving, marks, mask, index, h)")
+    if plan.late_systems():
+        w(2, f"systems_range(s, 0, e - s, x[3 * s:3 * e], v[3 * s:3 * e], c[3 * s:3 * e], age[s:e], birth[s:e], "
+             f"dying[s:e], key{extra})")
+    w(1, "return k, hits")
+    w(0)
+    w(0, "def _collide(*args):  # replaced by collision_kernels.resolve_paths when the module is loaded")
+    w(1, "raise RuntimeError")
+    return w.text()
+
+
+def _name(rule: Rule) -> str:
+    return f"{rule.function.__module__}.{rule.function.__qualname__}"
+
+
+def _digest(plan: Plan, text: str) -> str:
+    h = hashlib.sha256(text.encode())
+    for rule in plan.rules():
+        module = sys.modules.get(rule.function.__module__)
+        path = getattr(module, "__file__", None)
+        if path and os.path.exists(path):
+            h.update(Path(path).read_bytes())
+    for module in ("ecs_anim.systems.particles.kernel_lib", "ecs_anim.components.draws",
+                   "ecs_anim.systems.particles.collision_kernels"):
+        h.update(Path(importlib.util.find_spec(module).origin).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def kernel_folder() -> Path:
+    """Where the generated modules are written: beside numba's cache when NUMBA_CACHE_DIR is set,
+    else the user's cache folder (``$XDG_CACHE_HOME`` or ``~/.cache``)/ecs-anim/kernels, else a
+    folder of the temporary directory."""
+    from ecs_anim.numba_cache import ensure_cache_dir
+
+    ensure_cache_dir()
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"]) / "ecs_anim_kernels"
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "ecs-anim" / "kernels"
+    for folder in (base, Path(tempfile.gettempdir()) / f"ecs-anim-kernels-{os.getuid() if hasattr(os, 'getuid') else 0}"):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            if os.access(folder, os.W_OK):
+                return folder
+        except OSError:
+            continue
+    raise OSError("no writable folder for the generated particle kernels")
+
+
+def load(plan: Plan):
+    """Write (if new) and import the generated module of ``plan``; its kernels compile on first call."""
+    text = source(plan)
+    name = f"ecs_anim_fused_{_digest(plan, text)}"
+    if name in sys.modules:
+        return sys.modules[name]
+    folder = kernel_folder()
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.py"
+    if not path.exists() or path.read_text() != text:
+        partial = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
+        partial.write_text(text)
+        os.replace(partial, path)  # whole or absent: another process may be importing it
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    from ecs_anim.systems.particles import collision_kernels
+
+    module._collide = collision_kernels.resolve_paths
+    sys.modules[name] = module
+    return module
+
+
+class Compiler:
+    """The generated kernels of each plan, compiled on one background thread.
+
+    ``get(plan, example)`` returns the module when its kernels are compiled (loaded from numba's
+    cache or compiled), else starts or waits for the compilation and returns None: the caller
+    steps that pool on the numpy path meanwhile. ``example`` is a callable that compiles the
+    kernels by calling them once on a tiny pool of the same types. ``wait`` (set by tests and
+    benchmarks) makes ``get`` block until the kernels are ready. A plan whose compilation failed
+    is remembered with the error (``failed``); its pools stay on the numpy path.
+    """
+
+    def __init__(self) -> None:
+        self.ready: dict[Plan, object] = {}
+        self.failed: dict[Plan, str] = {}
+        self.wait = False
+        self._pending: dict[Plan, threading.Thread] = {}
+        self._lock = threading.Lock()
+
+    def get(self, plan: Plan, warm, variant=None):
+        """The module of ``plan`` once ``warm(module)`` compiled it (``variant``: a key for the
+        kernels ``warm`` compiles, e.g. with or without collisions), else None."""
+        key = (plan, variant)
+        module = self.ready.get(key)
+        if module is not None or key in self.failed:
+            return module
+        with self._lock:
+            thread = self._pending.get(key)
+            if thread is None:
+                thread = threading.Thread(target=self._compile, args=(key, warm), daemon=True,
+                                          name="ecs-anim-compile")
+                self._pending[key] = thread
+                thread.start()
+        if self.wait:
+            thread.join()
+        return self.ready.get(key)
+
+    def _compile(self, key, warm) -> None:
+        plan = key[0]
+        try:
+            module = load(plan)
+            warm(module)
+        except Exception as exc:  # a rule numba cannot compile: its pools stay on the numpy path
+            self.failed[key] = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            print(f"note: the fused particle pass could not be compiled for {', '.join(map(_name, plan.rules()))} "
+                  f"({self.failed[key]}); those pools step on the numpy path", file=sys.stderr)
+            return
+        self.ready[key] = module
+
+    def join(self) -> None:
+        """Wait for every compilation under way."""
+        for thread in list(self._pending.values()):
+            thread.join()
