@@ -1,5 +1,5 @@
 """The fused particle step (systems/particles/fused_step.py): the same bits across runs, block sizes, thread
-counts and against the block path; the counter-based draws alike in numpy and in the kernel."""
+counts and against the numpy path; the counter-based draws alike in numpy and in the kernel."""
 
 import subprocess
 import sys
@@ -46,8 +46,15 @@ entities:
 """A box source turned, scaled and moved by its entity, over a plane: the fused path's box births."""
 
 
+def _app(path) -> App:
+    """The scene with its fused pass compiled before it is needed (not on a thread)."""
+    app = App()
+    app.resource(FusedStep).background = False
+    return app.load(path)
+
+
 def _pools(path, steps=40, **settings):
-    app = App().load(path)
+    app = _app(path)
     fused = app.resource(FusedStep)
     for key, value in settings.items():
         setattr(fused, key, value)
@@ -79,8 +86,10 @@ def test_point_and_box_sources_take_the_fused_path(fountain, monkeypatch):
 
     monkeypatch.setattr(emission, "emit_pool", counted)
     monkeypatch.setattr(dynamics, "emit_pool", counted)
-    App().load(fountain).step(5)
-    assert not calls, "the pool took the block path's numpy births instead of the fused step"
+    app = _app(fountain)
+    app.step(5)
+    assert not calls, "the pool took the numpy path's births instead of the fused step"
+    assert app.resource(FusedStep).fused_steps == 6, "the t = 0 evaluation and 5 steps take the fused pass"
 
 
 def test_two_runs_give_the_same_bits(fountain):
@@ -107,7 +116,7 @@ def test_the_adaptive_thread_count_tries_both_and_keeps_the_bits(write_scene, mo
     monkeypatch.setattr(fused_step, "PARALLEL_MIN", 4096)
     monkeypatch.setattr(fused_step, "PROBE", 4)
     path = write_scene(FOUNTAIN.format(integrator="explicit_euler"))
-    app = App().load(path)
+    app = _app(path)
     settings = app.resource(FusedStep)
     settings.threads, settings.block = 2, 2048
     used = []
@@ -124,36 +133,35 @@ def test_the_block_path_gives_the_same_bits(fountain):
     _assert_same(_pools(fountain), _pools(fountain, enabled=False), "fused vs block path")
 
 
-def test_a_plugin_force_takes_the_block_path_and_stays_deterministic(write_scene):
+def test_the_plugin_vortex_takes_the_fused_path_with_the_numpy_paths_bits(write_scene):
     path = write_scene("""
 plugins: [ecs_anim_vortex:VortexPlugin]
 seed: 2
 entities:
   - name: fountain
     emitter: {count: 5000, speed: [0, 2], age: [0.2, 0.8]}
-    forces: [{constant: [0, -10, 0]}, {vortex: {strength: 2}}]
+    forces: [{constant: [0, -10, 0]}, {vortex: {strength: 2, pull: 0.5}}]
 """)
-    app = App().load(path)
+    app = _app(path)
     app.step(5)
-    pool = app.component("fountain", Particles)
-    assert not pool.deferred and not pool.aged, "a force without a compiled form takes the block path"
-    _assert_same(_pools(path, steps=30), _pools(path, steps=30), "two runs of the block path")
+    assert app.resource(FusedStep).fused_steps == 6, "the vortex rule reaches the compiled pass"
+    _assert_same(_pools(path, steps=30), _pools(path, steps=30, enabled=False), "the vortex fused vs numpy")
 
 
 def test_draws_are_the_same_in_numpy_and_in_the_kernel():
     import numba
 
-    from ecs_anim.systems.particles import fused_kernel as kernel
+    from ecs_anim.systems.particles import kernel_lib as kernel
 
     @numba.njit
     def compiled(key, index, column):
         u = np.empty(index.shape[0], np.float32)
         cos, sin = np.empty_like(u), np.empty_like(u)
-        raw = np.empty(index.shape[0], np.uint32)
+        raw = np.empty(index.shape[0], np.float64)
         for j in range(index.shape[0]):
-            u[j] = kernel._uniform32(key, index[j], column)
-            raw[j] = np.uint32(kernel._draw(key, index[j], column) >> np.uint64(32))
-            cos[j], sin[j] = kernel._turn_cos_sin(u[j])
+            u[j] = kernel.uniform32(key, index[j], column)
+            raw[j] = kernel.raw32(key, index[j], column)
+            cos[j], sin[j] = draws.turn_cos_sin(u[j])  # the scalar overload (kernel_lib)
         return u, raw, cos, sin
 
     key = draws.step_key(draws.stream_key(7, "emitter:x"), 0.37)
@@ -161,7 +169,7 @@ def test_draws_are_the_same_in_numpy_and_in_the_kernel():
     for column in (0, 2, draws.DEATH):
         u, raw, cos, sin = compiled(np.uint64(key), index, column)
         assert np.array_equal(u, draws.uniform32(key, index, column)), f"column {column}: uniforms differ"
-        assert np.array_equal(raw, draws.raw32(key, index, column)), f"column {column}: raw draws differ"
+        assert np.array_equal(raw, draws.draw(key, index, column, draws.U32)), f"column {column}: raw draws differ"
         expected = draws.turn_cos_sin(u)
         assert np.array_equal(cos, expected[0]) and np.array_equal(sin, expected[1]), "cos/sin differ"
         angle = 2 * np.pi * u.astype(np.float64)

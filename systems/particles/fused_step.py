@@ -85,6 +85,7 @@ class FusedStep:
         self.enabled = True
         self.background = True
         self.compiler = codegen.Compiler()
+        self.fused_steps = 0  #: pool steps the compiled pass has taken (a count for tests and benchmarks)
         self.block = BLOCK
         self.threads = min(2, os.cpu_count() or 1)
         self.adaptive = True
@@ -261,6 +262,7 @@ def run(settings: FusedStep, module, pool, forces, t: float, dt: float, time: fl
         futures = [_executor(len(calls)).submit(call) for call in calls[1:]]
         results = [calls[0]()] + [f.result() for f in futures]
     settings.record(pool, threads, _time.perf_counter() - started)
+    settings.fused_steps += 1
     pool.born = np.concatenate([born[s:s + r[0]] for (s, _), r in zip(lanes, results)]) if len(lanes) > 1 \
         else born[:results[0][0]].copy()
     pool.emitted = True
