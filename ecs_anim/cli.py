@@ -246,6 +246,8 @@ def cmd_inspect(args) -> int:
     if args.profile:
         app.profile = {}
     app.advance_to(args.time)
+    for note in _notes(app):  # on stderr: the state on stdout stays what a script reads
+        print(f"note: {note}", file=sys.stderr)
     if args.json:
         state = inspect.state(app)
         try:

@@ -39,7 +39,9 @@ def test_a_new_key_changes_the_tables():
     """A plugin's new key shows in the table it belongs to: the committed docs no longer match."""
     committed = SCENE_FORMAT.read_text()
     app = App(plugins=list(BUILTIN_PLUGINS), entry_points=False)
-    app.register_force("lift", Float(default=1.0, min=0.0, doc="newtons upwards"), lambda value, ctx: None)
+    from ecs_anim.components.forces import FORCES, ForceKind
+
+    app.register(FORCES, "lift", ForceKind(Float(default=1.0, min=0.0, doc="newtons upwards"), lambda value, ctx: None))
     rewritten = rewrite(committed, scene_schema(app, links=False))
     assert "| `lift` | number >= 0 | `1` | newtons upwards |" in rewritten
     assert rewritten != committed

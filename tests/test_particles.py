@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ecs_anim import App, Plugin, SceneError
-from ecs_anim.components.forces import Force
+from ecs_anim.components.forces import FORCES, Force, ForceKind
 from ecs_anim.components.particles import Particles
 from ecs_anim.schema import Float
 
@@ -161,7 +161,7 @@ class SpringPlugin(Plugin):
     name = "spring"
 
     def build(self, app):
-        app.register_force("spring", Float(positive=True), lambda value, ctx: Spring(value))
+        app.register(FORCES, "spring", ForceKind(Float(positive=True), lambda value, ctx: Spring(value)))
 
 
 def _one_step_velocity_change(write_scene, mass: float, forces: str, plugins=None):

@@ -129,7 +129,10 @@ def test_the_workshop_scene_draws_beacon_torus_and_particles(ctx):
 
 
 def test_two_apps_never_see_each_others_keys_shapes_primitives_or_systems(write_scene):
-    from ecs_anim.registries import COLLIDER_SHAPES, DRAWABLES, EMITTER_SHAPES, FORCES, PRIMITIVES
+    from ecs_anim.components.collider import COLLIDER_SHAPES
+    from ecs_anim.components.emitter import EMITTER_SHAPES
+    from ecs_anim.components.forces import FORCES
+    from ecs_anim.registries import DRAWABLES, PRIMITIVES
     from ecs_anim.systems.core.plugin import CorePlugin
     from ecs_anim.systems.particles.collision import CollisionSystem
     from ecs_anim.systems.particles.plugin import ParticlesPlugin
