@@ -34,8 +34,23 @@ import numpy as np
 from ecs_anim import App
 from ecs_anim.components import draws as D
 from ecs_anim.components.particles import Particles
-from ecs_anim.systems.particles import fused_kernel as K
+from ecs_anim.systems.particles.fused_step import FusedStep
 from ecs_anim.systems.particles.aging import AGE_TOLERANCE, death_scale
+
+
+class K:
+    """The peers' parameter row (float64; the float32 entries hold float32 values): the values the
+    engine's rules take for the step (emission.point_parameters, aging.aging_parameters, the
+    uniform forces' kick), laid out for the Warp kernel and the numpy peer."""
+
+    SOURCE = 0  #: 0, 1, 2: the birth position, world space
+    SPEED_MIN, SPEED_SPAN = 3, 4
+    COLOR = 5  #: 5, 6, 7
+    VARIATION = 8  #: 8, 9, 10
+    KICK = 11  #: 11, 12, 13: uniform forces times dt / m
+    DT = 14
+    TIME, NEXT_TIME, AGE_FLOOR, DEATH_SCALE = 17, 18, 19, 20
+    PARAMS = 21
 
 AGREE_ATOL = 1e-5
 """Metres and m/s: the largest difference allowed between peers after one step (float32 state)."""
@@ -323,7 +338,9 @@ class WarpPool:
 def engine(count: int, colliders: bool, directory: Path) -> App:
     path = directory / f"peer_{count}_{int(colliders)}.yaml"
     path.write_text(SCENE.format(count=count) + (COLLIDERS if colliders else ""))
-    app = App().load(path)
+    app = App()
+    app.resource(FusedStep).background = False  # the compiled pass from the first step
+    app.load(path)
     app.step(150)  # 1.5 s: the pool replaces particles every step, some rest on the ground
     return app
 
@@ -337,8 +354,6 @@ def step_inputs(app: App, pool: Particles) -> tuple[np.ndarray, int]:
     from ecs_anim.components.emitter import Emitter
     from ecs_anim.components.forces import Forces
     from ecs_anim.components.transform import Transform
-    from ecs_anim.systems.particles.fused_step import parameters
-
     entity = app.entity("fountain")
     clock, dt = app.clock, app.clock.timestep
     time_next = clock.origin_time + (clock.steps + 1 - clock.origin_steps) * dt
@@ -346,7 +361,19 @@ def step_inputs(app: App, pool: Particles) -> tuple[np.ndarray, int]:
     emitter = app.component("fountain", Emitter)
     forces = app.try_component(entity, Forces).forces
     world = app.try_component(entity, Transform).world
-    p = parameters(emitter, pool, forces, world, clock.time, dt, time_next, after)
+    from ecs_anim.systems.particles.emission import point_parameters
+
+    source = point_parameters(emitter, world)
+    p = np.zeros(K.PARAMS)
+    p[K.SOURCE:K.SOURCE + 3] = source["origin"]
+    p[K.SPEED_MIN], p[K.SPEED_SPAN] = source["speed_min"], source["speed_span"]
+    p[K.COLOR:K.COLOR + 3], p[K.VARIATION:K.VARIATION + 3] = source["color"], source["variation"]
+    total = sum(np.asarray(f.total(clock.time), np.float64) for f in forces)
+    p[K.KICK:K.KICK + 3] = (total * dt / pool.uniform_mass).astype(np.float32)
+    p[K.DT] = np.float32(dt)
+    p[K.TIME], p[K.NEXT_TIME] = time_next, after
+    p[K.AGE_FLOOR] = emitter.age_min - AGE_TOLERANCE
+    p[K.DEATH_SCALE] = death_scale(emitter.age_min, emitter.age_max)
     return p, D.step_key(pool.stream, time_next)
 
 
