@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect as _inspect
+import sys as _sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -149,7 +150,8 @@ def compile_problem(function) -> str | None:
     if not _inspect.isfunction(function):
         return f"its rule {function!r} is not a plain function"
     module, name = function.__module__, function.__qualname__
-    if module in (None, "__main__") or "<" in name or "." in name:
+    loaded = _sys.modules.get(module) if module not in (None, "__main__") else None
+    if loaded is None or "<" in name or "." in name or getattr(loaded, name, None) is not function:
         return (f"its rule {module}.{name} is not a function at the top level of an importable module "
                 "(the fused kernel imports it by name)")
     return None

@@ -208,9 +208,13 @@ def test_entry_point_plugin_failing_is_named(broken_modules, write_scene, target
 def test_the_plugin_guide_snippets_run(tmp_path, monkeypatch, capsys):
     """docs/plugins.md promises runnable snippets: run its python blocks as one file."""
     import re
+    import types
 
     text = (ROOT / "docs" / "plugins.md").read_text()
     code = "\n".join(re.findall(r"```python\n(.*?)```", text, flags=re.S))
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "docs/plugins.md", "exec"), {"__name__": "plugins_guide"})
+    # a module by name, as a plugin's file is: the compiled particle pass imports its rules by name
+    guide = types.ModuleType("plugins_guide")
+    monkeypatch.setitem(sys.modules, "plugins_guide", guide)
+    exec(compile(code, "docs/plugins.md", "exec"), guide.__dict__)
     assert "mean height after 1 s" in capsys.readouterr().out

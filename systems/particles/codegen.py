@@ -28,6 +28,7 @@ arithmetic is the same, so a scene gives the same bits whichever path each step 
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import importlib.util
 import os
@@ -392,6 +393,17 @@ def load(plan: Plan):
     return module
 
 
+_THREADS: list[threading.Thread] = []
+
+
+@atexit.register
+def _finish_compiling() -> None:
+    """At exit, let a compilation under way finish (and fill numba's cache for the next run): an
+    interpreter torn down under a thread inside LLVM crashes."""
+    for thread in list(_THREADS):
+        thread.join()
+
+
 class Compiler:
     """The generated kernels of each plan, compiled on one background thread.
 
@@ -423,6 +435,7 @@ class Compiler:
                 thread = threading.Thread(target=self._compile, args=(key, warm), daemon=True,
                                           name="ecs-anim-compile")
                 self._pending[key] = thread
+                _THREADS.append(thread)
                 thread.start()
         if self.wait:
             thread.join()
