@@ -18,6 +18,8 @@ RUNS = [
     (["particles.py", "--sizes", "10000", "--esper", "2000", "--colliders", "5000"],
      ["copy bandwidth", "ratio 256MB", "x stream", "one esper entity per particle at 2000", "in flight", "resting"]),
     (["fused_step.py", "--sizes", "10000"], ["fused step", "x the bound"]),
+    (["plugins.py", "--count", "5000", "--steps", "3", "--warm", "2"],
+     ["ratio to the pool alone", "| vortex |", "| reader |", "| fade |"]),
     (["collisions.py", "--count", "10000", "--steps", "3"], ["in flight", "resting", "ratio", "hits/step"]),
     (["skinning.py", "--smoke"], ["topk-compiled ms", "dense/topk", "empty cache", "(compile)", "SkinningSystem"]),
     pytest.param(["render.py", "--frames", "2", "--size", "160x90", "--counts", "300"],
