@@ -15,13 +15,17 @@ the others live with their features (docs/plugins.md lists them):
 | BAKE_CHANNELS   | BakeChannel   | systems/bake/channels.py |
 | EXPORTERS       | Exporter      | systems/export/command.py |
 | CURVES          | Curves        | systems/plot/curves.py |
-| FORCES, EMITTER_SHAPES, COLLIDER_SHAPES | ForceKind, EmitterShape, the shape's class | the particles' (``app.register_force`` ...) |
+| FORCES          | ForceKind     | components/forces.py |
+| EMITTER_SHAPES  | EmitterShape  | components/emitter.py |
+| COLLIDER_SHAPES | the shape's class | components/collider.py |
+| PARTICLE_SYSTEMS | ParticleSystem | systems/particles/rules.py |
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass as _dataclass, field as _field
-from typing import Any as _Any, Callable as _Callable
+from dataclasses import dataclass as _dataclass
+from typing import Callable as _Callable
+
 
 @_dataclass(frozen=True, slots=True)
 class Registry:
@@ -44,42 +48,6 @@ class Registry:
 
     def __eq__(self, other) -> bool:
         return self is other
-
-
-FORCES = "forces"
-EMITTER_SHAPES = "emitter_shapes"
-COLLIDER_SHAPES = "collider_shapes"
-
-
-@_dataclass(slots=True)
-class ForceKind:
-    """One item kind of an emitter's ``forces:`` list: ``{kind: value}``.
-
-    schema : checks ``value``
-    build  : ``build(value, ctx) -> Force``, the object DynamicsSystem sums
-    """
-
-    schema: _Any
-    build: _Callable[[_Any, _Any], _Any]
-    doc: str = ""
-
-
-@_dataclass(slots=True)
-class EmitterShape:
-    """One ``shape:`` of ``emitter:``.
-
-    source : ``source(emitter, world, rng, k) -> (position, velocity, color)``, float32, each
-             (``rng``: the step's counter-based draws of the k newborns, components/draws.Draws,
-             with Generator's ``random`` and ``uniform``)
-             (k, 3) or one (3,) row: the birth state of k particles; ``world`` (4, 4) is the
-             emitter entity's world matrix, ``emitter.params[key]`` the values of ``fields``
-    fields : the keys only this shape takes (name -> schema with a default); on an emitter of
-             another shape they are an error
-    """
-
-    source: _Callable
-    fields: dict = _field(default_factory=dict)
-    doc: str = ""
 
 
 @_dataclass(frozen=True, slots=True)
