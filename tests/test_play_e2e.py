@@ -36,13 +36,8 @@ entities:
 def display():
     if not (shutil.which("Xvfb") and shutil.which("xdotool")):
         pytest.skip("needs Xvfb and xdotool (apt-get install xvfb xdotool)")
-    read_end, write_end = os.pipe()
-    # -displayfd: Xvfb picks a free display number and writes it to the pipe when ready
-    server = subprocess.Popen(["Xvfb", "-displayfd", str(write_end), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=(write_end,))
-    os.close(write_end)
-    with os.fdopen(read_end) as pipe:
-        number = pipe.readline().strip()
+    server = start_xvfb()
+    number = server.display
     if not number:
         server.kill()
         pytest.skip("Xvfb did not start")
@@ -50,6 +45,28 @@ def display():
     yield env
     server.terminate()
     server.wait(timeout=10)
+
+
+XVFB = ["Xvfb", "-screen", "0", "800x600x24", "-nolisten", "tcp", "-noreset"]
+"""-noreset: by default an X server resets when its last client disconnects, and a client that
+connects during the reset is refused. Before the play window exists, the only clients are the
+tests' short xdotool calls, so each one ending reset the server, and a play process opening its
+display at that moment failed with pyglet's NoSuchDisplayException (the flaky
+test_timeline_drag_scrubs: under load the reset is slow and the window is slow to appear).
+test_the_display_survives_its_clients_coming_and_going shows it."""
+
+
+def start_xvfb(args=XVFB) -> subprocess.Popen:
+    """Xvfb on a free display: -displayfd makes it pick the number (no two servers take the same
+    one, unlike a number chosen here) and write it to the pipe once it accepts connections;
+    ``.display`` is that number ("" when it did not start)."""
+    read_end, write_end = os.pipe()
+    server = subprocess.Popen([args[0], "-displayfd", str(write_end), *args[1:]],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=(write_end,))
+    os.close(write_end)
+    with os.fdopen(read_end) as pipe:
+        server.display = pipe.readline().strip()
+    return server
 
 
 def _xdo(env, *args) -> str:
@@ -150,6 +167,68 @@ def play(display, tmp_path):
     yield start
     for p in started:
         p.close()
+
+
+def test_the_display_survives_its_clients_coming_and_going():
+    """What broke test_timeline_drag_scrubs now and then (NoSuchDisplayException in a full run):
+    an X server resets when its last client leaves, and refuses connections while it does. The
+    reset is seen for certain in the root window's name, which it clears: set by one client,
+    it must still be there for the next. Then short-lived clients (the tests' xdotool calls)
+    come and go while another opens the display: no connection may be refused."""
+    import ctypes
+    import ctypes.util
+    import threading
+
+    if not (shutil.which("Xvfb") and shutil.which("xdotool")) or not ctypes.util.find_library("X11"):
+        pytest.skip("needs Xvfb, xdotool and libX11")
+    x11 = ctypes.CDLL(ctypes.util.find_library("X11"))
+    x11.XOpenDisplay.restype, x11.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+    x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    x11.XDefaultRootWindow.restype, x11.XDefaultRootWindow.argtypes = ctypes.c_ulong, [ctypes.c_void_p]
+    x11.XStoreName.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.c_char_p]
+    x11.XFetchName.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.POINTER(ctypes.c_char_p)]
+    server = start_xvfb()
+    try:
+        assert server.display, "Xvfb did not start"
+        name = f":{server.display}".encode()
+        first = x11.XOpenDisplay(name)
+        x11.XStoreName(first, x11.XDefaultRootWindow(first), b"kept")
+        x11.XCloseDisplay(first)  # the last client leaves
+        time.sleep(0.5)
+        second = x11.XOpenDisplay(name)
+        assert second, "the display refused a client after its last one left"
+        kept = ctypes.c_char_p()
+        x11.XFetchName(second, x11.XDefaultRootWindow(second), ctypes.byref(kept))
+        x11.XCloseDisplay(second)
+        assert kept.value == b"kept", "the X server reset when its last client left (start Xvfb with -noreset)"
+
+        env = {**os.environ, "DISPLAY": f":{server.display}"}
+        done = threading.Event()
+
+        def churn():
+            while not done.is_set():
+                _xdo(env, "search", "--name", "^ecs-anim - ")
+
+        thread = threading.Thread(target=churn)
+        thread.start()
+        opened = failed = 0
+        deadline = time.monotonic() + 1.5
+        try:
+            while time.monotonic() < deadline:
+                handle = x11.XOpenDisplay(name)
+                opened += 1
+                if handle:
+                    x11.XCloseDisplay(handle)
+                else:
+                    failed += 1
+                time.sleep(0.003)
+        finally:
+            done.set()
+            thread.join()
+        assert failed == 0, f"{failed} of {opened} connections were refused while clients came and went"
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
 
 
 def test_play_under_xvfb_with_real_key_presses(display, tmp_path):
