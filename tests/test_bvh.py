@@ -207,8 +207,13 @@ def test_shipped_walk_is_what_the_generator_makes():
         import make_walk_bvh
     finally:
         sys.path.pop(0)
-    assert (SCENES / "walk.bvh").read_text() == format_bvh(make_walk_bvh.walk_motion())
-    motion = read_bvh(SCENES / "walk.bvh")
+    shipped_text, made_text = (SCENES / "walk.bvh").read_text(), format_bvh(make_walk_bvh.walk_motion())
+    # the hierarchy as text; the motion's numbers (4 decimals, from sines) to one unit of the last
+    # digit, which another machine's libm may round the other way
+    assert made_text.split("MOTION")[0] == shipped_text.split("MOTION")[0]
+    made, motion = parse_bvh(made_text), read_bvh(SCENES / "walk.bvh")
+    assert made.frames == motion.frames and made.frame_time == motion.frame_time
+    np.testing.assert_allclose(made.values, motion.values, rtol=0, atol=1.5e-4)
     assert motion.frames == 61 and abs(motion.frame_time - 1 / 30) < 1e-6
     np.testing.assert_allclose(motion.values[0], motion.values[-1], atol=1e-4, err_msg="the clip should loop")
     orders = {tuple(c for c in j.channels if c.endswith("rotation")) for j in motion.joints}

@@ -330,7 +330,33 @@ def test_the_shipped_character_is_what_its_generator_makes(tmp_path):
     finally:
         sys.path.pop(0)
     make_gltf_character.main(["", str(tmp_path / "character.glb")])
-    assert (tmp_path / "character.glb").read_bytes() == (ROOT / "scenes" / "character.glb").read_bytes()
+    made, shipped = Evaluator(tmp_path / "character.glb"), Evaluator(ROOT / "scenes" / "character.glb")
+    # the same document and layout; the numbers as close as float32 math on another machine
+    # (numpy, OpenBLAS) allows: 4 of them differ in the last bits with numpy 2.4.6 / OpenBLAS 0.3.31
+    _assert_same_json(made.doc, shipped.doc, "")
+    for index, accessor in enumerate(shipped.doc["accessors"]):
+        a, b = made.read(index), shipped.read(index)
+        if accessor["componentType"] == FLOAT:
+            scale = max(1.0, float(np.abs(b).max(initial=0.0)))
+            np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6 * scale, err_msg=f"accessor {index}")
+        else:
+            np.testing.assert_array_equal(a, b, err_msg=f"accessor {index} (integers: exact)")
+
+
+def _assert_same_json(a, b, where: str) -> None:
+    """Equal JSON, floats within float32 rounding (accessor bounds, node transforms)."""
+    if isinstance(b, float) or isinstance(a, float):
+        assert isinstance(a, (int, float)) and abs(a - b) <= 1e-6 * max(1.0, abs(b)), f"{where}: {a} != {b}"
+    elif isinstance(b, dict):
+        assert isinstance(a, dict) and a.keys() == b.keys(), f"{where}: keys {sorted(a)} != {sorted(b)}"
+        for key in b:
+            _assert_same_json(a[key], b[key], f"{where}.{key}")
+    elif isinstance(b, list):
+        assert isinstance(a, list) and len(a) == len(b), f"{where}: {len(a)} items != {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same_json(x, y, f"{where}[{i}]")
+    else:
+        assert a == b, f"{where}: {a!r} != {b!r}"
 
 
 @pytest.mark.parametrize("seed, count", [(14, 60), pytest.param(1, 300, marks=pytest.mark.slow),

@@ -221,7 +221,8 @@ def test_without_shadows_and_samples_the_frame_is_as_lit_as_before(ctx, write_sc
                                    "scenes/mocap.yaml"])
 def test_without_shadows_a_scene_renders_as_it_did_before_the_viewer_work(ctx, scene, samples):
     """``--no-shadows`` with ``--samples 0`` (or 4) reproduces the frames of the renderer before
-    the overlay, impostors and shadows were added, pixel for pixel. The references in
+    the overlay, impostors and shadows were added (pixel for pixel here; within a few edge
+    pixels on another Mesa). The references in
     tests/data/before_viewer were rendered by commit a3b87aa (the last before that work) at
     t = 1, 320x180, from these scene files (robot_arm and skin_box as they were then: the
     shipped ones were since rewritten with keys and stood on the ground); samples 4 was that
@@ -236,5 +237,8 @@ def test_without_shadows_a_scene_renders_as_it_did_before_the_viewer_work(ctx, s
     renderer = HeadlessRenderer(app, (320, 180), samples=samples, ctx=ctx, shadows=False)
     pixels = renderer.frame(1.0)
     renderer.release()
-    differ = np.abs(pixels.astype(int) - reference).max(axis=2) > 0
-    assert not differ.any(), f"{differ.sum()} pixels differ from the renderer before the viewer work"
+    # pixel for pixel on the machine that made the references; another Mesa (llvmpipe) may
+    # round a few edge pixels or a colour level the other way
+    difference = np.abs(pixels.astype(int) - reference).max(axis=2)
+    assert (difference > 2).mean() <= 0.001 and difference.mean() <= 0.2, (
+        f"{(difference > 2).sum()} pixels differ by more than 2 levels from the renderer before the viewer work")
