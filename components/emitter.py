@@ -133,7 +133,8 @@ class Emitter:
                       f"at most {MAX_PREWARM_STEPS:,} are allowed", node=child_node(ctx.node, "prewarm"), key="emitter.prewarm")
             emitter.prewarm = 0.0
         if not memory.reserve(ctx, emitter.count * memory.BYTES_PER_PARTICLE, f"a pool of {emitter.count:,} particles",
-                              child_node(ctx.node, "count"), "emitter.count"):
+                              child_node(ctx.node, "count"), "emitter.count", compiles=True,
+                              render=emitter.count * memory.RENDER_BYTES_PER_PARTICLE):
             return None
         try:
             pool = Particles(emitter.count)

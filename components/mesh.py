@@ -93,7 +93,8 @@ class Mesh:
                       f"are allowed (use fewer levels or a coarser mesh)", child_node(ctx.node, "subdivide"),
                       key=f"{ctx.key}.subdivide")
             return None
-        if not _memory.reserve(ctx, count * _memory.BYTES_PER_VERTEX, f"a mesh of {count:,} vertices"):
+        if not _memory.reserve(ctx, count * _memory.BYTES_PER_VERTEX, f"a mesh of {count:,} vertices",
+                               render=count * _memory.RENDER_BYTES_PER_VERTEX):
             return None
         if kind is not None and primitive.counts is not None:
             vertices, normals, tris, quads = primitive.build(**args)

@@ -170,11 +170,14 @@ def cmd_validate(args) -> int:
 def _notes(app) -> list[str]:
     """What components read that their files did not say (a BVH with more rows than ``Frames:``):
     the ``notes`` list a component may carry."""
+    from .memory import drawing_note
+
     notes = []
     for entity in app.names.values():
         for component in app.components_of(entity):
             notes.extend(getattr(component, "notes", None) or ())
-    return notes
+    too_big = drawing_note(app)
+    return notes + ([too_big] if too_big else [])
 
 
 def _non_finite(value, path: str = ""):
@@ -205,11 +208,17 @@ def _check_state(app, state: dict) -> str | None:
     return None
 
 
-def _not_finite(app, name: str, field: str, time: float) -> str:
+def _entity_where(app, name: str) -> str:
+    """``file:line:column:`` of the entity called ``name`` in the loaded scene."""
     where = f"{app.scene.path}:" if app.scene is not None else ""
     spec = next((e for e in (app.scene.entities if app.scene is not None else ()) if e.name == name), None)
     if spec is not None:
         where += f"{spec.node.start_mark.line + 1}:{spec.node.start_mark.column + 1}:"
+    return where
+
+
+def _not_finite(app, name: str, field: str, time: float) -> str:
+    where = _entity_where(app, name)
     return (f"{where} entity '{name}': {field}: the state at t = {time:g} s is not finite (NaN or infinity); "
             f"a zero scale on a skin or bone, or values too large, can cause this. Nothing was printed.")
 
@@ -233,6 +242,61 @@ def _check_components(app) -> str | None:
     return None
 
 
+MAX_JSON_NUMBERS = 5_000_000
+"""The most numbers ``inspect --json`` prints, counted over the float arrays of the components it
+shows (docs/cli.md): 12 per particle (about 400,000 particles), 4 MB of memory and some 10 s
+of a loaded 2-core machine per million. A bigger state is refused before it is simulated
+(5M particles took 14 s to die of MemoryError at 3.6 GB); `bake` stores such states."""
+
+
+def _json_numbers(app) -> tuple[int, str]:
+    """(numbers, the entity holding most of them) in the arrays ``inspect --json`` would show."""
+    import numpy as np
+
+    shown = tuple(inspector.component for inspector in app.inspectors)
+    total, largest, largest_name = 0, 0, ""
+    for name, entity in app.names.items():
+        here = 0
+        for component in app.components_of(entity):
+            if isinstance(component, shown):
+                for field in getattr(type(component), "__slots__", ()):
+                    value = getattr(component, field, None)
+                    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+                        here += value.size
+        total += here
+        if here > largest:
+            largest, largest_name = here, name
+    return total, largest_name
+
+
+def _json_too_big(app, scene: str) -> str | None:
+    """Why the state is too big for ``inspect --json``, located at its largest entity; None when it is not."""
+    numbers, entity = _json_numbers(app)
+    if numbers <= MAX_JSON_NUMBERS:
+        return None
+    return (f"{_entity_where(app, entity) or scene + ':'} entity '{entity}': inspect --json: the state holds about "
+            f"{numbers:,} numbers (most in this entity), "
+            f"more than the {MAX_JSON_NUMBERS:,} inspect --json prints (docs/cli.md); nothing was simulated. "
+            f"`ecs-anim inspect` without --json summarises it, and `ecs-anim bake` stores every frame's state "
+            f"in a Zarr cache that numpy reads")
+
+
+def _state_json(app) -> list[str] | None:
+    """``inspect --json``'s object as text parts, one entity at a time (the lists of one entity
+    exist at a time, not the whole state's); None when a value is not finite."""
+    from . import inspect
+
+    parts = [f'{{"time": {json.dumps(app.clock.time)}, "entities": {{']
+    try:
+        for i, (name, entity) in enumerate(app.names.items()):
+            fields = inspect.entity_state(app, entity)
+            parts.append(f'{", " if i else ""}{json.dumps(name)}: {json.dumps(fields, allow_nan=False)}')
+    except ValueError:
+        return None
+    parts.append("}}")
+    return parts
+
+
 def cmd_inspect(args) -> int:
     from . import inspect
 
@@ -243,17 +307,25 @@ def cmd_inspect(args) -> int:
     if refused:
         print(refused, file=sys.stderr)
         return EXIT_BAD_INPUT
+    too_big = _json_too_big(app, args.scene) if args.json else None
+    if too_big:
+        print(too_big, file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.profile:
         app.profile = {}
     app.advance_to(args.time)
     if args.json:
-        state = inspect.state(app)
-        try:
-            text = json.dumps(state, allow_nan=False)
-        except ValueError:  # NaN or infinity somewhere: say where (the slow walk runs only then)
-            print(_check_state(app, state), file=sys.stderr)
+        problem = _check_components(app)  # in place, before a byte is printed
+        if problem:
+            print(problem, file=sys.stderr)
             return EXIT_BAD_INPUT
-        sys.stdout.write(text + "\n")
+        text = _state_json(app)
+        if text is None:  # a derived value is not finite: say where (the slow walk runs only then)
+            print(_check_state(app, inspect.state(app)), file=sys.stderr)
+            return EXIT_BAD_INPUT
+        for part in text:
+            sys.stdout.write(part)
+        sys.stdout.write("\n")
     else:
         problem = _check_components(app)
         if problem:

@@ -5,20 +5,22 @@ from __future__ import annotations
 
 def state(app) -> dict:
     """``{"time": t, "entities": {name: {...}}}`` with each registered inspector's fields."""
-    entities: dict[str, dict] = {}
-    for name, entity in app.names.items():
-        out: dict = {}
-        for inspector in app.inspectors:
-            component = app.try_component(entity, inspector.component)
-            if component is None:
-                continue
-            value = inspector.to_json(component)
-            if inspector.key is None:
-                out.update(value)
-            else:
-                out[inspector.key] = value
-        entities[name] = out
-    return {"time": app.clock.time, "entities": entities}
+    return {"time": app.clock.time, "entities": {name: entity_state(app, entity) for name, entity in app.names.items()}}
+
+
+def entity_state(app, entity: int) -> dict:
+    """One entity's fields in ``state``: each registered inspector's."""
+    out: dict = {}
+    for inspector in app.inspectors:
+        component = app.try_component(entity, inspector.component)
+        if component is None:
+            continue
+        value = inspector.to_json(component)
+        if inspector.key is None:
+            out.update(value)
+        else:
+            out[inspector.key] = value
+    return out
 
 
 def summary(app) -> str:

@@ -114,6 +114,10 @@ def compose(path: _Path, problems: _Problems):
                      f"the scene file is not UTF-8 text: byte 0x{data[exc.start]:02x} cannot be decoded "
                      f"(save the file as UTF-8)")
         return None
+    crowded = _too_many_entities(text) if data.count(b"name") > MAX_ENTITIES else None
+    if crowded:
+        problems.add(*crowded)
+        return None
     try:
         node = _yaml.compose(text, Loader=_LOADER)
     except RecursionError:
@@ -141,6 +145,47 @@ def compose(path: _Path, problems: _Problems):
         problems.add(*bad_alias)
         return None
     return node
+
+
+def _too_many_entities(text: str) -> tuple | None:
+    """(mark, message) at the first entity past MAX_ENTITIES, counted from the parser's event
+    stream (entities and their children) without building the tree: a 1M-entity file is refused
+    after reading a tenth of it, not after composing 20 MB into nodes (41 s, 1.6 GB). Only run
+    when the file holds more ``name`` than MAX_ENTITIES (each entity needs one); a syntax
+    error stops the count and is left to the composer to report."""
+    stack: list[list] = []  # [kind, holds entities, expecting a key, last key]
+    count = 0
+    try:
+        for event in _yaml.parse(text, Loader=_LOADER):
+            parent = stack[-1] if stack else None
+            is_start = isinstance(event, (_yaml.MappingStartEvent, _yaml.SequenceStartEvent))
+            if is_start or isinstance(event, (_yaml.ScalarEvent, _yaml.AliasEvent)):
+                key = None
+                if parent is not None and parent[0] == "map":
+                    if parent[2]:  # this node is a key
+                        parent[2], parent[3] = False, getattr(event, "value", None)
+                        if is_start:
+                            stack.append(["map" if isinstance(event, _yaml.MappingStartEvent) else "seq", False, True, None])
+                        continue
+                    key, parent[2] = parent[3], True
+                if not is_start:
+                    continue
+                if isinstance(event, _yaml.MappingStartEvent):
+                    entity = parent is not None and parent[0] == "seq" and parent[1]
+                    if entity:
+                        count += 1
+                        if count > MAX_ENTITIES:
+                            return event.start_mark, (f"too many entities: more than {MAX_ENTITIES:,} (this is entity "
+                                                      f"{count:,}); the scene was not read further")
+                    stack.append(["map", entity, True, None])
+                else:  # a list of entities: the top level's entities, an entity's children
+                    holds = key == "entities" and len(stack) == 1 or key == "children" and parent[1]
+                    stack.append(["seq", holds, False, None])
+            elif isinstance(event, (_yaml.MappingEndEvent, _yaml.SequenceEndEvent)):
+                stack.pop()
+    except _yaml.YAMLError:
+        return None
+    return None
 
 
 EXPANSION_LIMIT = 1000
@@ -299,7 +344,7 @@ def parse_scene(app, path: _Path) -> Scene:
             for item in node.value:
                 _parse_entity(app, item, None, entities, names, problems)
     if len(entities) > MAX_ENTITIES:
-        problems.add(root, f"too many entities: {len(entities)} (at most {MAX_ENTITIES})")
+        problems.add(root, f"too many entities: {len(entities):,} (at most {MAX_ENTITIES:,})")
         problems.raise_if_any()
     if plugin_failed:  # "unknown key" for what a plugin that did not load would add: noise
         problems.items[before_keys:] = [p for p in problems.items[before_keys:] if not p.message.startswith("unknown ")]

@@ -59,7 +59,12 @@ def render_command(args) -> int:
         return 2
     start = float(getattr(args, "start", 0.0) or 0.0)
 
-    app = App().load(args.scene)
+    from ecs_anim.memory import Drawing
+
+    app = App()
+    if not parallel:  # the memory estimate counts drawing (workers draw in processes of their own)
+        app.insert_resource(Drawing("render"))
+    app.load(args.scene)
 
     last = float(args.end) if ranged else float(args.time or 0.0)
     refused = check_steps("render", "--end" if ranged else "--time", last, app.clock.timestep)

@@ -560,7 +560,11 @@ def play_command(args) -> int:
     paused, samples, no_shadows). SceneError from the first load propagates to the CLI."""
     from ecs_anim.app import App
 
-    app = App().load(args.scene)
+    from ecs_anim.memory import Drawing
+
+    app = App()
+    app.insert_resource(Drawing("play"))  # the memory estimate counts drawing
+    app.load(args.scene)
     if not _os.environ.get("DISPLAY") and not _os.environ.get("WAYLAND_DISPLAY") and _sys.platform.startswith("linux"):
         print("play: no display (DISPLAY is not set); use `ecs-anim render` for headless output, "
               "or run under xvfb-run", file=_sys.stderr)
