@@ -180,3 +180,106 @@ def test_documented_maxima_that_do_not_fit_are_refused_before_allocating(text, w
     assert result.returncode == 2 and "Traceback" not in result.stderr and "MemoryError" not in result.stderr, result.stderr
     assert where in result.stderr and phrase in result.stderr, result.stderr
     assert "available to this process; nothing was allocated" in result.stderr
+
+
+# ---- the fuzzer's classes of issue 26: each refused within seconds and 4 GB, exit 2, located ----
+
+def _limited(gigabytes: float):
+    import resource
+
+    def limit():
+        size = int(gigabytes * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (size, size))
+
+    return limit
+
+
+def _run_limited(gigabytes, *args, timeout=120):
+    import subprocess
+
+    from conftest import ROOT
+
+    return subprocess.run([sys.executable, "-m", "ecs_anim.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=ROOT, timeout=timeout, preexec_fn=_limited(gigabytes))
+
+
+def test_inspect_json_prints_states_up_to_its_documented_size(write_scene, monkeypatch, capsys):
+    """Past cli.MAX_JSON_NUMBERS (lowered here) the state is refused before it is simulated,
+    located at the largest entity, with nothing on stdout; at the limit it prints the state
+    inspect.state gives, entity by entity."""
+    import json
+
+    from ecs_anim import cli, inspect
+
+    path = write_scene("entities:\n  - name: a\n  - name: fountain\n    emitter: {count: 100}\n")
+    monkeypatch.setattr(cli, "MAX_JSON_NUMBERS", 100 * 12 - 1)  # a particle holds 12 floats
+    assert cli.main(["inspect", str(path), "--json", "--time", "0.2"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and f"{path}:3:5: entity 'fountain': inspect --json: the state holds about 1,200 numbers" in err
+    assert "more than the 1,199 inspect --json prints" in err and "nothing was simulated" in err and "bake" in err
+
+    monkeypatch.setattr(cli, "MAX_JSON_NUMBERS", 100 * 12)
+    assert cli.main(["inspect", str(path), "--json", "--time", "0.2"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    app = App().load(path)
+    app.advance_to(0.2)
+    assert printed == json.loads(json.dumps(inspect.state(app))), "the streamed JSON is the state"
+    assert len(printed["entities"]["fountain"]["particles"]["position"]) == 100
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="an address-space limit as in the report")
+def test_a_pool_too_big_to_draw_is_refused_by_render_before_allocating(write_scene, tmp_path):
+    """20M particles fit a 4 GB address space to simulate (validate accepts them) but not to draw:
+    render died with SIGABRT (LLVM: "Unable to allocate section memory") or SIGSEGV after minutes.
+    The estimate counts the compiler and drawing, so render refuses before the pool exists."""
+    path = write_scene("entities:\n  - name: e\n    emitter: {count: 20000000}\n")
+    result = _run_limited(4, "render", path, "--time", "0", "--size", "32x32", "-o", tmp_path / "x.png", timeout=60)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert f"{path}:3:22: entity 'e': emitter.count: a pool of 20,000,000 particles needs about 2.00 GB of memory " \
+           f"to simulate and 6.70 GB more to draw with render" in result.stderr, result.stderr
+    assert "(validate, inspect and bake do not draw, and fit)" in result.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="an address-space limit")
+def test_validate_notes_a_scene_that_fits_but_cannot_be_drawn(write_scene, tmp_path):
+    path = write_scene("entities:\n  - name: e\n    emitter: {count: 2000000}\n")
+    # 2M particles: 0.2 GB + 0.4 GB of compiler to simulate, 0.6 + 0.7 GB more to draw
+    result = _run_limited(1.5, "validate", path)
+    assert result.returncode == 0, result.stderr
+    assert "note: drawing this scene needs about 1.90 GB of memory" in result.stdout
+    assert "render and play refuse it" in result.stdout
+    refused = _run_limited(1.5, "render", path, "--size", "32x32", "-o", tmp_path / "x.png")
+    assert refused.returncode == 2 and "to draw with render" in refused.stderr, refused.stderr
+    roomy = _run_limited(8, "validate", path)
+    assert roomy.returncode == 0 and "note:" not in roomy.stdout, "with room to draw, no note"
+
+
+def test_a_scene_with_too_many_entities_is_refused_before_it_is_parsed_whole(write_scene, cli):
+    from ecs_anim.scene import MAX_ENTITIES
+
+    count = MAX_ENTITIES + 20_000
+    path = write_scene("entities:\n" + "".join(f"  - {{name: e{i}, children: [{{name: c{i}}}]}}\n" if i == 5 else
+                                                f"  - {{name: e{i}}}\n" for i in range(count)))
+    result = cli("validate", path, timeout=60)
+    # item 5 has a child (an entity too): the 100,001st entity is item 99,999, on line 100,001
+    assert_refused(result, MAX_ENTITIES + 1, f"too many entities: more than {MAX_ENTITIES:,} "
+                                         f"(this is entity {MAX_ENTITIES + 1:,}); the scene was not read further", path)
+    assert f"{path}:{MAX_ENTITIES + 1}:5:" in result.stderr
+
+
+def test_the_entity_count_follows_entities_and_children_only():
+    from ecs_anim import scene
+
+    text = ("entities:\n  - {name: a, children: [{name: b}, {name: c, children: [{name: d}]}]}\n"
+            "  - name: e\n    mesh: {name: x, y: [{name: z}]}\n  - {name: f}\nother: [{name: g}, {name: h}]\n")
+    limits = []
+    for limit in (5, 6):
+        saved, scene.MAX_ENTITIES = scene.MAX_ENTITIES, limit
+        try:
+            limits.append(scene._too_many_entities(text))
+        finally:
+            scene.MAX_ENTITIES = saved
+    over, fits = limits
+    assert over is not None and (over[0].line + 1, over[0].column + 1) == (5, 5), "f is entity 6, on line 5"
+    assert fits is None, "a, b, c, d, e and f: 6 entities (mesh's and other's mappings are not entities)"
