@@ -118,12 +118,15 @@ def reserve(ctx, nbytes: int, what: str, node=None, key: str | None = None, *, r
     planned, available = plan.planned, plan.available
     if available is None or planned <= available:
         return True
+    fits_undrawn = planned - plan.drawn <= available
+    plan.planned -= need + drawn  # refused: what follows is judged without it
+    plan.drawn -= drawn
     rest = " and the kernel compiler" if plan.compiler else ""
     total = f" ({_gb(planned)} with the rest of the scene{rest})" if planned > nbytes + drawn else ""
-    drawing_part = f" to simulate and {_gb(drawn)} more to draw with {drawing.command} (its GL context included)" if drawn else ""
+    drawing_part = f" to simulate and {_gb(drawn)} more to draw with {drawing.command}, its GL context included" if drawn else ""
     message = (f"{what} needs about {_gb(nbytes)} of memory{drawing_part}{total}, more than the "
                f"{_gb(max(available, 0))} available to this process; nothing was allocated")
-    if drawn and planned - plan.drawn <= available:
+    if drawn and fits_undrawn:
         message += " (validate, inspect and bake do not draw, and fit)"
     ctx.error(message, node, key)
     return False

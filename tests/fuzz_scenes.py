@@ -14,7 +14,12 @@ and names the mutant that was running. Run by hand::
 
     python tests/fuzz_scenes.py --count 2000 --seed 7
 
-prints one JSON line per mutant and exits 1 if any broke the contract.
+prints one JSON line per mutant and exits 1 if any broke the contract. ``--big`` runs big
+scenes instead (pools of up to 50M particles, up to 1M entities, 4096 x 4096 spheres), each in a
+child process under a 4 GB address space and 40 CPU seconds: exit 0, 1 or 2, no traceback, no
+signal (SIGABRT, SIGSEGV, SIGXCPU), an exit 2 located::
+
+    python tests/fuzz_scenes.py --big --count 10 --seed 7 --work /tmp/big
 """
 
 from __future__ import annotations
@@ -242,15 +247,104 @@ def run(count: int, seed: int, work: Path, commands=COMMANDS, report=print) -> i
     return broken
 
 
+# ---- big scenes: the sizes the schema allows against a 4 GB machine (issue 26's classes) ----------
+
+BIG_MEMORY = 4 * 10**9
+"""Address space a big case runs in (``ulimit -v 4000000``, as the reports did)."""
+BIG_CPU_SECONDS = 40
+"""CPU seconds a big case may use: 20 s of both cores. CPU, not wall time: a busy machine does
+not fail the run; past it the kernel stops the process with SIGXCPU, which counts as broken."""
+BIG_COMMANDS = ("validate", "inspect", "inspect_json", "render")
+
+
+def big_scene(rng: random.Random) -> str:
+    """A scene at sizes a user may write and a machine may not hold: large pools, many entities,
+    fine meshes, or a mix (each value within the schema's documented maxima)."""
+    kind = rng.choice(("pool", "pool", "entities", "mesh", "mix"))
+    lines = ["entities:"]
+    if kind in ("pool", "mix"):
+        for i in range(rng.choice((1, 1, 2, 5)) if kind == "pool" else 1):
+            count = rng.choice((100_000, 500_000, 2_000_000, 5_000_000, 20_000_000, 50_000_000))
+            lines += [f"  - name: pool{i}", f"    emitter: {{count: {count}, age: [0.5, 2], speed: [0, 2]}}",
+                      "    forces: [{constant: [0, -9.8, 0]}]"]
+    if kind in ("mesh", "mix"):
+        segments = rng.choice((256, 1024, 2048, 4096))
+        lines += ["  - name: ball", f"    mesh: {{primitive: sphere, segments: {segments}, rings: {segments}}}"]
+    if kind == "entities":
+        count = rng.choice((50_000, 100_001, 300_000, 1_000_000))
+        lines += [f"  - {{name: e{i}}}" for i in range(count)]
+    return "\n".join(lines) + "\n"
+
+
+def big_arguments(command: str, scene: Path, out: Path, rng: random.Random) -> list[str]:
+    time = rng.choice(("0", "0.05"))
+    if command == "validate":
+        return ["validate", str(scene)]
+    if command in ("inspect", "inspect_json"):
+        return ["inspect", str(scene), "--time", time] + (["--json"] if command == "inspect_json" else [])
+    return ["render", str(scene), "--time", time, "--size", "32x32", "-o", str(out)]
+
+
+def _big_limits() -> None:
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (BIG_MEMORY, BIG_MEMORY))
+    resource.setrlimit(resource.RLIMIT_CPU, (BIG_CPU_SECONDS, BIG_CPU_SECONDS))
+
+
+def run_big_one(argv: list[str], scene: Path) -> dict:
+    """One big case in a child process under the limits: its status, and why it broke the
+    contract (exit 0, 1 or 2; no traceback; no signal; an exit 2 names file:line), if it did."""
+    import subprocess
+
+    try:
+        child = subprocess.run([sys.executable, "-m", "ecs_anim.cli", *argv], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=600, preexec_fn=_big_limits)
+    except subprocess.TimeoutExpired:
+        return {"status": None, "problem": "no result after 600 s", "stderr": ""}
+    stderr = child.stderr[-2000:]
+    problem = None
+    if child.returncode < 0:
+        problem = f"killed by {signal.Signals(-child.returncode).name}"
+    elif child.returncode not in (0, 1, 2):
+        problem = f"exit status {child.returncode}"
+    elif "Traceback" in child.stderr:
+        problem = "traceback"
+    elif child.returncode == 2 and not re.search(re.escape(str(scene)) + r":\d+:", child.stderr):
+        problem = "exit 2 without file:line"
+    return {"status": child.returncode, "problem": problem, "stderr": stderr}
+
+
+def run_big(count: int, seed: int, work: Path, commands=BIG_COMMANDS, report=print) -> int:
+    """``count`` big cases seeded by ``seed`` in ``work``; returns how many broke the contract."""
+    rng = random.Random(seed)
+    broken = 0
+    for i in range(count):
+        scene = work / f"big{i:03d}.yaml"
+        scene.write_text(big_scene(rng), encoding="utf-8")
+        argv = big_arguments(rng.choice(commands), scene, work / "out.png", rng)
+        report(json.dumps({"case": i, "argv": argv, "started": True}), flush=True)
+        result = run_big_one(argv, scene)
+        report(json.dumps({"case": i, **result}), flush=True)
+        if result["problem"]:
+            broken += 1
+        else:
+            scene.unlink()
+    return broken
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--count", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--work", type=Path, required=True, help="folder for the mutants (kept when broken)")
-    parser.add_argument("--commands", default=",".join(COMMANDS))
+    parser.add_argument("--commands", default=None, help=f"default {','.join(COMMANDS)} ({','.join(BIG_COMMANDS)} with --big)")
+    parser.add_argument("--big", action="store_true", help="big scenes under a 4 GB, 40 CPU-second limit instead of mutants")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
-    return 1 if run(args.count, args.seed, args.work, tuple(args.commands.split(","))) else 0
+    if args.big:
+        return 1 if run_big(args.count, args.seed, args.work, tuple((args.commands or ",".join(BIG_COMMANDS)).split(","))) else 0
+    return 1 if run(args.count, args.seed, args.work, tuple((args.commands or ",".join(COMMANDS)).split(","))) else 0
 
 
 if __name__ == "__main__":

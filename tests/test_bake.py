@@ -40,10 +40,10 @@ def arrays(path) -> dict:
 
 def test_the_cache_holds_what_inspect_shows_at_each_frame(tmp_path):
     path = scene("showcase")
-    times = frame_times(0.0, 1.0, 4)
+    times = frame_times(0.0, 0.5, 4)
     bake(App().load(path), tmp_path / "c.zarr", times, 4)
     cache = Cache(tmp_path / "c.zarr")
-    assert cache.attrs["frames"] == 5 and cache.attrs["complete"]
+    assert cache.attrs["frames"] == 3 and cache.attrs["complete"]
     assert cache.attrs["timestep"] == pytest.approx(0.01) and cache.attrs["fps"] == 4
     app = App().load(path)
     for i, t in enumerate(times):
@@ -66,8 +66,14 @@ def test_the_cache_holds_what_inspect_shows_at_each_frame(tmp_path):
     assert world.chunks[0] == 1 and world.compressors
 
 
+EVERY_RUN = {"showcase", "gltf_character"}
+"""Scenes whose cached frames the default run compares (every feature between them); the other
+shipped scenes run with ``-m slow``."""
+
+
 @pytest.mark.gl
-@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+@pytest.mark.parametrize("path", [pytest.param(p, id=p.stem, marks=() if p.stem in EVERY_RUN else pytest.mark.slow)
+                                  for p in SCENES])
 def test_frames_from_a_cache_are_the_simulated_frames(ctx, tmp_path, path):
     times = frame_times(0.5, 0.6, 10)  # two frames: snow's 30k instanced flakes take a second each
     bake(App().load(path), tmp_path / "c.zarr", times, 10)

@@ -39,8 +39,19 @@ RUNS = [
 ]
 
 
-@pytest.mark.parametrize("args, expected", RUNS,
-                         ids=[run.id if hasattr(run, "id") else run[0][0] for run in RUNS])
+FAST = {"aging.py", "collisions.py"}
+"""The scripts the default run tries (a few seconds each); the others (10 s to a minute each on a
+busy 2-core machine: compiles, workers, GL) run with ``-m slow``, which CI runs too."""
+
+
+def _with_speed(run):
+    values, marks, name = (run.values, list(run.marks), run.id) if hasattr(run, "id") else (run, [], run[0][0])
+    if name not in FAST:
+        marks.append(pytest.mark.slow)
+    return pytest.param(*values, marks=marks, id=name)
+
+
+@pytest.mark.parametrize("args, expected", [_with_speed(run) for run in RUNS])
 def test_benchmark_runs_and_prints_its_figures(args, expected):
     result = subprocess.run([sys.executable, str(ROOT / "benchmarks" / args[0]), *args[1:]],
                             capture_output=True, text=True, timeout=180, cwd=ROOT)

@@ -236,7 +236,7 @@ def test_a_pool_too_big_to_draw_is_refused_by_render_before_allocating(write_sce
     result = _run_limited(4, "render", path, "--time", "0", "--size", "32x32", "-o", tmp_path / "x.png", timeout=60)
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
     assert f"{path}:3:22: entity 'e': emitter.count: a pool of 20,000,000 particles needs about 2.00 GB of memory " \
-           f"to simulate and 6.70 GB more to draw with render" in result.stderr, result.stderr
+           f"to simulate and 6.70 GB more to draw with render, its GL context included" in result.stderr, result.stderr
     assert "(validate, inspect and bake do not draw, and fit)" in result.stderr
     assert not (tmp_path / "x.png").exists()
 

@@ -60,9 +60,12 @@ def _compiled(scene, cache):
 
 @pytest.mark.parametrize("scene, shapes, absent, versions", [
     ("rain.yaml", {"_planes"}, {"_spheres", "_swept", "_relative_bounce"}, 1),  # one still plane
-    ("showcase.yaml", {"_planes", "_spheres"}, {"_swept", "_relative_bounce"}, 1),  # a still plane and sphere
+    # compiling from an empty cache takes 30 s to a minute on a busy machine: the other shapes in -m slow
+    pytest.param("showcase.yaml", {"_planes", "_spheres"}, {"_swept", "_relative_bounce"}, 1,
+                 marks=pytest.mark.slow, id="plane-sphere"),  # a still plane and sphere
     # the ball is still on the first step, then swings: the still version, then the moving one
-    ("bat.yaml", {"_planes", "_spheres", "_swept", "_relative_bounce"}, set(), 2),
+    pytest.param("bat.yaml", {"_planes", "_spheres", "_swept", "_relative_bounce"}, set(), 2,
+                 marks=pytest.mark.slow, id="moving-sphere"),
 ], ids=["plane", "plane-sphere", "moving-sphere"])
 def test_a_scene_compiles_only_the_kernels_of_its_shapes_once_each(scene, shapes, absent, versions, tmp_path):
     compiled = _compiled(scene, tmp_path)

@@ -35,7 +35,8 @@ def serial(ctx, path, times, size=SIZE):
     return frames
 
 
-@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+@pytest.mark.parametrize("path", [pytest.param(p, id=p.stem, marks=() if p.stem == "showcase" else pytest.mark.slow)
+                                  for p in SCENES])  # showcase has every feature; the others with -m slow
 def test_two_workers_draw_the_serial_frames(ctx, cluster, tmp_path, path):
     times = frame_times(0.5, 0.6, 10)  # two frames: snow's 30k instanced flakes take a second each
     expected = serial(ctx, path, times)
@@ -50,6 +51,7 @@ def test_two_workers_draw_the_serial_frames(ctx, cluster, tmp_path, path):
     assert not any(tmp_path.iterdir()), "the temporary cache was left behind"
 
 
+@pytest.mark.slow  # six frames through the CLI on the cluster: 25 s on a busy machine
 def test_scheduler_option_renders_numbered_frames_on_the_cluster(ctx, cluster, tmp_path, cli):
     path = next(p for p in SCENES if p.stem == "showcase")
     times = frame_times(0.0, 0.5, 10)

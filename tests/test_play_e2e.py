@@ -280,6 +280,7 @@ def test_play_under_xvfb_with_real_key_presses(display, tmp_path):
     assert recorded["playing"] is False
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_play_starts_playing_unless_paused(play):
     p = play()
     p.title(r"playing")
@@ -288,6 +289,7 @@ def test_play_starts_playing_unless_paused(play):
     assert recorded["playing"] and recorded["time"] > 0, f"without --paused the window plays: {recorded}"
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_shift_equal_five_times_changes_the_timestep_five_times(play):
     p = play(SCENE, "--paused")
     p.title(r"timestep 10 ms")
@@ -304,6 +306,7 @@ def test_shift_equal_five_times_changes_the_timestep_five_times(play):
     assert p.quit()["timestep_ms"] == pytest.approx(1)
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_brackets_change_the_speed_not_the_timestep(play):
     p = play(SCENE, "--paused")
     p.key("bracketright")
@@ -339,6 +342,7 @@ entities:
 """
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_left_after_steps_equals_a_fresh_run_one_step_earlier(play):
     p = play(PARTICLE_SCENE, "--paused")
     for _ in range(7):
@@ -351,6 +355,7 @@ def test_left_after_steps_equals_a_fresh_run_one_step_earlier(play):
     assert recorded["digest"] == _fresh_digest(p.scene, 0.06), "Left must give a fresh run's state, bit for bit"
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_home_end_and_a_timeline_click_land_where_expected(play):
     p = play(PARTICLE_SCENE, "--paused", size="400x300")
     p.key("End")
@@ -380,6 +385,7 @@ def test_timeline_drag_scrubs(play):
     assert recorded["time"] == pytest.approx(3.0, abs=0.011)
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_overlay_key_map_and_reload_banner_are_drawn(play):
     p = play(SCENE, "--paused", size="480x320")
     p.title(r"paused")

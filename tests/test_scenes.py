@@ -12,16 +12,18 @@ from conftest import SCENES
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
 def test_scene_loads_steps_and_restarts(path):
+    from ecs_anim.components.transform import Transform
+    from ecs_anim.systems.render.timeline import world_digest
+
     app = App().load(path)
-    first = json.dumps(inspect.state(app))
+    first = world_digest(app)  # every component's arrays and the generators' states, bit for bit
     app.advance_to(0.5)
-    after = inspect.state(app)
-    assert after["time"] == pytest.approx(0.5)
-    for name, entity in after["entities"].items():
-        world = np.array(entity["world"])
+    assert app.clock.time == pytest.approx(0.5)
+    for name, entity in app.names.items():
+        world = app.try_component(entity, Transform).world
         assert world.shape == (4, 4) and np.all(np.isfinite(world)), f"{path.name}: {name} world is not finite"
     app.restart()
-    assert json.dumps(inspect.state(app)) == first, f"{path.name}: restart must return exactly to time 0"
+    assert world_digest(app) == first, f"{path.name}: restart must return exactly to time 0"
 
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)

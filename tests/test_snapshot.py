@@ -9,7 +9,7 @@ import esper
 import numpy as np
 import pytest
 
-from conftest import SCENES
+from conftest import SCENES, scene_params
 from ecs_anim import App
 
 
@@ -27,7 +27,7 @@ def world_bytes(app: App) -> dict:
     return out
 
 
-@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+@pytest.mark.parametrize("path", scene_params())
 def test_restore_then_step_equals_a_fresh_run(path):
     app = App().load(path)
     app.advance_to(0.2)

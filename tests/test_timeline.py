@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import SCENES
+from conftest import SCENES, scene_params
 from ecs_anim import App
 from ecs_anim.systems.render.timeline import Timeline, world_digest
 
@@ -39,7 +39,7 @@ def _assert_same(app, fresh, what):
     assert world_digest(app) == world_digest(fresh), f"{what}: generator states or scalars differ"
 
 
-@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", scene_params())
 def test_seek_back_and_forth_equals_fresh_runs(path):
     app = App().load(path)
     timeline = Timeline(app, every=20)

@@ -36,7 +36,7 @@ def by_entity(stage) -> dict:
     return xforms, points
 
 
-@pytest.mark.parametrize("stem, suffix", [("showcase", ".usdc"), ("mocap", ".usda")])
+@pytest.mark.parametrize("stem, suffix", [pytest.param("showcase", ".usdc", marks=pytest.mark.slow), ("mocap", ".usda")])
 def test_the_stage_matches_inspect_at_several_time_codes(tmp_path, cli, stem, suffix):
     out = tmp_path / f"scene{suffix}"
     result = cli("export", scene(stem), "--end", "1", "--fps", str(FPS), "-o", out)
