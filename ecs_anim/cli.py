@@ -354,7 +354,7 @@ def cmd_schema(args) -> int:
         for plugin in args.plugin:
             app.add_plugin(plugin)
     except PluginError as exc:
-        print(f"schema: {exc}", file=sys.stderr)
+        print(f"schema: {exc}{_module_path_hint(exc, args.plugin)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     text = schema_text(app)
     if output is None:
@@ -363,6 +363,23 @@ def cmd_schema(args) -> int:
     write_atomically(output, lambda temporary: Path(temporary).write_text(text, encoding="utf-8"))
     print(f"wrote {args.output} ({len(app.components)} entity keys)")
     return 0
+
+
+def _module_path_hint(exc: PluginError, plugins: list[str]) -> str:
+    """For ``schema --plugin mod:P`` whose module is not importable: where Python looked, and how
+    to name a module that sits beside a scene (schema reads no scene, so no folder is trusted)."""
+    missing = exc.__cause__
+    if not isinstance(missing, ModuleNotFoundError) or not missing.name:
+        return ""
+    plugin = next((p for p in plugins if p.partition(":")[0].split(".")[0] == missing.name.split(".")[0]), None)
+    if plugin is None:
+        return ""
+    top = missing.name.split(".")[0]
+    here = next((c for c in (f"{top}.py", os.path.join(top, "__init__.py")) if os.path.isfile(c)), None)
+    found = f" ({here} is in the current folder, which is not on it)" if here else ""
+    return (f". Python looks for plugin modules on its module path{found}: for a module beside your scene, run "
+            f"`PYTHONPATH=. ecs-anim schema --plugin {plugin}` in the scene's folder (this runs the module's code), "
+            f"or install the plugin (pip install -e its folder)")
 
 
 def _command(path: str):

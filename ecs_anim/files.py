@@ -21,8 +21,8 @@ def file_problem(path, kind: str) -> str | None:
     path = _Path(path)
     try:
         mode = path.stat().st_mode  # follows symlinks; a loop raises ELOOP
-    except FileNotFoundError:
-        return f"{kind} file not found: {path}"
+    except FileNotFoundError:  # the name as written, and where it was looked for (relative to the scene)
+        return f"{kind} file not found: {path.name} (looked for {path.absolute()})"
     except OSError as exc:
         reason = "it is a symlink loop" if exc.errno == _errno.ELOOP else (exc.strerror or str(exc))
         return f"cannot read {kind} file {path}: {reason}"

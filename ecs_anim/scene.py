@@ -129,7 +129,11 @@ def compose(path: _Path, problems: _Problems):
         if "maximum nesting depth" in str(exc.problem):  # libyaml stops at 1000 levels
             problems.add(mark, "the YAML nests more than 1000 lists and mappings deep here, more than the loader can follow")
         else:
-            problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}{_syntax_hint(text, mark, str(exc.problem))}")
+            unclosed = _unclosed_flow(text, exc)
+            if unclosed:
+                problems.add(*unclosed)
+            else:
+                problems.add(mark, f"YAML syntax error: {exc.problem or exc.context}{_syntax_hint(text, mark, str(exc.problem))}")
         return None
     except _yaml.YAMLError as exc:
         problems.add(None, f"YAML error: {exc}")
@@ -240,6 +244,37 @@ def _children(node) -> list:
     if isinstance(node, _yaml.MappingNode):
         return [n for pair in node.value for n in pair]
     return []
+
+
+def _unclosed_flow(text: str, exc) -> tuple | None:
+    """(mark, message) for a ``{`` or ``[`` left open on an earlier line than the one the parser
+    stopped at: the parser reports the next line (``mesh:`` below ``transform: {translation:
+    [1, 2, 3]``), but the fix, a ``}`` or a ``,``, belongs at the end of the last line with
+    content before it. None for any other error."""
+    context, opened, stopped = str(exc.context or ""), exc.context_mark, exc.problem_mark
+    if not context.startswith("while parsing a flow") or opened is None or stopped is None or stopped.line <= opened.line:
+        return None
+    lines = text.split("\n")
+    line = next((i for i in range(min(stopped.line, len(lines)) - 1, opened.line - 1, -1)
+                 if _content(lines[i]).strip()), opened.line)
+    column = len(_content(lines[line]).rstrip())
+    bracket, closing = ("{", "}") if "mapping" in context else ("[", "]")
+    mark = _yaml.Mark("", 0, line, column, None, None)
+    return mark, (f"YAML syntax error: the '{bracket}' at line {opened.line + 1}, column {opened.column + 1} is not "
+                  f"closed: a '{closing}' is missing at the end of this line (or a ',' if the next line continues it)")
+
+
+def _content(line: str) -> str:
+    """``line`` without a trailing comment (a ``#`` after a space, outside quotes)."""
+    quote = None
+    for i, ch in enumerate(line):
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#" and (i == 0 or line[i - 1] in " \t"):
+            return line[:i]
+    return line
 
 
 def _syntax_hint(text: str, mark, problem: str) -> str:

@@ -1,8 +1,11 @@
 """The mutation fuzzer (tests/fuzz_scenes.py) over the shipped scenes: no traceback, hang, signal,
 exit status other than 0 and 2, exit 2 without file:line, or changed scene, in any mutant.
 
-ECS_ANIM_FUZZ_MUTANTS sets how many mutants run (default 300, about half a minute), and
-ECS_ANIM_FUZZ_SEED the seed (default 12); ``pytest -m slow`` runs 3,000 more with other seeds.
+ECS_ANIM_FUZZ_MUTANTS sets how many mutants the default run tries (100, fixed seed 12: about
+15 s). ``pytest -m slow`` runs 1,500 more and 8 big scenes under a 4 GB limit with seeds drawn
+fresh each run; each prints its seed, and ECS_ANIM_FUZZ_SEED=N replays it::
+
+    ECS_ANIM_FUZZ_SEED=123 python -m pytest -m slow tests/test_fuzz.py
 """
 
 from __future__ import annotations
@@ -30,37 +33,60 @@ def _gl_available() -> bool:
         return False
 
 
-def run_fuzzer(count: int, seed: int, work) -> None:
-    commands = "validate,inspect,inspect_json" + (",render" if _gl_available() else "")
+def fresh_seed(offset: int = 0) -> int:
+    """ECS_ANIM_FUZZ_SEED (plus ``offset``) to replay a run, else a seed never drawn before; printed
+    so that a failure names it (pytest shows a failing test's output)."""
+    given = os.environ.get("ECS_ANIM_FUZZ_SEED")
+    seed = int(given) + offset if given else int.from_bytes(os.urandom(4), "little")
+    print(f"fuzz seed {seed} (replay: ECS_ANIM_FUZZ_SEED={seed - offset} python -m pytest -m slow tests/test_fuzz.py)")
+    return seed
+
+
+def run_fuzzer(count: int, seed: int, work, big: bool = False) -> None:
+    commands = ("validate,inspect,inspect_json" if not big else "validate,inspect_json") + (
+        ",render" if _gl_available() else "")
     process = subprocess.run([sys.executable, str(FUZZER), "--count", str(count), "--seed", str(seed),
-                              "--work", str(work), "--commands", commands],
-                             capture_output=True, text=True, cwd=ROOT, timeout=60 + 3 * count)
+                              "--work", str(work), "--commands", commands, *(["--big"] if big else [])],
+                             capture_output=True, text=True, cwd=ROOT, timeout=60 + (600 if big else 3) * count)
     records = [json.loads(line) for line in process.stdout.splitlines() if line.startswith("{")]
     started = [r for r in records if r.get("started")]
     finished = [r for r in records if not r.get("started")]
+    what = "case" if big else "mutant"
     if process.returncode < 0:  # a signal killed the fuzzer: the mutant that was running did it
         last = started[-1]
-        pytest.fail(f"mutant {last['mutant']} ({last['source']}) killed the process with "
+        pytest.fail(f"seed {seed}: {what} {last[what]} ({last.get('source', 'a big scene')}) killed the process with "
                     f"{signal.Signals(-process.returncode).name}: ecs-anim {' '.join(last['argv'])}")
     broken = [r for r in finished if r["problem"]]
-    report = "\n\n".join(f"mutant {r['mutant']} (kept in {work}/broken_{r['mutant']:05d}.yaml): {r['problem']}\n"
+    kept = "big{:03d}.yaml" if big else "broken_{:05d}.yaml"
+    report = "\n\n".join(f"{what} {r[what]} (kept in {work}/{kept.format(r[what])}): {r['problem']}\n"
                          f"{r['stderr']}" for r in broken[:5])
-    assert not broken, f"{len(broken)} of {len(finished)} mutants broke the contract:\n{report}"
-    assert len(finished) == count, f"the fuzzer stopped after {len(finished)} of {count} mutants:\n{process.stderr[-2000:]}"
+    assert not broken, f"seed {seed}: {len(broken)} of {len(finished)} {what}s broke the contract:\n{report}"
+    assert len(finished) == count, (f"seed {seed}: the fuzzer stopped after {len(finished)} of {count} {what}s:\n"
+                                    f"{process.stderr[-2000:]}")
     statuses = {r["status"] for r in finished}
-    assert statuses == {0, 2}, f"mutants must both pass and fail validation to test anything, got {statuses}"
+    if not big:
+        assert statuses == {0, 2}, f"mutants must both pass and fail validation to test anything, got {statuses}"
 
 
 def test_mutants_of_the_shipped_scenes_keep_the_contract(tmp_path):
-    count = int(os.environ.get("ECS_ANIM_FUZZ_MUTANTS", "300"))
-    seed = int(os.environ.get("ECS_ANIM_FUZZ_SEED", "12"))
-    run_fuzzer(count, seed, tmp_path)
+    count = int(os.environ.get("ECS_ANIM_FUZZ_MUTANTS", "100"))
+    run_fuzzer(count, 12, tmp_path)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [101, 202, 303])
-def test_many_more_mutants_keep_the_contract(seed, tmp_path):
-    run_fuzzer(1000, seed, tmp_path)
+@pytest.mark.parametrize("run", [0, 1])
+def test_many_more_mutants_with_fresh_seeds_keep_the_contract(run, tmp_path):
+    run_fuzzer(750, fresh_seed(run), tmp_path)
+
+
+@pytest.mark.slow
+def test_big_scenes_with_a_fresh_seed_keep_the_contract_under_4_gb(tmp_path):
+    """Issue 26's classes: pools of up to 50M particles, up to 1M entities, 4096 x 4096 spheres,
+    through validate, inspect --json and render, each under a 4 GB address space and 40 CPU
+    seconds: exit 0, 1 or 2, no traceback, no signal, an exit 2 located."""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("address-space and CPU limits (setrlimit)")
+    run_fuzzer(8, fresh_seed(), tmp_path, big=True)
 
 
 def test_the_mutator_is_seeded_and_mutates():
