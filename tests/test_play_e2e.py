@@ -36,13 +36,8 @@ entities:
 def display():
     if not (shutil.which("Xvfb") and shutil.which("xdotool")):
         pytest.skip("needs Xvfb and xdotool (apt-get install xvfb xdotool)")
-    read_end, write_end = os.pipe()
-    # -displayfd: Xvfb picks a free display number and writes it to the pipe when ready
-    server = subprocess.Popen(["Xvfb", "-displayfd", str(write_end), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=(write_end,))
-    os.close(write_end)
-    with os.fdopen(read_end) as pipe:
-        number = pipe.readline().strip()
+    server = start_xvfb()
+    number = server.display
     if not number:
         server.kill()
         pytest.skip("Xvfb did not start")
@@ -50,6 +45,28 @@ def display():
     yield env
     server.terminate()
     server.wait(timeout=10)
+
+
+XVFB = ["Xvfb", "-screen", "0", "800x600x24", "-nolisten", "tcp", "-noreset"]
+"""-noreset: by default an X server resets when its last client disconnects, and a client that
+connects during the reset is refused. Before the play window exists, the only clients are the
+tests' short xdotool calls, so each one ending reset the server, and a play process opening its
+display at that moment failed with pyglet's NoSuchDisplayException (the flaky
+test_timeline_drag_scrubs: under load the reset is slow and the window is slow to appear).
+test_the_display_survives_its_clients_coming_and_going shows it."""
+
+
+def start_xvfb(args=XVFB) -> subprocess.Popen:
+    """Xvfb on a free display: -displayfd makes it pick the number (no two servers take the same
+    one, unlike a number chosen here) and write it to the pipe once it accepts connections;
+    ``.display`` is that number ("" when it did not start)."""
+    read_end, write_end = os.pipe()
+    server = subprocess.Popen([args[0], "-displayfd", str(write_end), *args[1:]],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=(write_end,))
+    os.close(write_end)
+    with os.fdopen(read_end) as pipe:
+        server.display = pipe.readline().strip()
+    return server
 
 
 def _xdo(env, *args) -> str:
@@ -152,6 +169,68 @@ def play(display, tmp_path):
         p.close()
 
 
+def test_the_display_survives_its_clients_coming_and_going():
+    """What broke test_timeline_drag_scrubs now and then (NoSuchDisplayException in a full run):
+    an X server resets when its last client leaves, and refuses connections while it does. The
+    reset is seen for certain in the root window's name, which it clears: set by one client,
+    it must still be there for the next. Then short-lived clients (the tests' xdotool calls)
+    come and go while another opens the display: no connection may be refused."""
+    import ctypes
+    import ctypes.util
+    import threading
+
+    if not (shutil.which("Xvfb") and shutil.which("xdotool")) or not ctypes.util.find_library("X11"):
+        pytest.skip("needs Xvfb, xdotool and libX11")
+    x11 = ctypes.CDLL(ctypes.util.find_library("X11"))
+    x11.XOpenDisplay.restype, x11.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+    x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    x11.XDefaultRootWindow.restype, x11.XDefaultRootWindow.argtypes = ctypes.c_ulong, [ctypes.c_void_p]
+    x11.XStoreName.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.c_char_p]
+    x11.XFetchName.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.POINTER(ctypes.c_char_p)]
+    server = start_xvfb()
+    try:
+        assert server.display, "Xvfb did not start"
+        name = f":{server.display}".encode()
+        first = x11.XOpenDisplay(name)
+        x11.XStoreName(first, x11.XDefaultRootWindow(first), b"kept")
+        x11.XCloseDisplay(first)  # the last client leaves
+        time.sleep(0.5)
+        second = x11.XOpenDisplay(name)
+        assert second, "the display refused a client after its last one left"
+        kept = ctypes.c_char_p()
+        x11.XFetchName(second, x11.XDefaultRootWindow(second), ctypes.byref(kept))
+        x11.XCloseDisplay(second)
+        assert kept.value == b"kept", "the X server reset when its last client left (start Xvfb with -noreset)"
+
+        env = {**os.environ, "DISPLAY": f":{server.display}"}
+        done = threading.Event()
+
+        def churn():
+            while not done.is_set():
+                _xdo(env, "search", "--name", "^ecs-anim - ")
+
+        thread = threading.Thread(target=churn)
+        thread.start()
+        opened = failed = 0
+        deadline = time.monotonic() + 1.5
+        try:
+            while time.monotonic() < deadline:
+                handle = x11.XOpenDisplay(name)
+                opened += 1
+                if handle:
+                    x11.XCloseDisplay(handle)
+                else:
+                    failed += 1
+                time.sleep(0.003)
+        finally:
+            done.set()
+            thread.join()
+        assert failed == 0, f"{failed} of {opened} connections were refused while clients came and went"
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
 def test_play_under_xvfb_with_real_key_presses(display, tmp_path):
     scene = tmp_path / "scene.yaml"
     scene.write_text(SCENE, encoding="utf-8")
@@ -201,6 +280,7 @@ def test_play_under_xvfb_with_real_key_presses(display, tmp_path):
     assert recorded["playing"] is False
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_play_starts_playing_unless_paused(play):
     p = play()
     p.title(r"playing")
@@ -209,6 +289,7 @@ def test_play_starts_playing_unless_paused(play):
     assert recorded["playing"] and recorded["time"] > 0, f"without --paused the window plays: {recorded}"
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_shift_equal_five_times_changes_the_timestep_five_times(play):
     p = play(SCENE, "--paused")
     p.title(r"timestep 10 ms")
@@ -225,6 +306,7 @@ def test_shift_equal_five_times_changes_the_timestep_five_times(play):
     assert p.quit()["timestep_ms"] == pytest.approx(1)
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_brackets_change_the_speed_not_the_timestep(play):
     p = play(SCENE, "--paused")
     p.key("bracketright")
@@ -260,6 +342,7 @@ entities:
 """
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_left_after_steps_equals_a_fresh_run_one_step_earlier(play):
     p = play(PARTICLE_SCENE, "--paused")
     for _ in range(7):
@@ -272,6 +355,7 @@ def test_left_after_steps_equals_a_fresh_run_one_step_earlier(play):
     assert recorded["digest"] == _fresh_digest(p.scene, 0.06), "Left must give a fresh run's state, bit for bit"
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_home_end_and_a_timeline_click_land_where_expected(play):
     p = play(PARTICLE_SCENE, "--paused", size="400x300")
     p.key("End")
@@ -301,6 +385,7 @@ def test_timeline_drag_scrubs(play):
     assert recorded["time"] == pytest.approx(3.0, abs=0.011)
 
 
+@pytest.mark.slow  # a window each, 5 to 15 s on a busy machine: the default run keeps three
 def test_overlay_key_map_and_reload_banner_are_drawn(play):
     p = play(SCENE, "--paused", size="480x320")
     p.title(r"paused")
