@@ -152,6 +152,14 @@ spray) only receive them: their shadows are a speckle that would draw the pool a
 SHADOW_OFFSET = (2.0, 4.0)
 """glPolygonOffset (factor, units) of the shadow pass, so lit surfaces do not shadow themselves."""
 
+SHADOW_NORMAL_OFFSET = 2.0
+"""Map texels a lookup moves out along the surface normal where the light grazes (times the
+sine of the angle to the light; three.js' normalBias): no acne on curved surfaces."""
+
+SHADOW_SLOPE_BIAS = 1.0
+"""Map texels of depth a lookup is lowered by, times 1 + tan(angle to the light) (a slope-scaled
+bias, the depth a surface at that angle spans across a texel)."""
+
 
 def _set_uniforms(program, **values) -> None:
     """Set the uniforms ``program`` has (a GLSL compiler drops those a shader never reads)."""
@@ -488,7 +496,8 @@ class Renderer:
         self._light_view_proj = None
         self._shadow_texel_metres = 0.0
         if shadows and bounds is not None:
-            self._light_view_proj = shadow_view_proj(shadow_direction(camera, lights), *bounds)
+            self._shadow_towards = shadow_direction(camera, lights)
+            self._light_view_proj = shadow_view_proj(self._shadow_towards, *bounds)
             self._shadow_texel_metres = 2.0 / self._light_view_proj[1][0, 0] / SHADOW_MAP_SIZE
         self._set_camera(self.view, self.proj, (w, h))
         self._queue: list[tuple[_Any, bool]] = []
@@ -532,7 +541,13 @@ class Renderer:
         for program in (self.lit, *self.impostors):
             _set_uniforms(program, u_depth_only=0, u_shadows=int(shadowed), u_shadow_map=1,
                           u_shadow_strength=SHADOW_STRENGTH, u_shadow_texel=1.0 / SHADOW_MAP_SIZE,
-                          u_shadow_offset=2.0 * self._shadow_texel_metres)
+                          u_shadow_offset=SHADOW_NORMAL_OFFSET * self._shadow_texel_metres)
+            if shadowed:
+                # one texel of world distance in map depth units (an orthographic map: depth is
+                # linear, d(depth)/d(metre) = -proj[2, 2] / 2)
+                depth_per_metre = abs(float(self._light_view_proj[1][2, 2])) / 2
+                _set_uniforms(program, u_shadow_towards=tuple(float(v) for v in self._shadow_towards),
+                              u_shadow_bias=SHADOW_SLOPE_BIAS * self._shadow_texel_metres * depth_per_metre)
             if shadowed and "u_light_view_proj" in program:
                 program["u_light_view_proj"].write(self._shadow_lookup().T.astype("f4").tobytes())
         (self._shadow_map if shadowed else self._no_shadow).use(location=1)
