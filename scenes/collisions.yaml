@@ -29,8 +29,9 @@ entities:
       speed: [0, 1.2]
       color: [0.2, 0.5, 0.9]
       color_variation: [0.2, 0.3, 0.1]
-      age: [2, 5]
+      age: [2, 5]                    # lives about 2.2 s: up, off the ball, down and a skid
       mass: 0.01
+      prewarm: 3                     # seconds simulated before t = 0: a steady jet from the first frame
     forces:
       - constant: [0, -0.098, 0]     # gravity on 10 g
       - drag: 0.0005

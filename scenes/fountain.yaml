@@ -4,15 +4,15 @@
 seed: 1
 timestep_ms: 10
 duration: 10
-camera: {eye: [0, 1.2, 6], target: [0, -0.3, 0], fov: 45}
+camera: {eye: [0, 2.2, 6], target: [0, 0.7, 0], fov: 45}
 entities:
   - name: floor                 # where the drops land: a collider and a slab to see it by
     mesh: {primitive: box, size: [5, 0.04, 5]}
-    transform: {translation: [0, -1.02, 0]}
+    transform: {translation: [0, -0.02, 0]}   # its top at y = 0, on the grid
     material: {color: [0.45, 0.47, 0.5]}
     collider: {plane: {point: [0, 0.08, 0], normal: [0, 1, 0]}, restitution: 0.3, friction: 0.5}  # balls of 0.06 m rest on it
-  - name: fountain
-    transform: {translation: [0, 0, 0]}
+  - name: fountain              # the point 1 m above the floor
+    transform: {translation: [0, 1, 0]}
     emitter:
       count: 100
       position: [0, 0, 0]

@@ -63,7 +63,8 @@ entities:
   - name: fountain
     transform: {translation: [-2, 0, -1]}
     emitter: {count: 8000, shape: box, size: [0.1, 0, 0.1], velocity: [0, 5.5, 0], speed: [0, 1.5],
-              color: [0.2, 0.4, 0.9], color_variation: [0.2, 0.3, 0.1], age: [1.5, 3], mass: 1}
+              color: [0.2, 0.4, 0.9], color_variation: [0.2, 0.3, 0.1], age: [1.5, 3], mass: 1,
+              prewarm: 2}   # seconds simulated before t = 0: a steady jet from the first frame
     forces: [{constant: [0, -9.81, 0]}, {wind: {direction: [1, 0, 0], strength: 0.8, gust: {amplitude: 0.5, period: 2}}}]
   - name: walker
     transform: {translation: [0, 0, 0.5]}

@@ -25,7 +25,8 @@ entities:
       speed: [0, 0.8]
       color: [0.3, 0.6, 1.0]
       color_variation: [0.2, 0.2, 0]
-      age: [0.4, 1.6]            # short lives: by t = 1 the pool is a jet from the nozzle, not one cloud
+      age: [1.5, 2.5]            # lives about 1.6 s: the drops fly about 1.1 s, then land and splash
+      prewarm: 2                 # seconds simulated before t = 0: a steady jet from the first frame
       mass: 0.01
     forces:
       - constant: [0, -0.098, 0]
