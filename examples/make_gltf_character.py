@@ -22,10 +22,11 @@ from ecs_anim import App
 from ecs_anim.systems.skinning.bvh import format_bvh
 from ecs_anim.systems.gltf.export import export_gltf
 
-PARTS = [  # name, translation, mesh, colour, bones, reach (m)
-    ("torso", (0, 1.17, 0), "{primitive: box, size: [0.36, 0.6, 0.24], subdivide: 2}", (0.85, 0.35, 0.1),
-     ["Hips", "Spine", "Chest", "Neck"], 0.3),
-    ("head", (0, 1.7, 0), "{primitive: box, size: [0.22, 0.24, 0.22], subdivide: 1}", (0.75, 0.75, 0.8),
+PARTS = [  # name, translation, mesh, colour, bones, reach (m): the torso from the hips to the neck,
+    # the head on it, the soles on the floor (the walk is grounded: make_walk_bvh.ground)
+    ("torso", (0, 1.195, 0), "{primitive: box, size: [0.36, 0.65, 0.24], subdivide: 2}", (0.85, 0.35, 0.1),
+     ["Hips", "Spine", "Chest", "Neck"], 0.35),
+    ("head", (0, 1.64, 0), "{primitive: box, size: [0.22, 0.24, 0.22], subdivide: 1}", (0.75, 0.75, 0.8),
      ["Neck", "Head"], 0.3),
     ("left_arm", (0.23, 1.175, 0), "{primitive: box, size: [0.1, 0.65, 0.1], subdivide: 2}", (0.75, 0.75, 0.8),
      ["LeftArm", "LeftForeArm", "LeftHand"], 0.15),
@@ -35,9 +36,9 @@ PARTS = [  # name, translation, mesh, colour, bones, reach (m)
      ["LeftUpLeg", "LeftLeg"], 0.15),
     ("right_leg", (-0.1, 0.47, 0), "{primitive: box, size: [0.14, 0.86, 0.15], subdivide: 2}", (0.3, 0.3, 0.35),
      ["RightUpLeg", "RightLeg"], 0.15),
-    ("left_foot", (0.1, 0.03, 0.04), "{primitive: box, size: [0.12, 0.07, 0.24], subdivide: 1}", (0.85, 0.35, 0.1),
+    ("left_foot", (0.1, 0.035, 0.04), "{primitive: box, size: [0.12, 0.07, 0.24], subdivide: 1}", (0.85, 0.35, 0.1),
      ["LeftLeg", "LeftFoot"], 0.1),
-    ("right_foot", (-0.1, 0.03, 0.04), "{primitive: box, size: [0.12, 0.07, 0.24], subdivide: 1}", (0.85, 0.35, 0.1),
+    ("right_foot", (-0.1, 0.035, 0.04), "{primitive: box, size: [0.12, 0.07, 0.24], subdivide: 1}", (0.85, 0.35, 0.1),
      ["RightLeg", "RightFoot"], 0.1),
 ]
 

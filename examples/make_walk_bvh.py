@@ -5,7 +5,7 @@ in; the stride fades in over 0.5 s, one 1 s stride follows, and it fades out ove
 to the rest pose, so the 2 s clip loops without a jump.
 
 The figure is about 1.7 m tall, in centimetres (load it with ``scale: 0.01``), facing +z,
-walking on the spot. Joints use several channel orders on purpose (ZXY like most capture
+walking on the spot, the stance foot's sole on y = 0 in every frame (``ground``). Joints use several channel orders on purpose (ZXY like most capture
 files, and XYZ, YXZ, ZYX, XZY), so the shipped file exercises every path of the reader.
 
     python examples/make_walk_bvh.py            # writes scenes/walk.bvh
@@ -96,7 +96,28 @@ def walk_motion(fps: int = FPS, cycle: float = CYCLE, fade: float = FADE) -> Mot
         joints.append(joint)
         values = values_by_joint.get(name, {})
         columns += [values.get(ch, np.zeros(frames)) for ch in channels]
-    return Motion(joints, 1.0 / fps, np.stack(columns, axis=1))
+    return ground(Motion(joints, 1.0 / fps, np.stack(columns, axis=1)))
+
+
+SOLE = np.array([[x, -6.0, z] for x in (-5.0, 5.0) for z in (-7.0, 15.0)])
+"""cm, in each foot joint's frame: the corners of the sole, 6 cm below the ankle (the end site's
+height), heel 7 cm behind it, toe 15 cm ahead; the scenes' foot boxes have their bottom there."""
+
+
+def ground(motion: Motion) -> Motion:
+    """The root raised or lowered in every frame so the lower sole of the two touches y = 0:
+    the stance foot stands on the floor all through the stride, neither sinking into it nor
+    floating (a capture cleaned up by "grounding the root"; no joint angle changes, so this is
+    not IK: the swing foot goes where its angles take it)."""
+    world = motion.world_matrices()
+    lowest = np.full(motion.frames, np.inf)
+    for foot in ("LeftFoot", "RightFoot"):
+        m = world[:, motion.joint(foot)]
+        sole = m[:, 1, :3] @ SOLE.T + m[:, 1, 3:4]  # (F, 4): the corners' heights
+        lowest = np.minimum(lowest, sole.min(axis=1))
+    hips = motion.joints[motion.joint("Hips")]
+    motion.values[:, hips.channel_start + hips.channels.index("Yposition")] -= lowest
+    return motion
 
 
 def main(argv: list[str]) -> None:

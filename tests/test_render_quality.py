@@ -218,13 +218,14 @@ def test_without_shadows_and_samples_the_frame_is_as_lit_as_before(ctx, write_sc
 
 @pytest.mark.parametrize("samples", [0, 4])
 @pytest.mark.parametrize("scene", ["tests/data/before_viewer/robot_arm.yaml", "tests/data/before_viewer/skin_box.yaml",
-                                   "scenes/mocap.yaml"])
+                                   "tests/data/before_viewer/mocap.yaml"])
 def test_without_shadows_a_scene_renders_as_it_did_before_the_viewer_work(ctx, scene, samples):
     """``--no-shadows`` with ``--samples 0`` (or 4) reproduces the frames of the renderer before
     the overlay, impostors and shadows were added, pixel for pixel. The references in
     tests/data/before_viewer were rendered by commit a3b87aa (the last before that work) at
-    t = 1, 320x180, from these scene files (robot_arm and skin_box as they were then: the
-    shipped ones were since rewritten with keys and stood on the ground); samples 4 was that
+    t = 1, 320x180, from these scene files (robot_arm, skin_box and mocap with its walk.bvh as
+    they were then: the shipped ones were since rewritten with keys and stood on the ground,
+    and the walk grounded); samples 4 was that
     renderer's default. Scenes with particles are left out: their random draws changed since."""
     from pathlib import Path
 
