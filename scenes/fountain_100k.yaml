@@ -5,7 +5,7 @@
 seed: 3
 timestep_ms: 10
 duration: 8
-camera: {eye: [0, 5.5, 7.5], target: [0, 0.4, 0], fov: 50}
+camera: {eye: [0, 4.4, 5.8], target: [0, 0.3, 0], fov: 50}
 entities:
   - name: floor                 # where the spray lands: a collider and a slab to see it by
     mesh: {primitive: box, size: [16, 0.04, 16]}
@@ -16,8 +16,8 @@ entities:
     variation:
       rotation:
         times: [0, 4, 8]
-        points: [[0, 0, 0], [0, 120, 0], [0, 240, 0], [0, 360, 0],     # 90 deg/s: in a drop's
-                 [0, 360, 0], [0, 480, 0], [0, 600, 0], [0, 720, 0]]   # flight the nozzle turns 90 deg
+        points: [[0, 0, 0], [0, 180, 0], [0, 360, 0], [0, 540, 0],     # 135 deg/s: in a drop's
+                 [0, 540, 0], [0, 720, 0], [0, 900, 0], [0, 1080, 0]]   # flight the nozzle turns 135 deg
     children:
       - name: fountain
         transform: {translation: [2.5, 0, 0]}

@@ -11,11 +11,11 @@ entities:
   - name: ground
     collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0.15, friction: 0.5}
   - name: clouds
-    transform: {translation: [-1, 7, 0]}
+    transform: {translation: [0, 7, -1]}
     emitter:
-      count: 20000
+      count: 25000
       shape: box
-      size: [16, 1, 8]
+      size: [32, 1, 14]            # wider than the view: its sides never show as walls
       velocity: [0, -8, 0]
       speed: [0, 0.5]
       color: [0.6, 0.7, 0.85]

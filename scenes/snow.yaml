@@ -12,11 +12,11 @@ entities:
   - name: ground
     collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0, friction: 1}
   - name: sky
-    transform: {translation: [0, 3.25, 0]}
+    transform: {translation: [0, 4.5, 0]}
     emitter:
-      count: 15000
+      count: 45000
       shape: box
-      size: [14, 5.5, 8]
+      size: [28, 8, 14]            # wider and taller than the view: its edges never show as walls
       velocity: [0, -1, 0]
       speed: [0, 0.15]
       color: [0.9, 0.92, 1.0]
