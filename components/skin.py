@@ -1,4 +1,4 @@
-"""Skin: a mesh deformed by bones with linear blend skinning."""
+"""Skin: a mesh deformed by bones with linear blend or dual-quaternion skinning."""
 
 from __future__ import annotations
 
@@ -7,7 +7,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml as _yaml
 
-from ecs_anim.schema import INVALID, AnyValue, Array, Float, Int, List, Record, Str, did_you_mean
+from ecs_anim.schema import INVALID, AnyValue, Array, Enum, Float, Int, List, Record, Str, did_you_mean
+
+METHODS = ("linear", "dual_quaternion")
+"""How a skin blends its bones (``skin: {method: ...}``, systems/skinning/deform.py)."""
 
 
 def _check_skin(value, nodes, node, where):
@@ -45,9 +48,13 @@ SKIN_SCHEMA = Record(
                                 "order; each row needs a positive sum; rows are normalised (default: automatic)"),
         "max_influences": Int(default=None, min=1, doc="keep the k largest weights of each vertex (ties: the "
                               "earlier bone) and renormalise; more than B means B"),
+        "method": Enum(METHODS, default="linear", doc="linear: blend the bones' matrices (linear blend skinning, "
+                       "fast; a joint bent far pinches and a twist collapses); dual_quaternion: blend their rigid "
+                       "motions as unit dual quaternions (Blender's Preserve Volume): a bent joint keeps its "
+                       "thickness"),
     },
     validate=_check_skin,
-    doc="deforms the mesh: of the same entity by linear blend skinning of the bones it names",
+    doc="deforms the mesh: of the same entity by linear blend (or dual-quaternion) skinning of the bones it names",
 )
 
 
@@ -62,6 +69,8 @@ class Skin:
     bone_names     : list[str], their names
     max_distance   : metres, reach of a bone for automatic weights
     max_influences : int or None; at most this many non-zero weights per vertex
+    method         : "linear" (blend the bones' matrices) or "dual_quaternion" (their rigid
+                     motions, as unit dual quaternions: systems/skinning/deform.py)
     weights        : (V, B) float32, rows sum to 1; automatic unless given in YAML
     rest_positions : (V, 3) float32, metres, the mesh at time 0
     rest_normals   : (V, 3) float32, unit
@@ -73,6 +82,7 @@ class Skin:
     bone_names: list[str] = field(default_factory=list)
     max_distance: float = 1.0
     max_influences: int | None = None
+    method: str = "linear"
     weights: np.ndarray | None = None
     rest_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     rest_normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
@@ -102,7 +112,7 @@ class Skin:
     @classmethod
     def from_yaml(cls, value: dict, ctx) -> "Skin":
         skin = cls(bone_names=list(value["bones"]), max_distance=value["max_distance"],
-                   max_influences=value["max_influences"])
+                   max_influences=value["max_influences"], method=value["method"])
         if value["weights"] is not None:
             skin.weights = np.asarray(value["weights"], dtype=np.float32)
             skin.explicit_weights = True

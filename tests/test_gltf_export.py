@@ -73,7 +73,10 @@ def test_round_trip_agrees_at_samples_and_within_the_sampling_bound_between(tmp_
         names = sorted(original.names)
         node_names = [n["name"] for n in ref.doc["nodes"]]
         ours = ["back/" + n.replace("/", "_") for n in names]
-        skins = [n for n in names if original.try_component(original.entity(n), Skin) is not None]
+        # glTF skins blend linearly: a dual-quaternion skin (skin_box's right box) is exported
+        # with its weights but plays as linear blend, so only linear skins must round-trip
+        skins = [n for n in names if original.try_component(original.entity(n), Skin) is not None
+                 and original.component(n, Skin).method == "linear"]
         samplers = ref.doc["animations"][0]["samplers"]
         keys = {round(float(t), 9) for s in samplers for t in ref.read(s["input"])[:, 0]}
         worst, end = 0.0, max(keys)
@@ -142,7 +145,8 @@ def test_cli_export_refuses_what_it_cannot_write(tmp_path, capsys):
     assert main(["export", str(scene), "-o", str(tmp_path / "missing" / "x.glb")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert main(["export", str(scene), "-o", str(tmp_path / "x.glb")]) == 0
-    assert "1 skins" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "2 skins" in out and "'body_dq' is dual-quaternion skinned: glTF skins blend linearly" in out, out
     assert [p.name for p in tmp_path.iterdir()] == ["x.glb"], "no temporary file is left beside the output"
 
 

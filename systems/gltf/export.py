@@ -136,6 +136,9 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
                 inverseBindMatrices=buffer.accessor(_inverse_binds(app, skin, e).transpose(0, 2, 1).reshape(-1, 16),
                                                     "MAT4")))
             doc.nodes[index[e]].skin = len(doc.skins) - 1
+            if skin.method != "linear":  # glTF has only linear blend skinning
+                report.skipped.append(f"skin {app.name_of[e]!r} is {skin.method.replace('_', '-')} skinned: glTF "
+                                      "skins blend linearly, so a viewer shows its weights with linear blend")
         indices = buffer.accessor(np.asarray(mesh.triangles).reshape(-1), "SCALAR", UNSIGNED_INT,
                                   target=ELEMENT_ARRAY_BUFFER)
         doc.materials.append(pygltflib.Material(

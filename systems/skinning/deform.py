@@ -1,4 +1,5 @@
-"""Skinning: automatic weights once at load, then linear blend skinning of points and normals."""
+"""Skinning: automatic weights once at load, then linear blend (or dual-quaternion) skinning of
+points and normals."""
 
 from __future__ import annotations
 
@@ -185,8 +186,100 @@ def blend(skinning: np.ndarray, normal_skinning: np.ndarray, weights_t: np.ndarr
     np.divide(n, length, out=normals_out.T)
 
 
+# ---- dual-quaternion skinning (skin: {method: dual_quaternion}) ------------------------------
+def rotation_quaternions(rotations: np.ndarray) -> np.ndarray:
+    """(B, 4) unit quaternions (w, x, y, z) of rotation matrices (B, 3, 3), each from the largest
+    of its four diagonal combinations (Shepperd's method: never a division by a small number)."""
+    m = np.asarray(rotations, dtype=np.float64)
+    m00, m01, m02 = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    m10, m11, m12 = m[:, 1, 0], m[:, 1, 1], m[:, 1, 2]
+    m20, m21, m22 = m[:, 2, 0], m[:, 2, 1], m[:, 2, 2]
+    diagonals = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], 1)
+    root = np.sqrt(np.maximum(diagonals, 1e-300)) * 2  # 4 |q_i| for each case i
+    w = np.stack([root[:, 0] / 4, (m21 - m12) / root[:, 1], (m02 - m20) / root[:, 2], (m10 - m01) / root[:, 3]], 1)
+    x = np.stack([(m21 - m12) / root[:, 0], root[:, 1] / 4, (m01 + m10) / root[:, 2], (m02 + m20) / root[:, 3]], 1)
+    y = np.stack([(m02 - m20) / root[:, 0], (m01 + m10) / root[:, 1], root[:, 2] / 4, (m12 + m21) / root[:, 3]], 1)
+    z = np.stack([(m10 - m01) / root[:, 0], (m02 + m20) / root[:, 1], (m12 + m21) / root[:, 2], root[:, 3] / 4], 1)
+    case = np.argmax(diagonals, axis=1)[:, None]
+    q = np.concatenate([np.take_along_axis(c, case, 1) for c in (w, x, y, z)], axis=1)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def quaternion_matrices(q: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of unit quaternions (N, 4) (w, x, y, z)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], 1)
+
+
+def polar(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R, S) with A = R S for each (B, 3, 3) A: R the nearest rotation (polar decomposition,
+    by SVD; a reflection's last axis flipped), S = R^T A its stretch (the identity for a rigid bone)."""
+    u, _, vt = np.linalg.svd(matrices)
+    flip = np.linalg.det(u @ vt) < 0
+    u[flip, :, 2] *= -1
+    r = u @ vt
+    return r, np.transpose(r, (0, 2, 1)) @ matrices
+
+
+def dual_quaternions(skinning: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each bone's motion K_b (B, 4, 4) as a unit dual quaternion q_r + eps q_d, (B, 4) each
+    (q_d = t q_r / 2, t the translation as a pure quaternion), and its stretch S_b (B, 3, 3)
+    (K_b's 3x3 = R_b S_b), which dual quaternions cannot hold and is blended linearly."""
+    k = np.asarray(skinning, dtype=np.float64)
+    r, stretch = polar(k[:, :3, :3])
+    real = rotation_quaternions(r)
+    t = k[:, :3, 3]
+    w, v = real[:, :1], real[:, 1:]
+    dual = 0.5 * np.concatenate([-np.sum(t * v, axis=1, keepdims=True), w * t + np.cross(t, v)], axis=1)
+    return real, dual, stretch
+
+
+def blend_dual_quaternion(skinning: np.ndarray, weights: np.ndarray, rest: np.ndarray, rest_normals: np.ndarray,
+                          positions: np.ndarray, normals: np.ndarray) -> None:
+    """Dual-quaternion skinning (Kavan et al. 2008; Blender's Preserve Volume) of every vertex at
+    once, written into (V, 3) float32 ``positions`` and ``normals``.
+
+    Each vertex blends its bones' unit dual quaternions by its weights, each bone's taken on the
+    side (q or -q, the same motion) nearer its heaviest bone's, normalises the sum and applies
+    the rigid motion it stands for: P = R_v (S_v P0) + t_v, N = normalise(R_v S_v^-T N0), with
+    S_v = sum_b w_b S_b the linearly blended stretch (the identity for rigid bones, then
+    skipped). Where linear blend averages matrices, whose blend of two rotations is no rotation
+    and shrinks (a bent joint pinches, a twist collapses), this blends rotations themselves.
+    Vectorised over vertices (dense (V, B) weights), in float64.
+
+    skinning : (B, 4, 4) K_b in skin space; weights : (V, B) rows summing to 1;
+    rest, rest_normals : (V, 3).
+    """
+    real, dual, stretch = dual_quaternions(skinning)
+    w = np.asarray(weights, dtype=np.float64)
+    heaviest = np.argmax(w, axis=1)
+    sides = np.where(real @ real.T >= 0.0, 1.0, -1.0)[heaviest]  # (V, B): +1 where the bone's q is on the pivot's side
+    signed = w * sides
+    blended_real, blended_dual = signed @ real, signed @ dual
+    length = np.maximum(np.linalg.norm(blended_real, axis=1, keepdims=True), 1e-300)
+    blended_real, blended_dual = blended_real / length, blended_dual / length
+    rotation = quaternion_matrices(blended_real)
+    wr, vr = blended_real[:, :1], blended_real[:, 1:]
+    wd, vd = blended_dual[:, :1], blended_dual[:, 1:]
+    translation = 2.0 * (wr * vd - wd * vr + np.cross(vr, vd))
+    p0 = np.asarray(rest, dtype=np.float64)
+    n0 = np.asarray(rest_normals, dtype=np.float64)
+    if not np.allclose(stretch, np.eye(3), rtol=0.0, atol=1e-9):
+        blended_stretch = np.einsum("vb,bij->vij", w, stretch)
+        p0 = np.einsum("vij,vj->vi", blended_stretch, p0)
+        n0 = np.einsum("vji,vj->vi", np.linalg.inv(blended_stretch), n0)  # S_v^-T N0
+    positions[...] = np.einsum("vij,vj->vi", rotation, p0) + translation
+    n = np.einsum("vij,vj->vi", rotation, n0)
+    normals[...] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+
+
 class SkinningSystem(System):
-    """Deforms every Skin with linear blend skinning of its bones.
+    """Deforms every Skin with linear blend skinning of its bones (dual-quaternion skinning for a
+    skin whose ``method`` is dual_quaternion).
 
     Stage SKINNING, set SKINNING, after BONES. Reads Bone matrices, the BoneSpaces resource and the skin entity's Transform,
     writes Skin.positions/normals (skin space). On the first evaluation after each (re)build
@@ -225,6 +318,10 @@ class SkinningSystem(System):
                 nm0_inv = np.array([b.nm0_inv for b in bones])
                 k = g @ m0_inv @ skin.skin_pose
                 nk = g_normal @ nm0_inv @ skin.skin_pose_inv[:3, :3].T
+            if skin.method == "dual_quaternion":
+                blend_dual_quaternion(k, skin.weights, skin.rest_positions, skin.rest_normals, skin.positions,
+                                      skin.normals)
+                continue
             if skin.influence_bones is not None:
                 blend_top_k(k, nk, skin.influence_bones, skin.influence_weights, skin.rest_positions,
                             skin.rest_normals, skin.positions, skin.normals)
