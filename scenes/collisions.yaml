@@ -7,6 +7,10 @@ timestep_ms: 10
 duration: 8
 camera: {eye: [0, 3, 9], target: [0, 1.2, 0], fov: 50}
 entities:
+  - name: floor             # a floor to stand on, so contact and shadows read
+    transform: {translation: [0, -0.01, 0]}   # just below the grid, so the two do not z-fight
+    mesh: {primitive: plane, size: [8, 8]}
+    material: {color: [0.3, 0.31, 0.34], shininess: 0}
   - name: ground
     collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0.3, friction: 0.2}
   - name: ball

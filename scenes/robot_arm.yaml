@@ -7,7 +7,12 @@ timestep_ms: 10
 duration: 4
 camera: {eye: [4, 3, 6], target: [0, 1.5, 0], fov: 45}
 entities:
+  - name: ground            # a floor to stand on, so contact and shadows read
+    transform: {translation: [0, -0.01, 0]}   # just below the grid, so the two do not z-fight
+    mesh: {primitive: plane, size: [6, 6]}
+    material: {color: [0.3, 0.31, 0.34], shininess: 0}
   - name: base
+    transform: {translation: [0, 0.15, 0]}   # on the floor: a cylinder is centred on its origin
     mesh: {primitive: cylinder, radius: 0.6, height: 0.3}
     material: {color: [0.3, 0.3, 0.35]}
     variation:

@@ -6,7 +6,7 @@
 seed: 3
 timestep_ms: 10
 duration: 4
-camera: {eye: [3.5, 2.6, 6.5], target: [0.3, 1.0, 0], fov: 50}
+camera: {eye: [2.9, 2.3, 5.3], target: [0.1, 0.85, -0.4], fov: 50}
 lights:
   - {direction: [-1, -2, -1], color: [1, 0.95, 0.9], intensity: 0.6}
 entities:
@@ -21,7 +21,7 @@ entities:
     material: {color: [0.8, 0.3, 0.2]}
     collider: {sphere: {center: [0, 0, 0], radius: 0.35}, restitution: 0.5, friction: 0.05}
   - name: arm_base
-    transform: {translation: [2, 0, -1]}
+    transform: {translation: [2, 0.1, -1]}   # on the floor: a cylinder is centred on its origin
     mesh: {primitive: cylinder, radius: 0.4, height: 0.2}
     material: {color: [0.3, 0.3, 0.35]}
     variation:

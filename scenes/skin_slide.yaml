@@ -6,6 +6,10 @@ timestep_ms: 10
 duration: 4
 camera: {eye: [0, 2.5, 9], target: [1, 1, 0], fov: 45}
 entities:
+  - name: ground            # a floor to stand on, so contact and shadows read
+    transform: {translation: [0, -0.01, 0]}   # just below the grid, so the two do not z-fight
+    mesh: {primitive: plane, size: [8, 4]}
+    material: {color: [0.3, 0.31, 0.34], shininess: 0}
   - name: cube
     transform: {translation: [0, 1, 0]}   # the 2 m cube standing on the ground
     mesh: {primitive: box, size: [2, 2, 2], subdivide: 3}
