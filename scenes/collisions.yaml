@@ -7,6 +7,10 @@ timestep_ms: 10
 duration: 8
 camera: {eye: [0, 3, 9], target: [0, 1.2, 0], fov: 50}
 entities:
+  - name: floor             # a floor to stand on, so contact and shadows read
+    transform: {translation: [0, -0.01, 0]}   # just below the grid, so the two do not z-fight
+    mesh: {primitive: plane, size: [8, 8]}
+    material: {color: [0.3, 0.31, 0.34], shininess: 0}
   - name: ground
     collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}, restitution: 0.3, friction: 0.2}
   - name: ball
@@ -29,8 +33,9 @@ entities:
       speed: [0, 1.2]
       color: [0.2, 0.5, 0.9]
       color_variation: [0.2, 0.3, 0.1]
-      age: [2, 5]
+      age: [2, 5]                    # lives about 2.2 s: up, off the ball, down and a skid
       mass: 0.01
+      prewarm: 3                     # seconds simulated before t = 0: a steady jet from the first frame
     forces:
       - constant: [0, -0.098, 0]     # gravity on 10 g
       - drag: 0.0005
