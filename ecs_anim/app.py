@@ -87,6 +87,8 @@ class App:
         self.seed = 0
         self.scene = None
         self.clock = Clock()
+        self._between = None  # between two steps: the snapshot of the step before (advance_to)
+        self._simulating: bool | None = None  # simulates(), once per (re)build
         self.profile: dict[str, list[float]] | None = None
         self._build_cache: dict = {}
         self.transforms = None  #: every entity's transform, one row each: the core plugin's TransformTable
@@ -420,6 +422,7 @@ class App:
         self.transforms = self._fresh_transforms()  # Transforms kept from before keep their values
         c = self.clock
         c.time, c.steps, c.accumulator, c.origin_time, c.origin_steps = 0.0, 0, 0.0, 0.0, 0
+        self._between, self._simulating = None, None
         if self.scene is not None:
             build_world(self, self.scene)
         for system in self.systems:
@@ -456,25 +459,86 @@ class App:
                 system.process(dt)
                 self.profile.setdefault(type(system).__name__, []).append(_time.perf_counter() - start)
 
+    def simulates(self) -> bool:
+        """Whether a step carries state that the time alone does not give: some stepped system's
+        ``simulates()`` (particles). Without one, every time is evaluated at once, with no steps
+        (docs/architecture.md, time). Asked once per (re)build."""
+        if self._simulating is None:
+            self._simulating = any(system.simulates() for system in self.stepped_systems)
+        return self._simulating
+
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` fixed steps of ``clock.timestep``."""
-        for _ in range(n):
-            self.clock.steps += 1
-            # time from a count, not a running sum, so 100 steps of 10 ms are exactly 1 s
-            c = self.clock
-            c.time = c.origin_time + (c.steps - c.origin_steps) * c.timestep
-            self._run_stages(self.clock.timestep)
+        """Advance ``n`` fixed steps of ``clock.timestep`` (from the step at or before the clock's
+        time, when it stands between two steps). A run of over ``frames.PROGRESS_AFTER`` seconds
+        says how far it is on stderr."""
+        from .frames import StepProgress
+
+        self._settle()
+        c = self.clock
+        progress = StepProgress(n, c.origin_time + (c.steps + n - c.origin_steps) * c.timestep) if n > 1 else None
+        try:
+            for i in range(n):
+                c.steps += 1
+                # time from a count, not a running sum, so 100 steps of 10 ms are exactly 1 s
+                c.time = c.origin_time + (c.steps - c.origin_steps) * c.timestep
+                self._run_stages(c.timestep)
+                if progress is not None and not i & 63:
+                    progress(i + 1, c.time)
+        finally:
+            if progress is not None:
+                progress.close()
 
     def advance_to(self, t: float) -> None:
-        """Reach time t in fixed steps of the current timestep: from time 0 that is
-        round(t / timestep) steps (docs/architecture.md, time); after a timestep change, the steps since the
-        change are counted from the time it happened. An earlier t restarts from time 0."""
+        """Put the App in its state at time t (t < 0 is 0), evaluated at t itself
+        (docs/architecture.md, time): a scene with nothing to simulate (``simulates()``) is
+        evaluated at t at once, with no steps; otherwise the fixed steps go to the last step at
+        or before t (after a timestep change, counted from the time of the change; an earlier t
+        restarts from time 0) and, where t falls between two steps, one shorter step of the
+        remainder reaches t. That state is a view: the next step or advance starts again from
+        the step before it, so the steps, and what they give, never depend on the times asked."""
         c = self.clock
-        target = c.origin_steps + int(round((t - c.origin_time) / c.timestep))
+        t = max(float(t), 0.0)
+        self._settle()
+        if not self.simulates():  # every stepped system is a function of the time: no steps
+            if t < c.origin_time:
+                c.origin_time, c.origin_steps = 0.0, 0
+            c.steps = c.origin_steps + _grid_steps(t - c.origin_time, c.timestep)
+            c.time = t
+            self._run_stages(0.0)
+            return
+        target = c.origin_steps + _grid_steps(t - c.origin_time, c.timestep)
         if target < c.steps:
             self.restart()
-            target = int(round(t / c.timestep))
+            target = _grid_steps(t, c.timestep)
         self.step(target - c.steps)
+        if t - c.time > 1e-9 * c.timestep:
+            self._between_steps(t)
+
+    def _between_steps(self, t: float) -> None:
+        """The state at t, between the step just taken and the next one: one step of the
+        remainder from a snapshot of this step, which ``_settle`` puts back before stepping on."""
+        c = self.clock
+        grid = self.snapshot()
+        saved = (c.timestep, c.origin_time, c.origin_steps, c.steps)
+        c.origin_time, c.origin_steps, c.timestep = c.time, c.steps, t - c.time
+        c.steps, c.time = c.steps + 1, t
+        try:
+            self._run_stages(c.timestep)
+        except BaseException:
+            self._between = grid
+            self._settle()
+            raise
+        c.timestep, c.origin_time, c.origin_steps, c.steps = saved
+        self._between = grid
+
+    def _settle(self) -> None:
+        """Back from a time between two steps to the step before it (playback state kept)."""
+        grid = self._between
+        if grid is not None:
+            c = self.clock
+            kept = (c.playing, c.accumulator, c.duration)
+            self.restore(grid)
+            c.playing, c.accumulator, c.duration = kept
 
     def render(self) -> None:
         """Run the RENDER stage once (a drawn frame)."""
@@ -487,9 +551,13 @@ class App:
         """The simulated state now, as an immutable :class:`ecs_anim.snapshot.Snapshot` (world,
         systems, clock); ``restore`` it any number of times, in this App or in another that
         loaded the same scene file. Stepping after a restore gives, byte for byte, what
-        stepping on from the snapshot's time would have."""
+        stepping on from the snapshot's time would have. Between two steps (``advance_to`` a
+        time off the steps) it is the state of the step before; ``advance_to`` the time again
+        after restoring it."""
         from .snapshot import take
 
+        if self._between is not None:  # between two steps: the simulated state is the step's before
+            return self._between
         return take(self)
 
     def restore(self, snapshot) -> None:
@@ -497,6 +565,7 @@ class App:
         another scene file, or taken with other systems, raises ValueError."""
         from .snapshot import restore
 
+        self._between = None
         restore(self, snapshot)
 
     def play(self) -> None:
@@ -512,6 +581,7 @@ class App:
         """Change the fixed step; time already simulated stays."""
         if not ms > 0:
             raise ValueError(f"timestep must be positive, got {ms} ms")
+        self._settle()
         self.clock.origin_time, self.clock.origin_steps = self.clock.time, self.clock.steps
         self.clock.timestep = ms / 1000.0
 
@@ -529,22 +599,35 @@ class App:
 
     def update(self, real_seconds: float, max_steps: int = 1000) -> int:
         """Play mode: turn elapsed real time into whole fixed steps; returns steps taken.
-        At ``duration`` playback loops back to time 0."""
-        if not self.clock.playing:
+        At ``duration`` playback loops back to time 0. A scene with nothing to simulate is then
+        shown at the exact time (the steps' time plus the time not yet stepped)."""
+        c = self.clock
+        if not c.playing:
             return 0
-        self.clock.accumulator += real_seconds
+        self._settle()
+        c.accumulator += real_seconds
         taken = 0
-        while self.clock.accumulator >= self.clock.timestep and taken < max_steps:
-            self.clock.accumulator -= self.clock.timestep
-            if self.clock.duration is not None and self.clock.time + self.clock.timestep > self.clock.duration + 1e-9:
+        while c.accumulator >= c.timestep and taken < max_steps:
+            c.accumulator -= c.timestep
+            stepped = c.origin_time + (c.steps - c.origin_steps) * c.timestep  # not the shown time
+            if c.duration is not None and stepped + c.timestep > c.duration + 1e-9:
                 self.restart()
-                self.clock.playing = True
+                c.playing = True
             else:
                 self.step()
             taken += 1
         if taken == max_steps:
-            self.clock.accumulator = 0.0  # too slow to keep up: drop time rather than spiral
+            c.accumulator = 0.0  # too slow to keep up: drop time rather than spiral
+        if c.accumulator > 0.0 and not self.simulates():
+            self.advance_to(c.origin_time + (c.steps - c.origin_steps) * c.timestep + c.accumulator)  # no steps
         return taken
+
+
+def _grid_steps(t: float, timestep: float) -> int:
+    """Fixed steps of ``timestep`` at or before ``t`` (>= 0), with a hair of tolerance so that
+    a time written as 0.3 is the 30th step of 10 ms, not the 29th."""
+    steps = _np.floor(t / timestep + 1e-9)
+    return int(min(max(steps, 0.0), 2.0 ** 62))  # a time too far to step to (1e308 s) counts no more
 
 
 def load_plugin_class(path: str):

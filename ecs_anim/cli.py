@@ -239,7 +239,7 @@ def cmd_inspect(args) -> int:
     if args.cache:
         return _command("ecs_anim.systems.bake.commands:inspect_cache")(args)
     app = _load(args.scene)
-    refused = check_steps("inspect", "--time", args.time, app.clock.timestep)
+    refused = check_steps("inspect", "--time", args.time, app)
     if refused:
         print(refused, file=sys.stderr)
         return EXIT_BAD_INPUT

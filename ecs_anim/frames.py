@@ -4,6 +4,8 @@ a run of hours at once, the times of a frame range and the video formats."""
 from __future__ import annotations
 
 import math
+import sys as _sys
+import time as _time
 
 import numpy as _np
 
@@ -30,14 +32,61 @@ VIDEO_SUFFIXES = tuple(VIDEO_FORMATS)
 """Outputs written through imageio-ffmpeg."""
 
 
-def check_steps(command: str, option: str, t: float, timestep: float) -> str | None:
-    """Why reaching time ``t`` from 0 is refused, or None when it is within MAX_STEPS."""
+def check_steps(command: str, option: str, t: float, app) -> str | None:
+    """Why reaching time ``t`` from 0 is refused, or None: a time that is not finite, or more than
+    MAX_STEPS fixed steps of a scene that simulates (``app``: the App, or its timestep in
+    seconds for a scene that is taken to simulate). A scene with nothing to simulate answers
+    any finite time without stepping."""
+    if not math.isfinite(t):
+        return f"{command}: {option} must be a finite number of seconds, got {t:g}"
+    if hasattr(app, "clock"):
+        if not app.simulates():
+            return None
+        timestep = app.clock.timestep
+    else:
+        timestep = app
     steps = t / timestep  # may be inf (--time 1e308): compare before rounding
     if steps < MAX_STEPS + 0.5:
         return None
     count = f"{round(steps):,}" if steps < 1e15 else f"{steps:.3g}" if math.isfinite(steps) else "over 1e+308"
     return (f"{command}: {option} {t:g} s takes {count} steps of {timestep * 1000:g} ms; at most {MAX_STEPS:,} "
             f"steps are allowed ({MAX_STEPS * timestep:g} s at this timestep)")
+
+
+PROGRESS_AFTER = 2.0
+"""Seconds a run of steps goes on before it says how far it is on stderr (None: never)."""
+
+
+class StepProgress:
+    """The progress of ``App.step(n)`` on stderr, once it has run PROGRESS_AFTER seconds: the
+    simulated time reached, the share of the steps and the time left, rewritten in place on a
+    terminal (every few seconds as a line of its own elsewhere). ``close()`` ends the line, so
+    Ctrl-C's message starts on a line of its own."""
+
+    def __init__(self, total: int, end: float):
+        self.total, self.end = total, end
+        self.start = _time.perf_counter()
+        self.shown = 0.0  # when it last wrote (0: never)
+
+    def __call__(self, done: int, time: float) -> None:
+        if PROGRESS_AFTER is None:
+            return
+        now = _time.perf_counter()
+        elapsed = now - self.start
+        tty = _sys.stderr.isatty()
+        if elapsed < PROGRESS_AFTER or now - self.shown < (0.25 if tty else 5.0):
+            return
+        left = elapsed * (self.total - done) / max(done, 1)
+        text = (f"simulating: t = {time:.4g} of {self.end:.4g} s, {100 * done / self.total:.0f}% "
+                f"({done:,} of {self.total:,} steps), about {left:.0f} s left")
+        _sys.stderr.write(f"\r{text}\x1b[K" if tty else text + "\n")
+        _sys.stderr.flush()
+        self.shown = now
+
+    def close(self) -> None:
+        if self.shown and _sys.stderr.isatty():
+            _sys.stderr.write("\n")
+            _sys.stderr.flush()
 
 
 def frame_times(start: float, end: float, fps: float) -> _np.ndarray:
@@ -61,7 +110,7 @@ def load_frames(command: str, args):
     from .app import App
 
     app = App().load(args.scene)
-    refused = check_steps(command, "--end", args.end, app.clock.timestep)
+    refused = check_steps(command, "--end", args.end, app)
     if refused:
         return None, None, refused
     return app, frame_times(float(args.start or 0.0), args.end, args.fps), None

@@ -54,6 +54,14 @@ class System:
     def process(self, dt: float) -> None:  # pragma: no cover - abstract
         raise TypeError(f"{type(self).__name__} must implement process(dt)")
 
+    def simulates(self) -> bool:
+        """Whether this system's state at time t depends on the steps taken to reach it (a
+        simulation: particles), after ``reset()``. A system whose ``process`` at any clock time
+        gives that time's state by itself (keyframes, world matrices, bones, skins) returns
+        False, so the App evaluates it at any time without stepping (docs/architecture.md,
+        time). The default, True, is always safe."""
+        return True
+
     def query(self, *component_types):
         """``self.app.query``: ``(entity, a)`` for one type, ``(entity, (a, b))`` for several."""
         return self.app.query(*component_types)

@@ -40,9 +40,10 @@ def test_space_toggles_play_and_only_playing_advances(controls):
     app = controls.app
     assert app.update(0.05) == 0 and app.clock.time == 0.0, "paused: real time must not advance the simulation"
     assert controls.press("space") == "toggle_play" and app.clock.playing
-    # 55 ms of real time at a 10 ms step: exactly 5 whole steps, 5 ms carried over
+    # 55 ms of real time at a 10 ms step: exactly 5 whole steps, 5 ms carried over; a scene with
+    # nothing to simulate is shown at the real time itself (docs/architecture.md, time)
     assert app.update(0.055) == 5
-    assert app.clock.time == pytest.approx(0.05)
+    assert app.clock.steps == 5 and app.clock.time == pytest.approx(0.055)
     controls.press("space")
     assert not app.clock.playing
     assert app.update(1.0) == 0
@@ -139,10 +140,11 @@ def test_brackets_scale_real_time_not_the_timestep(controls):
         speeds.append(controls.speed)
     assert speeds == [2, 4, 4, 2, 1, 0.5, 0.25, 0.25], "] doubles up to 4x, [ halves down to 0.25x"
     assert app.clock.timestep == pytest.approx(0.01), "the speed never changes the timestep"
-    # 0.25x: 0.21 s of real time is 0.0525 s simulated: 5 steps of 10 ms, 2.5 ms carried over
-    assert controls.advance(0.21) == 5 and app.clock.time == pytest.approx(0.05)
+    # 0.25x: 0.21 s of real time is 0.0525 s simulated: 5 steps of 10 ms, 2.5 ms carried over (and
+    # shown: nothing to simulate here, so the keys are evaluated at the time itself)
+    assert controls.advance(0.21) == 5 and app.clock.time == pytest.approx(0.0525)
     controls.speed = 4.0  # 0.1 s real: 0.4 s simulated + the 2.5 ms carried = 40 steps
-    assert controls.advance(0.1) == 40 and app.clock.time == pytest.approx(0.45)
+    assert controls.advance(0.1) == 40 and app.clock.time == pytest.approx(0.4525)
 
 
 def test_left_steps_back_to_a_fresh_runs_state(controls):

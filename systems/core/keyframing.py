@@ -36,6 +36,9 @@ class KeyframingSystem(System):
 
     stage = stages.KEYFRAMING
 
+    def simulates(self) -> bool:
+        return False  # a function of the clock's time alone: evaluated at any time without steps
+
     def __init__(self) -> None:
         self._channels = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), [])
         self._orientations: list[tuple] = []  # (group of orientation curves, entities (m,))

@@ -25,6 +25,9 @@ class TransformPropagationSystem(System):
 
     stage = stages.KEYFRAMING
 
+    def simulates(self) -> bool:
+        return False  # a function of the clock's time alone: evaluated at any time without steps
+
     def __init__(self) -> None:
         self._version = -1  # the table version the plan below was made for
         self._rows, self._rows_version = np.zeros(0, dtype=np.int64), None

@@ -28,6 +28,9 @@ class GltfAnimationSystem(System):
 
     stage = stages.KEYFRAMING
 
+    def simulates(self) -> bool:
+        return False  # a function of the clock's time alone: evaluated at any time without steps
+
     def __init__(self) -> None:
         self._groups: list[tuple] = []  # (times, values, interpolation, path, entities (m,))
         self._targets: list[np.ndarray] = []  # per group: lines of the table's trs, as (rows * 3, 3)

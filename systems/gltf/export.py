@@ -98,6 +98,8 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
                           scenes=[pygltflib.Scene(nodes=[])], nodes=[], meshes=[], materials=[], skins=[],
                           accessors=[], bufferViews=[], animations=[])
     buffer = _Buffer(doc)
+    binds, spaces = shared_binds(app, [(e, skin) for e in entities if (skin := app.try_component(e, Skin)) is not None
+                                       and skin.bones and skin.weights is not None], report)
     for e in entities:
         t = app.try_component(e, Transform)
         rotation = t.orientation if t.orientation is not None else _quaternions(t.rotation)
@@ -117,11 +119,17 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
         color = material.color if material is not None else np.array([0.8, 0.8, 0.8])
         shininess = material.shininess if material is not None else 32.0
         skin = app.try_component(e, Skin)
-        positions = skin.rest_positions if skin is not None and skin.bones else mesh.vertices
+        positions, normals = mesh.vertices, mesh.normals
+        if skin is not None and skin.bones:
+            positions, normals = skin.rest_positions, skin.rest_normals
+            if e in spaces:  # into the space the shared inverse binds read (docs/rendering.md, glTF export)
+                space = spaces[e]
+                positions = positions @ space[:3, :3].T + space[:3, 3]
+                normals = normals @ np.linalg.inv(space[:3, :3])
+                normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
         attributes = pygltflib.Attributes(
             POSITION=buffer.accessor(positions, "VEC3", target=ARRAY_BUFFER, bounds=True),
-            NORMAL=buffer.accessor(skin.rest_normals if skin is not None and skin.bones else mesh.normals, "VEC3",
-                                   target=ARRAY_BUFFER))
+            NORMAL=buffer.accessor(normals, "VEC3", target=ARRAY_BUFFER))
         if mesh.colors is not None:
             attributes.COLOR_0 = buffer.accessor(mesh.colors, "VEC3", target=ARRAY_BUFFER)
             color = np.ones(3)
@@ -133,8 +141,8 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
             attributes.WEIGHTS_0 = buffer.accessor(weights, "VEC4", target=ARRAY_BUFFER)
             doc.skins.append(pygltflib.Skin(
                 joints=[index[b] for b in skin.bones],
-                inverseBindMatrices=buffer.accessor(_inverse_binds(app, skin, e).transpose(0, 2, 1).reshape(-1, 16),
-                                                    "MAT4")))
+                inverseBindMatrices=buffer.accessor(_skin_binds(app, skin, e, binds, spaces).transpose(0, 2, 1)
+                                                    .reshape(-1, 16), "MAT4")))
             doc.nodes[index[e]].skin = len(doc.skins) - 1
         indices = buffer.accessor(np.asarray(mesh.triangles).reshape(-1), "SCALAR", UNSIGNED_INT,
                                   target=ELEMENT_ARRAY_BUFFER)
@@ -178,6 +186,9 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
     if end is None:
         end = app.clock.duration or max(last_key, skeleton_end)
     report.exact = len(channels)
+    frames = _grid(fps, end)
+    channels = [(node, name, *on_frames(key_times, values, interpolation, name == "rotation", frames))
+                for node, name, key_times, values, interpolation in channels]
     grids: dict[bytes, np.ndarray] = {}  # one time grid (and accessor) per distinct key times
     for e, name, spline in curves:  # evaluated where they are keyed and on the fps grid, not stepped
         if spline.times.tobytes() not in grids:
@@ -190,7 +201,7 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
         channels.append((index[e], name, key_times, values, "LINEAR"))
         exact.add((e, name))
         report.sampled += 1
-    times, trs = _sample(app, entities, fps, end)
+    times, trs = _sample(app, entities, frames)
     report.frames = len(times)
     if len(times) > 1:
         for k, e in enumerate(entities):
@@ -206,13 +217,14 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
                 report.sampled += 1
     if channels:
         animation = pygltflib.Animation(name="scene", samplers=[], channels=[])
-        inputs: dict[int, int] = {}
+        inputs: dict[bytes, int] = {}  # one input accessor per distinct key times
         for node, name, key_times, values, interpolation in channels:
-            if id(key_times) not in inputs:
-                inputs[id(key_times)] = buffer.accessor(key_times, "SCALAR", bounds=True)
+            key = np.asarray(key_times, dtype=np.float32).tobytes()
+            if key not in inputs:
+                inputs[key] = buffer.accessor(key_times, "SCALAR", bounds=True)
             width = values.shape[-1]
             output = buffer.accessor(values.reshape(-1, width), f"VEC{width}")
-            animation.samplers.append(pygltflib.AnimationSampler(input=inputs[id(key_times)], output=output,
+            animation.samplers.append(pygltflib.AnimationSampler(input=inputs[key], output=output,
                                                                  interpolation=interpolation))
             animation.channels.append(pygltflib.AnimationChannel(
                 sampler=len(animation.samplers) - 1, target=pygltflib.AnimationChannelTarget(node=node, path=name)))
@@ -289,28 +301,125 @@ def _inverse_binds(app, skin, entity: int) -> np.ndarray:
     return out
 
 
-def _sample(app, entities: list[int], fps: float, end: float) -> tuple[np.ndarray, np.ndarray]:
-    """Times (F,) on the simulation's steps from 0 to ``end`` about ``fps`` apart (always ``end``
-    itself), and every entity's local TRS there: per time, per entity, (translation (3,), rotation
-    (3,) degrees or its orientation (4,) quaternion, scale (3,))."""
+def shared_binds(app, skins: list, report: ExportReport) -> tuple[dict, dict]:
+    """One inverse bind matrix per joint for every skin that uses it (Blender's armature keeps
+    one rest pose per bone; a joint bound from two places would move one of its meshes), and per
+    skin the matrix C that takes its rest vertices into the space those matrices read.
+
+    A skin's own inverse binds I_b map its mesh space to each joint's frame; with W its entity's
+    world matrix at the bind, J_b = I_b W^-1 maps the world to joint b, the same for every skin
+    bound at one pose, so the shared binds are J_b and C = W (the vertices are written in world
+    space at the bind). A skin whose binds disagree with those already taken (a glTF file's own,
+    bound elsewhere) takes C = J_b^-1 I_b when that one matrix serves all its joints, else keeps
+    its own binds (valid glTF, which Blender may show apart: said in the report).
+    Returns ({joint entity: (4, 4)}, {skin entity: C (4, 4)}); a skin not in the second keeps its
+    own binds and vertices."""
+    binds: dict[int, np.ndarray] = {}
+    spaces: dict[int, np.ndarray] = {}
+    for e, skin in skins:
+        own = _inverse_binds(app, skin, e)
+        world, world_inverse = skin.skin_pose, skin.skin_pose_inv
+        if world is None or world_inverse is None:
+            continue
+        candidate = own @ world_inverse
+        taken = [i for i, b in enumerate(skin.bones) if b in binds]
+        space = world
+        if taken and not all(np.allclose(binds[skin.bones[i]], candidate[i], rtol=0, atol=1e-6) for i in taken):
+            space = np.linalg.inv(binds[skin.bones[taken[0]]]) @ own[taken[0]]
+            if not all(np.allclose(binds[skin.bones[i]] @ space, own[i], rtol=0, atol=1e-6) for i in taken):
+                report.skipped.append(f"{app.name_of[e]}: bound to its joints otherwise than another skin (own "
+                                      "inverse binds kept; a reader with one rest pose per bone may move it)")
+                continue
+            candidate = own @ np.linalg.inv(space)
+        for i, b in enumerate(skin.bones):
+            binds.setdefault(b, candidate[i])
+        spaces[e] = space
+    return binds, spaces
+
+
+def _skin_binds(app, skin, entity: int, binds: dict, spaces: dict) -> np.ndarray:
+    """(B, 4, 4) the inverse bind matrices written for a skin: the shared ones (``shared_binds``)
+    or, for a skin that keeps its own, its own."""
+    if entity not in spaces:
+        return _inverse_binds(app, skin, entity)
+    out = np.array([binds[b] for b in skin.bones])
+    out[:, 3] = (0.0, 0.0, 0.0, 1.0)  # exactly affine (a reader checks the last row)
+    return out
+
+
+def _sample(app, entities: list[int], times: np.ndarray) -> tuple[np.ndarray, list]:
+    """Every entity's local TRS at each of ``times`` (the App evaluated at each time itself):
+    per time, per entity, (translation (3,), rotation (3,) degrees or its orientation (4,)
+    quaternion, scale (3,))."""
     from ecs_anim.components.transform import Transform
 
-    wanted = _grid(fps, end)
-    times, rows = [], []
+    rows = []
     transforms = [app.try_component(e, Transform) for e in entities]
-    for t in wanted:
+    for t in times:
         app.advance_to(float(t))
-        if times and app.clock.time <= times[-1]:
-            continue
-        times.append(app.clock.time)
         rows.append([(t.translation.copy(), t.rotation.copy() if t.orientation is None else t.orientation.copy(),
                       t.scale.copy()) for t in transforms])
-    return np.array(times), rows
+    return np.asarray(times, dtype=np.float64), rows
+
+
+def on_frames(times: np.ndarray, values: np.ndarray, interpolation: str, rotation: bool,
+              frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
+    """The same channel with a key at every frame time between its first and last key, so that
+    a reader that interpolates otherwise than glTF says reads every frame as written (Blender
+    lerps quaternion components where glTF slerps, and gives CUBICSPLINE keys automatic handles,
+    dropping their tangents). Exact for a glTF reader: a LINEAR segment (a slerp for rotations)
+    split at a point of it, and a CUBICSPLINE (Hermite) segment split with the value and
+    derivative there, are the same curve. STEP channels are kept as they are."""
+    times = np.asarray(times, dtype=np.float64)
+    inside = frames[(frames > times[0]) & (frames < times[-1])]
+    if interpolation == "STEP" or not len(inside):
+        return times, values, interpolation
+    near = np.clip(np.searchsorted(times, inside), 1, len(times) - 1)
+    gap = np.minimum(np.abs(inside - times[near - 1]), np.abs(times[near] - inside))
+    new = np.union1d(times, inside[gap > 1e-9 * max(1.0, float(times[-1]))])  # a frame on a key is that key
+    if interpolation == "CUBICSPLINE":
+        return new, _split_hermite(times, np.asarray(values, dtype=np.float64), new), interpolation
+    values = np.asarray(values, dtype=np.float64)
+    k = np.clip(np.searchsorted(times, new, side="right") - 1, 0, len(times) - 2)
+    s = np.clip((new - times[k]) / (times[k + 1] - times[k]), 0.0, 1.0)[:, None]
+    a, b = values[k], values[k + 1]
+    if not rotation:
+        return new, a + s * (b - a), interpolation
+    b = np.where(np.sum(a * b, axis=1, keepdims=True) < 0, -b, b)  # the shorter way, as glTF slerps
+    cos = np.clip(np.sum(a * b, axis=1, keepdims=True), -1.0, 1.0)
+    angle = np.arccos(cos)
+    sin = np.sin(angle)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        wa = np.where(sin > 1e-9, np.sin((1 - s) * angle) / sin, 1 - s)
+        wb = np.where(sin > 1e-9, np.sin(s * angle) / sin, s)
+    q = wa * a + wb * b
+    return new, _continuous_quaternions(q / np.linalg.norm(q, axis=1, keepdims=True)), interpolation
+
+
+def _split_hermite(times: np.ndarray, keys: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """(N, 3, D) CUBICSPLINE keys at ``new`` (a superset of ``times``) of the Hermite curve with
+    keys (K, 3, D) (in-tangent, value, out-tangent, per second): the old keys kept, each new one
+    the curve's value and derivative there (in = out: the cubic is smooth inside a segment)."""
+    k = np.clip(np.searchsorted(times, new, side="right") - 1, 0, len(times) - 2)
+    dt = (times[k + 1] - times[k])[:, None]
+    s = np.clip((new - times[k]) / dt[:, 0], 0.0, 1.0)[:, None]
+    p0, m0, p1, m1 = keys[k, 1], keys[k, 2] * dt, keys[k + 1, 1], keys[k + 1, 0] * dt
+    value = (2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * m0 + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * m1
+    slope = ((6 * s**2 - 6 * s) * p0 + (3 * s**2 - 4 * s + 1) * m0 + (-6 * s**2 + 6 * s) * p1
+             + (3 * s**2 - 2 * s) * m1) / dt
+    out = np.stack([slope, value, slope], axis=1)
+    old = np.searchsorted(new, times)  # the original keys, with their own (possibly broken) tangents
+    out[old] = keys
+    return out
 
 
 def _grid(fps: float, end: float) -> np.ndarray:
-    """Times 0, 1/fps, 2/fps, ... and ``end`` itself (just 0 when ``end`` is 0)."""
-    return np.unique(np.append(np.arange(0.0, end, 1.0 / fps), end)) if end > 0 else np.zeros(1)
+    """The frame times i / fps up to ``end`` (the render command's, ``frames.frame_times``) and
+    ``end`` itself (just 0 when ``end`` is 0)."""
+    from ecs_anim.frames import frame_times
+
+    times = frame_times(0.0, end, fps)
+    return times if end <= times[-1] + 1e-9 else np.append(times, end)
 
 
 def _skeleton_end(app, entities) -> float:
@@ -379,7 +488,7 @@ def export_command(app, args) -> int:
     from ecs_anim.frames import check_steps
 
     if args.end is not None:
-        refused = check_steps("export", "--end", args.end, app.clock.timestep)
+        refused = check_steps("export", "--end", args.end, app)
         if refused:
             print(refused, file=sys.stderr)
             return 2

@@ -153,6 +153,9 @@ class ColliderPlacement(System):
     """
 
     stage = stages.DYNAMICS
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: moves no particle: the fused step may run (systems/particles/fused_step.py)
 
     def reset(self) -> None:
@@ -203,6 +206,9 @@ class CollisionSystem(System):
     """
 
     stage = stages.DYNAMICS
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)
 
     def __init__(self) -> None:

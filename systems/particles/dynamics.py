@@ -88,6 +88,9 @@ class DynamicsSystem(System):
     """
 
     stage = stages.DYNAMICS
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)
 
     def __init__(self) -> None:

@@ -120,6 +120,9 @@ class EmissionSystem(System):
     """
 
     stage = stages.EMISSION
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)
 
     def reset(self) -> None:

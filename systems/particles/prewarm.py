@@ -30,6 +30,9 @@ class PrewarmSystem(System):
     """
 
     stage = stages.AGING
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: steps the particle systems themselves (systems/particles/fused_step.py)
 
     def reset(self) -> None:

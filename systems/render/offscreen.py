@@ -62,7 +62,7 @@ def render_command(args) -> int:
     app = App().load(args.scene)
 
     last = float(args.end) if ranged else float(args.time or 0.0)
-    refused = check_steps("render", "--end" if ranged else "--time", last, app.clock.timestep)
+    refused = check_steps("render", "--end" if ranged else "--time", last, app)
     if refused:
         print(refused, file=_sys.stderr)
         return 2

@@ -15,6 +15,8 @@ seek re-simulates from time 0 at the new timestep.
 
 from __future__ import annotations
 
+import math
+
 import bisect as _bisect
 
 DEFAULT_EVERY = 100
@@ -67,12 +69,25 @@ class Timeline:
 
     # ---- seeking ----------------------------------------------------------------------
     def steps_for(self, time: float) -> int:
-        """Step count of ``time`` at the current timestep (round(t / timestep), >= 0)."""
-        return max(int(round(time / self.app.clock.timestep)), 0)
+        """Step count of the last step at or before ``time`` at the current timestep (>= 0)."""
+        return max(int(math.floor(time / self.app.clock.timestep + 1e-9)), 0)
 
     def seek(self, time: float) -> int:
-        """Go to ``time`` (seconds, >= 0); returns the steps simulated to get there."""
-        return self.seek_steps(self.steps_for(time))
+        """Go to ``time`` (seconds, >= 0), evaluated at that time itself (``App.advance_to``:
+        between two steps, or with no steps at all for a scene with nothing to simulate);
+        returns the steps simulated to get there."""
+        app = self.app
+        if hasattr(app, "simulates") and not app.simulates():
+            playing = app.clock.playing
+            app.advance_to(time)
+            app.clock.accumulator, app.clock.playing = 0.0, playing
+            return 0
+        taken = self.seek_steps(self.steps_for(time))
+        if hasattr(app, "simulates"):
+            playing = app.clock.playing
+            app.advance_to(time)  # from the step at or before it: the remainder, if any
+            app.clock.accumulator, app.clock.playing = 0.0, playing
+        return taken
 
     def seek_steps(self, target: int) -> int:
         """Go to the state after ``target`` fixed steps from time 0; playback state is kept."""

@@ -49,6 +49,9 @@ class BoneSystem(System):
 
     stage = stages.SKINNING
 
+    def simulates(self) -> bool:
+        return False  # a function of the clock's time alone: evaluated at any time without steps
+
     def reset(self) -> None:
         try_component = self.app.try_component
         wanted = [e for e, _ in self.query(Bone)] + [e for e, _ in self.query(Skin)]

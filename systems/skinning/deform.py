@@ -195,6 +195,9 @@ class SkinningSystem(System):
 
     stage = stages.SKINNING
 
+    def simulates(self) -> bool:
+        return False  # a function of the clock's time alone: evaluated at any time without steps
+
     def reset(self) -> None:
         self._buffers: dict[int, BlendBuffers] = {}
 

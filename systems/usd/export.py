@@ -2,7 +2,8 @@
 stage, through Pixar's own library (``usd-core``), so Blender, Houdini and usdview open it.
 
 What the stage holds (y up, metres, ``timeCodesPerSecond`` = ``framesPerSecond`` = fps; the
-frame at time t has time code t * fps):
+frame at time t has time code t * fps, its frame number, an exact integer for a frame on the
+1/fps grid: Blender reads time codes as its frames, usdview plays them at timeCodesPerSecond):
 
 - ``/World`` (the default prim) and below it one ``Xform`` per entity, nested as the entities
   are, with a time-sampled ``xformOp:transform``: the entity's local matrix, so USD's
@@ -112,8 +113,9 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
         UsdGeom.SetStageMetersPerUnit(stage, 1.0)
         stage.SetTimeCodesPerSecond(fps)
         stage.SetFramesPerSecond(fps)
-        stage.SetStartTimeCode(float(times[0]) * fps)
-        stage.SetEndTimeCode(float(times[-1]) * fps)
+        codes = time_codes(times, fps)
+        stage.SetStartTimeCode(codes[0])
+        stage.SetEndTimeCode(codes[-1])
         stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
         UsdGeom.Xform.Define(stage, "/World/Particles")
 
@@ -148,7 +150,7 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
 
         for i, t in enumerate(times):
             app.advance_to(float(t))
-            code = float(t) * fps
+            code = codes[i]
             local = app.transforms.local
             for name, op in xforms.items():
                 if rows[name] >= 0:
@@ -173,6 +175,14 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
     return {"xforms": len(xforms), "meshes": meshes, "points": len(pools), "frames": len(times)}
 
 
+def time_codes(times, fps: float) -> list[float]:
+    """The time code of each frame time: its frame number t * fps, exactly the integer where it is
+    one within float rounding (frame 31 is 31.0, not 31.000000000000004)."""
+    codes = _np.asarray(times, dtype=_np.float64) * fps
+    whole = _np.round(codes)
+    return _np.where(_np.abs(codes - whole) < 1e-6, whole, codes).tolist()
+
+
 def usd_available() -> str | None:
     """None when pxr (usd-core) imports, else how to install it."""
     try:
@@ -195,8 +205,7 @@ def export_command(app, args) -> int:
         print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)", file=sys.stderr)
         return 2
     start = float(args.start or 0.0)
-    problem = check_frames("export", start, args.end, args.fps) or check_steps("export", "--end", args.end,
-                                                                               app.clock.timestep)
+    problem = check_frames("export", start, args.end, args.fps) or check_steps("export", "--end", args.end, app)
     if problem:
         print(problem, file=sys.stderr)
         return 2
