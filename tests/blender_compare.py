@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 
-from tests.blender import Y_UP
+from blender_harness import Y_UP
 
 
 def ecs_frames(app, times) -> dict:
@@ -97,8 +97,15 @@ def differences(ours: dict, blender: dict, kind: str, usd_paths: dict | None = N
             if not entry["skinned"] and meta[name]["type"] != "ARMATURE":
                 world = Y_UP.T @ blender["matrix"][name] @ Y_UP
                 note("matrix", float(np.abs(world - entry["world"]).max()), name)
-            if entry["verts"] is not None and name in blender["verts"]:
-                note("verts", _vertex_distance(entry["verts"], _to_ours(blender["verts"][name])), name)
+            # the mesh object: the node's, or (a skin whose node is also its skeleton's root, so
+            # Blender made the node an armature) the one whose mesh data bears the node's name
+            mesh = name if meta[name]["type"] == "MESH" else next(
+                (o for o, info in meta.items() if info["type"] == "MESH" and _strip(info["data"] or "") == name), None)
+            if entry["verts"] is not None:
+                if mesh is None or mesh not in blender["verts"]:
+                    result["missing"].append(name + " (mesh)")
+                    continue
+                note("verts", _vertex_distance(entry["verts"], _to_ours(blender["verts"][mesh])), name)
     else:
         by_path = {"/" + "/".join(_strip(p) for p in info["path"].split("/")): obj for obj, info in meta.items()}
         for name, entry in ours.items():
@@ -109,7 +116,7 @@ def differences(ours: dict, blender: dict, kind: str, usd_paths: dict | None = N
             world = Y_UP.T @ blender["matrix"][by_path[path]]
             note("matrix", float(np.abs(world - entry["world"]).max()), name)
             if entry["verts"] is not None:
-                mesh = by_path.get(path + "/mesh")
+                mesh = by_path.get(path + "/" + path.rsplit("/", 1)[1])
                 if mesh is None and meta[by_path[path]]["type"] == "MESH":
                     mesh = by_path[path]  # the importer merged the Xform and its one Mesh child
                 if mesh is None or mesh not in blender["verts"]:

@@ -60,7 +60,7 @@ def test_the_stage_matches_inspect_at_several_time_codes(tmp_path, cli, stem, su
             world = np.array(cache.GetLocalToWorldTransform(prim)).T  # USD: row vectors
             np.testing.assert_allclose(world, expected[name]["world"], atol=1e-6, err_msg=f"{name} at t = {t}")
             if "skin" in expected[name]:
-                mesh = UsdGeom.Mesh(prim.GetChild("mesh"))
+                mesh = UsdGeom.Mesh(prim.GetChild(prim.GetName()))
                 np.testing.assert_allclose(np.array(mesh.GetPointsAttr().Get(code)), expected[name]["skin"]["positions"],
                                            atol=1e-6, err_msg=f"{name}'s skin at t = {t}")
                 np.testing.assert_allclose(np.array(mesh.GetNormalsAttr().Get(code)), expected[name]["skin"]["normals"],
@@ -75,7 +75,7 @@ def test_the_stage_matches_inspect_at_several_time_codes(tmp_path, cli, stem, su
             assert len(pool.GetWidthsAttr().Get()) == 1 and pool.GetWidthsInterpolation() == UsdGeom.Tokens.constant
     if stem == "showcase":
         assert set(points) == {"fountain", "sparks"}
-        torso = UsdGeom.Mesh(xforms["torso"].GetChild("mesh"))
+        torso = UsdGeom.Mesh(xforms["torso"].GetChild("torso"))
         assert torso.GetPointsAttr().GetNumTimeSamples() == FPS + 1, "a skin's points are time-sampled"
         assert set(torso.GetFaceVertexCountsAttr().Get()) == {3}
     validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()  # USD's own checks

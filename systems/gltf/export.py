@@ -354,9 +354,9 @@ def _sample(app, entities: list[int], times: np.ndarray) -> tuple[np.ndarray, li
     from ecs_anim.components.transform import Transform
 
     rows = []
-    transforms = [app.try_component(e, Transform) for e in entities]
     for t in times:
-        app.advance_to(float(t))
+        app.advance_to(float(t))  # between two steps a snapshot is restored: components are fetched anew
+        transforms = [app.try_component(e, Transform) for e in entities]
         rows.append([(t.translation.copy(), t.rotation.copy() if t.orientation is None else t.orientation.copy(),
                       t.scale.copy()) for t in transforms])
     return np.asarray(times, dtype=np.float64), rows

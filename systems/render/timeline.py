@@ -2,7 +2,8 @@
 
 The viewer's timeline bar, Left, Home and End go through :class:`Timeline`. A seek to time t
 gives exactly (bit for bit, particles and random generators included) the state that a fresh
-load stepped round(t / timestep) times at the current timestep gives. It restores the nearest
+load's ``advance_to(t)`` gives: the steps to the last one at or before t at the current timestep,
+then t itself (docs/architecture.md, time). It restores the nearest
 kept snapshot at or before the target and simulates the remaining steps, so a seek costs at
 most ``every`` steps once the range has been visited; snapshots are kept every ``every``
 steps of play and of each seek.
@@ -78,6 +79,7 @@ class Timeline:
         returns the steps simulated to get there."""
         app = self.app
         if hasattr(app, "simulates") and not app.simulates():
+            self.furthest = max(self.furthest, app.clock.time)
             playing = app.clock.playing
             app.advance_to(time)
             app.clock.accumulator, app.clock.playing = 0.0, playing

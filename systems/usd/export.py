@@ -10,7 +10,8 @@ frame at time t has time code t * fps, its frame number, an exact integer for a 
   composition gives back its world matrix. Prim names are the entity names made valid USD
   identifiers (``body/hips`` under ``body`` is ``hips``; other characters become ``_``); the
   entity's own name is in the prim's ``customData["ecs_anim:entity"]``.
-- A ``Mesh`` child named ``mesh`` for an entity with a mesh: triangles, per-vertex normals and
+- A ``Mesh`` child named as its ``Xform`` (``/World/ball/ball``) for an entity with a mesh, so that
+  Blender, which makes an Xform and its one Mesh one object named after the Mesh, shows ``ball``: triangles, per-vertex normals and
   its material colour as ``displayColor``; a skin's points and normals are time-sampled (its
   entity's space, like the cache and ``inspect``).
 - ``/World/Particles/<entity>``: a ``Points`` prim per particle pool, in world space, with
@@ -129,7 +130,7 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
             mesh = app.try_component(entity, Mesh)
             if mesh is not None:
                 material = app.try_component(entity, Material)
-                prim = _mesh_prim(stage, paths[name] + "/mesh", mesh,
+                prim = _mesh_prim(stage, f"{paths[name]}/{paths[name].rsplit('/', 1)[1]}", mesh,
                                   material.color if material is not None else (0.8, 0.8, 0.8))
                 meshes += 1
                 skin = app.try_component(entity, Skin)
@@ -149,15 +150,17 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
                 pools[name] = (points, color, pool)
 
         for i, t in enumerate(times):
-            app.advance_to(float(t))
+            app.advance_to(float(t))  # between two steps a snapshot is restored: components are fetched anew
             code = codes[i]
             local = app.transforms.local
             for name, op in xforms.items():
                 if rows[name] >= 0:
                     op.Set(Gf.Matrix4d(local[rows[name]].T.tolist()), code)
-            for prim, skin in skins.values():
+            for name, (prim, _) in skins.items():
+                skin = app.try_component(app.names[name], Skin)
                 _points(prim, skin.positions, skin.normals, code)
-            for points, color, pool in pools.values():
+            for name, (points, color, _) in pools.items():
+                pool = app.try_component(app.names[name], Particles)
                 points.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.position)), code)
                 points.GetVelocitiesAttr().Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.velocity)), code)
                 color.Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.color)), code)

@@ -6,7 +6,7 @@ environment of its own: ``.venv-blender`` at the repository root (``.ci/run`` ma
 Python named by the ECS_ANIM_BLENDER_PYTHON environment variable. Tests that need it call
 ``require_blender()``, which skips them with the reason where that Python or bpy is missing.
 
-    from tests.blender import run_bpy
+    from blender_harness import run_bpy
     result = run_bpy(SCRIPTS / "my_script.py", {"path": "x.glb"})   # the script's JSON
 
 A script gets its arguments as a JSON file whose path follows ``--`` on its command line

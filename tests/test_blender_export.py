@@ -1,0 +1,116 @@
+"""Blender, the users' own client, reads our exports as ecs-anim plays them.
+
+Every shipped scene is exported to glTF (.glb, and .gltf for one) and USD (.usdc, and .usda for
+one), each file is imported by Blender's own importers (bpy 5.0, in its own venv: tests/blender.py)
+and evaluated by Blender's depsgraph at every exported frame; node matrices, bone heads and
+(skinned) vertices must match ecs-anim's state at the frame's time to 1e-4 m. Frames at 30 fps
+over 10 ms steps fall between steps, so this also checks that the export and the App evaluate
+each frame at its true time. The default run covers the first 0.5 s of every scene (the knee
+bends there); ``-m slow`` covers each scene's whole duration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from ecs_anim import App
+from blender_harness import missing, read_with_blender
+from blender_compare import differences, ecs_frames
+
+SCENES = sorted(p.stem for p in (ROOT / "scenes").glob("*.yaml") if p.stem != "fountain_100k")  # its 100k: rain's kind
+FPS = 30
+TOLERANCE = 1e-4
+KINDS = {".glb": "gltf", ".gltf": "gltf", ".usdc": "usd", ".usda": "usd"}
+TEXT_FORMS = {"robot_arm": (".gltf", ".usda")}  # the text forms, once: the same writers as the binary ones
+
+
+def _export_all(folder, end_of) -> dict:
+    """{(scene, suffix): (path, frame numbers)} for every scene and format."""
+    from ecs_anim.frames import frame_times
+    from ecs_anim.systems.gltf.export import export_gltf
+    from ecs_anim.systems.usd.export import export_usd
+
+    out = {}
+    for name in SCENES:
+        app = App().load(ROOT / "scenes" / f"{name}.yaml")
+        end = end_of(app)
+        times = frame_times(0.0, end, FPS)
+        frames = list(range(len(times)))
+        for suffix in (".glb", ".usdc", *TEXT_FORMS.get(name, ())):
+            path = folder / f"{name}{suffix}"
+            if KINDS[suffix] == "gltf":
+                export_gltf(app, path, FPS, end)
+            else:
+                export_usd(app, path, times, FPS)
+            out[name, suffix] = (path, frames)
+    return out
+
+
+def _compare(folder, end_of) -> dict:
+    """{(scene, suffix): differences} of every export against the App at the frames' times."""
+    from ecs_anim.systems.usd.export import _entity_paths
+
+    if missing():
+        pytest.skip(missing())
+    exported = _export_all(folder, end_of)
+    read = read_with_blender([{"path": path, "fps": FPS, "frames": frames} for path, frames in exported.values()])
+    results, ours = {}, {}
+    for ((name, suffix), (path, frames)), blender in zip(exported.items(), read):
+        app = App().load(ROOT / "scenes" / f"{name}.yaml")
+        if name not in ours:
+            ours[name] = (ecs_frames(app, np.array(frames) / FPS), _entity_paths(app))
+        state, paths = ours[name]
+        results[name, suffix] = differences(state, blender, KINDS[suffix], paths)
+    return results
+
+
+@pytest.fixture(scope="module")
+def half_second(tmp_path_factory):
+    return _compare(tmp_path_factory.mktemp("blender"), lambda app: 0.5)
+
+
+@pytest.fixture(scope="module")
+def whole(tmp_path_factory):
+    return _compare(tmp_path_factory.mktemp("blender_whole"), lambda app: app.clock.duration or 2.0)
+
+
+def _check(results, name):
+    for (scene, suffix), found in results.items():
+        if scene != name:
+            continue
+        where = f"{name}{suffix} in Blender"
+        assert not found["missing"], f"{where}: no object for {found['missing']}"
+        assert found["compared"] > 0, where
+        for kind in ("matrix", "head", "verts"):
+            assert found[kind] < TOLERANCE, f"{where}: {kind} off by {found[kind]:.3g} at {found['worst'][kind]!r}"
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_blender_reads_each_export_as_ecs_anim_plays_it(half_second, name):
+    _check(half_second, name)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENES)
+def test_blender_reads_each_whole_export_as_ecs_anim_plays_it(whole, name):
+    _check(whole, name)
+
+
+def test_the_comparison_sees_an_error_of_a_millimetre(half_second, tmp_path):
+    """The check can fail: a scene moved 1 mm after its export is caught, in matrices and vertices."""
+    import json
+
+    from ecs_anim.systems.gltf.export import export_gltf
+
+    scene = (ROOT / "scenes" / "robot_arm.yaml").read_text()
+    moved = scene.replace("translation: [0, 0.15, 0]", "translation: [0, 0.151, 0]", 1)
+    assert moved != scene
+    (tmp_path / "moved.yaml").write_text(moved)
+    app = App().load(ROOT / "scenes" / "robot_arm.yaml")
+    export_gltf(app, tmp_path / "arm.glb", FPS, 0.2)
+    blender = read_with_blender([{"path": tmp_path / "arm.glb", "fps": FPS, "frames": list(range(7))}])[0]
+    found = differences(ecs_frames(App().load(tmp_path / "moved.yaml"), np.arange(7) / FPS), blender, "gltf")
+    assert 0.9e-3 < found["matrix"] < 1.1e-3 and 0.9e-3 < found["verts"] < 1.1e-3, json.dumps(
+        {k: found[k] for k in ("matrix", "verts")})
