@@ -8,7 +8,8 @@ What each thing becomes (docs/rendering.md has the user's view):
   with a material whose base colour is the Material's colour;
 - a Skin is that mesh's JOINTS_0/WEIGHTS_0 (the 4 largest weights of each vertex, renormalised)
   and a glTF skin whose inverse bind matrices are its bind pose (the pose at time 0, the BVH rest,
-  or the glTF file's own);
+  or the glTF file's own), one per joint across all skins (``shared_binds``: Blender keeps one
+  rest pose per bone), the vertices written in the space those read;
 - keyframed translations and scales (Variation Bezier splines that are continuous, with constant
   extrapolation) are exact CUBICSPLINE channels: a Bezier segment p0..p3 over [t_k, t_k+1] is
   the Hermite segment with value p0, out-tangent 3 (p1 - p0) / dt and, at the next key, value p3
@@ -17,7 +18,10 @@ What each thing becomes (docs/rendering.md has the user's view):
 - keyframed Euler rotations (which no glTF sampler reproduces; BVH-driven bones too) and splines
   with a jump are sampled at their own keys and on a 1/fps grid, straight from the splines:
   LINEAR channels (rotations as unit quaternions, slerped by readers), exact at each sample;
-- anything else that moves (a plugin's motion) is sampled at ``fps`` on the simulation's steps;
+- every channel also gets a key at each frame i / fps inside its keys, an exact split of its
+  segments (``on_frames``), so that Blender (which drops CUBICSPLINE tangents and lerps quaternion
+  components) reads every frame as written;
+- anything else that moves (a plugin's motion) is sampled at each frame's own time;
 - particles are not exported.
 """
 
