@@ -16,6 +16,7 @@ import pytest
 
 from conftest import ROOT
 from ecs_anim import App
+from ecs_anim.components.transform import Transform
 from blender_harness import missing, read_with_blender
 from blender_compare import differences, ecs_frames
 
@@ -114,3 +115,60 @@ def test_the_comparison_sees_an_error_of_a_millimetre(half_second, tmp_path):
     found = differences(ecs_frames(App().load(tmp_path / "moved.yaml"), np.arange(7) / FPS), blender, "gltf")
     assert 0.9e-3 < found["matrix"] < 1.1e-3 and 0.9e-3 < found["verts"] < 1.1e-3, json.dumps(
         {k: found[k] for k in ("matrix", "verts")})
+
+
+SHARED_BONE = """
+timestep_ms: 10
+entities:
+  - name: rig
+    transform: {translation: [0, 0.3, 0]}
+    children:
+      - name: upper
+        transform: {translation: [0.2, 0.1, 0]}
+        bone: {size: [0.1, 1, 0.1]}
+        variation:
+          rotation: {keys: [[0, [0, 0, 0]], [1, [20, 0, 40]]], interpolation: linear}
+        children:
+          - name: lower
+            transform: {translation: [0, 1, 0]}
+            bone: {size: [0.1, 1, 0.1]}
+            variation:
+              rotation: {keys: [[0, [0, 0, 0]], [1, [0, 0, 60]]], interpolation: linear}
+      - name: sleeve
+        transform: {translation: [0.2, 1.1, 0]}
+        mesh: {primitive: box, size: [0.3, 2, 0.3], subdivide: 3}
+        skin: {bones: [upper, lower], max_distance: 1}
+      - name: cuff
+        transform: {translation: [0.2, 1.8, 0.1], rotation: [0, 30, 0]}
+        mesh: {primitive: box, size: [0.4, 0.4, 0.4], subdivide: 2}
+        skin: {bones: [lower], max_distance: 1}
+"""
+
+
+def test_two_meshes_skinned_to_one_bone_from_different_places(write_scene, tmp_path):
+    """Blender keeps one rest pose per bone: the export gives each bone one inverse bind matrix for
+    both skins (each mesh written where it is at the bind), so Blender moves both as we do (with a
+    bind per skin, where the cuff binds only the lower bone, the sleeve was 17.5 cm off). Our own
+    glTF import agrees too."""
+    from ecs_anim.components.skin import Skin
+    from ecs_anim.systems.gltf.export import export_gltf
+
+    scene = write_scene(SHARED_BONE)
+    app = App().load(scene)
+    out = tmp_path / "shared.glb"
+    report = export_gltf(app, out, FPS, 1.0)
+    assert report.skins == 2 and not report.skipped, report
+    frames = list(range(0, 31, 3))
+    blender = read_with_blender([{"path": out, "fps": FPS, "frames": frames}])[0]
+    found = differences(ecs_frames(App().load(scene), np.array(frames) / FPS), blender, "gltf")
+    assert not found["missing"] and found["compared"] >= 3, found
+    assert found["verts"] < TOLERANCE and found["head"] < TOLERANCE, found
+    (tmp_path / "back.yaml").write_text("entities:\n  - name: back\n    gltf: {file: shared.glb}\n")
+    back, ours = App().load(tmp_path / "back.yaml"), App().load(scene)
+    for t in (0.0, 0.5, 1.0):
+        back.advance_to(t)
+        ours.advance_to(t)
+        for name in ("sleeve", "cuff"):
+            w, v = ours.component(name, Transform).world, ours.component(name, Skin).positions
+            wb, vb = back.component(f"back/{name}", Transform).world, back.component(f"back/{name}", Skin).positions
+            np.testing.assert_allclose(vb @ wb[:3, :3].T + wb[:3, 3], v @ w[:3, :3].T + w[:3, 3], atol=1e-5)

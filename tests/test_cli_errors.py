@@ -293,9 +293,13 @@ def test_state_that_is_not_finite_is_reported_not_half_printed(write_scene, cli)
 
 
 def test_time_that_needs_too_many_steps_is_refused_at_once(write_scene, cli):
-    path = write_scene("timestep_ms: 0.001\nentities:\n  - name: a\n")
+    path = write_scene("timestep_ms: 0.001\nentities:\n  - name: a\n    emitter: {count: 1}\n")  # a simulation
     result = cli("inspect", path, "--time", "100", timeout=20)
     assert result.returncode == 2 and "100,000,000 steps of 0.001 ms" in result.stderr and "at most 1,000,000" in result.stderr
+    # with nothing to simulate no step is taken, so no time is too far (docs/architecture.md, time)
+    result = cli("inspect", write_scene("timestep_ms: 0.001\nentities:\n  - name: a\n", "still.yaml"), "--time", "100",
+                 timeout=20)
+    assert result.returncode == 0 and "time 100 s" in result.stdout, result.stderr
 
 
 @pytest.mark.parametrize("args, phrase", [
@@ -315,14 +319,18 @@ def test_time_that_needs_too_many_steps_is_refused_at_once(write_scene, cli):
 ])
 def test_render_arguments_are_checked_before_rendering(args, phrase, tmp_path, cli):
     scene = tmp_path / "scene.png"  # a scene may have any name; rendering over it must be refused
-    scene.write_text("entities:\n  - name: a\n", encoding="utf-8")
+    scene.write_text(SIMULATED, encoding="utf-8")
     (tmp_path / "folder.png").mkdir()
     args = [str(scene) if a == "SCENE" else str(tmp_path / a) if a.endswith((".png", ".mp4")) else a for a in args]
     result = cli("render", scene, *args, timeout=30)
     assert result.returncode == 2, result.stderr
     assert phrase in result.stderr and "Traceback" not in result.stderr, result.stderr
-    assert scene.read_text(encoding="utf-8") == "entities:\n  - name: a\n"
+    assert scene.read_text(encoding="utf-8") == SIMULATED
     assert not list(tmp_path.glob("f_*")) and not (tmp_path / "clip.mp4").exists(), "nothing is written"
+
+
+SIMULATED = "entities:\n  - name: a\n    emitter: {count: 1}\n"
+"""A scene that simulates (a pool), so the step limit applies to it."""
 
 
 @pytest.mark.parametrize("state_file, phrase", [

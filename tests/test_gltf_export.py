@@ -121,7 +121,7 @@ def test_an_imported_animation_exports_exactly(tmp_path):
                            "(.ci/run does it)")
 def test_exported_files_pass_the_khronos_validator(tmp_path):
     files = []
-    for name in ("robot_arm", "skin_box", "mocap"):
+    for name in ("robot_arm", "skin_box", "mocap", "gltf_character"):  # mocap: joints shared by 8 skins
         files.append(_export(tmp_path, name, suffix=".glb")[1])
     files.append(_export(tmp_path, "skin_box", suffix=".gltf")[1])
     result = subprocess.run(["node", str(ROOT / "tests" / "validate_gltf.js"), *map(str, files)],

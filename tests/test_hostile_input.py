@@ -147,11 +147,14 @@ def test_numbers_the_systems_cannot_compute_with_are_refused_where_written(text,
 
 @pytest.mark.parametrize("command", ["inspect", "render"])
 def test_a_time_too_large_to_count_in_steps_is_refused(command, write_scene, cli, tmp_path):
-    path = write_scene("entities: [{name: a}]\n")
+    path = write_scene("entities: [{name: a, emitter: {count: 1}}]\n")  # a simulation: the step limit applies
     extra = ("-o", str(tmp_path / "x.png")) if command == "render" else ()
     result = cli(command, path, "--time", "1e308", *extra)
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
     assert "--time 1e+308 s takes over 1e+308 steps" in result.stderr and "at most 1,000,000" in result.stderr
+    if command == "inspect":  # nothing to simulate: no steps, so the time is answered
+        result = cli(command, write_scene("entities: [{name: a}]\n", "still.yaml"), "--time", "1e308")
+        assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
 
 
 def _four_gigabytes():
