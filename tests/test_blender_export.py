@@ -6,7 +6,7 @@ and evaluated by Blender's depsgraph at every exported frame; node matrices, bon
 (skinned) vertices must match ecs-anim's state at the frame's time to 1e-4 m. Frames at 30 fps
 over 10 ms steps fall between steps, so this also checks that the export and the App evaluate
 each frame at its true time. The default run covers the first 0.5 s of every scene (the knee
-bends there); ``-m slow`` covers each scene's whole duration.
+bends there); ``-m slow`` covers each scene's whole duration, fountain_100k included.
 """
 
 from __future__ import annotations
@@ -20,21 +20,22 @@ from ecs_anim.components.transform import Transform
 from blender_harness import missing, read_with_blender
 from blender_compare import differences, ecs_frames
 
-SCENES = sorted(p.stem for p in (ROOT / "scenes").glob("*.yaml") if p.stem != "fountain_100k")  # its 100k: rain's kind
+ALL = sorted(p.stem for p in (ROOT / "scenes").glob("*.yaml"))
+SCENES = [name for name in ALL if name != "fountain_100k"]  # by default: its 100k particles are fountain's kind
 FPS = 30
 TOLERANCE = 1e-4
 KINDS = {".glb": "gltf", ".gltf": "gltf", ".usdc": "usd", ".usda": "usd"}
 TEXT_FORMS = {"robot_arm": (".gltf", ".usda")}  # the text forms, once: the same writers as the binary ones
 
 
-def _export_all(folder, end_of) -> dict:
+def _export_all(folder, end_of, names) -> dict:
     """{(scene, suffix): (path, frame numbers)} for every scene and format."""
     from ecs_anim.frames import frame_times
     from ecs_anim.systems.gltf.export import export_gltf
     from ecs_anim.systems.usd.export import export_usd
 
     out = {}
-    for name in SCENES:
+    for name in names:
         app = App().load(ROOT / "scenes" / f"{name}.yaml")
         end = end_of(app)
         times = frame_times(0.0, end, FPS)
@@ -49,13 +50,13 @@ def _export_all(folder, end_of) -> dict:
     return out
 
 
-def _compare(folder, end_of) -> dict:
+def _compare(folder, end_of, names=SCENES) -> dict:
     """{(scene, suffix): differences} of every export against the App at the frames' times."""
     from ecs_anim.systems.usd.export import _entity_paths
 
     if missing():
         pytest.skip(missing())
-    exported = _export_all(folder, end_of)
+    exported = _export_all(folder, end_of, names)
     read = read_with_blender([{"path": path, "fps": FPS, "frames": frames} for path, frames in exported.values()])
     results, ours = {}, {}
     for ((name, suffix), (path, frames)), blender in zip(exported.items(), read):
@@ -74,7 +75,7 @@ def half_second(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def whole(tmp_path_factory):
-    return _compare(tmp_path_factory.mktemp("blender_whole"), lambda app: app.clock.duration or 2.0)
+    return _compare(tmp_path_factory.mktemp("blender_whole"), lambda app: app.clock.duration or 2.0, ALL)
 
 
 def _check(results, name):
@@ -94,7 +95,7 @@ def test_blender_reads_each_export_as_ecs_anim_plays_it(half_second, name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", SCENES)
+@pytest.mark.parametrize("name", ALL)
 def test_blender_reads_each_whole_export_as_ecs_anim_plays_it(whole, name):
     _check(whole, name)
 

@@ -183,3 +183,30 @@ def test_a_30_fps_video_and_a_30_fps_export_hold_the_same_poses(tmp_path, monkey
                                        err_msg=f"glTF: {name} at frame {frame}")
             usd = np.array(cache.GetLocalToWorldTransform(stage.GetPrimAtPath(paths[name]))).T
             np.testing.assert_allclose(usd, world, atol=1e-5, err_msg=f"USD: {name} at frame {frame}")
+
+
+def test_usd_frames_are_exact_integer_time_codes_at_the_export_fps(tmp_path):
+    """Blender reads USD time codes as its frames, usdview plays them at timeCodesPerSecond: the
+    stage says fps in both, and frame i is written at time code i exactly (31.0, not
+    31.000000000000004, which Blender would not find at frame 31)."""
+    pytest.importorskip("pxr")
+    from pxr import Usd, UsdGeom
+
+    from ecs_anim.cli import main
+
+    out = tmp_path / "arm.usda"
+    assert main(["export", str(SCENES / "robot_arm.yaml"), "--end", "1.2", "--fps", "30", "-o", str(out)]) == 0
+    stage = Usd.Stage.Open(str(out))
+    assert stage.GetTimeCodesPerSecond() == stage.GetFramesPerSecond() == 30
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (0.0, 36.0)
+    op = UsdGeom.Xformable(stage.GetPrimAtPath("/World/base")).GetOrderedXformOps()[0]
+    assert op.GetTimeSamples() == [float(i) for i in range(37)]
+    assert "31.000000000000004" not in out.read_text()
+    world = np.array(op.Get(Usd.TimeCode(31))).T
+    assert _angle_about_y(_quaternion_of(world[:3, :3])) == pytest.approx(45 * 31 / 30, abs=1e-6)
+
+
+def _quaternion_of(m) -> np.ndarray:
+    """[x, y, z, w] of a rotation about y (enough for the base)."""
+    angle = math.atan2(m[0, 2], m[0, 0])
+    return np.array([0.0, math.sin(angle / 2), 0.0, math.cos(angle / 2)])
