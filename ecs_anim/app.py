@@ -516,9 +516,10 @@ class App:
 
     def _between_steps(self, t: float) -> None:
         """The state at t, between the step just taken and the next one: one step of the
-        remainder from a snapshot of this step, which ``_settle`` puts back before stepping on."""
+        remainder, from a saved copy of this step's state, which ``_settle`` puts back before
+        stepping on."""
         c = self.clock
-        grid = self.snapshot()
+        grid = self._save_step()
         saved = (c.timestep, c.origin_time, c.origin_steps, c.steps)
         c.origin_time, c.origin_steps, c.timestep = c.time, c.steps, t - c.time
         c.steps, c.time = c.steps + 1, t
@@ -531,14 +532,48 @@ class App:
         c.timestep, c.origin_time, c.origin_steps, c.steps = saved
         self._between = grid
 
+    def _save_step(self):
+        """What ``_settle`` needs to put this step back: where every simulating system names the
+        components it carries from step to step (``System.carries``), the clock, those systems'
+        attributes and those components' values (arrays copied, the objects kept); else a
+        snapshot of the whole world."""
+        simulating = [system for system in self.stepped_systems if system.simulates()]
+        kinds: set = set()
+        for system in simulating:
+            if system.carries is None:
+                from .snapshot import take
+
+                return take(self)
+            kinds.update(system.carries)
+        values = []
+        for kind in kinds:
+            for _, component in self.query(kind):
+                fields = getattr(type(component), "__slots__", None) or tuple(vars(component))
+                values.append((component, {name: _copied(getattr(component, name)) for name in fields
+                                           if hasattr(component, name)}))
+        clock = {name: getattr(self.clock, name) for name in Clock.__slots__}
+        return _StepState(clock, [(system, dict(system.__dict__)) for system in simulating], values)
+
     def _settle(self) -> None:
         """Back from a time between two steps to the step before it (playback state kept)."""
         grid = self._between
-        if grid is not None:
-            c = self.clock
-            kept = (c.playing, c.accumulator, c.duration)
+        if grid is None:
+            return
+        c = self.clock
+        kept = (c.playing, c.accumulator, c.duration)
+        if isinstance(grid, _StepState):
+            self._between = None
+            for name, value in grid.clock.items():
+                setattr(c, name, value)
+            for system, attributes in grid.systems:
+                system.__dict__.clear()
+                system.__dict__.update(attributes)
+            for component, values in grid.components:
+                for name, value in values.items():
+                    setattr(component, name, value)
+        else:
             self.restore(grid)
-            c.playing, c.accumulator, c.duration = kept
+        c.playing, c.accumulator, c.duration = kept
 
     def render(self) -> None:
         """Run the RENDER stage once (a drawn frame)."""
@@ -556,9 +591,15 @@ class App:
         after restoring it."""
         from .snapshot import take
 
-        if self._between is not None:  # between two steps: the simulated state is the step's before
+        if self._between is None:
+            return take(self)
+        if not isinstance(self._between, _StepState):  # between two steps: the state of the step before
             return self._between
-        return take(self)
+        t = self.clock.time
+        self._settle()
+        snapshot = take(self)
+        self.advance_to(t)
+        return snapshot
 
     def restore(self, snapshot) -> None:
         """Go back (or forward) to the state of ``snapshot`` (see ``snapshot``); a snapshot of
@@ -621,6 +662,24 @@ class App:
         if c.accumulator > 0.0 and not self.simulates():
             self.advance_to(c.origin_time + (c.steps - c.origin_steps) * c.timestep + c.accumulator)  # no steps
         return taken
+
+
+@_dataclass(slots=True)
+class _StepState:
+    """A step's state saved before a step of the remainder (``App._save_step``)."""
+
+    clock: dict
+    systems: list  # (system, its attributes)
+    components: list  # (component, {field: value})
+
+
+def _copied(value):
+    """An array or a list copied (the step of the remainder writes into them); other values as they are."""
+    if isinstance(value, _np.ndarray):
+        return value.copy()
+    if isinstance(value, list):
+        return list(value)
+    return value
 
 
 def _grid_steps(t: float, timestep: float) -> int:

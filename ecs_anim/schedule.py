@@ -47,6 +47,11 @@ class System:
 
     stage: ClassVar[Stage]
     app: "App"  # noqa: F821 - the owning ecs_anim.app.App, set by App.add_system
+    carries: ClassVar[tuple | None] = None
+    """For a system that ``simulates()``: the component types whose values it carries from one
+    step to the next (the particle systems: Particles). With it, and the system's own attributes
+    (kept by a shallow copy), the App saves a step's state cheaply to show a time between two
+    steps; None (unknown) makes it take a whole snapshot instead (docs/architecture.md, time)."""
 
     def reset(self) -> None:
         """Called after every (re)build of the world; re-create derived state here."""

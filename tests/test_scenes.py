@@ -42,11 +42,12 @@ def test_inspect_json_contract(cli, tmp_path):
     result = cli("inspect", scene, "--time", "0.5", "--json")
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
-    # 0.5 / 0.03 = 16.67 -> 17 steps -> t = 0.51
-    assert data["time"] == pytest.approx(0.51)
+    # 0.5 is between the 16th and 17th steps of 30 ms: the keys are evaluated at 0.5 itself
+    # (docs/architecture.md, time), where the nearest step would have been 0.51
+    assert data["time"] == 0.5
     a = data["entities"]["a"]
     assert set(a) >= {"translation", "rotation", "scale", "world"}
-    s = 0.51
+    s = 0.5
     rz = 90 * (3 * s * (1 - s) ** 2 / 3 + 3 * s**2 * (1 - s) * 2 / 3 + s**3)  # Bernstein with 0, 30, 60, 90
     assert a["rotation"][2] == pytest.approx(rz)
     world = np.array(a["world"])  # row-major, column-vector convention: translation in the last column

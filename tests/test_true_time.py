@@ -102,6 +102,28 @@ def test_the_steps_never_depend_on_the_times_asked(write_scene):
     assert np.array_equal(direct.component("burst", Particles).position, framed.component("burst", Particles).position)
 
 
+SIMULATED = sorted(p.stem for p in SCENES.glob("*.yaml") if "emitter:" in p.read_text() and p.stem != "fountain_100k")
+
+
+@pytest.mark.parametrize("name", SIMULATED)
+def test_every_shipped_simulation_steps_the_same_whatever_the_frames_asked(name):
+    """The state a step of the remainder changes is put back before stepping on (App._save_step:
+    the pools and the particle systems' attributes): 0.4 s reached through 30 fps frames, or
+    through a snapshot restored in another App, is bit for bit the state reached at once."""
+    from ecs_anim.systems.render.timeline import world_digest
+
+    direct, framed, restored = (App().load(SCENES / f"{name}.yaml") for _ in range(3))
+    direct.advance_to(0.4)
+    for frame in range(1, 12):
+        framed.advance_to(frame / 30)
+    snapshot = framed.snapshot()  # at 11/30 s, between two steps: the step before, 0.36 s
+    assert snapshot.steps == 36 and framed.clock.time == 11 / 30
+    restored.restore(snapshot)
+    restored.advance_to(0.4)
+    framed.advance_to(0.4)
+    assert world_digest(framed) == world_digest(direct) == world_digest(restored)
+
+
 def test_a_snapshot_between_two_steps_is_the_step_before(write_scene):
     app = App().load(write_scene(BURST))
     app.advance_to(0.105)

@@ -197,7 +197,7 @@ def export_gltf(app, path, fps: float = 30.0, end: float | None = None) -> Expor
     for e, name, spline in curves:  # evaluated where they are keyed and on the fps grid, not stepped
         if spline.times.tobytes() not in grids:
             keys = spline.times[(spline.times > 0) & (spline.times < end)]
-            grids[spline.times.tobytes()] = np.unique(np.concatenate([_grid(fps, end), keys]))
+            grids[spline.times.tobytes()] = with_frames(np.unique(np.concatenate([[0.0], keys, [end]])), frames)
         key_times = grids[spline.times.tobytes()]
         values = np.asarray(spline.evaluate(key_times), dtype=np.float64)
         if name == "rotation":
@@ -378,9 +378,7 @@ def on_frames(times: np.ndarray, values: np.ndarray, interpolation: str, rotatio
     inside = frames[(frames > times[0]) & (frames < times[-1])]
     if interpolation == "STEP" or not len(inside):
         return times, values, interpolation
-    near = np.clip(np.searchsorted(times, inside), 1, len(times) - 1)
-    gap = np.minimum(np.abs(inside - times[near - 1]), np.abs(times[near] - inside))
-    new = np.union1d(times, inside[gap > 1e-9 * max(1.0, float(times[-1]))])  # a frame on a key is that key
+    new = with_frames(times, inside)
     if interpolation == "CUBICSPLINE":
         return new, _split_hermite(times, np.asarray(values, dtype=np.float64), new), interpolation
     values = np.asarray(values, dtype=np.float64)
@@ -398,6 +396,21 @@ def on_frames(times: np.ndarray, values: np.ndarray, interpolation: str, rotatio
         wb = np.where(sin > 1e-9, np.sin(s * angle) / sin, s)
     q = wa * a + wb * b
     return new, _continuous_quaternions(q / np.linalg.norm(q, axis=1, keepdims=True)), interpolation
+
+
+def with_frames(times: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """The sorted union of ``times`` (kept) and the ``frames`` that are not on one of them: a
+    frame within 1 us of a time, or equal to it in float32 (a file's times are float32, and so
+    are keys read from one), is that time, so the keys written strictly increase."""
+    times, frames = np.asarray(times, dtype=np.float64), np.asarray(frames, dtype=np.float64)
+    if len(times) < 2:
+        return np.union1d(times, frames)
+    near = np.clip(np.searchsorted(times, frames), 1, len(times) - 1)
+    below, above = times[near - 1], times[near]
+    single = frames.astype(np.float32)
+    apart = ((np.minimum(np.abs(frames - below), np.abs(above - frames)) > 1e-6)
+             & (single != below.astype(np.float32)) & (single != above.astype(np.float32)))
+    return np.union1d(times, frames[apart])
 
 
 def _split_hermite(times: np.ndarray, keys: np.ndarray, new: np.ndarray) -> np.ndarray:

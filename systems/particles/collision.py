@@ -154,6 +154,8 @@ class ColliderPlacement(System):
 
     stage = stages.DYNAMICS
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
     def simulates(self) -> bool:
         return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: moves no particle: the fused step may run (systems/particles/fused_step.py)
@@ -206,6 +208,8 @@ class CollisionSystem(System):
     """
 
     stage = stages.DYNAMICS
+
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
 
     def simulates(self) -> bool:
         return any(True for _ in self.query(Particles))  # state carried from step to step: the pools

@@ -89,6 +89,8 @@ class DynamicsSystem(System):
 
     stage = stages.DYNAMICS
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
     def simulates(self) -> bool:
         return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: a built-in particle system (systems/particles/fused_step.py)

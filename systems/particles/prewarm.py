@@ -31,6 +31,8 @@ class PrewarmSystem(System):
 
     stage = stages.AGING
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
     def simulates(self) -> bool:
         return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
     fused_safe = True  #: steps the particle systems themselves (systems/particles/fused_step.py)
