@@ -232,3 +232,20 @@ def _quaternion_of(m) -> np.ndarray:
     """[x, y, z, w] of a rotation about y (enough for the base)."""
     angle = math.atan2(m[0, 2], m[0, 0])
     return np.array([0.0, math.sin(angle / 2), 0.0, math.cos(angle / 2)])
+
+
+@pytest.mark.parametrize("name", ["robot_arm", "fountain"])
+def test_the_viewers_scrub_shows_the_frames_own_time(name):
+    """play's timeline (Timeline.seek) lands where advance_to does: at 1/30 s itself, back and
+    forth, bit for bit the state of a fresh run's advance_to."""
+    from ecs_anim.systems.render.timeline import Timeline, world_digest
+
+    app = App().load(SCENES / f"{name}.yaml")
+    timeline = Timeline(app, every=20)
+    for target in (0.5, 1 / 30, 0.37 + 1 / 300, 0.0, 2 / 30):
+        timeline.seek(target)
+        fresh = App().load(SCENES / f"{name}.yaml")
+        fresh.advance_to(target)
+        assert app.clock.time == target and world_digest(app) == world_digest(fresh), f"{name} at {target}"
+    if name == "robot_arm":
+        assert _angle_about_y(app.component("base", Transform).orientation) == pytest.approx(45 * 2 / 30, abs=1e-9)
