@@ -30,8 +30,19 @@ VIDEO_SUFFIXES = tuple(VIDEO_FORMATS)
 """Outputs written through imageio-ffmpeg."""
 
 
-def check_steps(command: str, option: str, t: float, timestep: float) -> str | None:
-    """Why reaching time ``t`` from 0 is refused, or None when it is within MAX_STEPS."""
+def check_steps(command: str, option: str, t: float, app) -> str | None:
+    """Why reaching time ``t`` from 0 is refused, or None: a time that is not finite, or more than
+    MAX_STEPS fixed steps of a scene that simulates (``app``: the App, or its timestep in
+    seconds for a scene that is taken to simulate). A scene with nothing to simulate answers
+    any finite time without stepping."""
+    if not math.isfinite(t):
+        return f"{command}: {option} must be a finite number of seconds, got {t:g}"
+    if hasattr(app, "clock"):
+        if not app.simulates():
+            return None
+        timestep = app.clock.timestep
+    else:
+        timestep = app
     steps = t / timestep  # may be inf (--time 1e308): compare before rounding
     if steps < MAX_STEPS + 0.5:
         return None
@@ -61,7 +72,7 @@ def load_frames(command: str, args):
     from .app import App
 
     app = App().load(args.scene)
-    refused = check_steps(command, "--end", args.end, app.clock.timestep)
+    refused = check_steps(command, "--end", args.end, app)
     if refused:
         return None, None, refused
     return app, frame_times(float(args.start or 0.0), args.end, args.fps), None

@@ -49,12 +49,25 @@ class System:
 
     stage: ClassVar[Stage]
     app: "App"  # noqa: F821 - the owning ecs_anim.app.App, set by App.add_system
+    carries: ClassVar[tuple | None] = None
+    """For a system that ``simulates()``: the component types whose values it carries from one
+    step to the next (the particle systems: Particles). With it, and the system's own attributes
+    (kept by a shallow copy), the App saves a step's state cheaply to show a time between two
+    steps; None (unknown) makes it take a whole snapshot instead (docs/architecture.md, time)."""
 
     def reset(self) -> None:
         """Called after every (re)build of the world; re-create derived state here."""
 
     def process(self, dt: float) -> None:  # pragma: no cover - abstract
         raise TypeError(f"{type(self).__name__} must implement process(dt)")
+
+    def simulates(self) -> bool:
+        """Whether this system's state at time t depends on the steps taken to reach it (a
+        simulation: particles), after ``reset()``. A system whose ``process`` at any clock time
+        gives that time's state by itself (keyframes, world matrices, bones, skins) returns
+        False, so the App evaluates it at any time without stepping (docs/architecture.md,
+        time). The default, True, is always safe."""
+        return True
 
     def query(self, *component_types):
         """``self.app.query``: ``(entity, a)`` for one type, ``(entity, (a, b))`` for several."""

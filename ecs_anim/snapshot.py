@@ -59,11 +59,15 @@ def _shared(app) -> dict[int, tuple]:
     shared = {id(app): ("app",)}
     for key, value in app._build_cache.items():
         shared[id(value)] = ("cache", key)
+    seen: dict[str, int] = {}
     for registry, entries in app.registries.items():
+        name = getattr(registry, "name", registry)
+        where = (name, seen.setdefault(name, 0))  # by name (the nth of that name: two plugins may share one)
+        seen[name] += 1
         for key, entry in entries.items():
-            shared.setdefault(id(entry), ("registry", registry, key))
+            shared.setdefault(id(entry), ("registry", where, key))
             for field, owner in _method_owners(entry):
-                shared.setdefault(id(owner), ("registry", registry, key, field))
+                shared.setdefault(id(owner), ("registry", where, key, field))
     return shared
 
 
@@ -82,7 +86,9 @@ def _resolve(app, pid: tuple):
         return app
     if pid[0] == "cache":
         return app._build_cache[pid[1]]
-    entry = app.registries[pid[1]][pid[2]]
+    name, nth = pid[1]
+    entries = [e for r, e in app.registries.items() if getattr(r, "name", r) == name][nth]
+    entry = entries[pid[2]]
     return entry if len(pid) == 3 else getattr(entry, pid[3]).__self__
 
 
@@ -103,7 +109,7 @@ class _Unpickler(_pickle.Unpickler):
     def persistent_load(self, pid):
         try:
             return _resolve(self._app, pid)
-        except (KeyError, AttributeError):
+        except (KeyError, AttributeError, IndexError):
             raise ValueError(f"the snapshot refers to {pid!r}, which this App does not have "
                              f"(was it built with other plugins?)") from None
 

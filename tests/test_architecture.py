@@ -25,12 +25,8 @@ HEAVY = ("moderngl", "moderngl_window", "imgui_bundle", "pygltflib", "trimesh", 
 """Libraries of one feature each (GL, windows, formats, caches, plots, images, video): the engine
 never imports them, and commands that do not need them (validate, --help) never load them."""
 
-KNOWN_CYCLES = {
-    frozenset({"ecs_anim.systems.particles.emission", "ecs_anim.systems.particles.fused_step",
-               "ecs_anim.systems.particles.box_source"}),
-}
-"""Cycles left to the particle rules' rewrite (issue 23, item 1: the fused step stops naming the
-built-in sources); remove the entry with the cycle."""
+KNOWN_CYCLES: set[frozenset] = set()
+"""Cycles tolerated for now: none (the particle rules' rewrite removed the last)."""
 
 
 def _module_files() -> dict[str, object]:

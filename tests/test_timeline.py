@@ -18,12 +18,14 @@ def _fresh(path, time):
 
 
 def _arrays(app) -> dict:
-    """Every array of every component, by (entity name, component, field): an independent
-    check beside the digest."""
+    """Every public array of every component, by (entity name, component, field): an independent
+    check beside the digest (private ones, such as Particles' force sums, are scratch)."""
     out = {}
     for name, entity in app.names.items():
         for component in app.components_of(entity):
             for field in getattr(type(component), "__slots__", ()):
+                if field.startswith("_"):
+                    continue
                 value = getattr(component, field, None)
                 if isinstance(value, np.ndarray):
                     out[name, type(component).__name__, field] = value

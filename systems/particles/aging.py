@@ -61,6 +61,11 @@ class AgingSystem(System):
     stage = stages.AGING
     fused_pass = "aging"  #: part of the compiled particle pass (systems/particles/rules.py)
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
+
     def process(self, dt: float) -> None:
         c = self.app.clock
         next_time = c.origin_time + (c.steps + 1 - c.origin_steps) * c.timestep  # as App.step counts it

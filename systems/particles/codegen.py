@@ -404,6 +404,16 @@ def _finish_compiling() -> None:
         thread.join()
 
 
+def _import_compiler() -> None:
+    """Import numba and the kernels' libraries here, before the compile thread starts: a module
+    this thread is still importing is partially initialised in the other (numba.core.caching's
+    "cannot import name 'NullCache'"), and the pass would fall back to numpy for good."""
+    import numba  # noqa: F401
+    import numba.core.caching  # noqa: F401
+
+    from ecs_anim.systems.particles import collision_kernels, kernel_lib  # noqa: F401
+
+
 class Compiler:
     """The generated kernels of each plan, compiled on one background thread.
 
@@ -432,6 +442,7 @@ class Compiler:
         with self._lock:
             thread = self._pending.get(key)
             if thread is None:
+                _import_compiler()
                 thread = threading.Thread(target=self._compile, args=(key, warm), daemon=True,
                                           name="ecs-anim-compile")
                 self._pending[key] = thread

@@ -155,6 +155,11 @@ class ColliderPlacement(System):
     stage = stages.DYNAMICS
     reads_particles_only = True  #: moves no particle: the fused step may run (systems/particles/rules.py)
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
+
     def reset(self) -> None:
         step = self.app.resource(CollisionStep)
         step.clear()
@@ -204,6 +209,11 @@ class CollisionSystem(System):
 
     stage = stages.DYNAMICS
     fused_pass = "collision"  #: part of the compiled particle pass (systems/particles/rules.py)
+
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
 
     def __init__(self) -> None:
         self.contacts = 0

@@ -91,6 +91,11 @@ class DynamicsSystem(System):
     stage = stages.DYNAMICS
     fused_pass = "dynamics"  #: part of the compiled particle pass (systems/particles/rules.py)
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
+
     def __init__(self) -> None:
         self._blocks = Blocks()
 

@@ -132,6 +132,11 @@ class EmissionSystem(System):
     stage = stages.EMISSION
     fused_pass = "emission"  #: part of the compiled particle pass (systems/particles/rules.py)
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
+
     def reset(self) -> None:
         problem = rules.schedule_problem(self.app)
         for entity, (emitter, pool) in self.query(Emitter, Particles):

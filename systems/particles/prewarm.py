@@ -32,6 +32,11 @@ class PrewarmSystem(System):
     stage = stages.AGING
     fused_pass = "prewarm"  #: steps the particle systems themselves (systems/particles/rules.py)
 
+    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
+
+    def simulates(self) -> bool:
+        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
+
     def reset(self) -> None:
         app, clock = self.app, self.app.clock
         steps, starts = {}, {}

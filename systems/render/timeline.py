@@ -2,7 +2,8 @@
 
 The viewer's timeline bar, Left, Home and End go through :class:`Timeline`. A seek to time t
 gives exactly (bit for bit, particles and random generators included) the state that a fresh
-load stepped round(t / timestep) times at the current timestep gives. It restores the nearest
+load's ``advance_to(t)`` gives: the steps to the last one at or before t at the current timestep,
+then t itself (docs/architecture.md, time). It restores the nearest
 kept snapshot at or before the target and simulates the remaining steps, so a seek costs at
 most ``every`` steps once the range has been visited; snapshots are kept every ``every``
 steps of play and of each seek.
@@ -14,6 +15,8 @@ seek re-simulates from time 0 at the new timestep.
 """
 
 from __future__ import annotations
+
+import math
 
 import bisect as _bisect
 
@@ -67,12 +70,26 @@ class Timeline:
 
     # ---- seeking ----------------------------------------------------------------------
     def steps_for(self, time: float) -> int:
-        """Step count of ``time`` at the current timestep (round(t / timestep), >= 0)."""
-        return max(int(round(time / self.app.clock.timestep)), 0)
+        """Step count of the last step at or before ``time`` at the current timestep (>= 0)."""
+        return max(int(math.floor(time / self.app.clock.timestep + 1e-9)), 0)
 
     def seek(self, time: float) -> int:
-        """Go to ``time`` (seconds, >= 0); returns the steps simulated to get there."""
-        return self.seek_steps(self.steps_for(time))
+        """Go to ``time`` (seconds, >= 0), evaluated at that time itself (``App.advance_to``:
+        between two steps, or with no steps at all for a scene with nothing to simulate);
+        returns the steps simulated to get there."""
+        app = self.app
+        if hasattr(app, "simulates") and not app.simulates():
+            self.furthest = max(self.furthest, app.clock.time)
+            playing = app.clock.playing
+            app.advance_to(time)
+            app.clock.accumulator, app.clock.playing = 0.0, playing
+            return 0
+        taken = self.seek_steps(self.steps_for(time))
+        if hasattr(app, "simulates"):
+            playing = app.clock.playing
+            app.advance_to(time)  # from the step at or before it: the remainder, if any
+            app.clock.accumulator, app.clock.playing = 0.0, playing
+        return taken
 
     def seek_steps(self, target: int) -> int:
         """Go to the state after ``target`` fixed steps from time 0; playback state is kept."""
@@ -107,7 +124,9 @@ def world_digest(app) -> str:
     components (arrays by dtype, shape and bytes; numbers by repr) and the random generator
     states its systems hold. Two Apps with equal digests hold bit-identical state; the state
     file of ``play`` records it, so a test compares a window's state with a fresh run's.
-    A system's other attributes (scratch buffers, caches) are not state and are left out."""
+    A system's other attributes (scratch buffers, caches) are not state and are left out, and so
+    are a component's private ones (a leading ``_``: Particles' scratch and force sums, a
+    Transform's link to its table)."""
     import hashlib
 
     import numpy as np
@@ -140,7 +159,7 @@ def world_digest(app) -> str:
             if not generators_only:
                 digest.update(type(value).__name__.encode())
             for name in names:
-                if name != "app" and hasattr(value, name):
+                if name != "app" and not name.startswith("_") and hasattr(value, name):
                     add(getattr(value, name), depth + 1, generators_only)
 
     add((app.clock.time, app.clock.steps))

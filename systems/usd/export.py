@@ -2,14 +2,16 @@
 stage, through Pixar's own library (``usd-core``), so Blender, Houdini and usdview open it.
 
 What the stage holds (y up, metres, ``timeCodesPerSecond`` = ``framesPerSecond`` = fps; the
-frame at time t has time code t * fps):
+frame at time t has time code t * fps, its frame number, an exact integer for a frame on the
+1/fps grid: Blender reads time codes as its frames, usdview plays them at timeCodesPerSecond):
 
 - ``/World`` (the default prim) and below it one ``Xform`` per entity, nested as the entities
   are, with a time-sampled ``xformOp:transform``: the entity's local matrix, so USD's
   composition gives back its world matrix. Prim names are the entity names made valid USD
   identifiers (``body/hips`` under ``body`` is ``hips``; other characters become ``_``); the
   entity's own name is in the prim's ``customData["ecs_anim:entity"]``.
-- A ``Mesh`` child named ``mesh`` for an entity with a mesh: triangles, per-vertex normals and
+- A ``Mesh`` child named as its ``Xform`` (``/World/ball/ball``) for an entity with a mesh, so that
+  Blender, which makes an Xform and its one Mesh one object named after the Mesh, shows ``ball``: triangles, per-vertex normals and
   its material colour as ``displayColor``; a skin's points and normals are time-sampled (its
   entity's space, like the cache and ``inspect``).
 - ``/World/Particles/<entity>``: a ``Points`` prim per particle pool, in world space, with
@@ -113,8 +115,9 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
         UsdGeom.SetStageMetersPerUnit(stage, 1.0)
         stage.SetTimeCodesPerSecond(fps)
         stage.SetFramesPerSecond(fps)
-        stage.SetStartTimeCode(float(times[0]) * fps)
-        stage.SetEndTimeCode(float(times[-1]) * fps)
+        codes = time_codes(times, fps)
+        stage.SetStartTimeCode(codes[0])
+        stage.SetEndTimeCode(codes[-1])
         stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
         UsdGeom.Xform.Define(stage, "/World/Particles")
 
@@ -128,7 +131,7 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
             mesh = app.try_component(entity, Mesh)
             if mesh is not None:
                 material = app.try_component(entity, Material)
-                prim = _mesh_prim(stage, paths[name] + "/mesh", mesh,
+                prim = _mesh_prim(stage, f"{paths[name]}/{paths[name].rsplit('/', 1)[1]}", mesh,
                                   material.color if material is not None else (0.8, 0.8, 0.8))
                 meshes += 1
                 skin = app.try_component(entity, Skin)
@@ -148,15 +151,17 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
                 pools[name] = (points, color, pool)
 
         for i, t in enumerate(times):
-            app.advance_to(float(t))
-            code = float(t) * fps
+            app.advance_to(float(t))  # between two steps a snapshot is restored: components are fetched anew
+            code = codes[i]
             local = app.resource(TransformTable).local
             for name, op in xforms.items():
                 if rows[name] >= 0:
                     op.Set(Gf.Matrix4d(local[rows[name]].T.tolist()), code)
-            for prim, skin in skins.values():
+            for name, (prim, _) in skins.items():
+                skin = app.try_component(app.names[name], Skin)
                 _points(prim, skin.positions, skin.normals, code)
-            for points, color, pool in pools.values():
+            for name, (points, color, _) in pools.items():
+                pool = app.try_component(app.names[name], Particles)
                 points.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.position)), code)
                 points.GetVelocitiesAttr().Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.velocity)), code)
                 color.Set(Vt.Vec3fArray.FromNumpy(_np.ascontiguousarray(pool.color)), code)
@@ -172,6 +177,14 @@ def export_usd(app, output, times, fps: float, *, progress=None) -> dict:
         if _os.path.exists(temporary):
             _os.unlink(temporary)
     return {"xforms": len(xforms), "meshes": meshes, "points": len(pools), "frames": len(times)}
+
+
+def time_codes(times, fps: float) -> list[float]:
+    """The time code of each frame time: its frame number t * fps, exactly the integer where it is
+    one within float rounding (frame 31 is 31.0, not 31.000000000000004)."""
+    codes = _np.asarray(times, dtype=_np.float64) * fps
+    whole = _np.round(codes)
+    return _np.where(_np.abs(codes - whole) < 1e-6, whole, codes).tolist()
 
 
 def usd_available() -> str | None:
@@ -196,8 +209,7 @@ def export_command(app, args) -> int:
         print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)", file=sys.stderr)
         return 2
     start = float(args.start or 0.0)
-    problem = check_frames("export", start, args.end, args.fps) or check_steps("export", "--end", args.end,
-                                                                               app.clock.timestep)
+    problem = check_frames("export", start, args.end, args.fps) or check_steps("export", "--end", args.end, app)
     if problem:
         print(problem, file=sys.stderr)
         return 2
