@@ -9,6 +9,7 @@ BUILTIN_PLUGINS = [
     "ecs_anim.systems.particles.box_source:BoxSourcePlugin",
     "ecs_anim.systems.skinning.plugin:SkinPlugin",
     "ecs_anim.systems.gltf.plugin:GltfPlugin",
+    "ecs_anim.systems.animation.plugin:AnimationPlugin",
     "ecs_anim.systems.usd.export:UsdExportPlugin",
     "ecs_anim.systems.render.plugin:RenderPlugin",
 ]

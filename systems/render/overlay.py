@@ -6,6 +6,7 @@ window, or a headless frame. What it shows comes from :class:`ecs_anim.systems.r
 
 - a status panel (top left): time and frame, timestep, playing/paused, playback speed, view
   mode, particle mode, bones, shadows, frames per second;
+- below it, the lines each STATUS_LINES entry gives (an animator's clips and their weights);
 - the key map (right) while H has it on;
 - a red banner (above the timeline) while the scene file is broken: the first located problem and how many
   others there are;
@@ -16,6 +17,12 @@ window, or a headless frame. What it shows comes from :class:`ecs_anim.systems.r
 """
 
 from __future__ import annotations
+
+from ecs_anim.registries import Registry as _Registry
+
+STATUS_LINES = _Registry("overlay status lines", object, "overlay status lines")
+"""name -> ``lines(app) -> list[str]``: text a plugin adds under the status panel (the
+animation plugin lists each animator's clips and weights)."""
 
 BAR_HEIGHT = 18
 """Timeline bar height in pixels."""
@@ -106,6 +113,9 @@ class Overlay:
         imgui.begin("status", None, self._flags)
         for line in controls.status_lines(fps):
             imgui.text(line)
+        for lines in controls.app.registry(STATUS_LINES).values():
+            for line in lines(controls.app):
+                imgui.text(line)
         self._status_bottom = imgui.get_window_pos().y + imgui.get_window_size().y
         imgui.end()
 

@@ -1,0 +1,1 @@
+"""Character animation: clips blended by an animator, retargeting, and inverse kinematics."""
