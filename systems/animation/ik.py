@@ -234,7 +234,7 @@ class IKSystem(System):
                 local = q_.slerp(animated, local, np.broadcast_to(weight[:, None], local.shape[:2]))
                 self._write(table, ks, rows, local)
             for rows, parent_rows in levels:  # the subtrees below, parents first
-                np.matmul(world[parent_rows], table.local[rows], out=world[rows])
+                world[rows] = world[parent_rows] @ table.local[rows]
 
     def _write(self, table, ks, rows, local) -> None:
         """Local rotations (N, n, 4) into the chains' rows, their local and world matrices."""
