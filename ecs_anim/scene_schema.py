@@ -32,7 +32,7 @@ SECTIONS = {
     "bone": "bone", "skin": "skin", "skeleton": "skeleton",
     "particle_style": "particle_style-on-an-emitter-entity", "geometry": "geometry-on-an-emitter-entity",
     "collider": "collider-entity-key", "gltf": "gltf--a-gltf-20-model-as-entities",
-    "animator": "animator-clips-blended-on-a-character", "ik": "ik-chains-bent-to-a-target",
+    "animator": "animator--clips-blended-on-a-character", "ik": "ik--chains-bent-to-a-target",
 }
 """Key -> anchor of its section in docs/scene-format.md (GitHub's heading slugs); a plugin's
 key that is not here gets its description without a link."""

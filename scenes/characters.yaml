@@ -5,21 +5,21 @@
 # to 0.75 s, and layers scenes/wave.bvh on its right arm from 0.2 s: a wave recorded on a
 # taller, CMU-named skeleton in a T-pose, retargeted (names, rest pose, hip height) and
 # masked to the arm. Foot IK holds both ankles above the floor, so the feet never sink into
-# it. Behind, "plain" plays only the march, without IK, for comparison. At t = 1 the hero
+# it. Behind on the right, "plain" plays only the march, without IK, for comparison. At t = 1 the hero
 # walks with its right hand up, waving.
 seed: 0
 timestep_ms: 10
 duration: 2
-camera: {eye: [2.2, 1.5, 3.4], target: [0.1, 0.85, 0], fov: 40}
+camera: {eye: [0.9, 1.5, 3.6], target: [0, 0.85, 0], fov: 40}
 lights:
   - {direction: [-1, -2, -1.5], color: [1, 0.95, 0.9], intensity: 0.6}
 entities:
   - name: floor
-    transform: {translation: [0, -0.01, 0]}
+    transform: {translation: [0, -0.015, 0]}
     mesh: {primitive: box, size: [3.4, 0.02, 2.4]}
     material: {color: [0.55, 0.58, 0.6]}
   - name: hero
-    transform: {translation: [0.3, 0, 0.35]}
+    transform: {translation: [-0.35, 0, 0.3]}
     gltf: {file: character.glb, animation: null}
     animator:
       clips:
@@ -30,5 +30,5 @@ entities:
       - {bones: [LeftUpLeg, LeftLeg, LeftFoot], floor: 0}
       - {bones: [RightUpLeg, RightLeg, RightFoot], floor: 0}
   - name: plain
-    transform: {translation: [-0.75, 0, -0.55]}
+    transform: {translation: [0.7, 0, -0.45]}
     gltf: {file: character.glb}
