@@ -34,6 +34,7 @@ RUNS = [
     (["cold_start.py", "--scenes", "scenes/robot_arm.yaml", "--time", "0.1", "--repeats", "1"],
      ["render scenes/robot_arm.yaml: cold", "validate scenes/robot_arm.yaml: cold", "cold - warm"]),  # no kernels: fast
     (["gltf.py", "--smoke"], ["60 joints", "import (App.load) ms", "step ms", "glTF/BVH"]),
+    (["animation.py", "--smoke"], ["60 joints each", "ratio animated / plain", "AnimatorSystem ms", "IKSystem ms"]),
     (["peer_skinning.py", "--smoke"], ["ecs-anim ms", "warp ms", "numpy ms", "/warp", "agree"]),
     (["peers.py", "--smoke"], ["| work | ecs-anim ms | Warp ms | numpy ms | ecs-anim / Warp |", "skinning, 500 vertices"]),
 ]

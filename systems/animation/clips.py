@@ -58,7 +58,8 @@ def build_animator(animator: Animator, value: dict, ctx) -> None:
             continue
         seen[spec["name"]] = i
         try:
-            clip = _clip(spec, animator, ctx, model, asset, order)
+            # immutable once baked: restarts (play's loop, a scrub back) reuse it
+            clip = ctx.cached(f"clip {i}", lambda: _clip(spec, animator, ctx, model, asset, order))
         except ValueError as exc:
             ctx.error(f"animator: clip {spec['name']!r}: {exc}", node, key=f"animator.clips.{i}")
             continue
