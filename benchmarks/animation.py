@@ -1,6 +1,6 @@
 """Characters with two blended clips and four IK chains against the same characters playing one clip.
 
-    python benchmarks/animation.py            # 100 characters of 60 joints, 7 interleaved rounds of 30 steps
+    python benchmarks/animation.py            # 100 characters of 60 joints, 7 interleaved rounds of 10 steps
     python benchmarks/animation.py --smoke    # 3 characters, a quick check that it runs
 
 The character is benchmarks/gltf.py's: a 60-joint humanoid (spine, neck, head, arms with five
@@ -61,7 +61,7 @@ def scenes(folder: Path, count: int) -> tuple[Path, Path]:
 
 def main(argv: list[str]) -> None:
     smoke = "--smoke" in argv
-    count, rounds, steps = (3, 1, 3) if smoke else (100, 7, 30)
+    count, rounds, steps = (3, 1, 3) if smoke else (100, 7, 10)
     with tempfile.TemporaryDirectory() as tmp:
         plain_path, animated_path = scenes(Path(tmp), count)
         apps = {"plain": App().load(plain_path), "animated": App().load(animated_path)}
@@ -69,9 +69,10 @@ def main(argv: list[str]) -> None:
         print(f"{count} characters, {joints // count} joints each; animated: 2 clips and 4 IK chains each")
         step_ms = {name: [] for name in apps}
         systems = {"AnimatorSystem": [], "IKSystem": []}
+        for app in apps.values():
+            app.advance_to(2.0)  # mid-clip, mid-crossfade; the rounds step on from there
         for _ in range(rounds):  # interleaved: both see the same machine load
             for name, app in apps.items():
-                app.advance_to(2.0)
                 app.profile = {}
                 start = time.perf_counter()
                 app.step(steps)
