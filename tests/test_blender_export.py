@@ -46,8 +46,17 @@ def _export_all(folder, end_of, names) -> dict:
                 export_gltf(app, path, FPS, end)
             else:
                 export_usd(app, path, times, FPS)
-            out[name, suffix] = (path, frames)
+            out[name, suffix] = (path, frames, _dual_quaternion_meshes(app))
     return out
+
+
+def _dual_quaternion_meshes(app) -> list[str]:
+    """The entities skinned with ``method: dual_quaternion``: glTF and USD carry linear blend
+    skinning only, so in Blender their armature modifier gets Preserve Volume, the same
+    blend (docs/skinning.md)."""
+    from ecs_anim.components.skin import Skin
+
+    return [app.name_of[e] for e, skin in app.query(Skin) if skin.method == "dual_quaternion"]
 
 
 def _compare(folder, end_of, names=SCENES) -> dict:
@@ -57,9 +66,10 @@ def _compare(folder, end_of, names=SCENES) -> dict:
     if missing():
         pytest.skip(missing())
     exported = _export_all(folder, end_of, names)
-    read = read_with_blender([{"path": path, "fps": FPS, "frames": frames} for path, frames in exported.values()])
+    read = read_with_blender([{"path": path, "fps": FPS, "frames": frames, "preserve_volume": dq}
+                              for path, frames, dq in exported.values()])
     results, ours = {}, {}
-    for ((name, suffix), (path, frames)), blender in zip(exported.items(), read):
+    for ((name, suffix), (path, frames, _)), blender in zip(exported.items(), read):
         app = App().load(ROOT / "scenes" / f"{name}.yaml")
         if name not in ours:
             ours[name] = (ecs_frames(app, np.array(frames) / FPS), _entity_paths(app))

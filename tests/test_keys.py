@@ -252,7 +252,7 @@ def test_reload_of_a_broken_file_prints_and_keeps_the_scene(write_scene):
     failure = reload_scene(app, path, out=messages.append)
     assert not failure
     assert "YAML syntax error" in messages[0] and "scene.yaml:" in messages[0]
-    assert failure.banner().startswith(f"reload failed: {path}:3:7: YAML syntax error") and failure.others == 0
+    assert failure.banner().startswith(f"reload failed: {path}:2:17: YAML syntax error: the '[' at line 2") and failure.others == 0
     assert app.clock.time == pytest.approx(0.1)
     np.testing.assert_array_equal(app.component("ball", Transform).translation, before)
 

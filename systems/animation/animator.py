@@ -38,6 +38,9 @@ class AnimatorSystem(System):
         self._clips: list = []
         self._table, self._version = None, -1
 
+    def simulates(self) -> bool:
+        return False  # a pose is a function of the clock's time alone (the clips' times and weights)
+
     def reset(self) -> None:
         animators = [(e, a) for e, a in self.query(Animator) if a.joints and a.clips]
         self._animators = animators
@@ -93,11 +96,20 @@ class AnimatorSystem(System):
         self._constant = np.array([not hasattr(clip.weight, "evaluate") for clip in self._clips])
         self._weights = np.array([clip.weight if not hasattr(clip.weight, "evaluate") else 0.0 for clip in self._clips],
                                  dtype=np.float64)
-        start = 0
-        for _, animator in animators:  # the overlay reads each animator's slice of the step's weights
-            animator.weights = self._weights[start:start + len(animator.clips)]
+        start, self._slices = 0, {}
+        for entity, animator in animators:  # the overlay reads each animator's slice of the step's weights
+            self._slices[entity] = slice(start, start + len(animator.clips))
             start += len(animator.clips)
+        self._show_weights()
         self._curves = [i for i, c in enumerate(self._constant) if not c]
+
+    def _show_weights(self) -> None:
+        """Each animator's ``weights``: its clips' weights now. Written into the components as they
+        are now (a restored snapshot brings new ones)."""
+        for entity, animator in self.query(Animator):
+            where = self._slices.get(entity)
+            if where is not None:
+                animator.weights = self._weights[where].copy()
 
     def process(self, dt: float) -> None:
         if not self._clips:
@@ -110,6 +122,8 @@ class AnimatorSystem(System):
         clips, weights = self._clips, self._weights
         for i in self._curves:
             weights[i] = clips[i].weight_at(t)
+        if self._curves:
+            self._show_weights()
         frame = np.empty(len(clips), dtype=np.int64)
         fraction = np.empty(len(clips))
         for i, clip in enumerate(clips):  # a loop over clips: a few scalar operations each

@@ -122,6 +122,11 @@ class IKSystem(System):
 
     stage = stages.KEYFRAMING
 
+    def simulates(self) -> bool:
+        """True where a chain exists: a chain whose bones nothing else poses each step starts
+        its solve from the last step's solution, so its state depends on the steps taken."""
+        return any(True for _ in self.query(IK))
+
     def reset(self) -> None:
         self._chains = []
         for owner, ik in self.query(IK):

@@ -3,7 +3,9 @@ asked frame, what Blender evaluates: each object's world matrix, each pose bone'
 space and each mesh's evaluated vertices in world space (the depsgraph after ``frame_set``).
 
 Arguments (tests/blender.py passes them): a JSON file with
-``{"files": [{"path": ..., "fps": 30, "frames": [0, 1, ...]}], "out": "result.npz"}``. Writes one
+``{"files": [{"path": ..., "fps": 30, "frames": [0, 1, ...], "preserve_volume": [mesh objects]}],
+"out": "result.npz"}`` (``preserve_volume``: meshes whose armature modifier gets Blender's
+Preserve Volume, its dual-quaternion skinning). Writes one
 .npz: ``meta`` (JSON text: per file, its objects, their parents and kinds) and arrays named
 ``<file index>/matrix/<object>`` (F, 4, 4), ``<i>/head/<armature>/<bone>`` (F, 3) and
 ``<i>/verts/<object>`` (F, V, 3), all in Blender's world space (z up).
@@ -84,6 +86,12 @@ def main() -> None:
         fps = entry.get("fps", 24)
         scene.render.fps, scene.render.fps_base = round(fps), round(fps) / fps  # before import: glTF keys land on frames
         import_file(entry["path"])
+        for o in scene.objects:  # a dual-quaternion skin: what a Blender user ticks (Preserve Volume)
+            named = {o.name, o.name.rsplit(".", 1)[0], o.parent.name if o.parent else None}  # glTF: body_dq.001 under body_dq
+            if o.type == "MESH" and named & set(entry.get("preserve_volume", ())):
+                for modifier in o.modifiers:
+                    if modifier.type == "ARMATURE":
+                        modifier.use_deform_preserve_volume = True
         metas.append(record(entry, i, arrays))
     arrays["meta"] = np.array(json.dumps(metas))
     np.savez(args["out"], **arrays)

@@ -1,4 +1,4 @@
-# The raw Bezier form of scenes/robot_arm.yaml as first shipped: tests/test_curves.py checks that the keyed scene gives the same motion.
+# The raw Bezier form of scenes/robot_arm.yaml as first shipped (with the floor and the base's height it has now): tests/test_curves.py checks that the keyed scene gives the same motion.
 # A three-level hierarchy: base -> upper arm -> forearm (-> gripper). Each joint is an
 # entity whose rotation is keyframed; children inherit their parent's world matrix.
 seed: 0
@@ -6,7 +6,12 @@ timestep_ms: 10
 duration: 4
 camera: {eye: [4, 3, 6], target: [0, 1.5, 0], fov: 45}
 entities:
+  - name: ground
+    transform: {translation: [0, -0.01, 0]}
+    mesh: {primitive: plane, size: [6, 6]}
+    material: {color: [0.3, 0.31, 0.34], shininess: 0}
   - name: base
+    transform: {translation: [0, 0.15, 0]}
     mesh: {primitive: cylinder, radius: 0.6, height: 0.3}
     material: {color: [0.3, 0.3, 0.35]}
     variation:
