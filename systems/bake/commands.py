@@ -12,6 +12,8 @@ from pathlib import Path as _Path
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+EXIT_MISSING_PACKAGE = 1
+"""Exit status without zarr: a missing optional package (docs/cli.md, exit status)."""
 
 
 def needs_zarr(command: str) -> str | None:
@@ -50,7 +52,11 @@ def bake_command(args) -> int:
     from ecs_anim.frames import check_frames, load_frames
 
     start = float(args.start or 0.0)
-    problem = needs_zarr("bake") or _output_problem(args) or check_frames("bake", start, args.end, args.fps)
+    missing = needs_zarr("bake")
+    if missing:
+        print(missing, file=_sys.stderr)
+        return EXIT_MISSING_PACKAGE
+    problem = _output_problem(args) or check_frames("bake", start, args.end, args.fps)
     if problem:
         print(problem, file=_sys.stderr)
         return EXIT_BAD_INPUT
@@ -130,10 +136,10 @@ def inspect_cache(args) -> int:
     from ecs_anim.app import App
     from ecs_anim.systems.bake.cache import Cache, CacheError
 
-    problem = needs_zarr("inspect")
-    if problem:
-        print(problem, file=_sys.stderr)
-        return EXIT_BAD_INPUT
+    missing = needs_zarr("inspect")
+    if missing:
+        print(missing, file=_sys.stderr)
+        return EXIT_MISSING_PACKAGE
     app = App().load(args.scene)
     try:
         cache = Cache(args.cache)
@@ -151,13 +157,11 @@ def inspect_cache(args) -> int:
 
 def cached_range(args) -> str | None:
     """``render --cache``: --fps defaults to the cache's, and a range output (video or
-    pattern) without --end renders the cache's whole range. Returns why not, or None."""
+    pattern) without --end renders the cache's whole range. Returns why not, or None (zarr is
+    checked before, by ``render``: its absence is another exit status)."""
     from ecs_anim.systems.bake.cache import Cache, CacheError
     from ecs_anim.frames import VIDEO_SUFFIXES, frame_times
 
-    problem = needs_zarr("render --cache")
-    if problem:
-        return problem.partition(": ")[2]
     try:
         cache = Cache(args.cache)
     except CacheError as exc:

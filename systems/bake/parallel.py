@@ -83,10 +83,21 @@ def parallel_problem(args, ranged: bool) -> str | None:
     if args.workers and args.scheduler:
         return ("give --workers N for a pool of local processes or --scheduler ADDRESS for a Dask cluster, "
                 "not both (a cluster has its own workers)")
-    try:
-        import dask.distributed  # noqa: F401
-    except ImportError:
-        return "--workers and --scheduler need Dask distributed; install it with: pip install 'ecs-anim[bake]'"
+    return None
+
+
+def needs_dask() -> str | None:
+    """Why --workers / --scheduler cannot run without Dask distributed and zarr (the workers draw
+    from a baked cache; both are the ``bake`` extra), or None when both are there: a missing
+    optional package, status 1 where a usage error is 2."""
+    import importlib
+
+    for module, name in (("dask.distributed", "Dask distributed"), ("zarr", "zarr")):
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            return (f"--workers and --scheduler need {name}, which is not installed; "
+                    "install it with: pip install 'ecs-anim[bake]'")
     return None
 
 

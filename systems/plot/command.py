@@ -19,6 +19,9 @@ UNITS = {"translation": "m", "rotation": "degrees", "orientation": "quaternion",
 COMPONENT_COLORS = ((0.85, 0.1, 0.1), (0.1, 0.6, 0.1), (0.1, 0.25, 0.9), (0.6, 0.2, 0.75))
 """RGB of the x, y, z lines (the axis colours of Blender and three.js) and of w (purple)."""
 
+EXIT_MISSING_PACKAGE = 1
+"""Exit status without matplotlib: a missing optional package (docs/cli.md, exit status)."""
+
 FORMATS = (".png", ".svg", ".pdf")
 SAMPLES = 801  #: points per line
 
@@ -122,8 +125,9 @@ def plot_command(args) -> int:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
-        print("plot: drawing curves needs matplotlib: pip install 'ecs-anim[plot]'", file=_sys.stderr)
-        return 2
+        print("plot: drawing curves needs matplotlib, which is not installed; install it with: "
+              "pip install 'ecs-anim[plot]'", file=_sys.stderr)
+        return EXIT_MISSING_PACKAGE
     app = App().load(args.scene)
     panels, why = _panels(app, args.entity, args.channel)
     if why is not None:

@@ -39,8 +39,12 @@ def render_command(args) -> int:
     from ecs_anim.app import App
 
     if getattr(args, "cache", None):
-        from ecs_anim.systems.bake.commands import cached_range
+        from ecs_anim.systems.bake.commands import EXIT_MISSING_PACKAGE, cached_range, needs_zarr
 
+        missing = needs_zarr("render --cache")
+        if missing:
+            print(f"render: {missing.partition(': ')[2]}", file=_sys.stderr)
+            return EXIT_MISSING_PACKAGE
         problem = cached_range(args)
         if problem:
             print(f"render: {problem}", file=_sys.stderr)
@@ -51,9 +55,13 @@ def render_command(args) -> int:
     problem = _check_output(args, output, ranged)
     parallel = getattr(args, "workers", None) or getattr(args, "scheduler", None)
     if problem is None and parallel:
-        from ecs_anim.systems.bake.parallel import parallel_problem
+        from ecs_anim.systems.bake.parallel import needs_dask, parallel_problem
 
         problem = parallel_problem(args, ranged)
+        missing = None if problem else needs_dask()
+        if missing:
+            print(f"render: {missing}", file=_sys.stderr)
+            return 1  # a missing optional package (docs/cli.md, exit status)
     if problem:
         print(f"render: {problem}", file=_sys.stderr)
         return 2
