@@ -89,6 +89,9 @@ class Skin:
     positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     explicit_weights: bool = False  #: True when weights came from the YAML
+    #: what ``validate`` and ``inspect`` print as ``note:`` lines: the bones keyed away from their
+    #: rest (``transform:``) at time 0, which this skin binds to (bind_note)
+    notes: list[str] = field(default_factory=list)
     #: (B, 4, 4) float64 or None: an explicit bind pose, the inverse bind matrices taking skin
     #: space to each bone's joint frame (its Transform.world, not its box), as glTF's
     #: inverseBindMatrices; None binds to the bones' pose at time 0
@@ -177,3 +180,78 @@ def _resolve(skin: Skin, ctx, bones_node, weights_node) -> None:
     skin.rest_normals = normals
     skin.positions = positions.copy()
     skin.normals = normals.copy()
+    if skin.bind_inverse is None:  # bound to the pose at time 0 (a glTF skin carries its own bind)
+        skin.notes.extend(bind_notes(app, ctx.entity, skin))
+
+
+BIND_TOLERANCE = 1e-6
+"""Metres, degrees, scale factors or quaternion components: a key at time 0 further than this
+from the ``transform:`` value is away from rest (bind_notes)."""
+
+
+def _away_from_rest(transform, variation) -> list[tuple[str, list, list]]:
+    """(property, value at time 0, rest value) of each of ``variation``'s curves whose value at
+    time 0 is not the entity's ``transform:`` value (its rest)."""
+    away = []
+    for prop, spline in variation.splines.items():
+        at_zero = np.asarray(spline.evaluate(0.0), dtype=np.float64)
+        if prop == "orientation":
+            rest = transform.orientation if transform.orientation is not None else np.array([0.0, 0.0, 0.0, 1.0])
+            rest = np.asarray(rest, dtype=np.float64)
+            if min(np.abs(at_zero - rest).max(), np.abs(at_zero + rest).max()) <= BIND_TOLERANCE:
+                continue  # q and -q are one rotation
+        else:
+            rest = np.asarray(getattr(transform, prop), dtype=np.float64)
+            if np.abs(at_zero - rest).max() <= BIND_TOLERANCE:
+                continue
+        away.append((prop, at_zero, rest))
+    return away
+
+
+def _numbers(values) -> str:
+    return "[" + ", ".join(f"{float(v):.6g}" for v in values) + "]"
+
+
+def bind_notes(app, skin_entity: int, skin: Skin) -> list[str]:
+    """The bind-pose trap (docs/scene-format.md, skin): a skin is bound to its bones' pose at time
+    0, so a bone (or an entity between it and the skin) keyed away from its rest at t = 0 leaves
+    the mesh undeformed in that pose, and the mesh then follows the bone's motion from there: a
+    bone keyed from +30 to -30 degrees shows 30 degrees at the end and bends the mesh 60. One
+    note per keyed entity, naming the skin, the entity, its curve at t = 0 and its rest, and the
+    two fixes (key the rest at t = 0, or make the t = 0 pose the rest)."""
+    from ecs_anim.components.transform import Transform
+    from ecs_anim.components.variation import Variation
+    from ecs_anim.components.bone import Bone
+
+    above = set()  # the skin entity and its ancestors: keys there move skin and bones together
+    entity = skin_entity
+    while entity is not None and entity not in above:
+        above.add(entity)
+        transform = app.try_component(entity, Transform)
+        entity = transform.parent if transform is not None else None
+    skin_name = app.name_of.get(skin_entity, "?")
+    notes, seen = [], set()
+    for bone, bone_name in zip(skin.bones, skin.bone_names):
+        entity = bone
+        while entity is not None and entity not in above and entity not in seen:
+            seen.add(entity)
+            transform = app.try_component(entity, Transform)
+            variation = app.try_component(entity, Variation)
+            if transform is None:
+                break
+            away = _away_from_rest(transform, variation) if variation is not None else []
+            if away:
+                name = app.name_of.get(entity, "?")
+                what = "bone" if app.try_component(entity, Bone) is not None else "entity"
+                moved = "" if entity == bone else f" (it moves bone {bone_name!r})"
+                keyed = "; ".join(f"{prop} {_numbers(value)} where its rest (transform:) is {_numbers(rest)}"
+                                  for prop, value, rest in away)
+                fix = ", ".join(f"{prop}: {_numbers(value)}" for prop, value, _ in away)
+                notes.append(
+                    f"entity {skin_name!r}: skin: {what} {name!r}{moved} is keyed at t = 0 to {keyed}; the skin "
+                    f"binds to its bones' pose at t = 0, so the mesh is undeformed in that pose and moves by the "
+                    f"bone's motion from it, not from its rest (a swing through the rest bends it twice as far). "
+                    f"Key {name!r} at its rest at t = 0, or, if the mesh is modelled around the t = 0 pose, "
+                    f"make that its rest: transform: {{{fix}}}")
+            entity = transform.parent
+    return notes

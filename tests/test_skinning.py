@@ -464,3 +464,80 @@ entities:
       - {name: arm}
 """)
     assert "needs a mesh" in str(err.value) and "entity 'arm' has no bone" in str(err.value)
+
+
+# The bind-pose trap (docs/scene-format.md, skin: bind pose): a YAML skin binds to its bones'
+# pose at t = 0; a bone keyed away from its rest (transform:) there gets a note.
+
+SWING = """
+entities:
+  - name: arm
+    mesh: {{primitive: box, size: [1, 4, 1]}}
+    skin: {{bones: [upper], weights: [{weights}]}}
+    children:
+      - name: shoulder
+        {shoulder}
+        children:
+          - name: upper
+            {transform}
+            bone: {{size: [0.1, 2, 0.1]}}
+            variation:
+              rotation: {{keys: [[0, [0, 0, {start}]], [1, [0, 0, -30]]], interpolation: linear}}
+"""
+
+
+def swing(write_scene, start=30, transform="", shoulder="transform: {}", vertices=24):
+    return write_scene(SWING.format(start=start, transform=transform, shoulder=shoulder,
+                                    weights=", ".join(["[1]"] * vertices)))
+
+
+def test_a_bone_keyed_away_from_rest_at_time_0_gets_a_note_naming_skin_bone_and_fix(write_scene, cli):
+    path = swing(write_scene)
+    result = cli("validate", path)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"{path}: ok (3 entities")
+    notes = [line for line in result.stdout.splitlines() if line.startswith("note: ")]
+    assert notes == [
+        "note: entity 'arm': skin: bone 'upper' is keyed at t = 0 to rotation [0, 0, 30] where its rest "
+        "(transform:) is [0, 0, 0]; the skin binds to its bones' pose at t = 0, so the mesh is undeformed in "
+        "that pose and moves by the bone's motion from it, not from its rest (a swing through the rest bends "
+        "it twice as far). Key 'upper' at its rest at t = 0, or, if the mesh is modelled around the t = 0 "
+        "pose, make that its rest: transform: {rotation: [0, 0, 30]}"]
+    inspected = cli("inspect", path, "--time", "1", "--json")
+    assert inspected.returncode == 0
+    assert notes[0] in inspected.stderr.splitlines(), "inspect prints the note on stderr"
+    state = json.loads(inspected.stdout)  # and the state on stdout stays JSON
+    # what the note warns of: the bone shows -30 degrees from its rest, the mesh (every vertex
+    # on that bone) turned by -60, the motion from the t = 0 pose
+    rest = load_positions(cli, swing(write_scene, start=0, transform="transform: {rotation: [0, 0, 30]}"), 0.0)
+    turn = math.radians(-60)
+    rz = np.array([[math.cos(turn), -math.sin(turn), 0], [math.sin(turn), math.cos(turn), 0], [0, 0, 1]])
+    np.testing.assert_allclose(np.asarray(state["entities"]["arm"]["skin"]["positions"]), rest @ rz.T, atol=1e-5)
+
+
+def load_positions(cli, path, t):
+    result = cli("inspect", path, "--time", str(t), "--json")
+    assert result.returncode == 0, result.stderr
+    return np.asarray(json.loads(result.stdout)["entities"]["arm"]["skin"]["positions"])
+
+
+@pytest.mark.parametrize("fix", ["keyed at rest at t = 0", "the t = 0 pose made the rest"])
+def test_either_fix_the_note_names_silences_it(write_scene, cli, fix):
+    path = (swing(write_scene, start=0) if fix == "keyed at rest at t = 0"
+            else swing(write_scene, transform="transform: {rotation: [0, 0, 30]}"))
+    result = cli("validate", path)
+    assert result.returncode == 0 and "note:" not in result.stdout, result.stdout
+
+
+def test_an_entity_keyed_between_the_skin_and_its_bone_is_named_with_the_bone_it_moves(write_scene, cli):
+    shoulder = "variation: {translation: {keys: [[0, [0, 0.5, 0]], [1, [0, 0, 0]]]}}"
+    result = cli("validate", swing(write_scene, start=0, shoulder=shoulder))
+    assert result.returncode == 0
+    assert ("note: entity 'arm': skin: entity 'shoulder' (it moves bone 'upper') is keyed at t = 0 to "
+            "translation [0, 0.5, 0] where its rest (transform:) is [0, 0, 0];") in result.stdout
+
+
+def test_no_shipped_scene_has_a_bind_note(cli):
+    for name in ("skin_box", "skin_slide", "showcase", "mocap", "gltf_character"):
+        result = cli("validate", SCENES / f"{name}.yaml")
+        assert result.returncode == 0 and "binds to its bones' pose" not in result.stdout, (name, result.stdout)
