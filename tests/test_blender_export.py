@@ -183,3 +183,36 @@ def test_two_meshes_skinned_to_one_bone_from_different_places(write_scene, tmp_p
             w, v = ours.component(name, Transform).world, ours.component(name, Skin).positions
             wb, vb = back.component(f"back/{name}", Transform).world, back.component(f"back/{name}", Skin).positions
             np.testing.assert_allclose(vb @ wb[:3, :3].T + wb[:3, 3], v @ w[:3, :3].T + w[:3, 3], atol=1e-5)
+
+
+def test_a_usd_export_plays_at_its_speed_in_a_blender_scene_as_it_comes(cli, tmp_path):
+    """``export -o x.usdc`` without --fps writes 24 fps, the rate a Blender scene has unless
+    set: imported into a factory scene, frame f is the state at f / 24 s (at 30 fps Blender
+    played robot_arm at 0.8x, 0.44 m off)."""
+    from ecs_anim.systems.usd.export import _entity_paths
+
+    if missing():
+        pytest.skip(missing())
+    out = tmp_path / "arm.usdc"
+    done = cli("export", str(ROOT / "scenes" / "robot_arm.yaml"), "--end", "2", "-o", str(out))
+    status, stdout, stderr = done.returncode, done.stdout, done.stderr
+    assert status == 0 and "at 24 fps" in stdout and "note:" not in stderr, stderr
+    frames = list(range(0, 49, 4))
+    blender = read_with_blender([{"path": out, "frames": frames}])[0]  # no fps given: Blender's own 24
+    assert blender["meta"]["fps"] == 24
+    app = App().load(ROOT / "scenes" / "robot_arm.yaml")
+    found = differences(ecs_frames(app, np.array(frames) / 24), blender, "usd", _entity_paths(app))
+    assert not found["missing"] and found["compared"] > 0, found
+    assert found["matrix"] < TOLERANCE, found
+
+
+def test_a_usd_export_at_another_rate_says_what_to_set_in_blender(cli, tmp_path):
+    out = tmp_path / "arm.usda"
+    done = cli("export", str(ROOT / "scenes" / "robot_arm.yaml"), "--end", "1", "--fps", "30", "-o", str(out))
+    status, stdout, stderr = done.returncode, done.stdout, done.stderr
+    if status == 1:
+        pytest.skip(stderr.strip())  # no usd-core
+    assert status == 0 and "at 30 fps" in stdout, stderr
+    assert "note: Blender's USD importer plays time codes as frames at its scene's frame rate (24 fps unless set): " \
+           "set Blender's Output Properties > Frame Rate to 30" in stderr
+    assert "timeCodesPerSecond = 30" in out.read_text()

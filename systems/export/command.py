@@ -73,8 +73,9 @@ def configure_export(p) -> None:
     p.add_argument("scene")
     p.add_argument("-o", "--output", required=True,
                    help="out.glb, out.gltf, scene.usdc or scene.usda (the suffix picks the format)")
-    p.add_argument("--fps", type=_positive, default=30.0,
-                   help="frames per second: USD's frame rate; glTF's samples of motion not exported exactly (default 30)")
+    p.add_argument("--fps", type=_positive, default=None,
+                   help="frames per second: USD's frame rate (default 24, the rate Blender's USD importer plays at); "
+                        "glTF's frames, on which every channel is keyed (default 30)")
     p.add_argument("--start", type=_seconds, default=0.0, help="USD: first frame time (default 0)")
     p.add_argument("--end", type=_seconds, default=None,
                    help="last time exported, seconds (USD: required; glTF: default the scene's duration, else the last key)")

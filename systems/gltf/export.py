@@ -512,7 +512,7 @@ def export_command(app, args) -> int:
         if refused:
             print(refused, file=sys.stderr)
             return 2
-    report = export_gltf(app, args.output, args.fps, args.end)
+    report = export_gltf(app, args.output, 30.0 if args.fps is None else args.fps, args.end)
     print(f"wrote {args.output}: {report.nodes} nodes, {report.meshes} meshes, {report.skins} skins, "
           f"{report.exact} exact and {report.sampled} sampled channels over {report.frames} frames"
           + "".join(f"; {s}" for s in report.skipped))

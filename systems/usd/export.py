@@ -196,6 +196,11 @@ def usd_available() -> str | None:
     return None
 
 
+BLENDER_FPS = 24.0
+"""USD's default frame rate: Blender's USD importer reads time codes as its own frames and keeps
+its scene's frame rate, 24 fps by default, so a stage at 24 plays at its speed there and in usdview."""
+
+
 def export_command(app, args) -> int:
     """``export -o out.usd|.usda|.usdc``: the frames start + i / fps <= end as a stage (the
     registered exporter: systems/export/command.py's EXPORTERS)."""
@@ -208,6 +213,8 @@ def export_command(app, args) -> int:
     if args.end is None:
         print("export: a USD stage is a range of frames: give --end (and optionally --start, --fps)", file=sys.stderr)
         return 2
+    if args.fps is None:
+        args.fps = BLENDER_FPS
     start = float(args.start or 0.0)
     problem = check_frames("export", start, args.end, args.fps) or check_steps("export", "--end", args.end, app)
     if problem:
@@ -224,6 +231,10 @@ def export_command(app, args) -> int:
         bar.close()
     print(f"wrote {args.output}: {counts['frames']} frames at {args.fps:g} fps, {counts['xforms']} xforms, "
           f"{counts['meshes']} meshes, {counts['points']} particle pools")
+    if args.fps != BLENDER_FPS:
+        print(f"note: Blender's USD importer plays time codes as frames at its scene's frame rate ({BLENDER_FPS:g} fps "
+              f"unless set): set Blender's Output Properties > Frame Rate to {args.fps:g} to play this stage at its "
+              f"speed (usdview reads its {args.fps:g} time codes per second)", file=sys.stderr)
     return 0
 
 
