@@ -96,3 +96,26 @@ def test_a_prewarm_of_too_many_steps_is_a_located_error(write_scene, cli):
     result = cli("validate", path)
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
     assert "scene.yaml:4:35: entity 'e': emitter.prewarm: 500 s takes 500,000 steps of 1 ms; at most 100,000" in result.stderr, result.stderr
+
+
+def test_mean_lifetime_summed_in_chunks_is_the_whole_sum():
+    """3 million steps of 1 us (three chunks): the chunked sum is the one-array sum written here."""
+    age_min, age_max, dt = 0.5, 3.0, 1e-6
+    ages = np.arange(1, int(np.ceil(age_max / dt)) + 2) * dt
+    whole = np.cumprod(1.0 - np.clip((ages - age_min) / (age_max - age_min), 0.0, 1.0)).sum() * dt + dt
+    assert mean_lifetime(age_min, age_max, dt) == pytest.approx(whole, rel=1e-12)
+    assert mean_lifetime(age_min, age_max, dt, limit=0.3) == 0.3  # all alive until 0.5 s
+
+
+def test_a_lifetime_of_years_is_prewarmed_without_an_array_of_its_steps(cli, write_scene):
+    """age: [0.9, 5e7] at 10 ms would be a 5e9-step array (37 GB: the fuzzer's find); the spread
+    is the prewarm itself, since hardly any particle dies within it."""
+    assert mean_lifetime(0.9, 5e7, 0.01, limit=1.5) == 1.5
+    scene = write_scene("""
+        timestep_ms: 10
+        entities:
+          - name: e
+            emitter: {count: 1000, speed: [1, 2], age: [0.9, 50000000], mass: 1, prewarm: 1.5}
+    """)
+    done = cli("inspect", str(scene), "--time", "0.5")
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr

@@ -43,7 +43,7 @@ class PrewarmSystem(System):
         for entity, (emitter, pool) in self.query(Emitter, Particles):
             steps[entity] = round(emitter.prewarm / clock.timestep)
             if steps[entity]:
-                spread = min(mean_lifetime(emitter.age_min, emitter.age_max, clock.timestep), emitter.prewarm)
+                spread = mean_lifetime(emitter.age_min, emitter.age_max, clock.timestep, limit=emitter.prewarm)
                 draws = app.rng("prewarm:" + app.name_of[entity]).random(pool.count)
                 starts[entity] = (draws * (spread / clock.timestep)).astype(np.int64)
         total = max(steps.values(), default=0)
@@ -76,11 +76,27 @@ class PrewarmSystem(System):
         pass  # all the work is done once, in reset()
 
 
-def mean_lifetime(age_min: float, age_max: float, timestep: float) -> float:
+def mean_lifetime(age_min: float, age_max: float, timestep: float, limit: float = float("inf")) -> float:
     """Seconds a particle lives on average under the death rule at ``timestep`` (AgingSystem):
     the sum over steps of the chance to be alive, the chance to die at age a being
-    (a - age_min) / (age_max - age_min), clipped to [0, 1]."""
-    ages = np.arange(1, int(np.ceil(age_max / timestep)) + 2) * timestep
+    (a - age_min) / (age_max - age_min), clipped to [0, 1]. Summed a chunk of steps at a time
+    and stopped once past ``limit`` (the answer is then ``limit``), so an ``age: [1, 5e7]``
+    costs no 5e9-step array."""
     width = age_max - age_min
-    hazard = np.clip((ages - age_min) / width, 0.0, 1.0) if width > 0 else (ages >= age_max - 1e-9).astype(float)
-    return float(np.cumprod(1.0 - hazard).sum() * timestep + timestep)
+    last = int(np.ceil(age_max / timestep)) + 1
+    total, alive, start = timestep, 1.0, 1
+    while start <= last:
+        stop = min(last, start + _CHUNK - 1)
+        ages = np.arange(start, stop + 1) * timestep
+        hazard = np.clip((ages - age_min) / width, 0.0, 1.0) if width > 0 else (ages >= age_max - 1e-9).astype(float)
+        survival = alive * np.cumprod(1.0 - hazard)
+        total += survival.sum() * timestep
+        alive = float(survival[-1])
+        if total >= limit or alive == 0.0:
+            break
+        start = stop + 1
+    return float(min(total, limit))
+
+
+_CHUNK = 1 << 20
+"""Steps of mean_lifetime's sum taken at once (8 MB of float64)."""
