@@ -116,3 +116,14 @@ def test_every_command_line_in_a_code_block_parses_and_its_scene_exists():
 @pytest.mark.parametrize("stale", ["scenes/no_such_scene.yaml", "systems/particles/fused_kernel.py"])
 def test_the_path_check_catches_a_stale_path(stale):
     assert PATH.findall(f"see `{stale}` for more") == [stale] and not (ROOT / stale).exists()
+
+
+def test_ci_runs_the_readmes_test_command_exactly():
+    """CI (.ci/run) runs the README's test command, character for character."""
+    import re
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```bash\n(.*?)\n```", readme, re.S)
+    command = next(b for b in blocks if "pytest" in b)
+    assert "pytest -q" in command and "npm install" in command, command
+    assert command in (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
