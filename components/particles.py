@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect as _inspect
 import sys as _sys
+import weakref as _weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -138,7 +139,20 @@ def summary(pool: Particles) -> str:
 
 def rule_inputs(function) -> tuple[str, ...]:
     """The names a rule function takes, in order (each is a field, a draw stream or a parameter)."""
-    return tuple(_inspect.signature(function).parameters)
+    try:
+        return _INPUTS[function]
+    except (KeyError, TypeError):  # not seen yet, or not hashable
+        names = tuple(_inspect.signature(function).parameters)
+    try:
+        _INPUTS[function] = names
+    except TypeError:
+        pass
+    return names
+
+
+_INPUTS: _weakref.WeakKeyDictionary = _weakref.WeakKeyDictionary()
+"""rule_inputs of each function seen (read every step of every pool: ``inspect.signature`` took
+a tenth of the numpy path's step)."""
 
 
 def compile_problem(function) -> str | None:

@@ -21,9 +21,11 @@ Each block [start, stop) of the pool, while it is in cache:
 With colliders (the collision hook's compiled pass) the systems that read a field a collision
 writes (position, velocity) run after the block's collisions instead, as on the numpy path.
 
-Compiling: ``kernel(plan)`` returns the compiled module's step functions, or None while they are
-compiled on a thread (``Compiler``): meanwhile the pool steps on the numpy path, whose
-arithmetic is the same, so a scene gives the same bits whichever path each step took.
+Compiling: ``Compiler.get`` returns the compiled module, or None while it compiles: a thread
+has a worker process compile it into numba's cache (systems/particles/compile_worker.py), then
+loads it from there. Meanwhile the pool steps on the numpy path, whose arithmetic is the same,
+so a scene gives the same bits whichever path each step took; a command that ends while a
+worker compiles does not wait for it (the worker fills the cache for the next run).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from pathlib import Path
 from ecs_anim.components.draws import DEATH
 from ecs_anim.components.particles import FIELDS, VECTORS, rule_inputs
 
-VERSION = 1
+VERSION = 2
 """Bumped when the template changes (it is part of every generated module's hash)."""
 
 # ---- the framework's parameter row ``p`` (float64), the same for every plan -------------------
@@ -177,6 +179,7 @@ def source(plan: Plan) -> str:
     w(0, "import numpy as np")
     w(0, "import numba")
     w(0, "from ecs_anim.systems.particles import kernel_lib as _lib")
+    w(0, "from ecs_anim.systems.particles.collision_kernels import resolve_paths as _collide")
     w(0, "from importlib import import_module as _import")
     w(0)
     for k, rule in enumerate(rules):
@@ -327,9 +330,6 @@ def source(plan: Plan) -> str:
         w(2, f"systems_range(s, 0, e - s, x[3 * s:3 * e], v[3 * s:3 * e], c[3 * s:3 * e], age[s:e], birth[s:e], "
              f"dying[s:e], key{extra})")
     w(1, "return k, hits")
-    w(0)
-    w(0, "def _collide(*args):  # replaced by collision_kernels.resolve_paths when the module is loaded")
-    w(1, "raise RuntimeError")
     return w.text()
 
 
@@ -386,21 +386,46 @@ def load(plan: Plan):
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    from ecs_anim.systems.particles import collision_kernels
-
-    module._collide = collision_kernels.resolve_paths
     sys.modules[name] = module
     return module
 
 
-_THREADS: list[threading.Thread] = []
+def warm(module, arguments, colliders) -> None:
+    """Compile ``module``'s step kernels (or load them from numba's cache) for these rule
+    ``arguments`` and ``colliders`` (the collision kernels' arrays, or None: without) by calling
+    them once on a tiny pool of the types a real pool has."""
+    import numpy as np
+
+    n = 8
+    x = np.zeros(3 * n, np.float32)
+    small = (x, x.copy(), x.copy(), np.zeros(n, np.float32), np.zeros(n), np.zeros(n, bool),
+             np.zeros(n, np.int64), np.zeros(PARAMS), np.uint64(0))
+    module.step_range(0, n, n, *small, *arguments)
+    if colliders is not None:
+        from ecs_anim.systems.particles import collision_kernels
+
+        mask, index, h = collision_kernels.scratch(n)
+        module.step_range_colliding(0, n, n, *small, np.zeros(3 * n, np.float32), *colliders, mask, index, h,
+                                    *arguments)
+
+
+_IN_PROCESS: set[threading.Thread] = set()
+"""The threads compiling or loading kernels in this process now (joined at exit)."""
+
+_EXIT = threading.Lock()
+_exiting = False
 
 
 @atexit.register
 def _finish_compiling() -> None:
-    """At exit, let a compilation under way finish (and fill numba's cache for the next run): an
-    interpreter torn down under a thread inside LLVM crashes."""
-    for thread in list(_THREADS):
+    """At exit, let a compilation in this process finish: an interpreter torn down under a thread
+    inside LLVM crashes. A thread still waiting for its worker is not waited for (the worker goes
+    on alone and fills numba's cache), and none starts to compile after this."""
+    global _exiting
+    with _EXIT:
+        _exiting = True
+        threads = list(_IN_PROCESS)
+    for thread in threads:
         thread.join()
 
 
@@ -415,27 +440,29 @@ def _import_compiler() -> None:
 
 
 class Compiler:
-    """The generated kernels of each plan, compiled on one background thread.
+    """The generated kernels of each plan, compiled in the background.
 
-    ``get(plan, example)`` returns the module when its kernels are compiled (loaded from numba's
-    cache or compiled), else starts or waits for the compilation and returns None: the caller
-    steps that pool on the numpy path meanwhile. ``example`` is a callable that compiles the
-    kernels by calling them once on a tiny pool of the same types. ``wait`` (set by tests and
-    benchmarks) makes ``get`` block until the kernels are ready. A plan whose compilation failed
-    is remembered with the error (``failed``); its pools stay on the numpy path.
+    ``get(plan, arguments, colliders)`` returns the module when its kernels are compiled (loaded
+    from numba's cache or compiled), else starts or waits for the compilation and returns None:
+    the caller steps that pool on the numpy path meanwhile. Each compilation has a thread, which
+    has a worker process compile the kernels into numba's cache (compile_worker.run) and then loads them from there; where no worker can be started it compiles here.
+    ``wait`` (set by tests and benchmarks) makes ``get`` compile here and block until the kernels
+    are ready. A plan whose compilation failed is remembered with the error (``failed``); its
+    pools stay on the numpy path.
     """
 
     def __init__(self) -> None:
-        self.ready: dict[Plan, object] = {}
-        self.failed: dict[Plan, str] = {}
+        self.ready: dict[tuple, object] = {}
+        self.failed: dict[tuple, str] = {}
         self.wait = False
-        self._pending: dict[Plan, threading.Thread] = {}
+        self._pending: dict[tuple, threading.Thread] = {}
         self._lock = threading.Lock()
 
-    def get(self, plan: Plan, warm, variant=None):
-        """The module of ``plan`` once ``warm(module)`` compiled it (``variant``: a key for the
-        kernels ``warm`` compiles, e.g. with or without collisions), else None."""
-        key = (plan, variant)
+    def get(self, plan: Plan, arguments, colliders=None):
+        """The module of ``plan`` once its kernels are compiled for these rule ``arguments`` and
+        ``colliders`` (the collision kernels' arrays: with the collision pass; None: without),
+        else None."""
+        key = (plan, colliders is not None)
         module = self.ready.get(key)
         if module is not None or key in self.failed:
             return module
@@ -443,25 +470,35 @@ class Compiler:
             thread = self._pending.get(key)
             if thread is None:
                 _import_compiler()
-                thread = threading.Thread(target=self._compile, args=(key, warm), daemon=True,
-                                          name="ecs-anim-compile")
+                thread = threading.Thread(target=self._compile, args=(key, arguments, colliders, self.wait),
+                                          daemon=True, name="ecs-anim-compile")
                 self._pending[key] = thread
-                _THREADS.append(thread)
                 thread.start()
         if self.wait:
             thread.join()
         return self.ready.get(key)
 
-    def _compile(self, key, warm) -> None:
+    def _compile(self, key, arguments, colliders, here: bool) -> None:
         plan = key[0]
         try:
             module = load(plan)
-            warm(module)
+            if not here:  # a worker compiles into numba's cache; then the kernels load from there
+                from ecs_anim.systems.particles import compile_worker
+
+                compile_worker.run(("fused", module.__file__, module.__name__, arguments, colliders))
+            with _EXIT:
+                if _exiting:
+                    return  # the command ends: the worker has filled the cache for the next run
+                _IN_PROCESS.add(threading.current_thread())
+            warm(module, arguments, colliders)  # from the cache; compiled here if the worker failed
         except Exception as exc:  # a rule numba cannot compile: its pools stay on the numpy path
             self.failed[key] = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
             print(f"note: the fused particle pass could not be compiled for {', '.join(map(_name, plan.rules()))} "
                   f"({self.failed[key]}); those pools step on the numpy path", file=sys.stderr)
             return
+        finally:
+            with _EXIT:
+                _IN_PROCESS.discard(threading.current_thread())
         self.ready[key] = module
 
     def join(self) -> None:

@@ -215,22 +215,9 @@ def parameters(pool, forces, t: float, dt: float, time: float) -> np.ndarray:
 
 def kernel(app, settings: FusedStep, the_plan, arguments, pool, colliders):
     """The compiled module of ``the_plan``, or None while it compiles (the pool then steps on
-    the numpy path this step); compiled by calling it once on a tiny pool of the same types."""
-    def warm(module):
-        n = 8
-        x = np.zeros(3 * n, np.float32)
-        small = (x, x.copy(), x.copy(), np.zeros(n, np.float32), np.zeros(n), np.zeros(n, bool),
-                 np.zeros(n, np.int64), np.zeros(codegen.PARAMS), np.uint64(0))
-        module.step_range(0, n, n, *small, *arguments)
-        if colliders is not None:
-            from ecs_anim.systems.particles import collision_kernels
-
-            mask, index, h = collision_kernels.scratch(n)
-            module.step_range_colliding(0, n, n, *small, np.zeros(3 * n, np.float32), *colliders, mask, index, h,
-                                        *arguments)
-
+    the numpy path this step; codegen.Compiler)."""
     settings.compiler.wait = not settings.background
-    return settings.compiler.get(the_plan, warm, colliders is not None)
+    return settings.compiler.get(the_plan, arguments, colliders)
 
 
 def run(settings: FusedStep, module, pool, forces, t: float, dt: float, time: float, arguments,
