@@ -55,6 +55,11 @@ if mode in ("missing", "fails"):  # the first step starts the compilation; the o
     app.step(11)
 else:
     app.step(12)
+if mode == "hold":  # the compile thread writes the module before it starts the worker
+    import time
+    deadline = time.monotonic() + 120
+    while not compile_worker._STARTED and time.monotonic() < deadline:
+        time.sleep(0.01)
 digest = hashlib.sha256()
 for _, pool in sorted(app.query(Particles), key=lambda item: item[0]):
     for name in ("position", "velocity", "color", "age", "birth", "dying"):

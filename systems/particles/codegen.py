@@ -390,23 +390,50 @@ def load(plan: Plan):
     return module
 
 
-def warm(module, arguments, colliders) -> None:
-    """Compile ``module``'s step kernels (or load them from numba's cache) for these rule
-    ``arguments`` and ``colliders`` (the collision kernels' arrays, or None: without) by calling
-    them once on a tiny pool of the types a real pool has."""
+def _examples(module, arguments, colliders) -> list:
+    """(kernel, arguments) of each step kernel ``warm`` compiles: a tiny pool of the types a real
+    pool has, with these rule ``arguments`` and ``colliders`` (the collision kernels' arrays, or
+    None: without the collision pass)."""
     import numpy as np
 
     n = 8
     x = np.zeros(3 * n, np.float32)
     small = (x, x.copy(), x.copy(), np.zeros(n, np.float32), np.zeros(n), np.zeros(n, bool),
              np.zeros(n, np.int64), np.zeros(PARAMS), np.uint64(0))
-    module.step_range(0, n, n, *small, *arguments)
+    calls = [(module.step_range, (0, n, n, *small, *arguments))]
     if colliders is not None:
         from ecs_anim.systems.particles import collision_kernels
 
         mask, index, h = collision_kernels.scratch(n)
-        module.step_range_colliding(0, n, n, *small, np.zeros(3 * n, np.float32), *colliders, mask, index, h,
-                                    *arguments)
+        calls.append((module.step_range_colliding, (0, n, n, *small, np.zeros(3 * n, np.float32), *colliders, mask,
+                                                    index, h, *arguments)))
+    return calls
+
+
+def warm(module, arguments, colliders) -> None:
+    """Compile ``module``'s step kernels (or load them from numba's cache) for these rule
+    ``arguments`` and ``colliders`` by calling them once on a tiny pool (``_examples``)."""
+    for kernel, example in _examples(module, arguments, colliders):
+        kernel(*example)
+
+
+def cached(module, arguments, colliders) -> bool:
+    """Whether numba's cache holds every step kernel ``warm`` would compile (then loading them
+    here takes a fraction of a second, and no worker is needed). Reads numba's cache index as
+    numba does on a call (its key: the argument types, the machine, the function's bytecode);
+    False when it cannot tell."""
+    try:
+        from numba import typeof
+        from numba.core.typing.typeof import Purpose
+
+        for kernel, example in _examples(module, arguments, colliders):
+            signature = tuple(typeof(value, Purpose.argument) for value in example)
+            cache = kernel._cache
+            if cache._index_key(signature, kernel.targetctx.codegen()) not in cache._cache_file._load_index():
+                return False
+        return True
+    except Exception:  # numba's cache is not numba's public API: a version that differs compiles as before
+        return False
 
 
 _IN_PROCESS: set[threading.Thread] = set()
@@ -435,8 +462,11 @@ def _import_compiler() -> None:
     "cannot import name 'NullCache'"), and the pass would fall back to numpy for good."""
     import numba  # noqa: F401
     import numba.core.caching  # noqa: F401
+    from numba.core.registry import cpu_target
 
     from ecs_anim.systems.particles import collision_kernels, kernel_lib  # noqa: F401
+
+    cpu_target.target_context  # created once, here: ``cached`` reads it from the compile thread
 
 
 class Compiler:
@@ -482,7 +512,8 @@ class Compiler:
         plan = key[0]
         try:
             module = load(plan)
-            if not here:  # a worker compiles into numba's cache; then the kernels load from there
+            if not here and not cached(module, arguments, colliders):
+                # a worker compiles into numba's cache; then the kernels load from there
                 from ecs_anim.systems.particles import compile_worker
 
                 compile_worker.run(("fused", module.__file__, module.__name__, arguments, colliders))
