@@ -21,14 +21,16 @@ timestep_ms: 10
 entities:
   - name: spray
     transform: {translation: [0, 1, 0]}
-    emitter: {count: 3000, speed: [0.5, 2], color: [.5, .5, .5], color_variation: [.3, .3, .3], age: [0.05, 0.2]}
+    emitter: {count: 3000, speed: [0.5, 2], color: [.5, .5, .5], color_variation: [.3, .3, .3],
+              age: [0.05, 0.2]}
     forces: [{constant: [0, -9.81, 0]}, {drag: 0.3}]
 """
 """A pool whose pass has a force that reads a field (drag), so a kernel is generated for it."""
 
-# steps the scene 12 times (with "missing" or "fails", once, then 11 more when the pass is ready); the worker's command is replaced per the mode (argv[2]): "hold"
+# steps the scene 12 times (with "missing", "fails" or "plain": once, then 11 more when the pass is
+# ready); the worker's command is replaced per the mode (argv[2]): "hold"
 # (it waits for the file argv[3] before it compiles), "missing" (no such program) or "fails"
-# (exits 3 at once); with "wait" the pass compiles before the first step (in this process,
+# (exits 3 at once), "plain" (as it is); with "wait" the pass compiles before the first step (in this process,
 # FusedStep.background False). Prints the pools' digest and what the compilation did.
 PROBE = """
 import hashlib, json, sys
@@ -49,7 +51,7 @@ app = App()
 settings = app.resource(FusedStep)
 settings.background = mode != "wait"
 app.load(sys.argv[1])
-if mode in ("missing", "fails"):  # the first step starts the compilation; the others take the pass
+if mode in ("missing", "fails", "plain"):  # the first step starts the compilation; the others take the pass
     app.step(1)
     settings.compiler.join()
     app.step(11)
@@ -132,6 +134,10 @@ def test_a_command_exits_while_its_worker_compiles_and_the_next_run_finds_the_ca
         f"the next run loaded the kernels from the worker's cache, compiling nothing: {second}"
     assert second["digest"] == first["digest"], "the numpy path and the compiled pass give the same bits"
     assert second["workers"] == [], "a run that compiles in its own process starts no worker"
+    third = _probe(scene, cache, "plain")
+    assert third["workers"] == [] and third["fused_steps"] == 11, \
+        f"with the kernels in the cache a run loads them at once, starting no worker: {third}"
+    assert third["digest"] == first["digest"]
 
 
 @pytest.mark.parametrize("mode", ["missing", "fails"])
@@ -140,7 +146,7 @@ def test_a_worker_that_cannot_start_or_fails_leaves_the_compilation_to_the_comma
     result = _probe(scene, tmp_path / "cache", mode, tmp_path / "no-such-python")
     assert result["failed"] == [] and result["ready"] == 1, f"the pass compiled in the command's process: {result}"
     assert result["fused_steps"] > 0, "the pools then took it"
-    assert result["workers"] == ([] if mode == "missing" else result["workers"]) and len(result["workers"]) == (mode == "fails")
+    assert len(result["workers"]) == (mode == "fails"), "a worker was started where one can be"
     assert not any(result["running"]), "each worker started was waited for (no zombie while the command lives)"
     reference = _probe(scene, tmp_path / "cache-2", "wait")
     assert result["digest"] == reference["digest"], "the same bits as a run compiled before its first step"

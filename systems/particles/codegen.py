@@ -474,9 +474,10 @@ class Compiler:
 
     ``get(plan, arguments, colliders)`` returns the module when its kernels are compiled (loaded
     from numba's cache or compiled), else starts or waits for the compilation and returns None:
-    the caller steps that pool on the numpy path meanwhile. Each compilation has a thread, which
-    has a worker process compile the kernels into numba's cache (compile_worker.run) and then loads them from there; where no worker can be started it compiles here.
-    ``wait`` (set by tests and benchmarks) makes ``get`` compile here and block until the kernels
+    the caller steps that pool on the numpy path meanwhile. Each compilation has a thread: when
+    numba's cache lacks the kernels (``cached``) it has a worker process compile them into the
+    cache (compile_worker.run), then loads them from there; where no worker could be started or
+    the worker failed it compiles here (an error is then this thread's to report). ``wait`` (set by tests and benchmarks) makes ``get`` compile here and block until the kernels
     are ready. A plan whose compilation failed is remembered with the error (``failed``); its
     pools stay on the numpy path.
     """

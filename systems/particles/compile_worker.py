@@ -13,13 +13,10 @@ finds the cache. While this process lives it waits for (reaps) each worker it st
 of one generated module take turns (a lock file beside it): a second command started while the
 first one's worker compiles waits for that worker and loads what it cached.
 
-A job is a tuple, the first item naming its kind:
-
-- ``("fused", path, name, arguments, colliders)``: the generated fused-pass module at ``path``
-  (systems/particles/codegen.py), compiled by ``codegen.warm`` for these rule arguments and
-  collision arrays (or None);
-
-Any failure to start a worker (no interpreter, no process left, a job that cannot be pickled)
+A job is a tuple whose first item names its kind; the one kind: ``("fused", path, name,
+arguments, colliders)``, the generated fused-pass module at ``path`` (systems/particles/
+codegen.py), compiled by ``codegen.warm`` for these rule arguments and collision arrays (or
+None). Any failure to start a worker (no interpreter, no process left, a job that cannot be pickled)
 returns None from ``run`` and the caller compiles in this process, as it would without workers.
 """
 
@@ -38,6 +35,10 @@ NICE = 10
 """How much lower than this process a worker is scheduled: on a machine of few cores the steps
 meanwhile keep their core, and the workers share what is left."""
 
+TIMEOUT = 900.0
+"""Seconds a worker may take (a fused pass compiles in seconds, a minute on a loaded machine);
+past them it is stopped and the caller compiles in this process."""
+
 
 def command() -> list[str]:
     """The worker's command line (a test replaces it, e.g. to hold the worker until it says go)."""
@@ -46,8 +47,9 @@ def command() -> list[str]:
 
 def run(job: tuple) -> bool | None:
     """Compile ``job`` (the module docstring) in a worker process and wait for it; True when it
-    compiled (the kernels are in numba's cache), False when it failed, None when no worker could
-    be started (the caller then compiles in this process). Blocks the calling thread only."""
+    compiled (the kernels are in numba's cache), False when it failed or was stopped after
+    TIMEOUT, None when no worker could be started (the caller then compiles in this process).
+    Blocks the calling thread only."""
     try:
         request = pickle.dumps(job)
     except (pickle.PicklingError, TypeError, AttributeError):
@@ -64,7 +66,12 @@ def run(job: tuple) -> bool | None:
         worker.stdin.close()
     except OSError:  # it died before reading: it exits non-zero
         pass
-    return worker.wait() == 0
+    try:
+        return worker.wait(timeout=TIMEOUT) == 0
+    except subprocess.TimeoutExpired:  # stuck: stopped (its SIGTERM handler removes a file half written)
+        worker.terminate()
+        worker.wait()
+        return False
 
 
 class Terminated(Exception):
