@@ -36,7 +36,8 @@ PROBE = """
 import hashlib, json, sys
 from ecs_anim.systems.particles import compile_worker
 mode = sys.argv[2]
-HOLD = ("import os, sys, time\\nwhile not os.path.exists(%r): time.sleep(0.05)\\n"
+HOLD = ("import os, sys, time\\nend = time.monotonic() + 900\\n"
+        "while not os.path.exists(%r):\\n    if time.monotonic() > end: sys.exit(4)\\n    time.sleep(0.05)\\n"
         "from ecs_anim.systems.particles.compile_worker import main\\nsys.exit(main())")
 if mode == "hold":
     compile_worker.command = lambda: [sys.executable, "-c", HOLD % sys.argv[3]]
@@ -115,12 +116,13 @@ def test_a_command_exits_while_its_worker_compiles_and_the_next_run_finds_the_ca
     scene, cache, gate = write_scene(SCENE), tmp_path / "cache", tmp_path / "go"
     # the worker is held until after the command has exited: had the exit waited for it, the
     # command would never end (the probe's timeout)
-    first = _probe(scene, cache, "hold", gate, timeout=300)
-    assert first["workers"] and all(first["running"]), f"a worker was compiling when the command ended: {first}"
-    assert first["fused_steps"] == 0, "every step took the numpy path while the pass compiled"
-    assert not _cached(cache), "nothing compiled before the worker was let go"
-
-    gate.touch()  # the worker goes on alone, its parent gone
+    try:
+        first = _probe(scene, cache, "hold", gate, timeout=300)
+        assert first["workers"] and all(first["running"]), f"a worker was compiling when the command ended: {first}"
+        assert first["fused_steps"] == 0, "every step took the numpy path while the pass compiled"
+        assert not _cached(cache), "nothing compiled before the worker was let go"
+    finally:
+        gate.touch()  # the worker goes on alone, its parent gone (and none is left waiting if this failed)
     deadline = time.monotonic() + 600  # compiling on a busy machine: generous, and not a speed check
     while time.monotonic() < deadline and not (all(map(_finished, first["workers"])) and _cached(cache)):
         time.sleep(0.2)
