@@ -417,6 +417,15 @@ def warm(module, arguments, colliders) -> None:
         kernel(*example)
 
 
+def compile_module(path: str, name: str, arguments, colliders) -> None:
+    """``warm`` the generated module at ``path`` (what a compile worker runs: compile_worker.run)."""
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    warm(module, arguments, colliders)
+
+
 def cached(module, arguments, colliders) -> bool:
     """Whether numba's cache holds every step kernel ``warm`` would compile (then loading them
     here takes a fraction of a second, and no worker is needed). Reads numba's cache index as
@@ -517,7 +526,8 @@ class Compiler:
                 # a worker compiles into numba's cache; then the kernels load from there
                 from ecs_anim.systems.particles import compile_worker
 
-                compile_worker.run(("fused", module.__file__, module.__name__, arguments, colliders))
+                compile_worker.run("ecs_anim.systems.particles.codegen:compile_module", module.__file__,
+                                   module.__name__, arguments, colliders, lock=module.__file__ + ".lock")
             with _EXIT:
                 if _exiting:
                     return  # the command ends: the worker has filled the cache for the next run

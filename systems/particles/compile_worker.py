@@ -13,15 +13,17 @@ finds the cache. While this process lives it waits for (reaps) each worker it st
 of one generated module take turns (a lock file beside it): a second command started while the
 first one's worker compiles waits for that worker and loads what it cached.
 
-A job is a tuple whose first item names its kind; the one kind: ``("fused", path, name,
-arguments, colliders)``, the generated fused-pass module at ``path`` (systems/particles/
-codegen.py), compiled by ``codegen.warm`` for these rule arguments and collision arrays (or
-None). Any failure to start a worker (no interpreter, no process left, a job that cannot be pickled)
-returns None from ``run`` and the caller compiles in this process, as it would without workers.
+A job names a function by module and name (``"package.module:function"``, imported in the
+worker: this module knows no kernel) with its arguments, and a lock file (or None) the worker
+holds while it runs it; for the fused pass, ``codegen.compile_module`` with the generated
+module's path and the rule and collision arguments. Any failure to start a worker (no
+interpreter, no process left, arguments that cannot be pickled) returns None from ``run``, and
+the caller compiles in this process, as it would without workers.
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import pickle
 import signal
@@ -45,13 +47,14 @@ def command() -> list[str]:
     return [sys.executable, "-m", "ecs_anim.systems.particles.compile_worker"]
 
 
-def run(job: tuple) -> bool | None:
-    """Compile ``job`` (the module docstring) in a worker process and wait for it; True when it
-    compiled (the kernels are in numba's cache), False when it failed or was stopped after
-    TIMEOUT, None when no worker could be started (the caller then compiles in this process).
-    Blocks the calling thread only."""
+def run(target: str, *args, lock: str | None = None) -> bool | None:
+    """Call ``target(*args)`` (``"package.module:function"``) in a worker process holding
+    ``lock`` (a file path, or None) and wait for it; True when it returned (the kernels it
+    compiled are in numba's cache), False when it raised or was stopped after TIMEOUT, None when
+    no worker could be started (the caller then compiles in this process). Blocks the calling
+    thread only."""
     try:
-        request = pickle.dumps(job)
+        request = pickle.dumps((target, args, lock))
     except (pickle.PicklingError, TypeError, AttributeError):
         return None
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
@@ -89,20 +92,11 @@ def main() -> int:
             os.nice(NICE)
         except OSError:
             pass
-    job = pickle.loads(sys.stdin.buffer.read())
-    if job[0] != "fused":
-        return 2
-    import importlib.util
-
-    from ecs_anim.systems.particles import codegen
-
-    _, path, name, arguments, colliders = job
-    with _exclusive(path + ".lock"):  # a worker of an earlier run compiling it: wait, then load its cache
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-        codegen.warm(module, arguments, colliders)
+    target, args, lock = pickle.loads(sys.stdin.buffer.read())
+    module, _, name = target.partition(":")
+    function = getattr(importlib.import_module(module), name)
+    with _exclusive(lock):  # a worker of an earlier run compiling the same: wait, then load its cache
+        function(*args)
     return 0
 
 
@@ -110,10 +104,12 @@ class _exclusive:
     """An advisory lock on ``path`` (flock, released when the worker exits however it exits);
     nothing where the system has no flock."""
 
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str | None) -> None:
         self.path, self.file = path, None
 
     def __enter__(self):
+        if self.path is None:
+            return self
         try:
             import fcntl
 
