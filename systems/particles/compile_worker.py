@@ -77,6 +77,24 @@ def run(target: str, *args, lock: str | None = None) -> bool | None:
         return False
 
 
+def _lower_priority() -> None:
+    """Nice this worker by NICE. On Linux with autogroups (a session is a scheduling group of its
+    own, shared fairly with the others whatever their tasks' nice) its group is niced too: else
+    the worker's new session took as much CPU as the command (measured: a cold showcase render
+    12.3 and 10.5 s, against 8.1 and 7.5 s with the workers held until the command's own
+    compilation ended)."""
+    if hasattr(os, "nice"):
+        try:
+            os.nice(NICE)
+        except OSError:
+            pass
+    try:
+        with open("/proc/self/autogroup", "w") as group:
+            group.write(str(NICE))
+    except OSError:
+        pass
+
+
 class Terminated(Exception):
     """SIGTERM in a worker, raised as an Exception so numba's cache writer removes its temporary file."""
 
@@ -87,11 +105,7 @@ def _terminate(signum, frame):
 
 def main() -> int:
     signal.signal(signal.SIGTERM, _terminate)
-    if hasattr(os, "nice"):
-        try:
-            os.nice(NICE)
-        except OSError:
-            pass
+    _lower_priority()
     target, args, lock = pickle.loads(sys.stdin.buffer.read())
     module, _, name = target.partition(":")
     function = getattr(importlib.import_module(module), name)
