@@ -53,6 +53,8 @@ def run(target: str, *args, lock: str | None = None) -> bool | None:
     compiled are in numba's cache), False when it raised or was stopped after TIMEOUT, None when
     no worker could be started (the caller then compiles in this process). Blocks the calling
     thread only."""
+    if not _interpreter():
+        return None
     try:
         request = pickle.dumps((target, args, lock))
     except (pickle.PicklingError, TypeError, AttributeError):
@@ -93,6 +95,13 @@ def _lower_priority() -> None:
             group.write(str(NICE))
     except OSError:
         pass
+
+
+def _interpreter() -> bool:
+    """Whether ``sys.executable`` is a Python interpreter that can run a worker (not a frozen
+    application, nor a program embedding Python, whose executable would start itself again)."""
+    name = os.path.basename(sys.executable or "").lower()
+    return not getattr(sys, "frozen", False) and name.startswith(("python", "pypy"))
 
 
 class Terminated(Exception):

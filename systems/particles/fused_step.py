@@ -5,9 +5,10 @@ the forces, the particle systems (the death rule first). A pool takes the fused 
 of them can be compiled (a plain function importable by name), the pool has one mass for all
 particles, and every system in the particle stages is part of the pass (``fused_pass``) or only
 reads particles (``reads_particles_only``; systems/particles/rules.py). The pass itself is
-generated from the rules (systems/particles/codegen.py) and compiled on a background thread; any
-other pool, and every pool while its kernel compiles, takes the numpy path: the same rules
-called on numpy columns (EmissionSystem, DynamicsSystem's blocks with their hooks,
+generated from the rules (systems/particles/codegen.py) and compiled in the background (a
+worker process fills numba's cache: systems/particles/compile_worker.py); any other pool, and
+every pool while its kernel compiles, takes the numpy path: the same rules called on numpy
+columns (EmissionSystem, DynamicsSystem's blocks with their hooks,
 AgingSystem). Both draw the same counter-based numbers (components/draws.py) with the same
 float32 arithmetic, so a pool steps to the same bits on either path (tests/test_fused_step.py).
 
@@ -77,8 +78,9 @@ class FusedStep:
     threads  : ranges a large pool may be cut into (default: up to 2, the cores that pay here)
     adaptive : True: a pool takes one thread or ``threads``, whichever its own steps timed faster
                (see the module docstring); False: always ``threads``
-    background : True: a kernel not compiled yet compiles on a thread while its pools step on
-               the numpy path (the same bits); False: the step waits for it (tests, benchmarks)
+    background : True: a kernel not compiled yet compiles in a worker process while its pools
+               step on the numpy path (the same bits); False: the step compiles it in this
+               process and waits for it (tests, benchmarks)
     """
 
     def __init__(self) -> None:
