@@ -486,9 +486,10 @@ class Compiler:
     the caller steps that pool on the numpy path meanwhile. Each compilation has a thread: when
     numba's cache lacks the kernels (``cached``) it has a worker process compile them into the
     cache (compile_worker.run), then loads them from there; where no worker could be started or
-    the worker failed it compiles here (an error is then this thread's to report). ``wait`` (set by tests and benchmarks) makes ``get`` compile here and block until the kernels
-    are ready. A plan whose compilation failed is remembered with the error (``failed``); its
-    pools stay on the numpy path.
+    the worker failed it compiles here (an error is then this thread's to report). ``wait`` (set
+    by tests and benchmarks) makes ``get`` compile here and block until the kernels are ready. A
+    plan whose compilation failed is remembered with the error (``failed``); its pools stay on
+    the numpy path.
     """
 
     def __init__(self) -> None:
@@ -530,7 +531,7 @@ class Compiler:
                                    module.__name__, arguments, colliders, lock=module.__file__ + ".lock")
             with _EXIT:
                 if _exiting:
-                    return  # the command ends: the worker has filled the cache for the next run
+                    return  # the command ends: the cache the worker filled serves the next run
                 _IN_PROCESS.add(threading.current_thread())
             warm(module, arguments, colliders)  # from the cache; compiled here if the worker failed
         except Exception as exc:  # a rule numba cannot compile: its pools stay on the numpy path
