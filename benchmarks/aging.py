@@ -2,10 +2,12 @@
 
     python benchmarks/aging.py [--sizes 100000,1000000] [--repeats 15]
 
-For each pool size: milliseconds per AgingSystem pass (ages and the death rule, drawn for the
-next step) of the current ``age_and_mark`` (age = time - birth, the rule in float64) and of the
-previous one (age += dt in float32, the rule in float32), copied here as the reference, on the
-same pool and generator state; repeats interleaved, medians and their ratio printed.
+For each pool size: milliseconds per AgingSystem pass on the numpy path (ages and the death
+rule, drawn for the next step: the ``aging`` particle system, ``age_and_die``, run by
+``rules.run_alone`` block by block, age = time - birth, the rule in float64) and of the previous
+one (age += dt in float32, the rule in float32), copied here as the reference, on the same pool;
+repeats interleaved, medians and their ratio printed. (A pool on the compiled particle pass ages
+inside the fused kernel instead; this is the path a pool takes off it.)
 """
 
 from __future__ import annotations
@@ -17,7 +19,11 @@ import time
 import numpy as np
 
 from ecs_anim.components.particles import Particles, block_bounds
-from ecs_anim.systems.particles.aging import CHUNK, age_and_mark
+from ecs_anim import App
+from ecs_anim.components.draws import step_key
+from ecs_anim.systems.particles import rules
+from ecs_anim.systems.particles.aging import AGING_RULE, aging_parameters
+from ecs_anim.systems.particles.rules import CHUNK
 
 
 _RNG = np.random.default_rng(1)
@@ -45,6 +51,19 @@ def running_sum(pool, age_min, age_max, dt, next_dt, block_work, draws):
         np.greater(tmp, u, out=dying[s:e])
 
 
+class _Emitter:
+    """What the death rule's parameters read of an emitter."""
+
+    def __init__(self, age_min: float, age_max: float) -> None:
+        self.age_min, self.age_max = age_min, age_max
+
+
+def age_and_mark(app, pool, age_min, age_max, time, next_time) -> None:
+    """One AgingSystem pass on the numpy path: the birth-time ages and the death rule."""
+    step = rules.Step(app, 0, _Emitter(age_min, age_max), pool, time, next_time)
+    rules.run_alone(app, step, step_key(pool.stream, time), [("aging", AGING_RULE, aging_parameters(step))])
+
+
 def pool_of(n: int) -> Particles:
     pool = Particles(n)
     pool.stream = 1
@@ -60,12 +79,12 @@ def main() -> None:
     print(f"{'particles':>10} {'birth-time ms':>14} {'running-sum ms':>15} {'ratio':>6}")
     for n in (int(s) for s in args.sizes.split(",")):
         pool = pool_of(n)
-        work64, draws64 = np.zeros(CHUNK), np.zeros(CHUNK)
+        app = App()  # the built-ins: the aging rule registered first, on the DEATH draw column
         work32, draws32 = np.zeros(CHUNK, np.float32), np.zeros(CHUNK, np.float32)
         new, old = [], []
         for i in range(args.repeats):  # interleaved: the machine's noise falls on both
             start = time.perf_counter()
-            age_and_mark(pool, 0.5, 4.0, 1.0 + i * 0.01, 1.01 + i * 0.01, work64, draws64)
+            age_and_mark(app, pool, 0.5, 4.0, 1.0 + i * 0.01, 1.01 + i * 0.01)
             new.append(time.perf_counter() - start)
             start = time.perf_counter()
             running_sum(pool, 0.5, 4.0, 0.01, 0.01, work32, draws32)
