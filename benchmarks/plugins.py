@@ -1,6 +1,6 @@
 """Plugins at built-in speed: a 1M pool under gravity and drag, alone and with one plugin rule each.
 
-    python benchmarks/plugins.py [--count 1000000] [--steps 60] [--rounds 5]
+    python benchmarks/plugins.py [--count 1000000] [--steps 60] [--warm 20]
 
 Four Apps step the same pool (seed, emitter, gravity and drag), interleaved step by step in one
 process, so load on the machine falls on all alike; each row is the median step time and its
