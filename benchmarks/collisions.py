@@ -39,6 +39,7 @@ from ecs_anim.components.particles import Particles
 from ecs_anim.systems.particles.collision import CollisionSystem
 from ecs_anim.systems.particles.collision_kernels import warm_up
 from ecs_anim.systems.particles.dynamics import Blocks, integrate
+from ecs_anim.systems.particles.fused_step import FusedStep
 
 SCENE = """
 seed: 1
@@ -65,6 +66,11 @@ def run(count: int, steps: int, age: str, warmup: int = 80) -> dict:
         path = Path(tmp) / "bench.yaml"
         path.write_text(textwrap.dedent(SCENE.format(count=count, age=age)))
         app = App().load(path)
+    # The block path: DynamicsSystem integrates in numpy and calls the collision hook on each
+    # block, the same work as the bare ``integrate`` below plus the hook. (On the compiled pass,
+    # DynamicsSystem's time would hold emission, aging and the collisions in one loop, not
+    # comparable with it; particles.py and peers.py time that pass with and without colliders.)
+    app.resource(FusedStep).enabled = False
     app.step(warmup)  # a developed spray: particles on the ground, on the ball, in the air
     app.profile = {}
     entity = app.entity("fountain")
