@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import System
 from ecs_anim.components.draws import U32, step_key
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles
 from ecs_anim.systems.core import stages
 from ecs_anim.systems.particles import rules
 from ecs_anim.systems.particles.rules import ParticleSystem
+from ecs_anim.systems.particles.pool_system import PoolSystem
 
 AGE_TOLERANCE = 1e-9
 """Seconds: an age this close below age_max counts as age_max. Times are float64 counts of
@@ -40,7 +40,7 @@ AGING_RULE = ParticleSystem(age_and_die, ("age", "dying"), aging_parameters, {"d
 """The death rule as a particle system (registered first, as ``aging``, by ParticlesPlugin)."""
 
 
-class AgingSystem(System):
+class AgingSystem(PoolSystem):
     """Sets ages and marks the particles the death rule kills at the NEXT step's time, then runs
     the other particle systems (systems/particles/rules.py), on the pools the fused pass did not
     step.
@@ -60,11 +60,6 @@ class AgingSystem(System):
 
     stage = stages.AGING
     fused_pass = "aging"  #: part of the compiled particle pass (systems/particles/rules.py)
-
-    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
-
-    def simulates(self) -> bool:
-        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
 
     def process(self, dt: float) -> None:
         c = self.app.clock

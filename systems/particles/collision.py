@@ -49,13 +49,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import App, Plugin, System, SystemSet
+from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.collider import COLLIDER_SHAPES, Collider, ColliderSchema, Plane, Sphere, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.particles.dynamics import CHUNK, DynamicsSystem, add_block_hook
 from ecs_anim.systems.particles.plugin import INTEGRATION
 from ecs_anim.systems.core import stages
+from ecs_anim.systems.particles.pool_system import PoolSystem
 
 _EYE = np.eye(4)
 
@@ -144,7 +145,7 @@ class CollisionStep:
         np.subtract(pool.position[start:stop], moved, out=buffer[start:stop])
 
 
-class ColliderPlacement(System):
+class ColliderPlacement(PoolSystem):
     """Places every Collider in world space from its entity's Transform.world, once per step.
 
     Stage DYNAMICS, before INTEGRATION (transforms are final after KEYFRAMING). Reads
@@ -154,11 +155,6 @@ class ColliderPlacement(System):
 
     stage = stages.DYNAMICS
     reads_particles_only = True  #: moves no particle: the fused step may run (systems/particles/rules.py)
-
-    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
-
-    def simulates(self) -> bool:
-        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
 
     def reset(self) -> None:
         step = self.app.resource(CollisionStep)
@@ -197,7 +193,7 @@ class ColliderPlacement(System):
                       and kinds.index(CollisionSystem) == kinds.index(DynamicsSystem) + 1)
 
 
-class CollisionSystem(System):
+class CollisionSystem(PoolSystem):
     """Bounces every pool's particles off the Colliders that act on it (see the module docstring).
 
     Stage DYNAMICS, set COLLISION, after INTEGRATION. Reads the CollisionStep resource (placed colliders,
@@ -209,11 +205,6 @@ class CollisionSystem(System):
 
     stage = stages.DYNAMICS
     fused_pass = "collision"  #: part of the compiled particle pass (systems/particles/rules.py)
-
-    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
-
-    def simulates(self) -> bool:
-        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
 
     def __init__(self) -> None:
         self.contacts = 0

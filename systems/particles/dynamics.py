@@ -7,7 +7,6 @@ from typing import Callable
 
 import numpy as np
 
-from ecs_anim import System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
 from ecs_anim.components.particles import Particles, block_bounds, rows
@@ -15,6 +14,7 @@ from ecs_anim.components.transform import Transform
 from ecs_anim.systems.particles import fused_step
 from ecs_anim.systems.core import stages
 from ecs_anim.systems.particles.emission import emit_pool
+from ecs_anim.systems.particles.pool_system import PoolSystem
 
 CHUNK = 1 << 14
 """Particles per block of the integration loop: the block's temporaries stay in cache, so a
@@ -67,7 +67,7 @@ def add_block_hook(app, name: str, call: Callable, wants: Callable | None = None
     app.registry(BLOCK_HOOKS)[name] = BlockHook(call, wants, fuse, record)
 
 
-class DynamicsSystem(System):
+class DynamicsSystem(PoolSystem):
     """Integrates every particle pool with explicit Euler (or semi-implicit) under the summed forces.
 
     Stage DYNAMICS. Forces are summed here, at the start of the step, from the state at the
@@ -90,11 +90,6 @@ class DynamicsSystem(System):
 
     stage = stages.DYNAMICS
     fused_pass = "dynamics"  #: part of the compiled particle pass (systems/particles/rules.py)
-
-    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
-
-    def simulates(self) -> bool:
-        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
 
     def __init__(self) -> None:
         self._blocks = Blocks()

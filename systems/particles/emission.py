@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import System
 from ecs_anim.components.draws import F32, Draws, columns, draw, step_key, stream_key, turn_cos_sin
 from ecs_anim.components.emitter import EMITTER_SHAPES, Emitter, EmitterShape
 from ecs_anim.components.forces import Forces
@@ -17,6 +16,7 @@ from ecs_anim.components.particles import Particles, put_rows, rule_inputs, rule
 from ecs_anim.components.transform import Transform
 from ecs_anim.systems.core import stages
 from ecs_anim.systems.particles import fused_step, rules
+from ecs_anim.systems.particles.pool_system import PoolSystem
 
 POINT_DRAWS = {"speed": F32, "z": F32, "turn": F32, "red": F32, "green": F32, "blue": F32}
 """The point source's draw streams, float32 each: the speed, the direction (z, then the azimuth
@@ -117,7 +117,7 @@ def emit_pool(app, entity: int, emitter: Emitter, pool: Particles) -> None:
         emit(emitter, pool, pool.born, world, shape, key)
 
 
-class EmissionSystem(System):
+class EmissionSystem(PoolSystem):
     """Creates all ``count`` particles at time 0; later replaces those AgingSystem marked dying.
 
     Stage EMISSION (after KEYFRAMING, so Transform.world is current: a moving emitter leaves a
@@ -131,11 +131,6 @@ class EmissionSystem(System):
 
     stage = stages.EMISSION
     fused_pass = "emission"  #: part of the compiled particle pass (systems/particles/rules.py)
-
-    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
-
-    def simulates(self) -> bool:
-        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
 
     def reset(self) -> None:
         problem = rules.schedule_problem(self.app)

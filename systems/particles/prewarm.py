@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs_anim import System
 from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.particles import Particles
 from ecs_anim.systems.core import stages
+from ecs_anim.systems.particles.pool_system import PoolSystem
 
 
-class PrewarmSystem(System):
+class PrewarmSystem(PoolSystem):
     """Runs each emitter's ``prewarm`` (Unity's Prewarm, Godot's preprocess) when the App
     restarts, so rain already falls steadily in the first frame instead of all being born at 0.
 
@@ -31,11 +31,6 @@ class PrewarmSystem(System):
 
     stage = stages.AGING
     fused_pass = "prewarm"  #: steps the particle systems themselves (systems/particles/rules.py)
-
-    carries = (Particles,)  #: the pools: all it keeps from step to step besides its attributes
-
-    def simulates(self) -> bool:
-        return any(True for _ in self.query(Particles))  # state carried from step to step: the pools
 
     def reset(self) -> None:
         app, clock = self.app, self.app.clock
