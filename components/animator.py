@@ -22,8 +22,7 @@ import yaml
 from ecs_anim.components.curves import BEZIER, INTERPOLATIONS, compile_keys
 from ecs_anim.components.keys_schema import Keys
 from ecs_anim.components.variation import EXTRAPOLATIONS, KeyframeBezierSpline
-from ecs_anim.schema import (INVALID, AnyValue, Bool, Either, Enum, Float, Int, List, Record, Schema, Str, describe,
-                             json_value)
+from ecs_anim.schema import (INVALID, AnyValue, Bool, Either, Enum, Float, Int, List, Record, Schema, Str, describe)
 
 BLENDS = ("override", "additive")
 NAMINGS = ("auto", "mixamo", "cmu", "exact")

@@ -104,12 +104,18 @@ class AnimatorSystem(System):
         self._curves = [i for i, c in enumerate(self._constant) if not c]
 
     def _show_weights(self) -> None:
-        """Each animator's ``weights``: its clips' weights now. Written into the components as they
-        are now (a restored snapshot brings new ones)."""
+        """Each animator's ``weights``: its clips' weights now, written in place into the
+        components as they are now (a restored snapshot brings new ones); an array is made
+        only where a component has none of its size yet (at a reset)."""
         for entity, animator in self.query(Animator):
             where = self._slices.get(entity)
-            if where is not None:
-                animator.weights = self._weights[where].copy()
+            if where is None:
+                continue
+            now = self._weights[where]
+            if animator.weights.shape == now.shape and animator.weights.base is None:
+                animator.weights[:] = now
+            else:
+                animator.weights = now.copy()
 
     def process(self, dt: float) -> None:
         if not self._clips:

@@ -40,7 +40,6 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
-from ecs_anim.components.draws import DEATH
 from ecs_anim.components.particles import FIELDS, VECTORS, rule_inputs
 
 VERSION = 2
@@ -316,7 +315,7 @@ def source(plan: Plan) -> str:
 
     # with collisions: each block resolved right after it is stepped (collision_kernels.resolve_paths)
     w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
-    w(0, f"def step_range_colliding(start, stop, block_size, x, v, c, age, birth, dying, born, p, key, moved, planes,")
+    w(0, "def step_range_colliding(start, stop, block_size, x, v, c, age, birth, dying, born, p, key, moved, planes,")
     w(0, f"                         spheres, moving, marks, mask, index, h{extra}):")
     w(1, "k = 0")
     w(1, "hits = 0")

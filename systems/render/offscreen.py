@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os as _os
 import sys as _sys
-import tempfile as _tempfile
 from pathlib import Path as _Path
 
 import numpy as _np
