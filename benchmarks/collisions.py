@@ -18,8 +18,9 @@ CollisionSystem; "collision" = in dynamics + systems. Target: collision / dynami
 bare dynamics step + AgingSystem): what collisions add to a particle step, printed for
 users; the target is the ratio to dynamics alone.
 
-The kernel is numba: it is compiled (or loaded from __pycache__) once, by ``warm_up()``
-before anything is timed; that first-call time is printed first.
+The collision pass is generated from the shapes' rules and compiled by numba (or loaded from its
+cache) on the first step, before anything is timed (``FusedStep.background = False``); a first
+step over a second is printed.
 """
 
 from __future__ import annotations
@@ -37,7 +38,6 @@ from ecs_anim.components.emitter import Emitter
 from ecs_anim.components.forces import Forces
 from ecs_anim.components.particles import Particles
 from ecs_anim.systems.particles.collision import CollisionSystem
-from ecs_anim.systems.particles.collision_kernels import warm_up
 from ecs_anim.systems.particles.dynamics import Blocks, integrate
 from ecs_anim.systems.particles.fused_step import FusedStep
 
@@ -71,7 +71,11 @@ def run(count: int, steps: int, age: str, warmup: int = 80) -> dict:
     # DynamicsSystem's time would hold emission, aging and the collisions in one loop, not
     # comparable with it; particles.py and peers.py time that pass with and without colliders.)
     app.resource(FusedStep).enabled = False
-    app.step(warmup)  # a developed spray: particles on the ground, on the ball, in the air
+    app.resource(FusedStep).background = False  # the collision pass compiled (or loaded) before timing
+    start = time.perf_counter()
+    app.step(1)
+    first = time.perf_counter() - start
+    app.step(warmup - 1)  # a developed spray: particles on the ground, on the ball, in the air
     app.profile = {}
     entity = app.entity("fountain")
     emitter, forces = app.component("fountain", Emitter), app.component("fountain", Forces).forces
@@ -95,7 +99,7 @@ def run(count: int, steps: int, age: str, warmup: int = 80) -> dict:
     return {"count": count, "dynamics": dynamics, "with hook": ms["DynamicsSystem"], "hooked": hooked,
             "systems": ms["ColliderPlacement"] + ms["CollisionSystem"], "collision": collision,
             "ratio": collision / dynamics, "step ratio": collision / particle_step,
-            "contacts": statistics.median(contacts), "entity": entity}
+            "contacts": statistics.median(contacts), "entity": entity, "first": first}
 
 
 def main() -> None:
@@ -103,12 +107,13 @@ def main() -> None:
     parser.add_argument("--count", type=int, nargs="+", default=[100_000, 1_000_000])
     parser.add_argument("--steps", type=int, default=40)
     args = parser.parse_args()
-    print(f"collision kernel first call (compile, or load from __pycache__): {warm_up():.2f} s")
     print(f"{'case':>10} {'particles':>10} {'dynamics ms':>12} {'with hook ms':>13} {'in dynamics ms':>15} "
           f"{'systems ms':>11} {'collision ms':>13} {'ratio':>6} {'x step':>7} {'hits/step':>10}")
     for case, age in CASES.items():
         for count in args.count:
             r = run(count, args.steps, age)
+            if r["first"] > 1.0:
+                print(f"(the collision pass compiled on the first step: {r['first']:.1f} s)")
             print(f"{case:>10} {r['count']:>10} {r['dynamics']:>12.2f} {r['with hook']:>13.2f} {r['hooked']:>15.2f} "
                   f"{r['systems']:>11.2f} {r['collision']:>13.2f} {r['ratio']:>6.2f} {r['step ratio']:>7.2f} "
                   f"{r['contacts']:>10.0f}")

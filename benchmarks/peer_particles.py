@@ -74,7 +74,7 @@ COLLIDERS = """
 PLANE = (0.0, 1.0, 0.0, 0.0)  #: normal, offset
 SPHERE = (0.8, 0.6, 0.0, 0.5)  #: centre, radius
 RESTITUTION, FRICTION = 0.5, 0.1
-MARGIN = 4e-6  #: as collision_kernels.MARGIN
+MARGIN = 4e-6  #: as components/collider.MARGIN
 
 
 def warp_reason() -> str | None:

@@ -204,3 +204,10 @@ def store_field(array: np.ndarray, name: str, start: int, stop: int, value) -> N
             array[start:stop, axis] = value[axis]
     else:
         array[start:stop] = value
+
+
+def select(condition, a, b):
+    """``a`` where ``condition`` holds, else ``b``: np.where on numpy columns; in a compiled rule
+    (systems/particles/kernel_lib.py) ``a if condition else b`` on one particle's scalars. Rules
+    written with it (and numpy's elementwise functions) run unchanged on both paths."""
+    return np.where(condition, a, b)

@@ -230,14 +230,3 @@ def test_a_system_that_may_write_particles_is_named_in_a_note(write_scene):
 def test_a_rule_that_is_not_importable_is_named(write_scene):
     shape = EmitterShape(lambda up: ((up, up, up), (up, up, up), (up, up, up)), {}, lambda e, w: {"up": 1.0})
     assert "not a function at the top level" in shape.compile_problem
-
-
-def test_validate_and_inspect_print_the_note_for_the_aabb_collider(cli):
-    scene = ROOT / "examples" / "plugin_vortex" / "scenes" / "workshop.yaml"
-    validated = cli("validate", scene, timeout=300)
-    assert validated.returncode == 0, validated.stderr
-    expected = "note: entity 'slab': collider shape 'aabb' cannot be compiled (it has only a numpy collide)"
-    assert expected in validated.stdout, validated.stdout
-    inspected = cli("inspect", scene, "--time", "0.02", timeout=300)
-    assert inspected.returncode == 0, inspected.stderr
-    assert expected in inspected.stderr, inspected.stderr

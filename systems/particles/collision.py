@@ -1,4 +1,4 @@
-"""Collision: particles bounce off plane and sphere colliders, tested along each step's path.
+"""Collision: particles bounce off colliders (planes, spheres, a plugin's shapes), tested along each step's path.
 
 Two systems in stage DYNAMICS bracket DynamicsSystem, and the work runs inside it:
 
@@ -9,25 +9,27 @@ Two systems in stage DYNAMICS bracket DynamicsSystem, and the work runs inside i
   of 16k particles right after DynamicsSystem integrated it, while the block's positions
   after the step (x1) and its displacement (v dt, the scratch dynamics added: x0 = x1 - v dt,
   exact in float64 up to the float32 rounding of that addition, so dynamics copies no old
-  positions) are in cache: one compiled call (numba, ``resolve_paths``) finds and resolves
-  the block's collisions in place.
-- On the fused step (systems/particles/fused_step.py) the hook's ``fuse`` hands the same kernel to the
-  compiled pass, which resolves each block right after stepping it (``record`` counts the hits).
+  positions) are in cache: the collision pass (systems/particles/contact.py, generated from
+  the shapes' rules) finds and resolves the block's collisions in place, compiled once its
+  kernel is ready, on numpy columns meanwhile (the same bits).
+- On the fused step (systems/particles/fused_step.py) the hook's ``fuse`` hands the colliders to
+  the compiled pass, which resolves each block right after stepping it (``record`` counts the hits).
 - ``CollisionSystem`` (after DynamicsSystem) handles what the hook did not see: a pool not
   integrated this step (time 0, every particle born this step) has not moved, so only
   push-out; and the fallback below. It also sums the hits of the step (``contacts``).
 
-For each particle the segment x0 -> x1 is tested against each collider, planes then spheres,
-in order (plane: x1 inside, x0 outside; sphere: the path meets the ball, the first root of
-|x0 + s (x1 - x0) - c| = r in [0, 1]); a hit is put on the surface at the crossing and its
+For each particle the segment x0 -> x1 is tested against each collider, shape by shape in
+registration order (planes, spheres, then a plugin's), each by its shape's contact rule
+(plane: x1 inside, x0 outside; sphere: the path meets the ball, the first root of
+|x0 + s (x1 - x0) - c| = r in [0, 1]; components/collider.py); a hit is put on the surface at the crossing and its
 velocity reflected about the surface normal n there:
 v = -restitution (v.n) n + (1 - friction) (v - (v.n) n), the normal part flipped only if it
 points inwards. A particle inside a collider without having crossed it this step (born
 inside, or swept up by a moving collider; a newborn's path is empty) is pushed out to the
 nearest surface point the same way, so no particle ends a step inside a collider. Each
-collider sees the position the earlier ones left; a particle a sphere moved is then tested
-again against the planes (push-out only, one round: a particle wedged between colliders may
-stay inside the sphere it was pushed back into until the next step).
+collider sees the position the earlier ones left; a particle a later shape moved is then tested
+again against the earlier shapes (push-out only, one round: a particle wedged between colliders
+may stay inside the sphere it was pushed back into until the next step).
 
 When another system is scheduled between DynamicsSystem and CollisionSystem (it must see the
 integrated, unresolved positions, and may move particles), the hook only copies each block's
@@ -40,9 +42,9 @@ added back (a rising floor bats a resting particle off at (1 + restitution) u; f
 particles along a sliding one). The path is tested as seen from the collider: its start x0
 is moved with the collider over the step (x0 + dt U [x0, 1], where the collider now has x0 if
 the particle had moved with it), so a ball faster than its own size per step still meets
-what lies in its way, at the point where it met it. The kernel (collision_kernels.py) reads float32 positions and velocities, works in float64
-and writes float32; its rounding analysis is in docs/collisions.md. Cost: see
-benchmarks/collisions.py.
+what lies in its way, at the point where it met it. The pass reads float32 positions and
+velocities, works in float64 and writes float32; its rounding analysis is in docs/collisions.md.
+Cost: see benchmarks/collisions.py.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ from ecs_anim import App, Plugin, SystemSet
 from ecs_anim.components.collider import COLLIDER_SHAPES, Collider, ColliderSchema, Plane, Sphere, summary, to_json
 from ecs_anim.components.particles import Particles
 from ecs_anim.components.transform import Transform
+from ecs_anim.systems.particles import codegen, contact, fused_step
 from ecs_anim.systems.particles.dynamics import CHUNK, DynamicsSystem, add_block_hook
 from ecs_anim.systems.particles.plugin import INTEGRATION
 from ecs_anim.systems.core import stages
@@ -61,31 +64,13 @@ from ecs_anim.systems.particles.pool_system import PoolSystem
 _EYE = np.eye(4)
 
 
-def kernels():
-    """The compiled collision kernels (collision_kernels.py), imported on first use: numba's
-    import alone costs a second or two, which a scene without colliders should not pay. Each
-    kernel compiles (or loads from numba's cache) on its first call, only for the shapes a scene
-    has (docs/collisions.md, what is compiled)."""
-    from ecs_anim.systems.particles import collision_kernels
-
-    return collision_kernels
-
-
-def collide_others(colliders, x1: np.ndarray, v: np.ndarray, x0: np.ndarray) -> int:
-    """The colliders whose shape has no compiled kernel, in order, on the paths x0 -> x1
-    ((n, 3) float32; x1 and v written in place); returns their hits."""
-    return sum(c.surface.collide(x1, v, x0, c.restitution, c.friction) for c in colliders)
-
-
 class CollisionStep:
     """What the collision systems and the dynamics block hook share during one step.
 
-    colliders : the placed Collider components (planes and spheres), this step
-    packed    : id(pool) -> (planes (P, 19) or None, spheres (S, 19) or None, moving (None or
-                True), marks (K, 23)), the kernel's view of the colliders that act on that pool
-                (``prepare``; pools that share their colliders share one); a pool absent has none
-    others    : id(pool) -> the colliders acting on it whose shape has no kernel (their
-                ``surface.collide`` runs after the kernel)
+    colliders : the placed Collider components, this step
+    packed    : id(pool) -> the colliders that act on that pool (contact.Packed: their rules and
+                rows, and the compiled pass once it is ready; pools that share their colliders
+                share one); a pool absent has none
     fused     : True when CollisionSystem runs right after DynamicsSystem: the hook then
                 resolves each block; False when another system runs between them (it must see
                 the integrated, unresolved positions, and may move particles): the hook then
@@ -94,50 +79,56 @@ class CollisionStep:
     hits      : hits the hook resolved this step
     done      : ids of the pools the hook saw this step (integrated by DynamicsSystem)
     previous  : id(pool) -> (N, 3) float32 start-of-step positions (fused = False only)
-    scratch   : the kernel's scratch for CHUNK rows (``scratch``)
+    scratch   : the compiled pass's scratch for CHUNK rows
     """
 
     def __init__(self) -> None:
         self.colliders: list[Collider] = []
-        self.packed: dict[int, tuple] = {}
-        self.others: dict[int, list[Collider]] = {}
+        self.packed: dict[int, contact.Packed] = {}
         self.fused = True
         self.hits = 0
         self.done: set[int] = set()
         self.previous: dict[int, np.ndarray] = {}
-        self.scratch: tuple | None = None  # the kernel's scratch, made with the first colliders
+        self.scratch = contact.scratch(CHUNK)
 
     def clear(self) -> None:
-        self.colliders, self.packed, self.others, self.hits = [], {}, {}, 0
+        self.colliders, self.packed, self.hits = [], {}, 0
         self.done.clear()
 
     def wants(self, pool: Particles) -> bool:
         return pool.emitted and id(pool) in self.packed
 
     def fuse(self, pool: Particles):
-        """The hook's compiled form for the fused step: ``pool``'s (planes, spheres, moving, marks), or
-        None when the fused step cannot take it (a shape without a kernel acts on the pool, or
-        a system runs between DynamicsSystem and CollisionSystem)."""
-        if not self.fused or id(pool) in self.others:
+        """The hook's work for the fused step: the colliders acting on ``pool`` (contact.Packed),
+        or None when the fused step cannot take it (a shape whose rules cannot be compiled acts
+        on the pool, or a system runs between DynamicsSystem and CollisionSystem)."""
+        packed = self.packed[id(pool)]
+        if not self.fused or packed.problem:
             return None
-        return self.packed[id(pool)]
+        return packed
 
     def record(self, pool: Particles, hits: int) -> None:
         """The fused step resolved ``pool``'s collisions: ``hits`` of them."""
         self.hits += hits
         self.done.add(id(pool))
 
+    def resolve(self, packed, x1: np.ndarray, v: np.ndarray, x0, moved) -> int:
+        """The collision pass over the paths (contact.resolve's arguments): compiled when its
+        kernel is ready, else on numpy columns (the same bits)."""
+        module = packed.module
+        if module is None:
+            return contact.resolve(x1, v, x0, moved, packed)
+        if x0 is None:
+            return module.collide_moved(x1, v, moved, *packed.arrays(), *self.scratch)
+        return module.collide_from(x1, v, x0, *packed.arrays(), *self.scratch)
+
     def block(self, pool: Particles, start: int, stop: int, moved: np.ndarray, dt: float, t: float) -> None:
         """The dynamics block hook (it takes the displacement ``moved`` = x1 - x0): rows
         [start, stop) resolved, or their x0 kept."""
         self.done.add(id(pool))
         if self.fused:
-            x1, v = pool.position[start:stop], pool.velocity[start:stop]
-            others = self.others.get(id(pool))
-            x0 = x1 - moved if others else None
-            self.hits += kernels().resolve_paths(x1, v, None, moved, *self.packed[id(pool)], *self.scratch)
-            if others:
-                self.hits += collide_others(others, x1, v, x0)
+            self.hits += self.resolve(self.packed[id(pool)], pool.position[start:stop], pool.velocity[start:stop],
+                                      None, moved)
             return
         buffer = self.previous.get(id(pool))
         if buffer is None or buffer.shape != pool.position.shape:
@@ -175,19 +166,19 @@ class ColliderPlacement(PoolSystem):
         self._worlds = worlds
         if not step.colliders:
             return
-        k = kernels()
-        if step.scratch is None:
-            step.scratch = k.scratch(CHUNK)
-        by_set: dict[tuple, tuple] = {}  # the colliders' indices -> their packing
+        shapes = self.app.registry(COLLIDER_SHAPES)
+        settings = self.app.get_resource(fused_step.FusedStep)
+        by_set: dict[tuple, contact.Packed] = {}  # the colliders' indices -> their packing
         for entity, pool in self.query(Particles):
             acting = tuple(i for i, c in enumerate(step.colliders) if c.acts_on(entity))
-            if acting and acting not in by_set:
-                by_set[acting] = k.prepare(*k.pack([step.colliders[i] for i in acting], dt))
-            if acting:
-                step.packed[id(pool)] = by_set[acting]
-                others = [step.colliders[i] for i in acting if step.colliders[i].surface.kernel is None]
-                if others:
-                    step.others[id(pool)] = others
+            if not acting:
+                continue
+            if acting not in by_set:
+                packed = by_set[acting] = contact.pack([step.colliders[i] for i in acting], dt, shapes)
+                if packed.problem is None and settings is not None:
+                    settings.compiler.wait = not settings.background
+                    packed.module = settings.compiler.get(codegen.CollisionPlan(packed.shapes), (), packed)
+            step.packed[id(pool)] = by_set[acting]
         kinds = [type(s) for s in self.app.systems]
         step.fused = (DynamicsSystem in kinds and CollisionSystem in kinds
                       and kinds.index(CollisionSystem) == kinds.index(DynamicsSystem) + 1)
@@ -223,19 +214,13 @@ class CollisionSystem(PoolSystem):
             if not pool.emitted or key not in step.packed:
                 continue
             if key not in step.done:
-                # not moved this step: push-out only, as a zero displacement (x0 = x1 exactly), so
-                # the kernels the block hook uses serve and none compiles for a given x0
+                # not moved this step: push-out only, as a zero displacement (x0 = x1 exactly)
                 x0, moved = None, np.zeros_like(pool.position)
             elif step.fused:
                 continue
             else:
                 x0, moved = step.previous[key], None
-            others = step.others.get(key)
-            start = (pool.position if x0 is None else x0).copy() if others else None
-            self.contacts += kernels().resolve_paths(pool.position, pool.velocity, x0, moved, *step.packed[key],
-                                                     *step.scratch)
-            if others:
-                self.contacts += collide_others(others, pool.position, pool.velocity, start)
+            self.contacts += step.resolve(step.packed[key], pool.position, pool.velocity, x0, moved)
 
 
 COLLISION = SystemSet("collision")

@@ -47,10 +47,10 @@ class BlockHook:
             positions would cost about 0.4 ms per 1M particles that v dt already carries.)
     wants : ``wants(pool) -> bool``, asked once per pool per step; when no hook wants a pool, it is
             integrated without the copy or the calls. None: every pool.
-    fuse  : ``fuse(pool) -> (planes, spheres, moving, marks) | None``: the hook's work as the fused step's
-            compiled collision pass (collision_kernels.resolve_paths on each block's
-            displacement, systems/particles/fused_step.py); None (the default, or returned) sends the pool
-            down the block path, where ``call`` runs
+    fuse  : ``fuse(pool) -> contact.Packed | None``: the hook's work as the fused step's compiled
+            collision pass (the colliders acting on the pool, resolved on each block's displacement,
+            systems/particles/fused_step.py); None (the default, or returned) sends the pool down the
+            block path, where ``call`` runs
     record : ``record(pool, hits)``, called after a fused step ran the hook's pass on ``pool``
     Hooks are not called at dt = 0, nor for a pool whose every particle was born this step.
     """
@@ -126,7 +126,7 @@ class DynamicsSystem(PoolSystem):
 
 def _fused_colliders(hooks, pool):
     """The compiled collision pass of the hooks that want ``pool``: None with no hook, the one
-    hook's (planes, spheres, moving, marks), or False when a hook has no compiled form (or several want it)."""
+    hook's colliders (contact.Packed), or False when a hook has no compiled form (or several want it)."""
     if not hooks:
         return None
     if len(hooks) > 1 or hooks[0].fuse is None:

@@ -43,7 +43,7 @@ import numpy as np
 from ecs_anim.components.draws import columns, step_key
 from ecs_anim.components.emitter import EMITTER_SHAPES
 from ecs_anim.components.particles import rule_value
-from ecs_anim.systems.particles import codegen, rules
+from ecs_anim.systems.particles import codegen, contact, rules
 
 BLOCK = 1 << 14
 """Particles per block of the fused pass (the collision pass's scratch is sized by it)."""
@@ -225,8 +225,8 @@ def kernel(app, settings: FusedStep, the_plan, arguments, pool, colliders):
 def run(settings: FusedStep, module, pool, forces, t: float, dt: float, time: float, arguments,
         colliders: tuple | None = None) -> int:
     """One fused step of ``pool`` by the compiled ``module`` (``kernel``): births at ``time``,
-    forces at ``t``, the systems at ``time``; ``colliders``: (planes, spheres, moving, marks) of
-    the collision kernels (collision_kernels.prepare), or None. Sets ``pool.born``; returns the
+    forces at ``t``, the systems at ``time``; ``colliders``: the colliders acting on the pool
+    (contact.Packed), or None. Sets ``pool.born``; returns the
     collision hits."""
     p = parameters(pool, forces, t, dt, time)
     key = np.uint64(step_key(pool.stream, time))
@@ -238,10 +238,9 @@ def run(settings: FusedStep, module, pool, forces, t: float, dt: float, time: fl
     if colliders is None or not p[codegen.INTEGRATE]:
         calls = [lambda s=s, e=e: module.step_range(s, e, settings.block, *arrays, *arguments) for s, e in lanes]
     else:
-        from ecs_anim.systems.particles import collision_kernels
-
-        moved, *scratch = settings.collide_scratch(len(lanes), collision_kernels.scratch)
-        calls = [lambda j=j, s=s, e=e: module.step_range_colliding(s, e, settings.block, *arrays, moved[j], *colliders,
+        moved, *scratch = settings.collide_scratch(len(lanes), contact.scratch)
+        tables = colliders.arrays()
+        calls = [lambda j=j, s=s, e=e: module.step_range_colliding(s, e, settings.block, *arrays, moved[j], *tables,
                                                                     *(a[j] for a in scratch), *arguments)
                  for j, (s, e) in enumerate(lanes)]
     started = _time.perf_counter()

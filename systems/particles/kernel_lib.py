@@ -12,6 +12,8 @@ import numpy as np
 
 from ecs_anim.components import draws
 from ecs_anim.components.draws import COLUMNS, COS, GAMMA, MIX1, MIX2, SIN
+from ecs_anim.components.particles import select
+from ecs_anim.systems.particles import contact
 from ecs_anim.systems.numba_cache import ensure_cache_dir
 
 ensure_cache_dir()  # before numba decorates a cache=True kernel: it refuses without a writable place
@@ -61,6 +63,36 @@ def raw32(key, i, column):
     """components/draws.raw32 of one particle, as a float64 (exact: an int64 to float64
     conversion below 2^32, cheaper than the unsigned one)."""
     return np.float64(np.int64(mix(counter(key, i, column)) >> np.uint64(32)))
+
+
+@overload(select)
+def _select(condition, a, b):
+    """components/particles.select on one particle: a branch-free select of two scalars (or tuples)."""
+    def impl(condition, a, b):
+        return a if condition else b
+    return impl
+
+
+@overload(contact.bounce)
+def _bounce(v, normal, restitution, friction):
+    """contact.bounce, which contact.relative_bounce calls, compiled on one particle."""
+    return contact.bounce
+
+
+def generated(here: str, name: str):
+    """The generated module ``name`` beside the generated module at ``here`` (codegen.load wrote
+    it first), imported once: a fused pass calls the collision pass of its shapes from there."""
+    import importlib.util
+    import os
+    import sys
+
+    module = sys.modules.get(name)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(name, os.path.join(os.path.dirname(here), name + ".py"))
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules[name] = module
+    return module
 
 
 DRAW = {draws.F32: "uniform32", draws.F64: "uniform64", draws.U32: "raw32"}

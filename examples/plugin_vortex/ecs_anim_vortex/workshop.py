@@ -5,8 +5,8 @@ so installing the vortex package does not change every App. Each kind is one
 ``app.register(REGISTRY, name, entry)`` call in ``WorkshopPlugin.build`` (each registry lives
 with its feature: the particles', the core's mesh, the renderer's), shaped like its built-in
 sibling. The force and the emitter shape are rules (plain functions over named fields, draws and
-parameters) that reach the fused particle pass; the collider shape has only a numpy
-``collide``, so the pools it acts on step on the numpy path (``validate`` says so in a note):
+parameters) that reach the fused particle pass, and so is the collider shape's contact (the
+collision pass, fused into the particle pass or compiled on its own):
 
 | kind | YAML | sibling |
 |---|---|---|
@@ -29,13 +29,14 @@ from ecs_anim.components.collider import COLLIDER_SHAPES, ColliderShape
 from ecs_anim.components.draws import F32, F64, turn_cos_sin
 from ecs_anim.components.emitter import EMITTER_SHAPES, EmitterShape
 from ecs_anim.components.forces import FORCES, Force, ForceKind
+from ecs_anim.components.particles import select
 from ecs_anim.components.mesh import PRIMITIVES, Primitive
 from ecs_anim.components.transform import Transform
 from ecs_anim.schema import Float, Int, Record, Vec
 from ecs_anim.systems.render.view import DRAWABLES, Drawable
 
-__all__ = ["Attractor", "AxisAlignedBox", "Beacon", "DISC", "WorkshopPlugin", "attractor", "disc_birth",
-           "torus_polygons"]
+__all__ = ["Attractor", "AxisAlignedBox", "Beacon", "DISC", "WorkshopPlugin", "aabb_contact", "aabb_near", "attractor",
+           "disc_birth", "torus_polygons"]
 
 
 # ---- a force ---------------------------------------------------------------------------------
@@ -101,6 +102,32 @@ DISC = EmitterShape(disc_birth, {"radius": F64, "turn": F32, "speed": F64, "red"
 
 
 # ---- a collider shape ------------------------------------------------------------------------
+def aabb_contact(start, end, low, high):
+    """The box rule (push-out only): a path that ends inside the box is put on the face nearest
+    its end, 1e-6 of its size outside, with that face's outward normal; float64."""
+    x, y, z = end
+    inside = (x > low[0]) & (x < high[0]) & (y > low[1]) & (y < high[1]) & (z > low[2]) & (z < high[2])
+    depth_x, depth_y, depth_z = (np.minimum(x - low[0], high[0] - x), np.minimum(y - low[1], high[1] - y),
+                                 np.minimum(z - low[2], high[2] - z))
+    on_x = (depth_x <= depth_y) & (depth_x <= depth_z)
+    on_y = select(on_x, False, depth_y <= depth_z)
+    on_z = select(on_x, False, select(on_y, False, True))
+    # the outward normal of the nearest face: +1 towards high when that side is nearer
+    nx = select(on_x, select(high[0] - x < x - low[0], 1.0, -1.0), 0.0)
+    ny = select(on_y, select(high[1] - y < y - low[1], 1.0, -1.0), 0.0)
+    nz = select(on_z, select(high[2] - z < z - low[2], 1.0, -1.0), 0.0)
+    depth = select(on_x, depth_x, select(on_y, depth_y, depth_z))
+    push = depth + 1e-6 * (1.0 + np.maximum(np.maximum(abs(x), abs(y)), abs(z)))
+    return inside, (x + nx * push, y + ny * push, z + nz * push), (nx, ny, nz), (x + nx * depth, y + ny * depth,
+                                                                                z + nz * depth)
+
+
+def aabb_near(start, end, low, high):
+    """Whether a path may end inside the box, in float32 (the box grown by 2^-20 of its size)."""
+    x, y, z = end
+    return (x >= low[0]) & (x <= high[0]) & (y >= low[1]) & (y <= high[1]) & (z >= low[2]) & (z <= high[2])
+
+
 class AxisAlignedBox(ColliderShape):
     """A box with faces along the world axes (YAML ``aabb: {center, size}``); particles stay out.
 
@@ -114,6 +141,8 @@ class AxisAlignedBox(ColliderShape):
     schema = Record({"center": Vec(3, default=(0, 0, 0), doc="metres, in the entity's space"),
                      "size": Vec(3, default=(1, 1, 1), positive=True, doc="metres, extent along x, y, z")},
                     default=None)
+    contact = aabb_contact
+    near = aabb_near
 
     def __init__(self, value: dict) -> None:
         self.center, self.size = np.array(value["center"]), np.array(value["size"])
@@ -124,30 +153,18 @@ class AxisAlignedBox(ColliderShape):
         half = 0.5 * self.size * np.linalg.norm(world[:3, :3], axis=0)
         self.world_low, self.world_high = center - half, center + half
 
+    def parameters(self) -> dict:
+        return {"low": tuple(self.world_low), "high": tuple(self.world_high)}
+
+    def near_parameters(self, displacement) -> dict:
+        grow = 2.0 ** -20 * (1.0 + np.abs(np.concatenate([self.world_low, self.world_high])).max())
+        return {"low": tuple(self.world_low - grow), "high": tuple(self.world_high + grow)}
+
     def to_json(self) -> dict:
         return {} if self.world_low is None else {"low": self.world_low.tolist(), "high": self.world_high.tolist()}
 
     def summary(self) -> str:
         return "aabb" if self.world_low is None else f"aabb {self.world_low.round(3).tolist()} to {self.world_high.round(3).tolist()}"
-
-    def collide(self, x1, v, x0, restitution: float, friction: float) -> int:
-        low, high = self.world_low.astype(np.float32), self.world_high.astype(np.float32)
-        inside = np.flatnonzero(np.all((x1 > low) & (x1 < high), axis=1))
-        if not len(inside):
-            return 0
-        x, u = x1[inside].astype(np.float64), v[inside].astype(np.float64)
-        to_low, to_high = x - self.world_low, self.world_high - x  # (m, 3), both > 0
-        depth = np.minimum(to_low, to_high)
-        axis = np.argmin(depth, axis=1)
-        rows = np.arange(len(inside))
-        outward = np.where(to_high[rows, axis] < to_low[rows, axis], 1.0, -1.0)
-        margin = 1e-6 * (1.0 + np.abs(x).max(axis=1))
-        x[rows, axis] += outward * (depth[rows, axis] + margin)
-        normal_speed = u[rows, axis] * outward
-        kept = u * (1.0 - friction)
-        kept[rows, axis] = np.where(normal_speed < 0.0, -restitution * normal_speed, normal_speed) * outward
-        x1[inside], v[inside] = x, kept
-        return len(inside)
 
 
 # ---- a mesh primitive ------------------------------------------------------------------------
