@@ -3,7 +3,8 @@
 Cold: NUMBA_CACHE_DIR points at a new empty folder, so every kernel the command needs compiles
 (with NUMBA_CACHE_DIR set numba uses only that folder, never the __pycache__ index files).
 Warm: a folder that an earlier run of the same command filled. Cold and warm runs are
-interleaved, each a fresh process; medians of wall time and of the process's CPU time (user +
+interleaved, each a fresh process, each started once the compile workers the one before left
+(filling numba's cache for the next run) have ended; medians of wall time and of the process's CPU time (user +
 system: on a shared machine the wall time waits for a core, the CPU time does not). The load
 average is printed before and after.
 
@@ -38,6 +39,19 @@ def run(args: list[str], cache: str) -> tuple[float, float]:
             after.children_user - before.children_user + after.children_system - before.children_system)
 
 
+def settle(timeout: float = 900.0) -> float:
+    """Wait until no compile worker runs (a command exits while its workers fill numba's cache
+    for the next run: the warm runs must find it filled, and no run should share the cores with
+    them); returns the seconds waited."""
+    start = time.perf_counter()
+    while time.perf_counter() - start < timeout:
+        found = subprocess.run(["pgrep", "-f", "ecs_anim.systems.particles.compile_worker"], capture_output=True)
+        if found.returncode != 0:
+            break
+        time.sleep(0.2)
+    return time.perf_counter() - start
+
+
 def load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
@@ -55,15 +69,18 @@ def main() -> None:
                         "validate": ["validate", scene]}
             for name, args in commands.items():
                 warm_cache = str(Path(folder) / f"warm-{name}")
-                run(args, warm_cache)  # fills the warm cache
-                cold, warm = [], []
+                run(args, warm_cache)  # fills the warm cache (with the workers it leaves)
+                settle()
+                cold, warm, workers = [], [], []
                 for k in range(options.repeats):
                     cold.append(run(args, str(Path(folder) / f"cold-{name}-{k}")))
+                    workers.append(settle())
                     warm.append(run(args, warm_cache))
                 (c, c_cpu), (w, w_cpu) = ([statistics.median(t) for t in zip(*runs)] for runs in (cold, warm))
                 print(f"{name} {scene}: cold {c:.2f} s, warm {w:.2f} s, cold - warm {c - w:.2f} s; "
                       f"CPU cold {c_cpu:.2f} s, warm {w_cpu:.2f} s, cold - warm {c_cpu - w_cpu:.2f} s "
-                      f"(medians of {options.repeats})")
+                      f"(medians of {options.repeats}); the cold run's workers went on "
+                      f"{statistics.median(workers):.1f} s after it")
     print(f"load average (1, 5, 15 min) after: {load()}")
 
 

@@ -147,6 +147,10 @@ class ColliderShape:
     near    : optional, a rule ``near(start, end, **near_parameters) -> bool`` in float32 that is
               true for every path ``contact`` may hit (it may be true for more): only those are
               gathered for ``contact``. None: every particle is tested.
+    skip_far : True: the compiled pass also asks ``near`` before each gathered row's contact
+              (the same bits: a row near rules out is one contact does not hit), which pays
+              where the contact costs much more than the test (the sphere's roots); False (the
+              default) runs the contact on every gathered row, branch-free (the plane's).
     The same rules run on numpy columns and compiled into the collision pass (the fused particle
     pass, or its own compiled kernel on the numpy path), with the same bits.
     """
@@ -154,6 +158,7 @@ class ColliderShape:
     schema: ClassVar[Record]
     contact: ClassVar[Callable | None] = None
     near: ClassVar[Callable | None] = None
+    skip_far: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -268,6 +273,7 @@ class Sphere(ColliderShape):
     )
     contact = sphere_contact
     near = sphere_near
+    skip_far = True  # its contact (a root, two square roots) costs several near tests
 
     def __init__(self, value: dict) -> None:
         self.center, self.radius = np.array(value["center"], dtype=np.float64), float(value["radius"])

@@ -372,6 +372,19 @@ def _loads(layout: tuple, row: str, first: int) -> list[str]:
     return out
 
 
+def _width(layout: tuple) -> int:
+    return sum(max(width, 1) for _, width in layout)
+
+
+def _grouped(layout: tuple, names: list[str]) -> list[str]:
+    """The rule's parameters from local scalars ``names`` (a vector as a tuple of them)."""
+    out, k = [], 0
+    for _, width in layout:
+        out.append(names[k] if width == 0 else "(" + ", ".join(names[k:k + width]) + ",)")
+        k += max(width, 1)
+    return out
+
+
 def _collision(w: _Writer, shapes: tuple) -> None:
     """The collision pass (systems/particles/contact.py, whose ``resolve`` is its numpy form):
     ``collide_moved(x1, v, moved, tables..., mask, index, h)`` with the step's displacement and
@@ -389,55 +402,73 @@ def _collision(w: _Writer, shapes: tuple) -> None:
         for displaced in (True, False):
             suffix = "_moved" if displaced else "_from"
             if shape.near is not None:
+                # flat rows and the parameters as local scalars: the loop is one vectorised pass
+                names = [f"q{j}" for j in range(_width(shape.near_layout))]
                 w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
-                w(0, f"def _mark{k}{suffix}(a, b, n, near, mask):")
+                w(0, f"def _mark{k}{suffix}(x1, b, n, near, mask):")
+                w(1, "a, c = x1.reshape(3 * n), b.reshape(3 * n)")
                 w(1, "for r in range(near.shape[0]):")
                 w(2, "row = near[r]")
                 w(2, f"d = ({d},)")
-                w(2, "moving = row[12] != 0.0")
-                params = _loads(shape.near_layout, "row", 13)
-                w(2, f"params = ({', '.join(params)}{',' if params else ''})")
-                w(2, "for i in range(n):")
-                w(3, "ax, ay, az = a[i, 0], a[i, 1], a[i, 2]")
-                w(3, "bx, by, bz = b[i, 0], b[i, 1], b[i, 2]")
-                if displaced:
-                    w(3, "bx, by, bz = ax - bx, ay - by, az - bz")
-                w(3, "start = (bx, by, bz)")
-                w(3, "if moving:")
-                w(4, "start = _swept32(start, d)")
-                w(3, f"mask[i] |= np.uint8(_near{k}(start, (ax, ay, az), *params))")
+                if names:
+                    w(2, f"{', '.join(names)}, = {', '.join(f'row[{13 + j}]' for j in range(len(names)))},")
+                params = ", ".join(_grouped(shape.near_layout, names))
+                for moving in (True, False):
+                    w(2, "if row[12] != 0.0:" if moving else "else:")
+                    w(3, "for i in range(n):")
+                    w(4, "ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]")
+                    w(4, "bx, by, bz = c[3 * i], c[3 * i + 1], c[3 * i + 2]")
+                    if displaced:
+                        w(4, "bx, by, bz = ax - bx, ay - by, az - bz")
+                    w(4, "start = _swept32((bx, by, bz), d)" if moving else "start = (bx, by, bz)")
+                    w(4, f"mask[i] |= np.uint8(_near{k}(start, (ax, ay, az){', ' + params if params else ''}))")
                 w(0)
         w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
-        w(0, f"def _round{k}(h, m, p, common, first):")
+        w(0, f"def _round{k}(h, m, p, common, near, first):")
         w(1, "hits = 0")
         w(1, "for r in range(p.shape[0]):")
         w(2, "row, c = p[r], common[r]")
         params = _loads(shape.layout, "row", 0)
         w(2, f"params = ({', '.join(params)}{',' if params else ''})")
         w(2, "restitution, friction, moving, dt = c[0], c[1], c[2] != 0.0, c[15]")
+        w(2, "sweep = moving & first")
         w(2, f"u = ({u},)")
+        if shape.skip_far:
+            w(2, "nrow = near[r]")
+            w(2, f"d = ({', '.join(f'nrow[{j}]' for j in range(12))},)")
+            near_params = _loads(shape.near_layout, "nrow", 13)
+            w(2, f"nparams = ({', '.join(near_params)}{',' if near_params else ''})")
         w(2, "for q in range(m):")
         w(3, "end = (h[3, q], h[4, q], h[5, q])")
-        w(3, "start = end")
-        w(3, "if first:")
-        w(4, "start = (h[0, q], h[1, q], h[2, q])")
-        w(4, "if moving:")
-        w(5, "start = _swept(start, u, dt)")
+        if shape.skip_far:
+            # a path the near test rules out for this collider is one its contact does not hit:
+            # skipping it is the same bits (the test is conservative, docs/collisions.md)
+            w(3, "f32 = np.float32")
+            w(3, "end32 = (f32(end[0]), f32(end[1]), f32(end[2]))")
+            w(3, "start32 = end32 if not first else (f32(h[0, q]), f32(h[1, q]), f32(h[2, q]))")
+            w(3, "if sweep:")
+            w(4, "start32 = _swept32(start32, d)")
+            w(3, f"if not _near{k}(start32, end32, *nparams):")
+            w(4, "continue")
+        w(3, "start = (h[0, q] if first else end[0], h[1, q] if first else end[1], h[2, q] if first else end[2])")
+        w(3, "if sweep:")
+        w(4, "start = _swept(start, u, dt)")
         w(3, f"hit, position, normal, point = _contact{k}(start, end, *params)")
-        w(3, f"hit = hit and (first or h[9, q] > {k})")
+        w(3, f"hit = hit & (first | (h[9, q] > {k}))")
         w(3, "velocity = (h[6, q], h[7, q], h[8, q])")
         w(3, "if moving:")
         w(4, "vx, vy, vz = _relative_bounce(velocity, point, normal, restitution, friction, u)")
         w(3, "else:")
         w(4, "vx, vy, vz = _bounce(velocity, normal, restitution, friction)")
-        w(3, "if hit:  # a row no collider hit keeps its values exactly")
-        w(4, "h[3, q] = np.float64(np.float32(position[0]))")
-        w(4, "h[4, q] = np.float64(np.float32(position[1]))")
-        w(4, "h[5, q] = np.float64(np.float32(position[2]))")
-        w(4, "h[6, q], h[7, q], h[8, q] = vx, vy, vz")
-        w(4, "if first:")
-        w(5, f"h[9, q] = {float(k)}")
-        w(4, "hits += 1")
+        w(3, "# selects, not branches: a row the rule did not hit keeps its values exactly")
+        w(3, "h[3, q] = np.float64(np.float32(position[0])) if hit else h[3, q]")
+        w(3, "h[4, q] = np.float64(np.float32(position[1])) if hit else h[4, q]")
+        w(3, "h[5, q] = np.float64(np.float32(position[2])) if hit else h[5, q]")
+        w(3, "h[6, q] = vx if hit else velocity[0]")
+        w(3, "h[7, q] = vy if hit else velocity[1]")
+        w(3, "h[8, q] = vz if hit else velocity[2]")
+        w(3, f"h[9, q] = {float(k)} if hit & first else h[9, q]")
+        w(3, "hits += np.int64(hit)")
         w(1, "return hits")
         w(0)
     tables = _tables(shapes)
@@ -481,12 +512,12 @@ def _collision(w: _Writer, shapes: tuple) -> None:
         w(2, "if m == 0:")
         w(3, "continue")
         for k in range(len(shapes)):
-            w(2, f"hits{k} = _round{k}(h, m, p{k}, c{k}, True)")
+            w(2, f"hits{k} = _round{k}(h, m, p{k}, c{k}, n{k}, np.bool_(True))")
             w(2, f"hits += hits{k}")
         for k in range(len(shapes) - 1):  # rows a later shape moved: push-out against the earlier ones
             later = " + ".join(f"hits{j}" for j in range(k + 1, len(shapes)))
             w(2, f"if {later}:")
-            w(3, f"hits += _round{k}(h, m, p{k}, c{k}, False)")
+            w(3, f"hits += _round{k}(h, m, p{k}, c{k}, n{k}, np.bool_(False))")
         w(2, "for q in range(m):")
         w(3, "i = index[q]")
         w(3, "a[i, 0], a[i, 1], a[i, 2] = h[3, q], h[4, q], h[5, q]")

@@ -94,12 +94,14 @@ class Shape:
     contact, near : the rules (near None: every row is a candidate)
     layout        : (name, width) of each contact parameter, in the rule's order (width 0: a scalar)
     near_layout   : the same for ``near``'s parameters
+    skip_far      : the compiled pass asks ``near`` again before each contact (ColliderShape.skip_far)
     """
 
     contact: object
     near: object
     layout: tuple
     near_layout: tuple
+    skip_far: bool = False
 
     def rules(self) -> tuple:
         return (self.contact,) if self.near is None else (self.contact, self.near)
@@ -171,7 +173,7 @@ def pack(colliders, dt: float, shapes: dict) -> Packed:
             near_row = _row(near_layout, c.surface.near_parameters(d if moving else None)) if cls.near else []
             near.append([*d.ravel(), float(moving), *near_row])
             common.append([c.restitution, c.friction, float(moving), *c.motion().ravel(), dt])
-        kinds.append(Shape(cls.contact, cls.near, layout, near_layout))
+        kinds.append(Shape(cls.contact, cls.near, layout, near_layout, bool(cls.near and cls.skip_far)))
         tables.append((np.array(params, dtype=np.float64).reshape(len(group), -1),
                        np.array(near, dtype=np.float32).reshape(len(group), -1),
                        np.array(common, dtype=np.float64).reshape(len(group), COMMON)))
