@@ -34,9 +34,9 @@ def test_a_scene_without_colliders_imports_no_numba(scene, command):
     assert _imported(command[0], ROOT / "scenes" / scene, *command[1:]) == "imported: []"
 
 
-# steps a scene with its kernels compiled here, then lists the functions of its generated collision
-# pass and how many versions of each this process compiled (on an empty numba cache: a kernel
-# loaded from the cache brings its callees' code along, and they show no signature)
+# steps a scene with its kernels compiled here (an empty numba cache), then names the shapes of its
+# collision pass and the pass's generated module; numba's cache then holds one file per compiled
+# version of each of the module's functions (NAME.FUNCTION-LINE.py311.K.nbc)
 COMPILED = """
 import sys
 from ecs_anim import App
@@ -47,7 +47,7 @@ app.resource(fused_step.FusedStep).background = False
 app.step(20)
 packed = next(iter(app.resource(CollisionStep).packed.values()))
 print([shape.contact.__name__ for shape in packed.shapes])
-print({name: len(f.signatures) for name, f in vars(packed.module).items() if getattr(f, "signatures", None)})
+print(repr(packed.module.__name__))
 """
 
 
@@ -56,7 +56,12 @@ def _compiled(scene, cache):
                             text=True, cwd=ROOT, timeout=600, env={**os.environ, "NUMBA_CACHE_DIR": str(cache)})
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    return eval(lines[-2]), eval(lines[-1])  # noqa: S307 - literals this test's own probe printed
+    shapes, module = eval(lines[-2]), eval(lines[-1])  # noqa: S307 - literals this test's own probe printed
+    versions: dict[str, int] = {}
+    for path in cache.glob(f"*/{module}.*.nbc"):
+        function = path.name[len(module) + 1:].split("-")[0]
+        versions[function] = versions.get(function, 0) + 1
+    return shapes, versions
 
 
 @pytest.mark.slow
