@@ -29,9 +29,9 @@ def _run(*args, env=None):
 
 def test_without_a_writable_cache_place_a_command_runs_with_a_note(tmp_path):
     """numba refused at import (decorating a cache=True kernel), before compiling anything."""
-    scene = tmp_path / "scene.yaml"  # a collider: the collision kernels are imported (numba with them)
-    scene.write_text("entities: [{name: a, collider: {plane: {point: [0, 0, 0], normal: [0, 1, 0]}}}]\n")
-    result = _run("validate", scene, env={"TMPDIR": str(tmp_path)})
+    scene = tmp_path / "scene.yaml"  # a pool: its step imports the compiled pass's library (numba with it)
+    scene.write_text("entities: [{name: a, emitter: {count: 10}}]\n")
+    result = _run("inspect", scene, "--time", "0.02", env={"TMPDIR": str(tmp_path)})
     assert result.returncode == 0, result.stderr
     assert "no locator available" not in result.stderr and "Traceback" not in result.stderr
     assert result.stderr.startswith("note: numba cannot cache compiled kernels") and str(tmp_path) in result.stderr
