@@ -72,7 +72,7 @@ def test_a_scene_compiles_the_collision_pass_of_its_shapes_once_each(scene, shap
     of its functions compiles once (a moving collider takes a branch, not a second version)."""
     present, compiled = _compiled(scene, tmp_path)
     assert present == shapes
-    expected = {"collide_moved"} | {f"_round{k}" for k in range(len(shapes))} | {f"_mark{k}_moved" for k in range(len(shapes))}
+    expected = {"collide_moved", "_mark_moved", "_gather_moved"} | {f"_round{k}" for k in range(len(shapes))}
     assert expected <= compiled.keys(), f"{scene}: expected {sorted(expected)} compiled, got {compiled}"
     assert not any(f"_round{k}" in compiled for k in range(len(shapes), 4)), f"{scene}: a shape it lacks compiled"
     assert all(count == 1 for count in compiled.values()), f"{scene}: a function compiled twice: {compiled}"

@@ -398,31 +398,47 @@ def _collision(w: _Writer, shapes: tuple) -> None:
     w(0)
     u = ", ".join(f"c[{3 + j}]" for j in range(12))
     d = ", ".join(f"row[{j}]" for j in range(12))
+    nears = [k for k, shape in enumerate(shapes) if shape.near is not None]
+    for displaced in (True, False):
+        if not nears:
+            break
+        # one pass over the block per r, testing collider r of every shape with a near rule
+        # (as many passes as the most colliders of one shape), flat rows and the parameters as
+        # local scalars: the loop is one vectorised pass; swept starts only in a pass where a
+        # collider moved (a still one's D is zero: its start stays exactly as it was)
+        suffix = "_moved" if displaced else "_from"
+        w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
+        w(0, f"def _mark{suffix}(x1, b, n, {', '.join(f'n{k}' for k in nears)}, mask):")
+        w(1, "a, c = x1.reshape(3 * n), b.reshape(3 * n)")
+        w(1, f"passes = max({', '.join(f'n{k}.shape[0]' for k in nears)}{', 0' if len(nears) == 1 else ''})")
+        w(1, "for r in range(passes):")
+        calls = {}
+        for k in nears:
+            shape = shapes[k]
+            names = [f"q{k}_{j}" for j in range(_width(shape.near_layout))]
+            w(2, f"use{k} = r < n{k}.shape[0]")
+            w(2, f"row{k} = n{k}[min(r, n{k}.shape[0] - 1)]")
+            w(2, f"d{k} = ({', '.join(f'row{k}[{j}]' for j in range(12))},)")
+            if names:
+                w(2, f"{', '.join(names)}, = {', '.join(f'row{k}[{13 + j}]' for j in range(len(names)))},")
+            params = ", ".join(_grouped(shape.near_layout, names))
+            calls[k] = params
+        w(2, f"moving = {' or '.join(f'(use{k} and row{k}[12] != 0.0)' for k in nears)}")
+        for moving in (True, False):
+            w(2, "if moving:" if moving else "else:")
+            w(3, "for i in range(n):")
+            w(4, "ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]")
+            w(4, "bx, by, bz = c[3 * i], c[3 * i + 1], c[3 * i + 2]")
+            if displaced:
+                w(4, "bx, by, bz = ax - bx, ay - by, az - bz")
+            tests = []
+            for k in nears:
+                start = f"_swept32((bx, by, bz), d{k})" if moving else "(bx, by, bz)"
+                params = calls[k]
+                tests.append(f"(use{k} & _near{k}({start}, (ax, ay, az){', ' + params if params else ''}))")
+            w(4, f"mask[i] |= np.uint8({' | '.join(tests)})")
+        w(0)
     for k, shape in enumerate(shapes):
-        for displaced in (True, False):
-            suffix = "_moved" if displaced else "_from"
-            if shape.near is not None:
-                # flat rows and the parameters as local scalars: the loop is one vectorised pass
-                names = [f"q{j}" for j in range(_width(shape.near_layout))]
-                w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
-                w(0, f"def _mark{k}{suffix}(x1, b, n, near, mask):")
-                w(1, "a, c = x1.reshape(3 * n), b.reshape(3 * n)")
-                w(1, "for r in range(near.shape[0]):")
-                w(2, "row = near[r]")
-                w(2, f"d = ({d},)")
-                if names:
-                    w(2, f"{', '.join(names)}, = {', '.join(f'row[{13 + j}]' for j in range(len(names)))},")
-                params = ", ".join(_grouped(shape.near_layout, names))
-                for moving in (True, False):
-                    w(2, "if row[12] != 0.0:" if moving else "else:")
-                    w(3, "for i in range(n):")
-                    w(4, "ax, ay, az = a[3 * i], a[3 * i + 1], a[3 * i + 2]")
-                    w(4, "bx, by, bz = c[3 * i], c[3 * i + 1], c[3 * i + 2]")
-                    if displaced:
-                        w(4, "bx, by, bz = ax - bx, ay - by, az - bz")
-                    w(4, "start = _swept32((bx, by, bz), d)" if moving else "start = (bx, by, bz)")
-                    w(4, f"mask[i] |= np.uint8(_near{k}(start, (ax, ay, az){', ' + params if params else ''}))")
-                w(0)
         w(0, "@numba.njit(cache=True, **_lib.FLAGS)")
         w(0, f"def _round{k}(h, m, p, common, near, first):")
         w(1, "hits = 0")
@@ -502,12 +518,12 @@ def _collision(w: _Writer, shapes: tuple) -> None:
         w(2, "rows = e - s")
         w(2, "a, bb, vv = x1[s:e], b[s:e], v[s:e]")
         w(2, "mask[:rows] = 0")
+        nears = [k for k, shape in enumerate(shapes) if shape.near is not None]
+        if nears:
+            w(2, f"_mark{suffix}(a, bb, rows, {', '.join(f'n{k}' for k in nears)}, mask)")
         for k, shape in enumerate(shapes):
-            if shape.near is not None:
-                w(2, f"_mark{k}{suffix}(a, bb, rows, n{k}, mask)")
-            else:
-                w(2, f"if p{k}.shape[0]:")
-                w(3, "mask[:rows] = 1")
+            if shape.near is None:
+                w(2, "mask[:rows] = 1")
         w(2, f"m = _gather{suffix}(a, vv, bb, rows, mask, index, h)")
         w(2, "if m == 0:")
         w(3, "continue")
