@@ -22,6 +22,11 @@ class TransformPropagationSystem(System):
     worlds and one batched product written in place (``np.matmul(..., out=)``). Nothing is
     copied in or out per entity; ``Transform.world`` is a view of its row, overwritten each
     step (copy it to keep a step's value).
+
+    A step that finds the table as the last one left it (the same rows, trs, orientations,
+    local and world matrices, byte for byte) writes nothing: the products would give the same
+    bits. A scene whose transforms stand still (a fountain) then pays a few byte compares
+    instead of about 40 small numpy calls.
     """
 
     stage = stages.KEYFRAMING
@@ -32,6 +37,7 @@ class TransformPropagationSystem(System):
     def __init__(self) -> None:
         self._version = -1  # the table version the plan below was made for
         self._rows, self._rows_version = np.zeros(0, dtype=np.int64), None
+        self._left: tuple | None = None  # the table as the last step left it (``_unchanged``)
 
     def reset(self) -> None:
         # transforms a plugin added by hand (esper.add_component(e, Transform(...))) get rows,
@@ -41,6 +47,7 @@ class TransformPropagationSystem(System):
         table.sync([e for e, _ in pairs], [t for _, t in pairs])
         self._version = -1
         self._rows_version = None  # an entity may have become a quaternion one: look again
+        self._left = None
 
     def _quaternion_rows(self, table) -> np.ndarray:
         """Rows whose orientation is set (found again only when the rows changed)."""
@@ -49,11 +56,19 @@ class TransformPropagationSystem(System):
             self._rows_version = (id(table), table.version)
         return self._rows
 
+    def _state(self, table, n: int) -> tuple:
+        """What this step's products read and write, as bytes (compared with the last step's)."""
+        orientation = table.column(ORIENTATION)[:n].tobytes() if ORIENTATION in table.extra else None
+        return (table.trs[:n].tobytes(), orientation, table.local[:n].tobytes(), table.world[:n].tobytes())
+
     def process(self, dt: float) -> None:
         table = self.app.resource(TransformTable)
         n = table.count
         if not n:
             return
+        left = self._left
+        if left is not None and left[0] is table and left[1] == (table.version, n) and left[2] == self._state(table, n):
+            return  # nothing moved since the last step, and nobody wrote its matrices
         root_stop, levels = table.plan()
         trs, local, world = table.trs, table.local[:n], table.world
         math3d.compose(trs[:n, 0], trs[:n, 1], trs[:n, 2], out=local)
@@ -68,3 +83,4 @@ class TransformPropagationSystem(System):
                 np.matmul(world[parents], local[start:stop], out=world[start:stop])
             if orphans is not None:  # entities whose parent has no Transform: roots
                 world[start + orphans] = local[start + orphans]
+        self._left = (table, (table.version, n), self._state(table, n))

@@ -110,7 +110,8 @@ class DynamicsSystem(PoolSystem):
                     transform = app.try_component(entity, Transform)
                     world = transform.world if transform is not None else np.eye(4)
                     settings = app.resource(fused_step.FusedStep)
-                    plan, arguments = fused_step.plan(app, entity, emitter, pool, forces, world, t, clock.time, next_time)
+                    plan, arguments = fused_step.plan(app, entity, emitter, pool, forces, world, t, clock.time, next_time,
+                                                      settings)
                     module = fused_step.kernel(app, settings, plan, arguments, pool, colliders)
                     if module is not None:  # compiled: else the numpy path while it compiles (the same bits)
                         hits = fused_step.run(settings, module, pool, forces, t, dt, clock.time, arguments, colliders)

@@ -22,7 +22,7 @@ DynamicsSystem and CollisionSystem) the births are made in numpy there and the p
 numpy path for that step.
 
 Threads: a pool of at least ``2 * PARALLEL_MIN`` particles may be cut into ``FusedStep.threads``
-contiguous ranges of whole blocks, stepped at once (the kernels release the GIL). Whether that
+contiguous ranges of about equal size, stepped at once (the kernels release the GIL). Whether that
 pays depends on the machine and on what else runs on it (on a 2-core machine another busy
 process takes the second core and the hand-off is lost), so the step times itself: each pool
 keeps a running mean of its step's time on one thread and on ``threads``, steps with the faster,
@@ -51,6 +51,10 @@ BLOCK = 1 << 14
 PARALLEL_MIN = 1 << 15
 """Particles per thread below which a pool is stepped on one thread, whatever the timings say (a
 thread hand-off costs tens of microseconds; 32k particles take about 0.13 ms on one core)."""
+
+LANE_ALIGN = 64
+"""Particles a lane's start is a multiple of (the kernels read the dying flags 8 at a time from
+a multiple of 8; 64 keeps two lanes off one cache line of the flags)."""
 
 PROBE = 16
 """Steps between two tries of the thread count not in use (``FusedStep.adaptive``)."""
@@ -94,6 +98,7 @@ class FusedStep:
         self._born: dict[int, np.ndarray] = {}
         self._collide: dict[tuple, tuple] = {}  # (lanes, block) -> per-lane displacement and kernel scratch
         self._timing: dict[tuple, list] = {}  # (pool id, threads) -> [mean s on 1, mean s on threads, steps]
+        self._plans: dict[int, tuple] = {}  # pool id -> (what its plan is made of, the Plan, its arguments' order)
 
     def most_threads(self, n: int) -> int:
         """The threads a pool of ``n`` may take: ``threads``, at least PARALLEL_MIN particles each."""
@@ -122,12 +127,14 @@ class FusedStep:
             timing[slot] = seconds if timing[slot] is None else timing[slot] + SMOOTHING * (seconds - timing[slot])
 
     def lanes(self, n: int, count: int | None = None) -> list[tuple[int, int]]:
-        """The contiguous ranges of whole blocks the pool of ``n`` is stepped in, one per thread
-        (``count`` threads; None: as many as ``threads`` and PARALLEL_MIN allow)."""
+        """The contiguous ranges the pool of ``n`` is stepped in, one per thread (``count``
+        threads; None: as many as ``threads`` and PARALLEL_MIN allow): equal shares, each a
+        multiple of LANE_ALIGN particles (each lane steps its range in blocks from its start).
+        Whole blocks per lane left 100k particles in 4 and 3 blocks of 16k: the first thread
+        had 65% of the work."""
         if count is None:
             count = self.most_threads(n)
-        blocks = -(-n // self.block)
-        per = -(-blocks // count) * self.block  # whole blocks per lane
+        per = max(LANE_ALIGN, -(-n // (count * LANE_ALIGN)) * LANE_ALIGN)
         return [(s, min(s + per, n)) for s in range(0, n, per)] or [(0, 0)]
 
     def born_buffer(self, pool) -> np.ndarray:
@@ -175,44 +182,70 @@ def pool_fusable(app, emitter, pool, forces) -> bool:
 
 _value = rule_value
 
+_AS_IS = frozenset((np.float64, np.float32, np.int64, np.int32, np.uint32, np.uint64, np.bool_))
+"""numpy scalar types ``rule_value`` gives back as they are (the common case, checked first)."""
 
-def plan(app, entity, emitter, pool, forces, world, t: float, time: float, next_time: float):
-    """This step's Plan (the rules the kernel is generated for) and the values of its parameters."""
+
+def _argument(value):
+    """``rule_value(value)``, with the values it leaves as they are recognised first."""
+    kind = type(value)
+    if kind is np.ndarray and value.flags.c_contiguous or kind in _AS_IS:
+        return value
+    return _value(value)
+
+
+def plan(app, entity, emitter, pool, forces, world, t: float, time: float, next_time: float,
+         settings: FusedStep | None = None):
+    """This step's Plan (the rules the kernel is generated for) and the values of its parameters.
+
+    The parameters' values are gathered afresh every step (they change with time); the Plan is
+    built again only when what it is made of changed since the pool's last step (``settings``
+    keeps one per pool; None: no cache): the emitter shape's rule and draws, the rules of the
+    forces that read a field, each registered particle system's rule, draws and writes and
+    whether it applies to this step, the integrator."""
     shape = app.registry(EMITTER_SHAPES)[emitter.shape]
-    shape_draws = columns(shape.draws)
-    source = codegen.Rule(shape.kernel, "source", tuple((name, (shape_draws[name], precision))
-                                                        for name, precision in shape.draws.items()))
     values = [shape.parameters(emitter, world)]
-    field_forces = []
-    for force in forces:
-        if not force.uniform:
-            field_forces.append(codegen.Rule(force.kernel, "force"))
-            values.append(force.parameters(t))
+    field_forces = [force for force in forces if not force.uniform]
+    values.extend(force.parameters(t) for force in field_forces)
     step = rules.Step(app, entity, emitter, pool, time, next_time)
-    streams = rules.system_columns(app)
-    systems = []
-    for name, system, params in rules.applying(app, step):
-        systems.append(codegen.Rule(system.kernel, "system", tuple(streams[name].items()), system.writes))
-        values.append(params)
-    the_plan = codegen.Plan(source, tuple(field_forces), tuple(systems), emitter.integrator == "semi_implicit")
-    arguments = [_value(values[k][name]) for k, name in the_plan.arguments()]
-    return the_plan, arguments
+    registered = app.registry(rules.PARTICLE_SYSTEMS)
+    params = [system.parameters(step) for system in registered.values()]
+    values.extend(v for v in params if v is not None)
+    semi_implicit = emitter.integrator == "semi_implicit"
+    inputs = (shape.kernel, tuple(shape.draws.items()), tuple(force.kernel for force in field_forces),
+              tuple((name, system.kernel, system.writes, tuple(system.draws.items()), v is not None)
+                    for (name, system), v in zip(registered.items(), params)), semi_implicit)
+    plans = settings._plans if settings is not None else {}
+    cached = plans.get(id(pool))
+    if cached is None or cached[0] != inputs:
+        shape_draws = columns(shape.draws)
+        source = codegen.Rule(shape.kernel, "source", tuple((name, (shape_draws[name], precision))
+                                                            for name, precision in shape.draws.items()))
+        streams = rules.system_columns(app)
+        systems = tuple(codegen.Rule(system.kernel, "system", tuple(streams[name].items()), system.writes)
+                        for (name, system), v in zip(registered.items(), params) if v is not None)
+        the_plan = codegen.Plan(source, tuple(codegen.Rule(force.kernel, "force") for force in field_forces),
+                                systems, semi_implicit)
+        cached = plans[id(pool)] = (inputs, the_plan, tuple(the_plan.arguments()))
+    _, the_plan, order = cached
+    return the_plan, [_argument(values[k][name]) for k, name in order]
 
 
 def parameters(pool, forces, t: float, dt: float, time: float) -> np.ndarray:
     """The framework's parameter row (codegen names its entries) for one step."""
-    p = np.zeros(codegen.PARAMS)
-    total = np.zeros(3, dtype=np.float64)
+    row = [0.0] * codegen.PARAMS
+    kick = (0.0, 0.0, 0.0)
     for force in forces:
         if force.uniform:
-            total += force.total(t)
+            kick = [a + b for a, b in zip(kick, force.total(t).tolist())]  # float64, as np.zeros(3) += total
     mass = pool.uniform_mass
-    p[codegen.KICK:codegen.KICK + 3] = (total * dt / mass).astype(np.float32)  # as DynamicsSystem's numpy path rounds it
-    p[codegen.DT], p[codegen.SCALE] = np.float32(dt), np.float32(dt / mass)
-    p[codegen.TIME] = time
-    p[codegen.ALL_BORN] = not pool.emitted
-    p[codegen.INTEGRATE] = dt > 0.0 and pool.emitted
-    return p
+    # as DynamicsSystem's numpy path rounds it: (total * dt / mass).astype(np.float32), in float64 to there
+    row[codegen.KICK:codegen.KICK + 3] = [float(np.float32(a * dt / float(mass))) for a in kick]
+    row[codegen.DT], row[codegen.SCALE] = float(np.float32(dt)), float(np.float32(dt / mass))
+    row[codegen.TIME] = time
+    row[codegen.ALL_BORN] = float(not pool.emitted)
+    row[codegen.INTEGRATE] = float(dt > 0.0 and pool.emitted)
+    return np.array(row)
 
 
 def kernel(app, settings: FusedStep, the_plan, arguments, pool, colliders):
