@@ -10,6 +10,18 @@ from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.systems.core import stages
 
 
+def _none() -> None:
+    return None
+
+
+class _Left(tuple):
+    """What a step left in the table (``TransformPropagationSystem._state``); a snapshot holds
+    None instead (the table's bytes once are enough: the step after a restore computes)."""
+
+    def __reduce__(self):
+        return _none, ()
+
+
 class TransformPropagationSystem(System):
     """Writes every row's local and world matrix in the App's TransformTable, every step.
 
@@ -83,4 +95,4 @@ class TransformPropagationSystem(System):
                 np.matmul(world[parents], local[start:stop], out=world[start:stop])
             if orphans is not None:  # entities whose parent has no Transform: roots
                 world[start + orphans] = local[start + orphans]
-        self._left = (table, (table.version, n), self._state(table, n))
+        self._left = _Left((table, (table.version, n), self._state(table, n)))
