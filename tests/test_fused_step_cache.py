@@ -127,3 +127,18 @@ def test_transform_propagation_rewrites_a_world_written_between_steps(write_scen
     app.step()
     expected[:3, 3] = (0, 3, 0)
     assert np.array_equal(transform.world, expected)
+
+
+def test_the_lane_threads_return_each_result_and_pass_errors_on():
+    from ecs_anim.systems.particles import fused_step
+
+    assert fused_step._on_threads([lambda: 1, lambda: 2, lambda: 3]) == [1, 2, 3]
+
+    def fails():
+        raise ValueError("lane")
+
+    with pytest.raises(ValueError, match="lane"):
+        fused_step._on_threads([lambda: 1, fails])
+    with pytest.raises(ValueError, match="lane"):
+        fused_step._on_threads([fails, lambda: 2])
+    assert fused_step._on_threads([lambda: 4, lambda: 5]) == [4, 5], "the lanes should be usable after an error"

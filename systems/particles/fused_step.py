@@ -35,6 +35,7 @@ changes only the time.
 from __future__ import annotations
 
 import os
+import threading
 import time as _time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -71,6 +72,77 @@ def _executor(threads: int) -> ThreadPoolExecutor:
     if _EXECUTOR is None or _EXECUTOR._max_workers < threads - 1:
         _EXECUTOR = ThreadPoolExecutor(max(1, threads - 1), thread_name_prefix="ecs-anim-fused")
     return _EXECUTOR
+
+
+class _Lane(threading.Thread):
+    """A thread that runs one call at a time for ``_on_threads``: two locks hand the call over
+    and back (an executor's future, queue and condition cost about 20 us a step at 100k)."""
+
+    def __init__(self) -> None:
+        super().__init__(daemon=True, name="ecs-anim-fused")
+        self._go, self._done = threading.Lock(), threading.Lock()
+        self._go.acquire()
+        self._done.acquire()
+        self._call = self._result = self._error = None
+        self.start()
+
+    def run(self) -> None:
+        while True:
+            self._go.acquire()
+            try:
+                self._result = self._call()
+            except BaseException as exc:  # handed to the caller
+                self._error = exc
+            self._call = None
+            self._done.release()
+
+    def submit(self, call) -> None:
+        self._call = call
+        self._go.release()
+
+    def result(self):
+        self._done.acquire()
+        error, self._error = self._error, None
+        if error is not None:
+            raise error
+        return self._result
+
+
+_LANES: list[_Lane] = []
+_LANES_PID = [0]
+_LANES_LOCK = threading.Lock()
+
+
+def _on_threads(calls: list) -> list:
+    """Each call's result, ``calls[0]`` on this thread and the others at once on lane threads
+    (kept from step to step); while another thread uses the lanes, on the executor's."""
+    if not _LANES_LOCK.acquire(blocking=False):
+        futures = [_executor(len(calls)).submit(call) for call in calls[1:]]
+        return [calls[0]()] + [f.result() for f in futures]
+    try:
+        if _LANES_PID[0] != os.getpid():  # a forked child has none of its parent's threads
+            _LANES.clear()
+            _LANES_PID[0] = os.getpid()
+        while len(_LANES) < len(calls) - 1:
+            _LANES.append(_Lane())
+        lanes = _LANES[:len(calls) - 1]
+        for lane, call in zip(lanes, calls[1:]):
+            lane.submit(call)
+        try:
+            first = calls[0]()
+        finally:
+            others = []
+            for lane in lanes:  # every lane waited for, even when this thread's call raised
+                try:
+                    others.append(lane.result())
+                except BaseException as exc:
+                    others.append(exc)
+        for result in others:
+            if isinstance(result, BaseException):
+                raise result
+        return [first] + others
+    finally:
+        _LANES_LOCK.release()
 
 
 class FusedStep:
@@ -278,11 +350,7 @@ def run(settings: FusedStep, module, pool, forces, t: float, dt: float, time: fl
                                                                     *(a[j] for a in scratch), *arguments)
                  for j, (s, e) in enumerate(lanes)]
     started = _time.perf_counter()
-    if len(calls) == 1:
-        results = [calls[0]()]
-    else:
-        futures = [_executor(len(calls)).submit(call) for call in calls[1:]]
-        results = [calls[0]()] + [f.result() for f in futures]
+    results = [calls[0]()] if len(calls) == 1 else _on_threads(calls)
     settings.record(pool, threads, _time.perf_counter() - started)
     settings.fused_steps += 1
     pool.born = np.concatenate([born[s:s + r[0]] for (s, _), r in zip(lanes, results)]) if len(lanes) > 1 \
