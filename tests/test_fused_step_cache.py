@@ -142,3 +142,24 @@ def test_the_lane_threads_return_each_result_and_pass_errors_on():
     with pytest.raises(ValueError, match="lane"):
         fused_step._on_threads([fails, lambda: 2])
     assert fused_step._on_threads([lambda: 4, lambda: 5]) == [4, 5], "the lanes should be usable after an error"
+
+
+def test_the_adaptive_thread_count_tries_the_slower_count_less_often_while_the_choice_holds():
+    from types import SimpleNamespace
+
+    from ecs_anim.systems.particles import fused_step
+
+    settings = FusedStep()
+    settings.threads, settings.adaptive = 2, True
+    pool = SimpleNamespace(count=4 * fused_step.PARALLEL_MIN)
+    used = []
+    for step in range(2000):
+        n = settings.thread_count(pool)
+        used.append(n)
+        slow_pair = step >= 1000  # from here another process takes the second core
+        settings.record(pool, n, (0.5 if n == 1 else 0.3) if not slow_pair else (0.5 if n == 1 else 0.9))
+    first, second = used[:1000], used[1000:]
+    tries = first.count(1)
+    assert 3 <= tries <= 10, f"two threads were faster: one thread should be tried now and then, tried {tries} times"
+    assert second[2:].count(1) >= 990, "once two threads lose, the step should move to one thread at once"
+    assert 3 <= second.count(2) <= 10, "and try two threads again now and then"

@@ -26,8 +26,10 @@ contiguous ranges of about equal size, stepped at once (the kernels release the 
 pays depends on the machine and on what else runs on it (on a 2-core machine another busy
 process takes the second core and the hand-off is lost), so the step times itself: each pool
 keeps a running mean of its step's time on one thread and on ``threads``, steps with the faster,
-and every PROBE steps takes the other once to follow a change of load (``FusedStep.adaptive``;
-off, a pool always takes ``threads``). Every particle's step depends only on its own state and
+and takes the other once now and then to follow a change of load: after PROBE steps, then at
+intervals that double while the choice holds, up to PROBE_MAX (a slower count tried every 16
+steps cost about 3% of the step at 100k; a load that slows the count in use is seen at once in
+its own mean) (``FusedStep.adaptive``; off, a pool always takes ``threads``). Every particle's step depends only on its own state and
 its own draws, so the result is the same bits for any block size and thread count: the choice
 changes only the time.
 """
@@ -58,7 +60,12 @@ LANE_ALIGN = 64
 a multiple of 8; 64 keeps two lanes off one cache line of the flags)."""
 
 PROBE = 16
-"""Steps between two tries of the thread count not in use (``FusedStep.adaptive``)."""
+"""Steps before the first try of the thread count not in use, and again after the choice changes
+(``FusedStep.adaptive``)."""
+
+PROBE_MAX = 256
+"""The longest interval between two tries of the thread count not in use (each try that keeps the
+choice doubles the interval, up to this)."""
 
 SMOOTHING = 0.5
 """Weight of the newest step in the running mean of a thread count's step time."""
@@ -169,7 +176,7 @@ class FusedStep:
         self.adaptive = True
         self._born: dict[int, np.ndarray] = {}
         self._collide: dict[tuple, tuple] = {}  # (lanes, block) -> per-lane displacement and kernel scratch
-        self._timing: dict[tuple, list] = {}  # (pool id, threads) -> [mean s on 1, mean s on threads, steps]
+        self._timing: dict[tuple, list] = {}  # (pool id, threads) -> thread_count's means and tries
         self._plans: dict[int, tuple] = {}  # pool id -> (what its plan is made of, the Plan, its arguments' order)
 
     def most_threads(self, n: int) -> int:
@@ -179,17 +186,26 @@ class FusedStep:
     def thread_count(self, pool) -> int:
         """The threads of this step of ``pool``: 1 below 2 PARALLEL_MIN particles; else ``threads``,
         or with ``adaptive`` the faster of 1 and ``threads`` so far (each tried once first, the
-        other again every PROBE steps)."""
+        other again after PROBE steps, then at doubling intervals up to PROBE_MAX while the
+        faster stays the same)."""
         most = self.most_threads(pool.count)
         if most == 1 or not self.adaptive:
             return most
-        timing = self._timing.setdefault((id(pool), most), [None, None, 0])
-        one, many, steps = timing
-        timing[2] = steps + 1
+        timing = self._timing.get((id(pool), most))
+        if timing is None:  # [mean s on 1, mean s on most, steps to the next try, interval, the faster]
+            timing = self._timing[(id(pool), most)] = [None, None, PROBE, PROBE, None]
+        one, many = timing[0], timing[1]
         if many is None or one is None:
             return most if many is None else 1
         best, other = (1, most) if one <= many else (most, 1)
-        return other if steps % PROBE == PROBE - 1 else best
+        if best != timing[4]:  # the choice changed (or was first made): try the other soon
+            timing[2], timing[3], timing[4] = PROBE, PROBE, best
+        timing[2] -= 1
+        if timing[2] > 0:
+            return best
+        timing[3] = min(2 * timing[3], PROBE_MAX)
+        timing[2] = timing[3]
+        return other
 
     def record(self, pool, threads: int, seconds: float) -> None:
         """Add one step's time on ``threads`` to the pool's running means (``thread_count``)."""
