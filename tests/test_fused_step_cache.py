@@ -144,7 +144,7 @@ def test_the_lane_threads_return_each_result_and_pass_errors_on():
     assert fused_step._on_threads([lambda: 4, lambda: 5]) == [4, 5], "the lanes should be usable after an error"
 
 
-def test_the_adaptive_thread_count_tries_the_slower_count_less_often_while_the_choice_holds():
+def test_the_adaptive_thread_count_tries_one_thread_less_often_while_two_stay_faster():
     from types import SimpleNamespace
 
     from ecs_anim.systems.particles import fused_step
@@ -161,5 +161,5 @@ def test_the_adaptive_thread_count_tries_the_slower_count_less_often_while_the_c
     first, second = used[:1000], used[1000:]
     tries = first.count(1)
     assert 3 <= tries <= 10, f"two threads were faster: one thread should be tried now and then, tried {tries} times"
-    assert second[2:].count(1) >= 990, "once two threads lose, the step should move to one thread at once"
-    assert 3 <= second.count(2) <= 10, "and try two threads again now and then"
+    assert set(second[1:15]) == {1}, "once two threads lose, the step should move to one thread at once"
+    assert 40 <= second.count(2) <= 70, "on one thread, two should be tried every 16 steps (a core may come free)"

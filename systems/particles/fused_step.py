@@ -26,10 +26,11 @@ contiguous ranges of about equal size, stepped at once (the kernels release the 
 pays depends on the machine and on what else runs on it (on a 2-core machine another busy
 process takes the second core and the hand-off is lost), so the step times itself: each pool
 keeps a running mean of its step's time on one thread and on ``threads``, steps with the faster,
-and takes the other once now and then to follow a change of load: after PROBE steps, then at
-intervals that double while the choice holds, up to PROBE_MAX (a slower count tried every 16
-steps cost about 3% of the step at 100k; a load that slows the count in use is seen at once in
-its own mean) (``FusedStep.adaptive``; off, a pool always takes ``threads``). Every particle's step depends only on its own state and
+and takes the other once every PROBE steps to follow a change of load; while ``threads`` is the
+faster, the interval doubles each time a try of one thread confirms it, up to PROBE_MAX (a
+1-thread step every 16 cost about 3% of the step at 100k; a load that slows the threads shows at
+once in their own mean, while a core that comes free is only seen by trying it)
+(``FusedStep.adaptive``; off, a pool always takes ``threads``). Every particle's step depends only on its own state and
 its own draws, so the result is the same bits for any block size and thread count: the choice
 changes only the time.
 """
@@ -64,8 +65,8 @@ PROBE = 16
 (``FusedStep.adaptive``)."""
 
 PROBE_MAX = 256
-"""The longest interval between two tries of the thread count not in use (each try that keeps the
-choice doubles the interval, up to this)."""
+"""The longest interval between two tries of one thread while ``threads`` is the faster (each try
+that keeps the choice doubles the interval, up to this)."""
 
 SMOOTHING = 0.5
 """Weight of the newest step in the running mean of a thread count's step time."""
@@ -186,8 +187,8 @@ class FusedStep:
     def thread_count(self, pool) -> int:
         """The threads of this step of ``pool``: 1 below 2 PARALLEL_MIN particles; else ``threads``,
         or with ``adaptive`` the faster of 1 and ``threads`` so far (each tried once first, the
-        other again after PROBE steps, then at doubling intervals up to PROBE_MAX while the
-        faster stays the same)."""
+        other again every PROBE steps; one thread, while ``threads`` stays the faster, at
+        intervals that double up to PROBE_MAX)."""
         most = self.most_threads(pool.count)
         if most == 1 or not self.adaptive:
             return most
@@ -203,7 +204,8 @@ class FusedStep:
         timing[2] -= 1
         if timing[2] > 0:
             return best
-        timing[3] = min(2 * timing[3], PROBE_MAX)
+        if best != 1:  # one thread keeps losing: try it less often
+            timing[3] = min(2 * timing[3], PROBE_MAX)
         timing[2] = timing[3]
         return other
 
