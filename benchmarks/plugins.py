@@ -1,6 +1,6 @@
 """Plugins at built-in speed: a 1M pool under gravity and drag, alone and with one plugin rule each.
 
-    python benchmarks/plugins.py [--count 1000000] [--steps 60] [--warm 20]
+    python benchmarks/plugins.py [--count 1000000] [--steps 60] [--warm 20] [--threads 1]
 
 Four Apps step the same pool (seed, emitter, gravity and drag), interleaved step by step in one
 process, so load on the machine falls on all alike; each row is the median step time and its
@@ -12,7 +12,9 @@ ratio to the pool alone. The rules added:
 - ``fade``: the example colour-by-age particle system (ecs_anim_vortex.fade), fused into the pass.
 
 Every pool takes the fused pass (compiled before timing: ``FusedStep.background = False``);
-the run says so, per App, from ``FusedStep.fused_steps``.
+the run says so, per App, from ``FusedStep.fused_steps``. Every App steps its pool on the same
+number of threads (``--threads``, default 1; not the adaptive choice, which each App would make
+from its own timings, so two Apps could differ by a thread rather than by the rule).
 """
 
 from __future__ import annotations
@@ -76,14 +78,15 @@ def scenes(count: int) -> dict[str, tuple[str, list]]:
     }
 
 
-def build(text: str, plugins: list, folder: str, name: str) -> App:
+def build(text: str, plugins: list, folder: str, name: str, threads: int = 1) -> App:
     path = Path(folder) / f"{name}.yaml"
     path.write_text(text)
     app = App()
     for plugin in plugins:
         app.add_plugin(plugin)
     app.load(path)
-    app.resource(FusedStep).background = False
+    settings = app.resource(FusedStep)
+    settings.background, settings.threads, settings.adaptive = False, threads, False
     return app
 
 
@@ -92,10 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--count", type=int, default=1_000_000)
     parser.add_argument("--steps", type=int, default=60, help="timed steps per App")
     parser.add_argument("--warm", type=int, default=20, help="untimed steps first (compile, caches)")
+    parser.add_argument("--threads", type=int, default=1, help="threads every App steps its pool on")
     args = parser.parse_args(argv)
     print(f"load average (1, 5, 15 min) before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     with tempfile.TemporaryDirectory() as folder:
-        apps = {name: build(text, plugins, folder, name) for name, (text, plugins) in scenes(args.count).items()}
+        apps = {name: build(text, plugins, folder, name, args.threads) for name, (text, plugins) in scenes(args.count).items()}
         for app in apps.values():
             app.step(args.warm)
         times = {name: [] for name in apps}
