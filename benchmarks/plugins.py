@@ -1,10 +1,11 @@
 """Plugins at built-in speed: a 1M pool under gravity and drag, alone and with one plugin rule each.
 
-    python benchmarks/plugins.py [--count 1000000] [--steps 60] [--warm 20] [--threads 1]
+    python benchmarks/plugins.py [--count 1000000] [--steps 300] [--warm 100] [--threads 1]
 
 Four Apps step the same pool (seed, emitter, gravity and drag), interleaved step by step in one
 process, so load on the machine falls on all alike; each row is the median step time and its
-ratio to the pool alone. The rules added:
+ratio to the pool alone, over t = 1 to 4 s (lives of 0.5 to 4 s: births and deaths every step, as
+in a running fountain). The rules added:
 
 - ``vortex``: the example plugin's force (examples/plugin_vortex), a rule reading position;
 - ``reader``: a plugin System in stage DYNAMICS that only reads one age per step
@@ -93,8 +94,9 @@ def build(text: str, plugins: list, folder: str, name: str, threads: int = 1) ->
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--count", type=int, default=1_000_000)
-    parser.add_argument("--steps", type=int, default=60, help="timed steps per App")
-    parser.add_argument("--warm", type=int, default=20, help="untimed steps first (compile, caches)")
+    parser.add_argument("--steps", type=int, default=300, help="timed steps per App (3 s of the fountain)")
+    parser.add_argument("--warm", type=int, default=100,
+                        help="untimed steps first (compile, caches, and 1 s: the first deaths come at 0.5 s)")
     parser.add_argument("--threads", type=int, default=1, help="threads every App steps its pool on")
     args = parser.parse_args(argv)
     print(f"load average (1, 5, 15 min) before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
