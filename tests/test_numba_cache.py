@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -45,6 +46,10 @@ def test_without_a_writable_cache_place_kernels_compile_and_cache_in_the_tempora
     assert "no locator available" not in result.stderr and "Traceback" not in result.stderr
     assert "note: numba cannot cache compiled kernels" in result.stderr
     assert "caching them in" in result.stderr and str(tmp_path) in result.stderr
+    # the passes compile in worker processes that go on after the command: wait for what they cache
+    deadline = time.monotonic() + 600
+    while not any(tmp_path.glob("ecs-anim-numba-*/**/*.nbi")) and time.monotonic() < deadline:
+        time.sleep(0.5)
     assert any(tmp_path.glob("ecs-anim-numba-*/**/*.nbi")), "the kernels are cached in the temporary folder"
     assert "3 entities" in result.stdout or "entities" in result.stdout
 
