@@ -90,6 +90,7 @@ class App:
         self._between = None  # between two steps: the snapshot of the step before (advance_to)
         self._simulating: bool | None = None  # simulates(), once per (re)build
         self.profile: dict[str, list[float]] | None = None
+        self.checking = False  #: a load only to check the scene (validate): systems may skip work that only makes state
         self._build_cache: dict = {}
         self._world_resources: list[type] = []  # the resources made afresh with each world
         _esper.switch_world(self.world)

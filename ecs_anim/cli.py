@@ -54,14 +54,16 @@ def plugin_commands() -> dict:
     return app.registry(COMMANDS)
 
 
-def _load(path: str):
+def _load(path: str, checking: bool = False):
     from .app import App
 
-    return App().load(path)
+    app = App()
+    app.checking = checking
+    return app.load(path)
 
 
 def cmd_validate(args) -> int:
-    app = _load(args.scene)
+    app = _load(args.scene, checking=True)  # checks the scene: no prewarm is simulated
     print(f"{args.scene}: ok ({len(app.names)} entities, timestep {app.clock.timestep * 1000:g} ms)")
     for note in _notes(app):
         print(f"note: {note}")

@@ -119,3 +119,21 @@ def test_a_lifetime_of_years_is_prewarmed_without_an_array_of_its_steps(cli, wri
     """)
     done = cli("inspect", str(scene), "--time", "0.5")
     assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+
+
+def test_validate_checks_a_prewarmed_scene_without_simulating_its_prewarm(write_scene, cli):
+    """validate checks the scene: a prewarm only makes state (50M particles prewarmed 2 s were
+    minutes of work and 14.8 GB for validate); inspect and render still prewarm."""
+    path = write_scene("""
+        entities:
+          - name: jet
+            emitter: {count: 2000, speed: [1, 2], age: [0.5, 1], prewarm: 1}
+    """)
+
+    checked = App()
+    checked.checking = True
+    checked.load(path)
+    assert (checked.component("jet", Particles).birth == 0.0).all(), "every particle born at t = 0: no prewarm ran"
+    assert App().load(path).component("jet", Particles).birth.min() < -0.4, "a load to simulate prewarms"
+    result = cli("validate", path)
+    assert result.returncode == 0 and "ok (1 entities" in result.stdout, result.stdout + result.stderr

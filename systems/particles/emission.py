@@ -72,6 +72,20 @@ def births(shape: EmitterShape, emitter: Emitter, world: np.ndarray, key: int, i
     return _rows(position, k), _rows(velocity, k), _rows(color, k)
 
 
+BIRTH_BLOCK = 1 << 16
+"""Newborns per call of a shape's rule on the numpy path (a pool's first births are all of it)."""
+
+
+def _store(pool: Particles, index: np.ndarray | None, start: int, state) -> None:
+    """Write birth states (position, velocity, color; (k, 3) each) at ``index``, or at rows
+    ``start`` onwards when ``index`` is None."""
+    for array, value in zip((pool.position, pool.velocity, pool.color), state):
+        if index is None:
+            array[start:start + len(value)] = value
+        else:
+            put_rows(array, index, value)
+
+
 def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.ndarray, shape: EmitterShape,
          key: int) -> None:
     """Give the particles at ``index`` (int array; None: the whole pool) a fresh birth state
@@ -81,20 +95,16 @@ def emit(emitter: Emitter, pool: Particles, index: np.ndarray | None, world: np.
     if k == 0:
         return
     where = np.arange(pool.count) if index is None else index
-    if shape.kernel is not None:
-        position, velocity, color = births(shape, emitter, world, key, where)
+    if shape.kernel is not None:  # a block at a time: the rule's temporaries stay a few MB
+        for s in range(0, k, BIRTH_BLOCK):
+            part = where[s:s + BIRTH_BLOCK]
+            _store(pool, None if index is None else part, s, births(shape, emitter, world, key, part))
     else:
-        position, velocity, color = shape.source(emitter, world, Draws(key, where), k)
+        _store(pool, index, 0, shape.source(emitter, world, Draws(key, where), k))
     if index is None:
-        pool.position[:] = position
-        pool.velocity[:] = velocity
-        pool.color[:] = color
         pool.age[:] = 0.0
         pool.dying[:] = False
         return
-    put_rows(pool.position, index, position)
-    put_rows(pool.velocity, index, velocity)
-    put_rows(pool.color, index, color)
     pool.age[index] = 0.0
     pool.dying[index] = False
     if pool.uniform_mass is None:  # a plugin varies masses: a newborn starts at the emitter's

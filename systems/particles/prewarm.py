@@ -24,7 +24,8 @@ class PrewarmSystem(PoolSystem):
     of the scene is held at its pose at t = 0; pools without a prewarm wait, detached. A
     prewarm of at least one lifetime reaches the steady state. Deterministic on every restart.
 
-    Stage AGING, after AgingSystem; the work is all in reset(), which App.restart calls after
+    ``validate`` (``App.checking``) skips it: it makes state only, and 50M particles prewarmed
+    for 2 s are minutes of work. Stage AGING, after AgingSystem; the work is all in reset(), which App.restart calls after
     the particle systems' resets and before the t = 0 evaluation. Reads Emitter.prewarm, age;
     writes Particles (through the particle systems).
     """
@@ -34,6 +35,8 @@ class PrewarmSystem(PoolSystem):
 
     def reset(self) -> None:
         app, clock = self.app, self.app.clock
+        if app.checking:  # validate checks the scene; the prewarm only makes state
+            return
         steps, starts = {}, {}
         for entity, (emitter, pool) in self.query(Emitter, Particles):
             steps[entity] = round(emitter.prewarm / clock.timestep)
