@@ -7,7 +7,8 @@ process (``ecs_anim.cli.main``) under an alarm. The contract checked for each (d
 
 - exit status 0 or 2, never a traceback (any exception out of ``main``) or a hang;
 - an exit 2 names ``file:line`` of the mutant;
-- the mutant's bytes are unchanged afterwards.
+- the mutant's bytes are unchanged afterwards;
+- within 20 s of CPU and a 4 GB address space (MUTANT_CPU_SECONDS, MUTANT_MEMORY).
 
 A signal (a crash in a driver) kills this process; ``tests/test_fuzz.py`` runs it as a child
 and names the mutant that was running. Run by hand::
@@ -57,6 +58,11 @@ MUTANT_CPU_SECONDS = 20
 about 1 s); CPU, not wall time, so a machine shared with other work does not fail the run."""
 MUTANT_WALL_SECONDS = 180
 """Wall seconds before a mutant that uses no CPU (blocked on a read) counts as a hang."""
+
+MUTANT_MEMORY = 4 * 10**9
+"""Address space the mutants run in (this process's, as the big cases'): a mutant that asks for
+more (a pool of 50M particles, say) must be refused by the memory plan, located, not simulated
+for minutes; within it every mutant's work fits MUTANT_CPU_SECONDS."""
 
 
 class Hang(Exception):
@@ -344,6 +350,10 @@ def main() -> int:
     args.work.mkdir(parents=True, exist_ok=True)
     if args.big:
         return 1 if run_big(args.count, args.seed, args.work, tuple((args.commands or ",".join(BIG_COMMANDS)).split(","))) else 0
+    import resource
+
+    hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+    resource.setrlimit(resource.RLIMIT_AS, (MUTANT_MEMORY if hard == resource.RLIM_INFINITY else min(MUTANT_MEMORY, hard), hard))
     return 1 if run(args.count, args.seed, args.work, tuple((args.commands or ",".join(COMMANDS)).split(","))) else 0
 
 
