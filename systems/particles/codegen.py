@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ecs_anim.components.particles import FIELDS, VECTORS, rule_inputs
+from ecs_anim.systems.particles import contact as _c
 
 VERSION = 2
 """Bumped when the template changes (it is part of every generated module's hash)."""
@@ -367,6 +368,11 @@ def _loads(layout: tuple, row: str, first: int) -> list[str]:
     return out
 
 
+# the generated pass writes the candidate rows h[0:3] x0, h[3:6] x1, h[6:9] v and h[9] (the shape
+# that moved the row) as literals, as contact.py names them
+assert (_c.H_X0, _c.H_X1, _c.H_V, _c.H_BY, _c.CANDIDATE_ROWS) == (0, 3, 6, 9, 10)
+
+
 def _width(layout: tuple) -> int:
     return sum(max(width, 1) for _, width in layout)
 
@@ -391,8 +397,7 @@ def _collision(w: _Writer, shapes: tuple) -> None:
     for name in ("bounce", "relative_bounce", "swept", "swept32"):
         w(0, f"_{name} = numba.njit(**_lib.FLAGS)(_contact.{name})")
     w(0)
-    u = ", ".join(f"c[{3 + j}]" for j in range(12))
-    d = ", ".join(f"row[{j}]" for j in range(12))
+    u = ", ".join(f"c[{_c.FIELD + j}]" for j in range(12))
     nears = [k for k, shape in enumerate(shapes) if shape.near is not None]
     for displaced in (True, False):
         if not nears:
@@ -413,12 +418,12 @@ def _collision(w: _Writer, shapes: tuple) -> None:
             names = [f"q{k}_{j}" for j in range(_width(shape.near_layout))]
             w(2, f"use{k} = r < n{k}.shape[0]")
             w(2, f"row{k} = n{k}[min(r, n{k}.shape[0] - 1)]")
-            w(2, f"d{k} = ({', '.join(f'row{k}[{j}]' for j in range(12))},)")
+            w(2, f"d{k} = ({', '.join(f'row{k}[{_c.NEAR_FIELD + j}]' for j in range(12))},)")
             if names:
-                w(2, f"{', '.join(names)}, = {', '.join(f'row{k}[{13 + j}]' for j in range(len(names)))},")
+                w(2, f"{', '.join(names)}, = {', '.join(f'row{k}[{_c.NEAR_PARAMS + j}]' for j in range(len(names)))},")
             params = ", ".join(_grouped(shape.near_layout, names))
             calls[k] = params
-        w(2, f"moving = {' or '.join(f'(use{k} and row{k}[12] != 0.0)' for k in nears)}")
+        w(2, f"moving = {' or '.join(f'(use{k} and row{k}[{_c.NEAR_MOVING}] != 0.0)' for k in nears)}")
         for moving in (True, False):
             w(2, "if moving:" if moving else "else:")
             w(3, "for i in range(n):")
@@ -441,13 +446,14 @@ def _collision(w: _Writer, shapes: tuple) -> None:
         w(2, "row, c = p[r], common[r]")
         params = _loads(shape.layout, "row", 0)
         w(2, f"params = ({', '.join(params)}{',' if params else ''})")
-        w(2, "restitution, friction, moving, dt = c[0], c[1], c[2] != 0.0, c[15]")
+        w(2, f"restitution, friction, moving, dt = c[{_c.RESTITUTION}], c[{_c.FRICTION}], c[{_c.MOVING}] != 0.0, "
+             f"c[{_c.DT}]")
         w(2, "sweep = moving & first")
         w(2, f"u = ({u},)")
         if shape.skip_far:
             w(2, "nrow = near[r]")
-            w(2, f"d = ({', '.join(f'nrow[{j}]' for j in range(12))},)")
-            near_params = _loads(shape.near_layout, "nrow", 13)
+            w(2, f"d = ({', '.join(f'nrow[{_c.NEAR_FIELD + j}]' for j in range(12))},)")
+            near_params = _loads(shape.near_layout, "nrow", _c.NEAR_PARAMS)
             w(2, f"nparams = ({', '.join(near_params)}{',' if near_params else ''})")
         w(2, "for q in range(m):")
         w(3, "end = (h[3, q], h[4, q], h[5, q])")

@@ -141,7 +141,7 @@ class Packed:
     tables : per shape, (parameters (C, w) float64, near (C, 13 + w') float32, common (C, 16)
              float64): one row per collider, in order
     problem : why these shapes' rules cannot be compiled, or None
-    module : the compiled pass's module once ready (codegen.collision_plan), else None
+    module : the compiled pass's module once ready (codegen.CollisionPlan), else None
     """
 
     shapes: tuple
@@ -161,7 +161,8 @@ def pack(colliders, dt: float, shapes: dict) -> Packed:
         group = [c for c in colliders if c.shape == name]
         if not group:
             continue
-        problem = problem or (f"collider shape {name!r}: {cls.compile_problem()}" if cls.compile_problem() else None)
+        why = cls.compile_problem()
+        problem = problem or (f"collider shape {name!r}: {why}" if why else None)
         first = group[0].surface
         displacements = [c.motion() * dt for c in group]
         layout = _layout(cls.contact, first.parameters(), name)
@@ -184,7 +185,7 @@ def _columns(a: np.ndarray) -> tuple:
     return a[0], a[1], a[2]
 
 
-def _contact_round(shape: Shape, table, h, by, kind: int, first: bool, last_by) -> int:
+def _contact_round(shape: Shape, table, h, by, kind: int, first: bool) -> int:
     """One shape's colliders over the gathered rows ``h`` ((9, m) float64; ``by``: H_BY's row).
     ``first``: the path test; else the push-out re-test of rows a later shape moved."""
     params, _, common = table
@@ -249,10 +250,10 @@ def resolve(x1: np.ndarray, v: np.ndarray, x0: np.ndarray | None, moved: np.ndar
             h[H_V:H_V + 3] = v[s:e][index].T
             by = np.full(len(index), -1, dtype=np.int64)
             for kind, (shape, table) in enumerate(zip(packed.shapes, packed.tables)):
-                hits += _contact_round(shape, table, h, by, kind, True, None)
+                hits += _contact_round(shape, table, h, by, kind, True)
             for kind, (shape, table) in enumerate(zip(packed.shapes[:-1], packed.tables[:-1])):
                 if (by > kind).any():
-                    hits += _contact_round(shape, table, h, by, kind, False, None)
+                    hits += _contact_round(shape, table, h, by, kind, False)
             x1[s + index] = h[H_X1:H_X1 + 3].T
             v[s + index] = h[H_V:H_V + 3].T
     return hits
