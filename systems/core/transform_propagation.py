@@ -10,6 +10,12 @@ from ecs_anim.components.transform_table import TransformTable
 from ecs_anim.systems.core import stages
 
 
+SKIP_ROWS = 256
+"""Tables of at most this many rows are compared with what the last step left (``_state``); a
+larger one is computed every step: its byte copies would cost as much as the products (100k
+keyframed entities: 33 MB copied twice a step)."""
+
+
 def _none() -> None:
     return None
 
@@ -35,10 +41,10 @@ class TransformPropagationSystem(System):
     copied in or out per entity; ``Transform.world`` is a view of its row, overwritten each
     step (copy it to keep a step's value).
 
-    A step that finds the table as the last one left it (the same rows, trs, orientations,
-    local and world matrices, byte for byte) writes nothing: the products would give the same
-    bits. A scene whose transforms stand still (a fountain) then pays a few byte compares
-    instead of about 40 small numpy calls.
+    A step that finds a small table (SKIP_ROWS) as the last one left it (the same rows, trs,
+    orientations, local and world matrices, byte for byte) writes nothing: the products would
+    give the same bits. A scene of a few transforms that stand still (a fountain) then pays a few
+    byte compares instead of about 40 small numpy calls.
     """
 
     stage = stages.KEYFRAMING
@@ -80,7 +86,7 @@ class TransformPropagationSystem(System):
             return
         left = self._left
         if left is not None and left[0] is table and left[1] == (table.version, n) and left[2] == self._state(table, n):
-            return  # nothing moved since the last step, and nobody wrote its matrices
+            return  # nothing moved since the last step, and nobody wrote its matrices (a small table only)
         root_stop, levels = table.plan()
         trs, local, world = table.trs, table.local[:n], table.world
         math3d.compose(trs[:n, 0], trs[:n, 1], trs[:n, 2], out=local)
@@ -95,4 +101,4 @@ class TransformPropagationSystem(System):
                 np.matmul(world[parents], local[start:stop], out=world[start:stop])
             if orphans is not None:  # entities whose parent has no Transform: roots
                 world[start + orphans] = local[start + orphans]
-        self._left = _Left((table, (table.version, n), self._state(table, n)))
+        self._left = _Left((table, (table.version, n), self._state(table, n))) if n <= SKIP_ROWS else None
